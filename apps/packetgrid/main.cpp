@@ -1,0 +1,90 @@
+// SPDX-License-Identifier: MIT
+// packetgrid: the one command-line tool. `packetgrid --help` lists the subcommands.
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/report/figures.hpp"
+#include "packetgrid/sim/engine.hpp"
+
+namespace {
+
+namespace pg = packetgrid;
+
+struct RunArgs {
+    std::string scenario;
+    std::string out;
+    std::vector<std::string> overrides;
+    unsigned threads = 0;
+    bool quiet = false;
+};
+
+int run_command(const RunArgs& a) {
+    const pg::sim::Scenario sc = pg::sim::load_scenario(a.scenario, a.overrides);
+    pg::sim::OutputDir out(a.out);
+    pg::sim::RunOptions opts;
+    opts.threads = a.threads;
+    opts.progress = !a.quiet;
+    const auto result = pg::sim::run_scenario(sc, out, opts);
+    if (pg::report::gnuplot_available()) {
+        for (const auto& v : sc.vpps) {
+            std::string err;
+            const std::string name = "vpp_" + v.name + "_tracking.png";
+            if (!pg::report::write_vpp_tracking_figure(result.timeseries, v.name, out.stage(name),
+                                                       sc.name + ": VPP '" + v.name + "'", &err))
+                fmt::print(stderr, "warning: figure {} not written: {}\n", name, err);
+        }
+    } else {
+        fmt::print(stderr, "warning: gnuplot not found; figures not written\n");
+    }
+    out.commit();
+    if (!a.quiet) {
+        fmt::print(stderr, "[{}] done in {:.2f} s; outputs in {}\n", sc.name,
+                   result.summary["wall_s"].get<double>(), a.out);
+        for (const auto& v : sc.vpps) {
+            const auto& j = result.summary["vpp"][v.name];
+            fmt::print("vpp {}: tracking RMSE {:.4f} MW, SoC {:.3f}..{:.3f}, QoS violations {}, "
+                       "opt-out fraction {:.4f}\n",
+                       v.name, j["tracking_rmse_mw"].get<double>(), j["soc_min"].get<double>(),
+                       j["soc_max"].get<double>(), j["qos_violations"].get<long long>(),
+                       j["optout_fraction"].get<double>());
+        }
+    }
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"packetgrid: packetized energy management, VPPs and grid frequency control"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "packetgrid 0.1.0");
+
+    RunArgs run;
+    auto* run_cmd = app.add_subcommand("run", "Run a scenario and write its outputs");
+    run_cmd->add_option("scenario", run.scenario, "Scenario file (TOML)")->required();
+    run_cmd->add_option("--out", run.out, "Output folder (created if missing)")->required();
+    run_cmd->add_option("--set", run.overrides, "Override a scenario key: key=value (repeatable)");
+    run_cmd->add_option("--threads", run.threads, "Worker threads (0 = all cores); results do not depend on it");
+    run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+    try {
+        if (*run_cmd) return run_command(run);
+    } catch (const pg::core::ConfigError& e) {
+        fmt::print(stderr, "error: {}\n", e.what());
+        return 2;
+    } catch (const pg::core::Error& e) {
+        fmt::print(stderr, "error: {}\n", e.what());
+        return 1;
+    } catch (const std::exception& e) {
+        fmt::print(stderr, "error: {}\n", e.what());
+        return 1;
+    }
+    return 0;
+}

@@ -1,0 +1,12 @@
+# Every dependency is a Debian 12 package (tools/install-deps.sh); nothing is downloaded.
+find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus 3.3 REQUIRED)
+if(PACKETGRID_BUILD_TESTS)
+    find_package(GTest REQUIRED)
+endif()
+if(PACKETGRID_BUILD_BENCHMARKS)
+    find_package(benchmark REQUIRED)
+endif()

@@ -1,0 +1,37 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace packetgrid::pem {
+
+/// A group of behind-the-meter batteries under PEM. Defaults (5 kW / 13.5 kWh, 0.95 each
+/// way, band [0.1, 0.9]) are ours: the literature read gives none (notes/pem.md 6).
+struct BatteryOptions {
+    std::int64_t count = 100;
+    /// Charge and discharge power at the grid terminal, kW.
+    double power_kw = 5.0;
+    /// Usable energy capacity, kWh.
+    double capacity_kwh = 13.5;
+    /// Charge efficiency (grid to cells) and discharge efficiency (cells to grid), in (0, 1].
+    double eta_ch = 0.95;
+    double eta_dis = 0.95;
+    /// QoS band as a fraction of capacity; z = (soc - soc_min)/(soc_max - soc_min).
+    double soc_min = 0.1;
+    double soc_max = 0.9;
+    /// Set-point inside the band where the charge and discharge hazards are both 1/M.
+    double soc_set = 0.5;
+
+    bool is_valid(std::string* why) const;
+};
+
+/// Cell energy after dt_s at signed terminal power p_kw (consumption-positive):
+/// E' = E + dt (eta_ch P_ch - P_dis/eta_dis), notes/pem.md 2.4.
+inline double advance_battery_kwh(double e_kwh, double p_kw, double eta_ch, double eta_dis,
+                                  double dt_s) {
+    const double dt_h = dt_s / 3600.0;
+    return p_kw >= 0.0 ? e_kwh + dt_h * eta_ch * p_kw : e_kwh + dt_h * p_kw / eta_dis;
+}
+
+}  // namespace packetgrid::pem

@@ -1,0 +1,117 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/pem/coordinator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "packetgrid/core/options.hpp"
+#include "packetgrid/core/rng.hpp"
+
+namespace packetgrid::pem {
+
+const char* to_string(CoordinatorRule rule) {
+    switch (rule) {
+        case CoordinatorRule::kThreshold: return "threshold";
+        case CoordinatorRule::kClosestToReference: return "closest";
+        case CoordinatorRule::kPredictive: return "predictive";
+        case CoordinatorRule::kGrantAll: return "grant_all";
+    }
+    return "?";
+}
+
+bool parse_coordinator_rule(const std::string& text, CoordinatorRule* rule) {
+    for (auto r : {CoordinatorRule::kThreshold, CoordinatorRule::kClosestToReference,
+                   CoordinatorRule::kPredictive, CoordinatorRule::kGrantAll}) {
+        if (text == to_string(r)) {
+            *rule = r;
+            return true;
+        }
+    }
+    return false;
+}
+
+bool CoordinatorOptions::is_valid(std::string* why) const {
+    PG_CHECK_OPTION(why, max_grants_per_step, max_grants_per_step >= 0);
+    PG_CHECK_OPTION(why, max_ramp_mw_per_s, max_ramp_mw_per_s >= 0.0 && max_ramp_mw_per_s < 1e6);
+    return true;
+}
+
+Coordinator::Coordinator(const CoordinatorOptions& options, std::uint64_t seed, int packet_steps,
+                         double decision_period_s)
+    : options_(options),
+      seed_(seed),
+      decision_period_s_(decision_period_s),
+      ledger_mw_(static_cast<std::size_t>(std::max(packet_steps, 1)), 0.0) {}
+
+DecisionResult Coordinator::decide(const DecisionInput& in, std::span<const PacketRequest> requests,
+                                   std::span<std::uint8_t> granted) {
+    DecisionResult r;
+    if (granted.size() != requests.size() || !std::isfinite(in.p_measured_mw) ||
+        !std::isfinite(in.p_target_mw)) {
+        r.status = DecisionResult::Status::kBadInput;
+        std::fill(granted.begin(), granted.end(), 0);
+        return r;
+    }
+    // Ledger slot of this decision holds the grants of one packet length ago: exactly the
+    // packets that were on during the period just metered and are off in the next one.
+    double& slot = ledger_mw_[in.step % ledger_mw_.size()];
+    r.p_expiring_mw = slot;
+    double estimate = in.p_measured_mw;
+    if (options_.rule == CoordinatorRule::kPredictive) estimate -= slot;
+    const double target = in.p_target_mw;
+
+    const auto n = static_cast<std::uint32_t>(requests.size());
+    order_.resize(n);
+    std::iota(order_.begin(), order_.end(), 0u);
+    // Sort by device so the visit order is a function of the request set, not its arrival
+    // order (the fleet already emits them sorted; network arrivals are not).
+    if (!std::is_sorted(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
+            return requests[a].device < requests[b].device;
+        })) {
+        std::sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
+            return requests[a].device < requests[b].device;
+        });
+    }
+    core::RandomStream rng(seed_, 0, in.step, core::RngPurpose::kCoordinator);
+    for (std::uint32_t i = n; i > 1; --i) std::swap(order_[i - 1], order_[rng.below(i)]);
+
+    const std::int64_t max_grants =
+        options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
+    const double max_mw = options_.max_ramp_mw_per_s > 0.0
+                              ? options_.max_ramp_mw_per_s * decision_period_s_
+                              : INFINITY;
+    double granted_mw = 0.0;
+    double granted_abs_mw = 0.0;
+    for (std::uint32_t k : order_) {
+        const double p = requests[k].power_kw * 1e-3;
+        bool grant = false;
+        if (in.grant_all || (r.grants < max_grants && granted_abs_mw + std::abs(p) <= max_mw)) {
+            switch (in.grant_all ? CoordinatorRule::kGrantAll : options_.rule) {
+                case CoordinatorRule::kThreshold:
+                    grant = p > 0 ? estimate + p <= target : estimate + p >= target;
+                    break;
+                case CoordinatorRule::kClosestToReference:
+                case CoordinatorRule::kPredictive:
+                    grant = std::abs(estimate + p - target) < std::abs(estimate - target);
+                    break;
+                case CoordinatorRule::kGrantAll: grant = true; break;
+            }
+        }
+        granted[k] = grant ? 1 : 0;
+        (p > 0 ? r.charge_requests : r.discharge_requests)++;
+        if (grant) {
+            estimate += p;
+            granted_mw += p;
+            granted_abs_mw += std::abs(p);
+            ++r.grants;
+            (p > 0 ? r.charge_grants : r.discharge_grants)++;
+        }
+    }
+    r.requests = n;
+    slot = granted_mw;
+    r.p_estimate_mw = estimate;
+    return r;
+}
+
+}  // namespace packetgrid::pem

@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Sign convention: powers are consumption-positive MW; a request's power is the signed change
+// in fleet power if it is granted (+ charge packet, - discharge packet).
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "packetgrid/pem/fleet.hpp"
+
+namespace packetgrid::pem {
+
+/// How the coordinator decides on the requests of one decision period (notes/pem.md 3.2).
+enum class CoordinatorRule {
+    /// Grant while the estimate stays at or below the target (charge) or at or above it
+    /// (discharge): error in [-p, 0] at the decision, p the largest packet power.
+    kThreshold,
+    /// Grant when it brings the estimate closer to the target: |error| <= p/2.
+    kClosestToReference,
+    /// Closest-to-reference on an estimate that subtracts the packets the coordinator knows
+    /// will expire before the next period (its own grants of one packet length ago).
+    kPredictive,
+    /// Grant everything: the uncoordinated fleet (used for burn-in and baselines).
+    kGrantAll,
+};
+
+const char* to_string(CoordinatorRule rule);
+/// Parses "threshold", "closest", "predictive" or "grant_all"; false if unknown.
+bool parse_coordinator_rule(const std::string& text, CoordinatorRule* rule);
+
+struct CoordinatorOptions {
+    CoordinatorRule rule = CoordinatorRule::kPredictive;
+    /// Cap on the number of grants per decision, 0 for none.
+    std::int64_t max_grants_per_step = 0;
+    /// Cap on the power granted per decision, MW per second of decision period (a ramp
+    /// limit on the fleet's response, notes/pem.md 3.2), 0 for none.
+    double max_ramp_mw_per_s = 0.0;
+
+    bool is_valid(std::string* why) const;
+};
+
+/// What the coordinator knows at one decision.
+struct DecisionInput {
+    std::uint64_t step = 0;       ///< decision index (orders the coordinator's random draws)
+    double p_measured_mw = 0.0;   ///< metered fleet power over the period just ended
+    double p_target_mw = 0.0;     ///< P_base + P_ref for the next period
+    /// Grant every request this period whatever the rule (the uncoordinated burn-in); the
+    /// grants still enter the expiry ledger, so the predictive rule starts informed.
+    bool grant_all = false;
+};
+
+/// Result of one decision; never an exception (a hot path).
+struct DecisionResult {
+    enum class Status { kOk, kBadInput };
+    Status status = Status::kOk;
+    std::int64_t requests = 0, grants = 0;
+    std::int64_t charge_requests = 0, charge_grants = 0;
+    std::int64_t discharge_requests = 0, discharge_grants = 0;
+    double p_expiring_mw = 0.0;   ///< power the coordinator expects to expire (predictive)
+    double p_estimate_mw = 0.0;   ///< its estimate of next period's power after the grants
+};
+
+/// The VPP coordinator: grants or denies packet requests so that the fleet's power tracks a
+/// target. The same object serves an in-process fleet and, later, requests arriving over the
+/// network; it sees only aggregate power and the requests, never device states.
+class Coordinator {
+public:
+    /// `packet_steps` is the packet length in decision periods (for the expiry ledger);
+    /// `decision_period_s` converts the ramp cap into MW per decision.
+    Coordinator(const CoordinatorOptions& options, std::uint64_t seed, int packet_steps,
+                double decision_period_s);
+
+    /// Decides on `requests` (in any order; they are visited in a random order drawn from
+    /// (seed, step), after sorting by device so the arrival order does not matter) and
+    /// writes granted[i] = 1 or 0. `granted` must have requests.size() entries.
+    DecisionResult decide(const DecisionInput& in, std::span<const PacketRequest> requests,
+                          std::span<std::uint8_t> granted);
+
+    const CoordinatorOptions& options() const { return options_; }
+
+private:
+    CoordinatorOptions options_;
+    std::uint64_t seed_;
+    double decision_period_s_;
+    std::vector<double> ledger_mw_;  // signed power granted at each of the last packet_steps decisions
+    std::vector<std::uint32_t> order_;
+};
+
+}  // namespace packetgrid::pem

@@ -1,0 +1,613 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/pem/fleet.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/options.hpp"
+#include "packetgrid/core/rng.hpp"
+#include "packetgrid/core/sim_time.hpp"
+
+namespace packetgrid::pem {
+
+namespace {
+
+// Devices per parallel task. Fixed, so block boundaries (and the order of floating-point
+// sums) never depend on the thread count.
+constexpr std::int64_t kBlock = 4096;
+
+bool is_on(Mode m) { return m == Mode::kCharge || m == Mode::kOptOutOn; }
+
+// Block-local sums; reduced in block order after every step.
+struct BlockSums {
+    double p_w = 0, p_base_w = 0, e_j = 0, p_on_w = 0, p_max_w = 0, p_min_w = 0;
+    double ramp_up_w_per_s = 0, ramp_down_w_per_s = 0;
+    double grid_in_j = 0, standby_j = 0, draw_j = 0, conversion_j = 0;
+    std::int64_t devices_on = 0, opted_out = 0, optout_events = 0, expiries = 0;
+    std::int64_t qos_violations = 0, draw_excursions = 0;
+};
+
+struct WaterHeaterArrays {
+    std::vector<double> temp_c, t_min_c, inv_band_per_k, decay, tinf_off_c, tinf_on_c;
+    std::vector<double> capacity_j_per_k, ua_w_per_k, draw_next, tol_k, mean_draw_w_per_k;
+    std::vector<float> power_w, inlet_c, ambient_c, draw_gap_s, draw_w_per_k, band_k;
+    std::vector<std::int32_t> draw_steps_left, timer, lockout;
+    std::vector<float> req_budget;
+    std::vector<Mode> mode;
+    std::vector<std::uint16_t> group;
+    void resize(std::size_t n) {
+        for (auto* v : {&temp_c, &t_min_c, &inv_band_per_k, &decay, &tinf_off_c, &tinf_on_c,
+                        &capacity_j_per_k, &ua_w_per_k, &draw_next, &tol_k, &mean_draw_w_per_k})
+            v->resize(n);
+        for (auto* v : {&power_w, &inlet_c, &ambient_c, &draw_gap_s, &draw_w_per_k, &band_k,
+                        &req_budget})
+            v->resize(n);
+        for (auto* v : {&draw_steps_left, &timer, &lockout}) v->resize(n);
+        mode.resize(n, Mode::kOff);
+        group.resize(n);
+    }
+};
+
+struct BatteryArrays {
+    std::vector<double> e_kwh, e_min_kwh, inv_band_per_kwh, tol_z;
+    std::vector<float> power_kw, eta_ch, eta_dis, z_set, req_budget;
+    std::vector<std::int32_t> timer, lockout;
+    std::vector<Mode> mode;
+    void resize(std::size_t n) {
+        for (auto* v : {&e_kwh, &e_min_kwh, &inv_band_per_kwh, &tol_z}) v->resize(n);
+        for (auto* v : {&power_kw, &eta_ch, &eta_dis, &z_set, &req_budget}) v->resize(n);
+        timer.resize(n);
+        lockout.resize(n);
+        mode.resize(n, Mode::kOff);
+    }
+};
+
+// Draw-event parameters of one water-heater group, in model units.
+struct DrawModel {
+    double flow_min_w_per_k, flow_max_w_per_k;
+    double duration_median_s, duration_sigma;
+};
+
+}  // namespace
+
+struct Fleet::Impl {
+    FleetOptions options;
+    std::uint64_t seed;
+    core::ThreadPool* pool;
+    DrawProfile profile;
+    double dt_s;
+    int packet_steps;
+    int lockout_steps;
+    double mttr_s;
+    double margin;
+    std::int64_t burn_in_steps;
+    std::uint64_t step = 0;  // steps simulated since the start of the burn-in
+    std::int64_t nw = 0, nb = 0;
+    WaterHeaterArrays wh;
+    BatteryArrays bat;
+    std::vector<DrawModel> draw_models;
+    std::vector<BlockSums> block_sums;
+    std::vector<std::vector<PacketRequest>> block_requests;
+    std::vector<PacketRequest> requests;
+    FleetStepStats stats;
+    EnergyLedger ledger;
+
+    Impl(const FleetOptions& o, std::uint64_t s, core::ThreadPool* p)
+        : options(o),
+          seed(s),
+          pool(p),
+          profile(o.draw_profile, std::fmod(o.start_hour - std::fmod(o.burn_in_h, 24.0) + 48.0, 24.0)),
+          dt_s(o.device_step_s),
+          packet_steps(static_cast<int>(std::llround(o.pem.packet_s / o.device_step_s))),
+          lockout_steps(static_cast<int>(std::llround(o.pem.lockout_s / o.device_step_s))),
+          mttr_s(o.pem.effective_mttr_s()),
+          margin(o.pem.reentry_margin),
+          burn_in_steps(std::llround(o.burn_in_h * 3600.0 / o.device_step_s)) {}
+
+    std::int64_t wh_blocks() const { return (nw + kBlock - 1) / kBlock; }
+    std::int64_t blocks() const { return wh_blocks() + (nb + kBlock - 1) / kBlock; }
+
+    void init_water_heaters();
+    void init_batteries();
+    void run_block(std::int64_t b, double f_start, double f_end, double f_next);
+    void step_water_heaters(std::int64_t lo, std::int64_t hi, BlockSums& s,
+                            std::vector<PacketRequest>& out, double f_end, double f_next);
+    void step_batteries(std::int64_t lo, std::int64_t hi, BlockSums& s,
+                        std::vector<PacketRequest>& out);
+    void start_draw(std::int64_t i, core::RandomStream& rng);
+    double draw_duration_s(std::int64_t i, core::RandomStream& rng) const;
+    const FleetStepStats& advance();
+
+    // Fraction of time a device at state z would run charge packets if every one of its
+    // charge requests were granted: a renewal cycle of a mean wait 1/mu_c and a packet of
+    // length delta gives delta mu_c / (1 + delta mu_c). Summed over the fleet it is the
+    // charge power the fleet can sustain now (not the instantaneous "everything on", which
+    // request arrivals cannot reach); it shrinks as the fleet fills (docs/pem.md).
+    double sustained_on_fraction(double z, double z_set) const {
+        if (z <= 0.0) return 1.0;
+        if (z >= 1.0) return 0.0;
+        const double dm = packet_steps * dt_s * charge_hazard_per_s(z, z_set, mttr_s);
+        return dm / (1.0 + dm);
+    }
+};
+
+std::int64_t FleetOptions::device_count() const {
+    std::int64_t n = 0;
+    for (const auto& g : water_heaters) n += g.count;
+    for (const auto& g : batteries) n += g.count;
+    return n;
+}
+
+bool FleetOptions::is_valid(std::string* why) const {
+    if (!pem.is_valid(why)) return false;
+    PG_CHECK_OPTION(why, device_step_s, core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
+    const double packet_steps = pem.packet_s / device_step_s;
+    if (std::abs(packet_steps - std::round(packet_steps)) > 1e-9 || packet_steps < 1.0)
+        return core::refuse(why, "packet_s", pem.packet_s, "packet_s a whole multiple of device_step_s");
+    const double lockout_steps = pem.lockout_s / device_step_s;
+    if (std::abs(lockout_steps - std::round(lockout_steps)) > 1e-9)
+        return core::refuse(why, "lockout_s", pem.lockout_s, "lockout_s a whole multiple of device_step_s");
+    PG_CHECK_OPTION(why, burn_in_h, burn_in_h >= 0.0 && burn_in_h <= 240.0);
+    PG_CHECK_OPTION(why, start_hour, start_hour >= 0.0 && start_hour < 24.0);
+    const auto n_devices = device_count();
+    if (n_devices <= 0) return core::refuse(why, "devices", n_devices, "a fleet has at least one device");
+    if (n_devices > std::numeric_limits<std::uint32_t>::max() / 2)
+        return core::refuse(why, "devices", n_devices, "at most 2^31 devices per fleet");
+    if (draw_profile.size() != 24)
+        return core::refuse(why, "draw_profile", draw_profile.size(), "24 hourly values");
+    double sum = 0;
+    for (double v : draw_profile) {
+        if (!(v >= 0.0)) return core::refuse(why, "draw_profile", v, "every value >= 0");
+        sum += v;
+    }
+    if (!(sum > 0.0)) return core::refuse(why, "draw_profile", sum, "a positive sum");
+    for (const auto& g : water_heaters)
+        if (!g.is_valid(why)) return false;
+    for (const auto& g : batteries)
+        if (!g.is_valid(why)) return false;
+    return true;
+}
+
+void Fleet::Impl::init_water_heaters() {
+    wh.resize(static_cast<std::size_t>(nw));
+    std::int64_t i = 0;
+    for (std::size_t gi = 0; gi < options.water_heaters.size(); ++gi) {
+        const auto& g = options.water_heaters[gi];
+        const double mean_flow_gpm = 0.5 * (g.draw_flow_gpm_min + g.draw_flow_gpm_max);
+        const double mean_duration_min =
+            g.draw_duration_median_min * std::exp(0.5 * g.draw_duration_sigma * g.draw_duration_sigma);
+        const double mean_event_gal = mean_flow_gpm * mean_duration_min;
+        draw_models.push_back({gpm_to_heat_capacity_flow_w_per_k(g.draw_flow_gpm_min),
+                               gpm_to_heat_capacity_flow_w_per_k(g.draw_flow_gpm_max),
+                               g.draw_duration_median_min * 60.0, g.draw_duration_sigma});
+        for (std::int64_t k = 0; k < g.count; ++k, ++i) {
+            core::RandomStream rng(seed, static_cast<std::uint32_t>(i), 0, core::RngPurpose::kInitialState);
+            const double set_f = g.setpoint_mean_f +
+                                 g.setpoint_sd_f * std::clamp(rng.normal(), -3.0, 3.0);
+            const double ua_scale = std::clamp(1.0 + g.ua_spread * rng.normal(), 0.5, 1.5);
+            const double gal_per_day = rng.uniform(g.draw_gal_per_day_min, g.draw_gal_per_day_max);
+            const auto u = static_cast<std::size_t>(i);
+            TankParams p{gallons_to_heat_capacity_j_per_k(g.tank_gal),
+                         btu_per_h_f_to_w_per_k(g.ua_btu_per_h_f) * ua_scale, g.power_kw * 1e3,
+                         fahrenheit_to_celsius(g.inlet_f), fahrenheit_to_celsius(g.ambient_f)};
+            wh.capacity_j_per_k[u] = p.capacity_j_per_k;
+            wh.ua_w_per_k[u] = p.ua_w_per_k;
+            wh.power_w[u] = static_cast<float>(p.power_w);
+            wh.inlet_c[u] = static_cast<float>(p.inlet_c);
+            wh.ambient_c[u] = static_cast<float>(p.ambient_c);
+            const double band_k = fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
+            wh.band_k[u] = static_cast<float>(band_k);
+            wh.t_min_c[u] = fahrenheit_to_celsius(set_f - g.band_half_width_f);
+            wh.inv_band_per_k[u] = 1.0 / band_k;
+            wh.decay[u] = std::exp(-dt_s * p.ua_w_per_k / p.capacity_j_per_k);
+            wh.tinf_off_c[u] = p.ambient_c;
+            wh.tinf_on_c[u] = p.ambient_c + p.power_w / p.ua_w_per_k;
+            const double events_per_day = mean_event_gal > 0.0 ? gal_per_day / mean_event_gal : 0.0;
+            wh.draw_gap_s[u] = events_per_day > 0.0 ? static_cast<float>(86400.0 / events_per_day)
+                                                    : std::numeric_limits<float>::infinity();
+            wh.mean_draw_w_per_k[u] = events_per_day / 86400.0 *
+                                      gpm_to_heat_capacity_flow_w_per_k(mean_flow_gpm) *
+                                      mean_duration_min * 60.0;
+            // Largest one-step drift: the element's heating or the steepest cooling (standby
+            // at the band top plus the strongest draw), whichever is larger.
+            const double t_max_c = wh.t_min_c[u] + band_k;
+            const double cool_w = p.ua_w_per_k * (t_max_c - p.ambient_c) +
+                                  draw_models.back().flow_max_w_per_k * (t_max_c - p.inlet_c);
+            wh.tol_k[u] = dt_s * std::max(p.power_w, cool_w) / p.capacity_j_per_k;
+            wh.temp_c[u] = wh.t_min_c[u] + band_k * rng.uniform();
+            wh.req_budget[u] = static_cast<float>(rng.exponential());
+            wh.draw_next[u] = wh.draw_gap_s[u] * rng.exponential();
+            wh.group[u] = static_cast<std::uint16_t>(gi);
+        }
+    }
+}
+
+void Fleet::Impl::init_batteries() {
+    bat.resize(static_cast<std::size_t>(nb));
+    std::int64_t j = 0;
+    for (const auto& g : options.batteries) {
+        for (std::int64_t k = 0; k < g.count; ++k, ++j) {
+            const auto u = static_cast<std::size_t>(j);
+            core::RandomStream rng(seed, static_cast<std::uint32_t>(nw + j), 0,
+                                   core::RngPurpose::kInitialState);
+            const double band_kwh = g.capacity_kwh * (g.soc_max - g.soc_min);
+            bat.e_min_kwh[u] = g.capacity_kwh * g.soc_min;
+            bat.inv_band_per_kwh[u] = 1.0 / band_kwh;
+            bat.power_kw[u] = static_cast<float>(g.power_kw);
+            bat.eta_ch[u] = static_cast<float>(g.eta_ch);
+            bat.eta_dis[u] = static_cast<float>(g.eta_dis);
+            bat.z_set[u] = static_cast<float>((g.soc_set - g.soc_min) / (g.soc_max - g.soc_min));
+            bat.tol_z[u] = dt_s / 3600.0 * g.power_kw / band_kwh;
+            bat.e_kwh[u] = bat.e_min_kwh[u] + band_kwh * rng.uniform(0.2, 0.8);
+            bat.req_budget[u] = static_cast<float>(rng.exponential());
+        }
+    }
+}
+
+double Fleet::Impl::draw_duration_s(std::int64_t i, core::RandomStream& rng) const {
+    const auto& m = draw_models[wh.group[static_cast<std::size_t>(i)]];
+    return rng.lognormal(m.duration_median_s, m.duration_sigma);
+}
+
+void Fleet::Impl::start_draw(std::int64_t i, core::RandomStream& rng) {
+    const auto u = static_cast<std::size_t>(i);
+    const auto& m = draw_models[wh.group[u]];
+    // Stochastic rounding keeps the expected duration exact while events align to steps.
+    const double steps = draw_duration_s(i, rng) / dt_s + rng.uniform();
+    const auto n = static_cast<std::int32_t>(std::min(steps, 1e6));
+    if (n <= 0) return;
+    if (wh.draw_steps_left[u] == 0)
+        wh.draw_w_per_k[u] = static_cast<float>(rng.uniform(m.flow_min_w_per_k, m.flow_max_w_per_k));
+    wh.draw_steps_left[u] += n;  // an event during a draw queues behind it at the same flow
+}
+
+void Fleet::Impl::step_water_heaters(std::int64_t lo, std::int64_t hi, BlockSums& s,
+                                     std::vector<PacketRequest>& out, double f_end, double f_next) {
+    const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
+    for (std::int64_t i = lo; i < hi; ++i) {
+        const auto u = static_cast<std::size_t>(i);
+        // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
+        // advanced by comparing the profile's integral with the device's next threshold).
+        if (wh.draw_next[u] < f_end) {
+            core::RandomStream rng(seed, static_cast<std::uint32_t>(i), step,
+                                   core::RngPurpose::kHotWaterDraw);
+            do {
+                start_draw(i, rng);
+                wh.draw_next[u] += wh.draw_gap_s[u] * rng.exponential();
+            } while (wh.draw_next[u] < f_end);
+        }
+        Mode m = wh.mode[u];
+        const bool on = is_on(m);
+        const double t0 = wh.temp_c[u];
+        const double p_w = on ? wh.power_w[u] : 0.0;
+        double t1;
+        if (wh.draw_steps_left[u] > 0) {
+            const TankParams p{wh.capacity_j_per_k[u], wh.ua_w_per_k[u], wh.power_w[u],
+                               wh.inlet_c[u], wh.ambient_c[u]};
+            const TankStep r = advance_tank(p, t0, on, wh.draw_w_per_k[u], dt_s);
+            t1 = r.temp_c;
+            --wh.draw_steps_left[u];
+            const double draw_j = wh.draw_w_per_k[u] * (r.mean_temp_c - wh.inlet_c[u]) * dt_s;
+            s.draw_j += draw_j;
+            s.standby_j += p_w * dt_s - wh.capacity_j_per_k[u] * (t1 - t0) - draw_j;
+        } else {
+            const double tinf = on ? wh.tinf_on_c[u] : wh.tinf_off_c[u];
+            t1 = tinf + (t0 - tinf) * wh.decay[u];
+            s.standby_j += p_w * dt_s - wh.capacity_j_per_k[u] * (t1 - t0);
+        }
+        wh.temp_c[u] = t1;
+        s.p_w += p_w;
+        s.grid_in_j += p_w * dt_s;
+
+        const double band = wh.band_k[u];
+        const double below = wh.t_min_c[u] - t1;
+        if (below > wh.tol_k[u]) {
+            on ? ++s.draw_excursions : ++s.qos_violations;
+        } else if (-below - band > wh.tol_k[u] && on) {
+            ++s.qos_violations;
+        }
+
+        if (m == Mode::kCharge && --wh.timer[u] == 0) {
+            m = Mode::kOff;
+            wh.lockout[u] = lockout_steps;
+            ++s.expiries;
+        }
+        const double z = (t1 - wh.t_min_c[u]) * wh.inv_band_per_k[u];
+        if (z < 0.0 && m != Mode::kOptOutOn) {
+            m = Mode::kOptOutOn;
+            ++s.optout_events;
+        } else if (z > 1.0 && m != Mode::kOptOutOff) {
+            m = Mode::kOptOutOff;
+            ++s.optout_events;
+        } else if ((m == Mode::kOptOutOn && z >= margin) ||
+                   (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
+            m = Mode::kOff;
+            wh.lockout[u] = lockout_steps;
+        }
+        if (m != wh.mode[u] && wh.mode[u] == Mode::kCharge) wh.timer[u] = 0;
+        wh.mode[u] = m;
+
+        const double pw = wh.power_w[u];
+        if (m == Mode::kCharge || m == Mode::kOff) s.p_max_w += pw * sustained_on_fraction(z, 0.5);
+        if (m == Mode::kOff) {
+            if (wh.lockout[u] > 0) {
+                --wh.lockout[u];
+            } else {
+                // Integrated-hazard form of the per-step Bernoulli draw: a request fires once
+                // the summed hazard passes an Exp(1) threshold, so P(request this step) is
+                // exactly 1 - exp(-mu dt) (notes/pem.md 1.3) with one random draw per request.
+                const double mu = z <= 0.0 ? std::numeric_limits<double>::infinity()
+                                           : (1.0 - z) / z * rate;
+                s.ramp_up_w_per_s += pw * std::min(mu, 1.0 / dt_s);
+                wh.req_budget[u] -= static_cast<float>(mu * dt_s);
+                if (wh.req_budget[u] <= 0.0f) {
+                    out.push_back({static_cast<std::uint32_t>(i), static_cast<float>(pw * 1e-3)});
+                    core::RandomStream rng(seed, static_cast<std::uint32_t>(i), step,
+                                           core::RngPurpose::kRequest);
+                    wh.req_budget[u] = static_cast<float>(rng.exponential());
+                }
+            }
+        } else if (m == Mode::kCharge) {
+            s.p_on_w += pw;
+            ++s.devices_on;
+            s.ramp_down_w_per_s += pw / (packet_steps * dt_s);
+        } else if (m == Mode::kOptOutOn) {
+            s.p_max_w += pw;
+            s.p_min_w += pw;
+            s.p_on_w += pw;
+            ++s.devices_on;
+            ++s.opted_out;
+        } else {
+            ++s.opted_out;
+        }
+        s.e_j += wh.capacity_j_per_k[u] * (t1 - wh.t_min_c[u]);
+        s.p_base_w += wh.ua_w_per_k[u] * (t1 - wh.ambient_c[u]) +
+                      f_next * wh.mean_draw_w_per_k[u] * (t1 - wh.inlet_c[u]);
+    }
+}
+
+void Fleet::Impl::step_batteries(std::int64_t lo, std::int64_t hi, BlockSums& s,
+                                 std::vector<PacketRequest>& out) {
+    for (std::int64_t j = lo; j < hi; ++j) {
+        const auto u = static_cast<std::size_t>(j);
+        Mode m = bat.mode[u];
+        const double p_kw = is_on(m) ? bat.power_kw[u] : (m == Mode::kDischarge ? -bat.power_kw[u] : 0.0);
+        const double e0 = bat.e_kwh[u];
+        const double e1 = advance_battery_kwh(e0, p_kw, bat.eta_ch[u], bat.eta_dis[u], dt_s);
+        bat.e_kwh[u] = e1;
+        const double grid_kwh = p_kw * dt_s / 3600.0;
+        s.p_w += p_kw * 1e3;
+        s.grid_in_j += grid_kwh * 3.6e6;
+        s.conversion_j += (grid_kwh - (e1 - e0)) * 3.6e6;
+
+        const double z = (e1 - bat.e_min_kwh[u]) * bat.inv_band_per_kwh[u];
+        if ((z < -bat.tol_z[u] && p_kw <= 0.0) || (z > 1.0 + bat.tol_z[u] && p_kw > 0.0))
+            ++s.qos_violations;
+
+        if ((m == Mode::kCharge || m == Mode::kDischarge) && --bat.timer[u] == 0) {
+            m = Mode::kOff;
+            bat.lockout[u] = lockout_steps;
+            ++s.expiries;
+        }
+        if (z < 0.0 && m != Mode::kOptOutOn) {
+            // Below its band a battery protects its reserve: forced charge until re-entry.
+            m = Mode::kOptOutOn;
+            ++s.optout_events;
+        } else if (z > 1.0 && m == Mode::kCharge) {
+            // Above its band the charge packet is cut short; the hazard law then offers only
+            // discharge (mu_c = 0, mu_d infinite), so no forced-off state is needed.
+            m = Mode::kOff;
+            bat.lockout[u] = lockout_steps;
+            ++s.optout_events;
+        } else if (m == Mode::kOptOutOn && z >= margin) {
+            m = Mode::kOff;
+            bat.lockout[u] = lockout_steps;
+        }
+        if (m != bat.mode[u]) bat.timer[u] = 0;
+        bat.mode[u] = m;
+
+        const double pw = bat.power_kw[u] * 1e3;
+        if (m != Mode::kOptOutOn) {
+            s.p_max_w += pw * sustained_on_fraction(z, bat.z_set[u]);
+            s.p_min_w -= pw * sustained_on_fraction(1.0 - z, 1.0 - bat.z_set[u]);
+        }
+        if (m == Mode::kOff) {
+            if (bat.lockout[u] > 0) {
+                --bat.lockout[u];
+            } else {
+                const double zs = bat.z_set[u];
+                const double mu_c = charge_hazard_per_s(z, zs, mttr_s);
+                const double mu_d = discharge_hazard_per_s(z, zs, mttr_s);
+                s.ramp_up_w_per_s += pw * std::min(mu_c, 1.0 / dt_s);
+                s.ramp_down_w_per_s += pw * std::min(mu_d, 1.0 / dt_s);
+                bat.req_budget[u] -= static_cast<float>((mu_c + mu_d) * dt_s);
+                if (bat.req_budget[u] <= 0.0f) {
+                    core::RandomStream rng(seed, static_cast<std::uint32_t>(nw + j), step,
+                                           core::RngPurpose::kRequest);
+                    // One draw on the total hazard, then the direction in proportion to the
+                    // two hazards: the merged process stays Poisson (notes/pem.md 1.3).
+                    const bool charge = std::isinf(mu_c) ||
+                                        (!std::isinf(mu_d) && rng.uniform() * (mu_c + mu_d) < mu_c);
+                    const auto kw = static_cast<float>(bat.power_kw[u]);
+                    out.push_back({static_cast<std::uint32_t>(nw + j), charge ? kw : -kw});
+                    bat.req_budget[u] = static_cast<float>(rng.exponential());
+                }
+            }
+        } else if (m == Mode::kCharge || m == Mode::kOptOutOn) {
+            s.p_on_w += pw;
+            ++s.devices_on;
+            if (m == Mode::kOptOutOn) {
+                s.p_max_w += pw;
+                s.p_min_w += pw;
+                ++s.opted_out;
+            } else {
+                s.ramp_down_w_per_s += pw / (packet_steps * dt_s);
+            }
+        } else {  // discharging
+            s.p_on_w -= pw;
+            ++s.devices_on;
+            s.ramp_up_w_per_s += pw / (packet_steps * dt_s);
+        }
+        s.e_j += (e1 - bat.e_min_kwh[u]) * 3.6e6;
+    }
+}
+
+void Fleet::Impl::run_block(std::int64_t b, double /*f_start*/, double f_end, double f_next) {
+    BlockSums& s = block_sums[static_cast<std::size_t>(b)];
+    s = BlockSums{};
+    auto& out = block_requests[static_cast<std::size_t>(b)];
+    out.clear();
+    if (b < wh_blocks()) {
+        const std::int64_t lo = b * kBlock;
+        step_water_heaters(lo, std::min(nw, lo + kBlock), s, out, f_end, f_next);
+    } else {
+        const std::int64_t lo = (b - wh_blocks()) * kBlock;
+        step_batteries(lo, std::min(nb, lo + kBlock), s, out);
+    }
+}
+
+const FleetStepStats& Fleet::Impl::advance() {
+    const double t_start = static_cast<double>(step) * dt_s;
+    const double f_start = profile.cumulative(t_start);
+    const double f_end = profile.cumulative(t_start + dt_s);
+    // Mean profile multiplier over the next step, for the baseline forecast.
+    const double f_next = (profile.cumulative(t_start + 2.0 * dt_s) - f_end) / dt_s;
+    const auto nblocks = static_cast<std::size_t>(blocks());
+    auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_start, f_end, f_next); };
+    if (pool != nullptr) {
+        pool->parallel_for(nblocks, task);
+    } else {
+        for (std::size_t b = 0; b < nblocks; ++b) task(b);
+    }
+    BlockSums t;
+    requests.clear();
+    for (std::size_t b = 0; b < nblocks; ++b) {
+        const BlockSums& s = block_sums[b];
+        t.p_w += s.p_w;
+        t.p_base_w += s.p_base_w;
+        t.e_j += s.e_j;
+        t.p_on_w += s.p_on_w;
+        t.p_max_w += s.p_max_w;
+        t.p_min_w += s.p_min_w;
+        t.ramp_up_w_per_s += s.ramp_up_w_per_s;
+        t.ramp_down_w_per_s += s.ramp_down_w_per_s;
+        t.grid_in_j += s.grid_in_j;
+        t.standby_j += s.standby_j;
+        t.draw_j += s.draw_j;
+        t.conversion_j += s.conversion_j;
+        t.devices_on += s.devices_on;
+        t.opted_out += s.opted_out;
+        t.optout_events += s.optout_events;
+        t.expiries += s.expiries;
+        t.qos_violations += s.qos_violations;
+        t.draw_excursions += s.draw_excursions;
+        requests.insert(requests.end(), block_requests[b].begin(), block_requests[b].end());
+    }
+    ++step;
+    stats.p_mw = t.p_w * 1e-6;
+    stats.p_base_mw = t.p_base_w * 1e-6;
+    stats.e_mwh = t.e_j / 3.6e9;
+    stats.p_on_mw = t.p_on_w * 1e-6;
+    stats.p_max_mw = t.p_max_w * 1e-6;
+    stats.p_min_mw = t.p_min_w * 1e-6;
+    stats.ramp_up_mw_per_s = t.ramp_up_w_per_s * 1e-6;
+    stats.ramp_down_mw_per_s = t.ramp_down_w_per_s * 1e-6;
+    stats.requests = static_cast<std::int64_t>(requests.size());
+    stats.devices_on = t.devices_on;
+    stats.opted_out = t.opted_out;
+    stats.optout_events = t.optout_events;
+    stats.expiries = t.expiries;
+    stats.qos_violations = t.qos_violations;
+    stats.draw_excursions = t.draw_excursions;
+    ledger.grid_in_mwh += t.grid_in_j / 3.6e9;
+    ledger.standby_loss_mwh += t.standby_j / 3.6e9;
+    ledger.draw_mwh += t.draw_j / 3.6e9;
+    ledger.conversion_loss_mwh += t.conversion_j / 3.6e9;
+    return stats;
+}
+
+Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* pool) {
+    std::string why;
+    if (!options.is_valid(&why)) throw core::ConfigError("fleet: " + why);
+    impl_ = std::make_unique<Impl>(options, seed, pool);
+    for (const auto& g : options.water_heaters) impl_->nw += g.count;
+    for (const auto& g : options.batteries) impl_->nb += g.count;
+    impl_->init_water_heaters();
+    impl_->init_batteries();
+    impl_->block_sums.resize(static_cast<std::size_t>(impl_->blocks()));
+    impl_->block_requests.resize(static_cast<std::size_t>(impl_->blocks()));
+    double e_cap_j = 0.0;
+    for (std::int64_t i = 0; i < impl_->nw; ++i) {
+        const auto u = static_cast<std::size_t>(i);
+        e_cap_j += impl_->wh.capacity_j_per_k[u] * impl_->wh.band_k[u];
+    }
+    for (std::int64_t j = 0; j < impl_->nb; ++j)
+        e_cap_j += 3.6e6 / impl_->bat.inv_band_per_kwh[static_cast<std::size_t>(j)];
+    impl_->stats.e_capacity_mwh = e_cap_j / 3.6e9;
+}
+
+Fleet::~Fleet() = default;
+Fleet::Fleet(Fleet&&) noexcept = default;
+Fleet& Fleet::operator=(Fleet&&) noexcept = default;
+
+const FleetStepStats& Fleet::advance() { return impl_->advance(); }
+
+std::span<const PacketRequest> Fleet::requests() const { return impl_->requests; }
+
+void Fleet::apply_grants(std::span<const std::uint8_t> granted) {
+    auto& im = *impl_;
+    const std::size_t n = std::min(granted.size(), im.requests.size());
+    for (std::size_t k = 0; k < n; ++k) {
+        if (granted[k] == 0) continue;
+        const PacketRequest& r = im.requests[k];
+        const std::int64_t d = r.device;
+        if (d < im.nw) {
+            const auto u = static_cast<std::size_t>(d);
+            if (im.wh.mode[u] != Mode::kOff) continue;
+            im.wh.mode[u] = Mode::kCharge;
+            im.wh.timer[u] = im.packet_steps;
+        } else {
+            const auto u = static_cast<std::size_t>(d - im.nw);
+            if (im.bat.mode[u] != Mode::kOff) continue;
+            im.bat.mode[u] = r.power_kw > 0 ? Mode::kCharge : Mode::kDischarge;
+            im.bat.timer[u] = im.packet_steps;
+        }
+    }
+}
+
+std::int64_t Fleet::size() const { return impl_->nw + impl_->nb; }
+std::int64_t Fleet::water_heater_count() const { return impl_->nw; }
+double Fleet::time_s() const {
+    return static_cast<double>(static_cast<std::int64_t>(impl_->step) - impl_->burn_in_steps) *
+           impl_->dt_s;
+}
+double Fleet::device_step_s() const { return impl_->dt_s; }
+std::int64_t Fleet::burn_in_steps() const { return impl_->burn_in_steps; }
+std::int64_t Fleet::steps_done() const { return static_cast<std::int64_t>(impl_->step); }
+int Fleet::packet_steps() const { return impl_->packet_steps; }
+const FleetStepStats& Fleet::last_stats() const { return impl_->stats; }
+const EnergyLedger& Fleet::energy() const { return impl_->ledger; }
+
+Mode Fleet::mode(std::int64_t d) const {
+    return d < impl_->nw ? impl_->wh.mode[static_cast<std::size_t>(d)]
+                         : impl_->bat.mode[static_cast<std::size_t>(d - impl_->nw)];
+}
+
+double Fleet::z(std::int64_t d) const {
+    const auto& im = *impl_;
+    if (d < im.nw) {
+        const auto u = static_cast<std::size_t>(d);
+        return (im.wh.temp_c[u] - im.wh.t_min_c[u]) * im.wh.inv_band_per_k[u];
+    }
+    const auto u = static_cast<std::size_t>(d - im.nw);
+    return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * im.bat.inv_band_per_kwh[u];
+}
+
+double Fleet::temperature_f(std::int64_t d) const {
+    return d < impl_->nw ? celsius_to_fahrenheit(impl_->wh.temp_c[static_cast<std::size_t>(d)])
+                         : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace packetgrid::pem

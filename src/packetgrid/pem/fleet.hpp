@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Sign convention: fleet power is consumption-positive (W into the fleet > 0). A charge
+// request asks for +p, a battery's discharge request for -p.
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "packetgrid/core/thread_pool.hpp"
+#include "packetgrid/pem/battery.hpp"
+#include "packetgrid/pem/draw_profile.hpp"
+#include "packetgrid/pem/pem_policy.hpp"
+#include "packetgrid/pem/water_heater.hpp"
+
+namespace packetgrid::pem {
+
+/// One packet request from an OFF device, in the order the fleet emits them (by device).
+struct PacketRequest {
+    std::uint32_t device = 0;  ///< fleet-wide device index
+    float power_kw = 0.0f;     ///< signed change in fleet power if granted
+};
+
+struct FleetOptions {
+    /// Device groups; the fleet numbers water heaters first, then batteries, in group order.
+    std::vector<WaterHeaterOptions> water_heaters;
+    std::vector<BatteryOptions> batteries;
+    PemOptions pem;
+    /// Device step (request and decision period), seconds; a whole number of microseconds.
+    double device_step_s = 2.0;
+    /// Hours simulated uncoordinated (every request granted) before t = 0, so that tanks and
+    /// batteries start desynchronized, spread the way an uncoordinated fleet spreads itself.
+    /// The fleet's clock starts this long before t = 0; FleetVpp::burn_in runs it.
+    double burn_in_h = 12.0;
+    /// Time of day at t = 0, hours in [0, 24): where the hot-water profile starts.
+    double start_hour = 6.0;
+    /// The 24 hourly multipliers of hot-water use (see DrawProfile).
+    std::vector<double> draw_profile = DrawProfile::default_hourly();
+
+    std::int64_t device_count() const;
+    bool is_valid(std::string* why) const;
+};
+
+/// What one device step produced: power over the step just simulated and the fleet's state
+/// at its end. Powers in MW (consumption-positive), energies in MWh.
+struct FleetStepStats {
+    double p_mw = 0.0;              ///< mean fleet power over the step just simulated
+    double p_base_mw = 0.0;         ///< expected uncoordinated power over the next step
+    double e_mwh = 0.0;             ///< energy state S above the band floors
+    double e_capacity_mwh = 0.0;    ///< S at every band ceiling
+    double p_on_mw = 0.0;           ///< power of devices on at the step's end (next step's start)
+    /// Charge power the fleet can sustain now: forced devices plus, for the others, the power
+    /// they would draw if every charge request were granted (renewal estimate, docs/pem.md).
+    double p_max_mw = 0.0;
+    /// The same in the other direction: forced devices only, storage discharging at the rate
+    /// its discharge requests allow.
+    double p_min_mw = 0.0;
+    double ramp_up_mw_per_s = 0.0;  ///< expected charge-request arrivals x power
+    double ramp_down_mw_per_s = 0.0;  ///< packet expiries + discharge-request arrivals
+    std::int64_t requests = 0;      ///< requests emitted at the step's end
+    std::int64_t devices_on = 0;
+    std::int64_t opted_out = 0;     ///< devices in an opt-out state at the step's end
+    std::int64_t optout_events = 0;  ///< QoS exits during the step (packets cut short included)
+    std::int64_t expiries = 0;      ///< packets that ran to their end during the step
+    /// Device-steps ending beyond the band by more than one step's largest drift while the
+    /// device's power pushed the wrong way (a physical check of the opt-out, docs/pem.md).
+    std::int64_t qos_violations = 0;
+    /// Device-steps ending below the band by more than one step's drift with the element on:
+    /// hot-water draws beyond the tank's recovery, which no controller can prevent.
+    std::int64_t draw_excursions = 0;
+};
+
+/// Cumulative energy flows, MWh, for the energy-balance check:
+/// grid_in = delta S + standby_loss + draws + conversion_loss.
+struct EnergyLedger {
+    double grid_in_mwh = 0.0;
+    double standby_loss_mwh = 0.0;
+    double draw_mwh = 0.0;
+    double conversion_loss_mwh = 0.0;
+};
+
+/// A fleet of packetized water heaters and batteries as a structure of arrays.
+///
+/// Stepping is data-parallel over fixed blocks of devices; each block's sums are reduced in
+/// block order and every random draw is keyed by (seed, device, step), so the results are
+/// bit-identical for any thread count.
+class Fleet {
+public:
+    /// Validates the options (throws core::ConfigError) and draws each device's parameters
+    /// and initial state. `pool` may be null (single thread) and must outlive the fleet.
+    Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* pool);
+    ~Fleet();
+    Fleet(Fleet&&) noexcept;
+    Fleet& operator=(Fleet&&) noexcept;
+
+    /// Advances one device step with the current modes: draws, tank and cell physics, packet
+    /// timers, opt-out checks, then the requests of the OFF devices at the step's end.
+    const FleetStepStats& advance();
+
+    /// The requests emitted by the last advance(), ordered by device index.
+    std::span<const PacketRequest> requests() const;
+    /// Starts a packet for each request i with granted[i] != 0; granted has the size of
+    /// requests(). Call once per advance(), before the next advance().
+    void apply_grants(std::span<const std::uint8_t> granted);
+
+    std::int64_t size() const;
+    std::int64_t water_heater_count() const;
+    /// Seconds since t = 0 at the end of the last step (negative during burn-in).
+    double time_s() const;
+    double device_step_s() const;
+    /// Device steps from the start of the clock to t = 0.
+    std::int64_t burn_in_steps() const;
+    /// Device steps simulated so far, burn-in included.
+    std::int64_t steps_done() const;
+    int packet_steps() const;
+    const FleetStepStats& last_stats() const;
+    const EnergyLedger& energy() const;
+
+    Mode mode(std::int64_t device) const;
+    /// Normalized state z (0 at the band floor, 1 at the ceiling) of one device.
+    double z(std::int64_t device) const;
+    /// Tank temperature in deg F (water heaters only).
+    double temperature_f(std::int64_t device) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace packetgrid::pem

@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/pem/fleet_vpp.hpp"
+
+#include <algorithm>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/options.hpp"
+
+namespace packetgrid::pem {
+
+bool FleetVppOptions::is_valid(std::string* why) const {
+    if (!fleet.is_valid(why) || !coordinator.is_valid(why)) return false;
+    PG_CHECK_OPTION(why, offer_mw, offer_mw >= 0.0 && offer_mw < 1e6);
+    return true;
+}
+
+namespace {
+FleetVppOptions checked(const FleetVppOptions& o) {
+    std::string why;
+    if (!o.is_valid(&why)) throw core::ConfigError("vpp: " + why);
+    return o;
+}
+}  // namespace
+
+FleetVpp::FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool)
+    : options_(checked(options)),
+      fleet_(options.fleet, seed, pool),
+      coordinator_(options.coordinator, seed, fleet_.packet_steps(), fleet_.device_step_s()) {}
+
+void FleetVpp::burn_in() {
+    while (fleet_.steps_done() < fleet_.burn_in_steps())
+        decide_and_advance(0.0, !options_.burn_in_coordinated);
+}
+
+const VirtualBatteryReport& FleetVpp::step(double p_ref_mw) {
+    decide_and_advance(p_ref_mw, false);
+    return report_;
+}
+
+void FleetVpp::decide_and_advance(double p_ref_mw, bool grant_all) {
+    const FleetStepStats& before = fleet_.last_stats();
+    const double p_base_mw = before.p_base_mw;
+    const auto requests = fleet_.requests();
+    granted_.assign(requests.size(), 0);
+    DecisionInput in;
+    in.step = static_cast<std::uint64_t>(fleet_.steps_done());
+    in.p_measured_mw = before.p_mw;
+    in.p_target_mw = p_base_mw + p_ref_mw;
+    in.grant_all = grant_all;
+    const DecisionResult d = coordinator_.decide(in, requests, granted_);
+    fleet_.apply_grants(granted_);
+    const FleetStepStats& s = fleet_.advance();
+
+    VirtualBatteryReport& r = report_;
+    r.p_total_mw = s.p_mw;
+    r.p_base_mw = p_base_mw;
+    r.p_mw = s.p_mw - p_base_mw;
+    r.p_ref_mw = p_ref_mw;
+    r.e_mwh = s.e_mwh;
+    r.e_capacity_mwh = s.e_capacity_mwh;
+    r.soc = s.e_capacity_mwh > 0.0 ? s.e_mwh / s.e_capacity_mwh : 0.0;
+    const double cap = options_.offer_mw > 0.0 ? options_.offer_mw : INFINITY;
+    r.p_ch_max_mw = std::clamp(s.p_max_mw - s.p_base_mw, 0.0, cap);
+    r.p_dis_max_mw = std::clamp(s.p_base_mw - s.p_min_mw, 0.0, cap);
+    r.ramp_ch_mw_per_s = s.ramp_up_mw_per_s;
+    r.ramp_dis_mw_per_s = s.ramp_down_mw_per_s;
+    r.requests = d.requests;
+    r.grants = d.grants;
+    r.devices_on = s.devices_on;
+    r.opted_out = s.opted_out;
+    r.optout_events = s.optout_events;
+    r.qos_violations = s.qos_violations;
+    r.draw_excursions = s.draw_excursions;
+}
+
+}  // namespace packetgrid::pem

@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Sign convention: consumption-positive MW; the reference is regulation power (P_ref > 0
+// asks the fleet to consume more than its baseline).
+
+#include <cstdint>
+#include <string>
+
+#include "packetgrid/pem/coordinator.hpp"
+#include "packetgrid/pem/fleet.hpp"
+#include "packetgrid/pem/virtual_battery.hpp"
+
+namespace packetgrid::pem {
+
+struct FleetVppOptions {
+    FleetOptions fleet;
+    CoordinatorOptions coordinator;
+    /// Registered regulation capacity, MW: reported limits never exceed it (DESIGN.md
+    /// section 4). 0 means no offer cap (the fleet's physical limits are reported).
+    double offer_mw = 0.0;
+    /// How the burn-in runs: coordinated (the VPP's own rule tracking its baseline,
+    /// P_ref = 0), the state of a fleet in service; or uncoordinated (every request granted).
+    /// An uncoordinated PEM fleet with MTTR = packet length climbs to z ~ 0.9, where requests
+    /// are rare and many devices sit opted out (docs/pem.md), so coordinated is the default.
+    bool burn_in_coordinated = true;
+
+    bool is_valid(std::string* why) const;
+};
+
+/// A PEM fleet behind its coordinator, in one process: the VPP tracks
+/// P_target = P_base + P_ref and reports its virtual battery.
+class FleetVpp {
+public:
+    FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool);
+
+    /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, burn_in_coordinated).
+    void burn_in();
+    /// One device step under reference p_ref_mw: decide on pending requests against the
+    /// target, start the granted packets, simulate the step. Returns the report of that step.
+    const VirtualBatteryReport& step(double p_ref_mw);
+
+    const VirtualBatteryReport& report() const { return report_; }
+    const Fleet& fleet() const { return fleet_; }
+    const FleetVppOptions& options() const { return options_; }
+
+private:
+    void decide_and_advance(double p_ref_mw, bool grant_all);
+
+    FleetVppOptions options_;
+    Fleet fleet_;
+    Coordinator coordinator_;
+    VirtualBatteryReport report_;
+    std::vector<std::uint8_t> granted_;
+};
+
+}  // namespace packetgrid::pem

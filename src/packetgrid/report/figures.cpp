@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/report/figures.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <sys/wait.h>
+
+namespace packetgrid::report {
+
+namespace {
+
+// gnuplot strings are single-quoted; a quote inside is doubled.
+std::string quoted(const std::string& s) {
+    std::string out = "'";
+    for (char c : s) {
+        out += c;
+        if (c == '\'') out += '\'';
+    }
+    return out + "'";
+}
+
+bool run_gnuplot(const std::string& script, std::string* error) {
+    std::FILE* p = popen("gnuplot 2>&1", "w");
+    if (p == nullptr) {
+        if (error) *error = "cannot start gnuplot";
+        return false;
+    }
+    std::fwrite(script.data(), 1, script.size(), p);
+    const int status = pclose(p);
+    if (status != 0) {
+        if (error) *error = "gnuplot failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
+        return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+
+bool write_vpp_tracking_figure(const std::filesystem::path& csv, const std::string& vpp,
+                               const std::filesystem::path& png, const std::string& title,
+                               std::string* error) {
+    const std::string c = "vpp_" + vpp + "_";
+    std::ostringstream s;
+    s << "set terminal pngcairo size 1200,800 font 'Sans,10' noenhanced\n"
+      << "set output " << quoted(png.string()) << "\n"
+      << "set datafile separator ','\nset datafile columnheaders\n"
+      << "set multiplot layout 2,1 title " << quoted(title) << "\n"
+      << "set grid\nset key top right\nset lmargin 10\n"
+      << "set ylabel 'regulation power (MW)'\n"
+      << "plot " << quoted(csv.string()) << " using ($1/60):(column('" << c << "p_ref_mw'))"
+      << " with lines lw 2 lc rgb '#d62728' title 'reference P_ref', "
+      << "'' using ($1/60):(column('" << c << "p_mw')) with lines lw 1 lc rgb '#1f77b4'"
+      << " title 'fleet P - P_base'\n"
+      << "set ylabel 'state of charge'\nset xlabel 'time (min)'\nset yrange [0:1]\n"
+      << "plot " << quoted(csv.string()) << " using ($1/60):(column('" << c << "soc'))"
+      << " with lines lw 2 lc rgb '#2ca02c' title 'SoC (S / capacity)'\n"
+      << "unset multiplot\n";
+    return run_gnuplot(s.str(), error);
+}
+
+}  // namespace packetgrid::report

@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/sim/csv_writer.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+
+#include "packetgrid/core/errors.hpp"
+
+namespace packetgrid::sim {
+
+CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns)
+    : path_(path), columns_(std::move(columns)) {
+    file_ = std::fopen(path.c_str(), "wb");
+    if (file_ == nullptr) throw core::IoError(path.string() + ": cannot open for writing");
+    std::string header;
+    for (std::size_t i = 0; i < columns_.size(); ++i) {
+        if (i) header += ',';
+        header += columns_[i].name;
+    }
+    header += '\n';
+    std::fputs(header.c_str(), file_);
+}
+
+CsvWriter::~CsvWriter() {
+    if (file_ != nullptr) std::fclose(file_);
+}
+
+void CsvWriter::write_row(const std::vector<double>& values) {
+    line_.clear();
+    for (std::size_t i = 0; i < columns_.size(); ++i) {
+        if (i) line_ += ',';
+        const double v = values[i];
+        if (columns_[i].decimals < 0) {
+            fmt::format_to(std::back_inserter(line_), "{}", static_cast<long long>(std::llround(v)));
+        } else {
+            // Normalize -0.000000 to 0.000000 so equal values print equally.
+            const double scale = std::pow(10.0, columns_[i].decimals);
+            const double r = std::round(v * scale) / scale;
+            fmt::format_to(std::back_inserter(line_), "{:.{}f}", r == 0.0 ? 0.0 : r, columns_[i].decimals);
+        }
+    }
+    line_ += '\n';
+    std::fwrite(line_.data(), 1, line_.size(), file_);
+}
+
+void CsvWriter::close() {
+    if (file_ == nullptr) return;
+    const bool ok = std::ferror(file_) == 0;
+    const bool closed = std::fclose(file_) == 0;
+    file_ = nullptr;
+    if (!ok || !closed) throw core::IoError(path_.string() + ": write failed");
+}
+
+}  // namespace packetgrid::sim

@@ -1,0 +1,36 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "packetgrid/sim/output_dir.hpp"
+#include "packetgrid/sim/scenario.hpp"
+
+namespace packetgrid::sim {
+
+struct RunOptions {
+    /// Worker threads including the caller; 0 = hardware concurrency. Results do not depend
+    /// on it.
+    unsigned threads = 0;
+    /// Progress lines on stderr (about every 10 % of simulated time).
+    bool progress = true;
+};
+
+struct RunResult {
+    nlohmann::ordered_json summary;
+    std::filesystem::path timeseries;  ///< staged (not yet committed) timeseries.csv
+};
+
+/// Runs a scenario and stages timeseries.csv, summary.json and scenario.resolved.toml in
+/// `out` (the caller adds figures and commits).
+///
+/// Order at one instant (DESIGN.md section 3, written down here once): each VPP takes its
+/// reference for the coming period, its coordinator decides on the requests pending from the
+/// end of the last period against P_base + P_ref, the granted packets start, and then the
+/// plant (the fleet) is stepped over the period. A timeseries row at t_s reports the period
+/// that ends at t_s: mean power over it, the reference it was asked for, state at t_s.
+RunResult run_scenario(const Scenario& scenario, OutputDir& out, const RunOptions& options);
+
+}  // namespace packetgrid::sim

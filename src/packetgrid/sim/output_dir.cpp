@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/sim/output_dir.hpp"
+
+#include <fstream>
+
+#include "packetgrid/core/errors.hpp"
+
+namespace packetgrid::sim {
+
+namespace fs = std::filesystem;
+
+OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
+    std::error_code ec;
+    fs::create_directories(dir_, ec);
+    if (ec || !fs::is_directory(dir_))
+        throw core::IoError(dir_.string() + ": cannot create the output folder (" + ec.message() + ")");
+    const fs::path probe = dir_ / ".write-test.tmp";
+    {
+        std::ofstream out(probe);
+        if (!out) throw core::IoError(dir_.string() + ": the output folder is not writable");
+    }
+    fs::remove(probe, ec);
+}
+
+OutputDir::~OutputDir() {
+    if (committed_) return;
+    std::error_code ec;
+    for (const auto& name : staged_) fs::remove(dir_ / ("." + name + ".tmp"), ec);
+}
+
+fs::path OutputDir::stage(const std::string& name) {
+    staged_.push_back(name);
+    return dir_ / ("." + name + ".tmp");
+}
+
+void OutputDir::write_text(const std::string& name, const std::string& text) {
+    const fs::path p = stage(name);
+    std::ofstream out(p, std::ios::binary);
+    out << text;
+    if (!out.flush()) throw core::IoError(p.string() + ": write failed");
+}
+
+void OutputDir::commit() {
+    for (const auto& name : staged_) {
+        std::error_code ec;
+        const fs::path from = dir_ / ("." + name + ".tmp");
+        if (!fs::exists(from)) continue;
+        fs::rename(from, dir_ / name, ec);
+        if (ec) throw core::IoError((dir_ / name).string() + ": cannot move into place: " + ec.message());
+    }
+    committed_ = true;
+}
+
+}  // namespace packetgrid::sim

@@ -1,0 +1,303 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/sim/scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/options.hpp"
+#include "packetgrid/core/sim_time.hpp"
+#include "packetgrid/sim/toml_fields.hpp"
+
+namespace packetgrid::sim {
+
+using core::ConfigError;
+
+namespace {
+
+// Field lists: one per options struct, shared by the reader and the writer. They are the
+// scenario format (docs/scenario.md); add a field here and both directions know it.
+
+template <class V, class T>
+void visit_water_heater(V& v, T& o) {
+    v("count", o.count);
+    v("power_kw", o.power_kw);
+    v("tank_gal", o.tank_gal);
+    v("ua_btu_per_h_f", o.ua_btu_per_h_f);
+    v("ua_spread", o.ua_spread);
+    v("inlet_f", o.inlet_f);
+    v("ambient_f", o.ambient_f);
+    v("setpoint_mean_f", o.setpoint_mean_f);
+    v("setpoint_sd_f", o.setpoint_sd_f);
+    v("band_half_width_f", o.band_half_width_f);
+    v("draw_gal_per_day_min", o.draw_gal_per_day_min);
+    v("draw_gal_per_day_max", o.draw_gal_per_day_max);
+    v("draw_flow_gpm_min", o.draw_flow_gpm_min);
+    v("draw_flow_gpm_max", o.draw_flow_gpm_max);
+    v("draw_duration_median_min", o.draw_duration_median_min);
+    v("draw_duration_sigma", o.draw_duration_sigma);
+}
+
+template <class V, class T>
+void visit_battery(V& v, T& o) {
+    v("count", o.count);
+    v("power_kw", o.power_kw);
+    v("capacity_kwh", o.capacity_kwh);
+    v("eta_ch", o.eta_ch);
+    v("eta_dis", o.eta_dis);
+    v("soc_min", o.soc_min);
+    v("soc_max", o.soc_max);
+    v("soc_set", o.soc_set);
+}
+
+template <class V, class T>
+void visit_pem(V& v, T& o) {
+    v("packet_s", o.packet_s);
+    v("mttr_s", o.mttr_s);
+    v("reentry_margin", o.reentry_margin);
+    v("lockout_s", o.lockout_s);
+}
+
+template <class V, class T>
+void visit_reference(V& v, T& o) {
+    v("points", o.points);
+    v("regulation_mw", o.regulation_mw);
+    v("regulation_start_s", o.regulation_start_s);
+    v("regulation_end_s", o.regulation_end_s);
+    v("regulation_min_period_s", o.regulation_min_period_s);
+    v("regulation_max_period_s", o.regulation_max_period_s);
+}
+
+template <class Options>
+void check(const TomlReader& r, const Options& o) {
+    std::string why;
+    if (!o.is_valid(&why)) r.refuse(why);
+}
+
+std::string index_path(const std::string& base, const char* key, std::size_t i) {
+    return base + "." + key + "[" + std::to_string(i) + "]";
+}
+
+bool is_identifier(const std::string& s) {
+    if (s.empty() || s.size() > 32) return false;
+    for (char c : s)
+        if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_')) return false;
+    return true;
+}
+
+VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& sc) {
+    VppSpec spec;
+    TomlReader r(t, path);
+    r("name", spec.name);
+    r("kind", spec.kind);
+    if (!is_identifier(spec.name))
+        r.refuse("name = '" + spec.name + "' violates a name of 1-32 characters from [a-z0-9_]");
+    if (spec.kind != "fleet")
+        r.refuse("kind = '" + spec.kind + "' violates kind is one of: fleet");
+    auto& fo = spec.vpp.fleet;
+    fo.device_step_s = sc.device_step_s;
+    fo.start_hour = sc.start_hour;
+    r("offer_mw", spec.vpp.offer_mw);
+    r("burn_in_h", fo.burn_in_h);
+    std::string burn_in_mode = spec.vpp.burn_in_coordinated ? "coordinated" : "uncoordinated";
+    r("burn_in_mode", burn_in_mode);
+    if (burn_in_mode != "coordinated" && burn_in_mode != "uncoordinated")
+        r.refuse("burn_in_mode = '" + burn_in_mode + "' violates burn_in_mode is coordinated or uncoordinated");
+    spec.vpp.burn_in_coordinated = burn_in_mode == "coordinated";
+    r("draw_profile", fo.draw_profile);
+
+    if (const toml::table* ct = r.table("coordinator")) {
+        TomlReader cr(*ct, path + ".coordinator");
+        std::string rule = pem::to_string(spec.vpp.coordinator.rule);
+        cr("rule", rule);
+        if (!pem::parse_coordinator_rule(rule, &spec.vpp.coordinator.rule))
+            cr.refuse("rule = '" + rule + "' violates rule is one of: threshold, closest, predictive, grant_all");
+        cr("max_grants_per_step", spec.vpp.coordinator.max_grants_per_step);
+        cr("max_ramp_mw_per_s", spec.vpp.coordinator.max_ramp_mw_per_s);
+        cr.finish();
+        check(cr, spec.vpp.coordinator);
+    }
+    if (const toml::table* pt = r.table("pem")) {
+        TomlReader pr(*pt, path + ".pem");
+        visit_pem(pr, fo.pem);
+        pr.finish();
+        check(pr, fo.pem);
+    }
+    const auto devices = r.array_of_tables("devices");
+    for (std::size_t i = 0; i < devices.size(); ++i) {
+        TomlReader dr(*devices[i], index_path(path, "devices", i));
+        std::string type;
+        dr("type", type);
+        if (type == "water_heater") {
+            pem::WaterHeaterOptions o;
+            visit_water_heater(dr, o);
+            dr.finish();
+            check(dr, o);
+            fo.water_heaters.push_back(o);
+        } else if (type == "battery") {
+            pem::BatteryOptions o;
+            visit_battery(dr, o);
+            dr.finish();
+            check(dr, o);
+            fo.batteries.push_back(o);
+        } else {
+            dr.refuse("type = '" + type + "' violates type is one of: water_heater, battery");
+        }
+    }
+    if (devices.empty())
+        r.refuse("devices = [] violates a fleet has at least one [[" + path + ".devices]] group");
+    if (const toml::table* rt = r.table("reference")) {
+        TomlReader rr(*rt, path + ".reference");
+        visit_reference(rr, spec.reference);
+        rr.finish();
+        check(rr, spec.reference);
+    }
+    r.finish();
+    std::string why;
+    if (!spec.vpp.is_valid(&why)) r.refuse(why);
+    return spec;
+}
+
+Scenario read_scenario(toml::table& root, const std::filesystem::path& source,
+                       const std::vector<std::string>& overrides) {
+    for (const auto& o : overrides) apply_override(root, o);
+    Scenario sc;
+    sc.source = source;
+    sc.overrides = overrides;
+    TomlReader r(root, "");
+    std::int64_t seed = 1;
+    r("name", sc.name);
+    r("seed", seed);
+    r("duration_s", sc.duration_s);
+    r("device_step_s", sc.device_step_s);
+    r("start_hour", sc.start_hour);
+    sc.record_period_s = sc.device_step_s;
+    r("record_period_s", sc.record_period_s);
+    if (seed < 0) r.refuse("seed = " + std::to_string(seed) + " violates seed >= 0");
+    sc.seed = static_cast<std::uint64_t>(seed);
+    {
+        std::string why;
+        const double duration_s = sc.duration_s, device_step_s = sc.device_step_s;
+        const double start_hour = sc.start_hour, record_period_s = sc.record_period_s;
+        auto validate = [&]() {
+            PG_CHECK_OPTION(&why, duration_s, duration_s > 0.0 && duration_s <= 30 * 86400.0);
+            PG_CHECK_OPTION(&why, device_step_s, core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
+            PG_CHECK_OPTION(&why, start_hour, start_hour >= 0.0 && start_hour < 24.0);
+            PG_CHECK_OPTION(&why, record_period_s,
+                            core::steps_per(core::SimTime::from_seconds(record_period_s),
+                                            core::SimTime::from_seconds(device_step_s)) > 0);
+            PG_CHECK_OPTION(&why, duration_s,
+                            core::steps_per(core::SimTime::from_seconds(duration_s),
+                                            core::SimTime::from_seconds(device_step_s)) > 0);
+            return true;
+        };
+        if (!validate()) r.refuse(why);
+    }
+    if (sc.name.empty() || sc.name.size() > 64 || sc.name.find_first_of("/\\") != std::string::npos)
+        r.refuse("name = '" + sc.name + "' violates 1-64 characters, no path separators");
+    const auto vpps = r.array_of_tables("vpp");
+    if (vpps.empty()) r.refuse("vpp = [] violates a scenario has at least one [[vpp]]");
+    std::set<std::string> names;
+    for (std::size_t i = 0; i < vpps.size(); ++i) {
+        VppSpec v = read_vpp(*vpps[i], "vpp[" + std::to_string(i) + "]", sc);
+        if (!names.insert(v.name).second)
+            throw ConfigError(where(vpps[i]->source()) + ": vpp[" + std::to_string(i) + "].name = '" +
+                              v.name + "' violates VPP names are unique");
+        sc.vpps.push_back(std::move(v));
+    }
+    r.finish();
+    return sc;
+}
+
+toml::table parse_text(const std::string& text, const std::string& name) {
+    try {
+        return toml::parse(text, name);
+    } catch (const toml::parse_error& e) {
+        throw ConfigError(where(e.source()) + ": malformed TOML: " + std::string(e.description()));
+    }
+}
+
+}  // namespace
+
+Scenario parse_scenario(const std::string& text, const std::string& name,
+                        const std::vector<std::string>& overrides) {
+    toml::table root = parse_text(text, name);
+    return read_scenario(root, name, overrides);
+}
+
+Scenario load_scenario(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) {
+        std::error_code ec;
+        if (!std::filesystem::exists(file, ec))
+            throw core::IoError(file.string() + ": no such scenario file");
+        throw core::IoError(file.string() + ": cannot read the scenario file");
+    }
+    std::ostringstream os;
+    os << in.rdbuf();
+    toml::table root = parse_text(os.str(), file.string());
+    return read_scenario(root, file, overrides);
+}
+
+std::string resolved_toml(const Scenario& sc) {
+    toml::table root;
+    TomlWriter w(root);
+    w("name", sc.name);
+    w("seed", static_cast<std::int64_t>(sc.seed));
+    w("duration_s", sc.duration_s);
+    w("device_step_s", sc.device_step_s);
+    w("start_hour", sc.start_hour);
+    w("record_period_s", sc.record_period_s);
+    toml::array vpps;
+    for (const auto& v : sc.vpps) {
+        toml::table t;
+        TomlWriter tw(t);
+        tw("name", v.name);
+        tw("kind", v.kind);
+        tw("offer_mw", v.vpp.offer_mw);
+        tw("burn_in_h", v.vpp.fleet.burn_in_h);
+        tw("burn_in_mode", std::string(v.vpp.burn_in_coordinated ? "coordinated" : "uncoordinated"));
+        tw("draw_profile", v.vpp.fleet.draw_profile);
+        toml::table c;
+        TomlWriter cw(c);
+        cw("rule", std::string(pem::to_string(v.vpp.coordinator.rule)));
+        cw("max_grants_per_step", v.vpp.coordinator.max_grants_per_step);
+        cw("max_ramp_mw_per_s", v.vpp.coordinator.max_ramp_mw_per_s);
+        t.insert("coordinator", std::move(c));
+        toml::table p;
+        TomlWriter pw(p);
+        visit_pem(pw, v.vpp.fleet.pem);
+        t.insert("pem", std::move(p));
+        toml::array devices;
+        for (const auto& g : v.vpp.fleet.water_heaters) {
+            toml::table d;
+            TomlWriter dw(d);
+            dw("type", std::string("water_heater"));
+            visit_water_heater(dw, g);
+            devices.push_back(std::move(d));
+        }
+        for (const auto& g : v.vpp.fleet.batteries) {
+            toml::table d;
+            TomlWriter dw(d);
+            dw("type", std::string("battery"));
+            visit_battery(dw, g);
+            devices.push_back(std::move(d));
+        }
+        t.insert("devices", std::move(devices));
+        toml::table ref;
+        TomlWriter rw(ref);
+        visit_reference(rw, v.reference);
+        t.insert("reference", std::move(ref));
+        vpps.push_back(std::move(t));
+    }
+    root.insert("vpp", std::move(vpps));
+    std::ostringstream os;
+    os << "# Every value used by the run of '" << sc.name << "' (from " << sc.source.string();
+    for (const auto& o : sc.overrides) os << ", --set " << o;
+    os << ").\n" << root << "\n";
+    return os.str();
+}
+
+}  // namespace packetgrid::sim

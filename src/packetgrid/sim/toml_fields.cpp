@@ -1,0 +1,246 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/sim/toml_fields.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "packetgrid/core/errors.hpp"
+
+namespace packetgrid::sim {
+
+using core::ConfigError;
+
+std::string where(const toml::source_region& src) {
+    std::ostringstream os;
+    os << (src.path ? *src.path : std::string("<input>"));
+    if (src.begin.line > 0) os << ':' << src.begin.line << ':' << src.begin.column;
+    return os.str();
+}
+
+TomlReader::TomlReader(const toml::table& table, std::string path)
+    : table_(table), path_(std::move(path)) {}
+
+std::string TomlReader::where_table() const { return where(table_.source()); }
+
+const toml::node* TomlReader::find(const char* key) {
+    used_.insert(key);
+    return table_.get(key);
+}
+
+void TomlReader::type_error(const char* key, const toml::node& node, const char* expected) const {
+    std::ostringstream os;
+    os << where(node.source()) << ": " << path_ << (path_.empty() ? "" : ".") << key << " must be "
+       << expected << ", got " << node.type();
+    throw ConfigError(os.str());
+}
+
+void TomlReader::operator()(const char* key, double& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    if (auto v = n->value_exact<double>()) {
+        value = *v;
+    } else if (auto i = n->value_exact<std::int64_t>()) {
+        value = static_cast<double>(*i);
+    } else {
+        type_error(key, *n, "a number");
+    }
+    if (!std::isfinite(value)) type_error(key, *n, "a finite number");
+}
+
+void TomlReader::operator()(const char* key, std::int64_t& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    if (auto i = n->value_exact<std::int64_t>()) {
+        value = *i;
+    } else {
+        type_error(key, *n, "an integer");
+    }
+}
+
+void TomlReader::operator()(const char* key, bool& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    if (auto b = n->value_exact<bool>()) {
+        value = *b;
+    } else {
+        type_error(key, *n, "true or false");
+    }
+}
+
+void TomlReader::operator()(const char* key, std::string& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    if (auto s = n->value_exact<std::string>()) {
+        value = *s;
+    } else {
+        type_error(key, *n, "a string");
+    }
+}
+
+namespace {
+bool to_number(const toml::node& n, double& out) {
+    if (auto v = n.value_exact<double>()) {
+        out = *v;
+    } else if (auto i = n.value_exact<std::int64_t>()) {
+        out = static_cast<double>(*i);
+    } else {
+        return false;
+    }
+    return std::isfinite(out);
+}
+}  // namespace
+
+void TomlReader::operator()(const char* key, std::vector<double>& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    const toml::array* a = n->as_array();
+    if (a == nullptr) type_error(key, *n, "an array of numbers");
+    std::vector<double> out;
+    for (const auto& e : *a) {
+        double x;
+        if (!to_number(e, x)) type_error(key, e, "a finite number (in an array)");
+        out.push_back(x);
+    }
+    value = std::move(out);
+}
+
+void TomlReader::operator()(const char* key, std::vector<std::vector<double>>& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    const toml::array* a = n->as_array();
+    if (a == nullptr) type_error(key, *n, "an array of arrays of numbers");
+    std::vector<std::vector<double>> out;
+    for (const auto& row : *a) {
+        const toml::array* r = row.as_array();
+        if (r == nullptr) type_error(key, row, "an array of numbers (a row)");
+        std::vector<double> v;
+        for (const auto& e : *r) {
+            double x;
+            if (!to_number(e, x)) type_error(key, e, "a finite number (in a row)");
+            v.push_back(x);
+        }
+        out.push_back(std::move(v));
+    }
+    value = std::move(out);
+}
+
+const toml::table* TomlReader::table(const char* key) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return nullptr;
+    if (!n->is_table()) type_error(key, *n, "a table");
+    return n->as_table();
+}
+
+std::vector<const toml::table*> TomlReader::array_of_tables(const char* key) {
+    const toml::node* n = find(key);
+    std::vector<const toml::table*> out;
+    if (n == nullptr) return out;
+    if (const toml::array* a = n->as_array(); a != nullptr && a->is_array_of_tables()) {
+        for (const auto& e : *a) out.push_back(e.as_table());
+        return out;
+    }
+    type_error(key, *n, "an array of tables");
+}
+
+void TomlReader::finish() const {
+    for (const auto& [k, v] : table_) {
+        if (used_.count(std::string(k.str())) == 0) {
+            std::ostringstream os;
+            os << where(k.source()) << ": unknown key '" << k.str() << "' in "
+               << (path_.empty() ? std::string("the scenario's top level") : path_)
+               << "; known keys:";
+            for (const auto& u : used_) os << ' ' << u;
+            throw ConfigError(os.str());
+        }
+    }
+}
+
+void TomlReader::refuse(const std::string& why) const {
+    const std::string key = why.substr(0, why.find(' '));
+    const toml::node* n = table_.get(key);
+    const std::string loc = n != nullptr ? where(n->source()) : where_table();
+    throw ConfigError(loc + ": " + path_ + (path_.empty() ? "" : ".") + why);
+}
+
+void TomlWriter::operator()(const char* key, const std::vector<double>& value) {
+    toml::array a;
+    for (double x : value) a.push_back(x);
+    table_.insert_or_assign(key, std::move(a));
+}
+
+void TomlWriter::operator()(const char* key, const std::vector<std::vector<double>>& value) {
+    toml::array a;
+    for (const auto& row : value) {
+        toml::array r;
+        for (double x : row) r.push_back(x);
+        a.push_back(std::move(r));
+    }
+    table_.insert_or_assign(key, std::move(a));
+}
+
+namespace {
+
+// Splits "vpp[0].devices.1.count" into {"vpp", "0", "devices", "1", "count"}.
+std::vector<std::string> split_path(const std::string& key) {
+    std::vector<std::string> parts;
+    std::string cur;
+    for (char c : key) {
+        if (c == '.' || c == '[' || c == ']') {
+            if (!cur.empty()) parts.push_back(cur);
+            cur.clear();
+        } else {
+            cur.push_back(c);
+        }
+    }
+    if (!cur.empty()) parts.push_back(cur);
+    return parts;
+}
+
+bool is_index(const std::string& s) {
+    return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+}
+
+}  // namespace
+
+void apply_override(toml::table& root, const std::string& assignment) {
+    const auto eq = assignment.find('=');
+    if (eq == std::string::npos || eq == 0)
+        throw ConfigError("--set '" + assignment + "': expected key=value");
+    const std::string key = assignment.substr(0, eq);
+    const std::string text = assignment.substr(eq + 1);
+    const auto parts = split_path(key);
+    if (parts.empty() || is_index(parts.back()))
+        throw ConfigError("--set '" + assignment + "': the key must end in a name");
+    toml::table fragment;
+    const std::string source = "--set " + assignment;
+    try {
+        fragment = toml::parse("v = " + text, source);
+    } catch (const toml::parse_error&) {
+        toml::table t;
+        t.insert("v", text);
+        fragment = std::move(t);
+    }
+    toml::node* cur = &root;
+    for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+        const std::string& p = parts[i];
+        if (toml::array* a = cur->as_array()) {
+            if (!is_index(p))
+                throw ConfigError("--set '" + assignment + "': '" + p + "' must be an array index");
+            const auto idx = std::stoul(p);
+            if (idx >= a->size())
+                throw ConfigError("--set '" + assignment + "': index " + p + " is past the end of the array (" +
+                                  std::to_string(a->size()) + " entries)");
+            cur = a->get(idx);
+        } else if (toml::table* t = cur->as_table()) {
+            if (t->get(p) == nullptr) t->insert(p, toml::table{});
+            cur = t->get(p);
+        } else {
+            throw ConfigError("--set '" + assignment + "': '" + p + "' is not a table or array");
+        }
+    }
+    toml::table* target = cur->as_table();
+    if (target == nullptr) throw ConfigError("--set '" + assignment + "': the parent is not a table");
+    target->insert_or_assign(parts.back(), std::move(*fragment.get("v")));
+}
+
+}  // namespace packetgrid::sim

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages packetgrid builds and runs with (as root, or with sudo).
+set -euo pipefail
+PACKAGES=(build-essential cmake ninja-build pkg-config clang-format
+          libeigen3-dev libboost-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
+          libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
+          coinor-libipopt-dev gnuplot-nox)
+missing=()
+for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+    SUDO=""
+    [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+    echo "installing: ${missing[*]}"
+    $SUDO apt-get update -q
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
