@@ -1,1 +1,24 @@
+# One GoogleTest executable per module (HELICS layout); CTest labels unit / integration.
+include(GoogleTest)
 
+function(packetgrid_test module)
+    cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS" ${ARGN})
+    add_executable(${module}_tests ${T_SOURCES})
+    target_link_libraries(${module}_tests PRIVATE ${T_LIBS} GTest::gtest_main packetgrid_warnings)
+    target_compile_definitions(${module}_tests PRIVATE
+        PACKETGRID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+        PACKETGRID_CLI="$<TARGET_FILE:packetgrid>")
+    gtest_discover_tests(${module}_tests PROPERTIES LABELS ${T_LABEL} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+packetgrid_test(core LABEL unit
+    SOURCES core/rng_test.cpp core/sim_time_test.cpp core/thread_pool_test.cpp core/options_test.cpp
+    LIBS packetgrid::core)
+packetgrid_test(pem LABEL unit
+    SOURCES pem/hazard_test.cpp pem/water_heater_test.cpp pem/battery_test.cpp
+            pem/draw_profile_test.cpp pem/fleet_test.cpp pem/coordinator_test.cpp
+    LIBS packetgrid::pem)
+packetgrid_test(sim LABEL integration
+    SOURCES sim/scenario_test.cpp sim/reference_signal_test.cpp sim/run_cli_test.cpp
+    LIBS packetgrid::sim)
+add_dependencies(sim_tests packetgrid)

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
 // packetgrid: the one command-line tool. `packetgrid --help` lists the subcommands.
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/report/figures.hpp"
@@ -44,11 +45,12 @@ int run_command(const RunArgs& a) {
                    result.summary["wall_s"].get<double>(), a.out);
         for (const auto& v : sc.vpps) {
             const auto& j = result.summary["vpp"][v.name];
-            fmt::print("vpp {}: tracking RMSE {:.4f} MW, SoC {:.3f}..{:.3f}, QoS violations {}, "
-                       "opt-out fraction {:.4f}\n",
-                       v.name, j["tracking_rmse_mw"].get<double>(), j["soc_min"].get<double>(),
-                       j["soc_max"].get<double>(), j["qos_violations"].get<long long>(),
-                       j["optout_fraction"].get<double>());
+            fmt::print(
+                "vpp {}: tracking RMSE {:.4f} MW, SoC {:.3f}..{:.3f}, QoS violations {}, "
+                "opt-out fraction {:.4f}\n",
+                v.name, j["tracking_rmse_mw"].get<double>(), j["soc_min"].get<double>(),
+                j["soc_max"].get<double>(), j["qos_violations"].get<long long>(),
+                j["optout_fraction"].get<double>());
         }
     }
     return 0;
@@ -66,7 +68,8 @@ int main(int argc, char** argv) {
     run_cmd->add_option("scenario", run.scenario, "Scenario file (TOML)")->required();
     run_cmd->add_option("--out", run.out, "Output folder (created if missing)")->required();
     run_cmd->add_option("--set", run.overrides, "Override a scenario key: key=value (repeatable)");
-    run_cmd->add_option("--threads", run.threads, "Worker threads (0 = all cores); results do not depend on it");
+    run_cmd->add_option("--threads", run.threads,
+                        "Worker threads (0 = all cores); results do not depend on it");
     run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
 
     try {

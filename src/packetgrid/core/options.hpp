@@ -27,7 +27,7 @@ bool refuse(std::string* why, const char* name, const T& value, const char* rule
 
 // Checks one field; on failure records "<field> = <value> violates <rule>" and returns false.
 // NaN fails every check because each condition is written so that NaN makes it false.
-#define PG_CHECK_OPTION(why, field, condition)                                   \
-    do {                                                                         \
+#define PG_CHECK_OPTION(why, field, condition)                                               \
+    do {                                                                                     \
         if (!(condition)) return ::packetgrid::core::refuse(why, #field, field, #condition); \
     } while (false)

@@ -42,7 +42,9 @@ std::array<std::uint32_t, 4> philox4x32_10(std::array<std::uint32_t, 4> c,
     return c;
 }
 
-RandomStream::RandomStream(std::uint64_t seed, std::uint32_t entity, std::uint64_t step,
+RandomStream::RandomStream(std::uint64_t seed,
+                           std::uint32_t entity,
+                           std::uint64_t step,
                            RngPurpose purpose) {
     const std::uint64_t key = mix64(seed);
     key_ = {static_cast<std::uint32_t>(key), static_cast<std::uint32_t>(key >> 32)};
@@ -69,7 +71,9 @@ double RandomStream::uniform() {
     return (static_cast<double>(bits53) + 0.5) * 0x1.0p-53;  // never 0, never 1
 }
 
-double RandomStream::exponential() { return -std::log(uniform()); }
+double RandomStream::exponential() {
+    return -std::log(uniform());
+}
 
 double RandomStream::normal() {
     if (has_spare_normal_) {

@@ -31,7 +31,7 @@ enum class RngPurpose : std::uint16_t {
 /// distributions are our own (no `std::*_distribution`, whose algorithms differ between
 /// standard libraries).
 class RandomStream {
-public:
+  public:
     RandomStream(std::uint64_t seed, std::uint32_t entity, std::uint64_t step, RngPurpose purpose);
 
     /// Uniform on the open interval (0, 1), 53 random bits.
@@ -50,7 +50,7 @@ public:
     /// Uniform integer in [0, n), n > 0 (Lemire's multiply-shift with rejection).
     std::uint32_t below(std::uint32_t n);
 
-private:
+  private:
     std::uint32_t next_u32();
 
     std::array<std::uint32_t, 2> key_;

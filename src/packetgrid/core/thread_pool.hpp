@@ -17,7 +17,7 @@ namespace packetgrid::core {
 /// fleet splits devices into fixed-size blocks and reduces block results in block order),
 /// so which thread runs which task never shows in the output.
 class ThreadPool {
-public:
+  public:
     /// `threads` = total threads including the caller; 0 means the hardware concurrency.
     explicit ThreadPool(unsigned threads = 0);
     ~ThreadPool();
@@ -30,7 +30,7 @@ public:
     /// part. Not reentrant: a task must not call parallel_for on the same pool.
     void parallel_for(std::size_t n, const std::function<void(std::size_t)>& task);
 
-private:
+  private:
     void worker_loop();
     void drain();
 

@@ -28,8 +28,8 @@ struct BatteryOptions {
 
 /// Cell energy after dt_s at signed terminal power p_kw (consumption-positive):
 /// E' = E + dt (eta_ch P_ch - P_dis/eta_dis), notes/pem.md 2.4.
-inline double advance_battery_kwh(double e_kwh, double p_kw, double eta_ch, double eta_dis,
-                                  double dt_s) {
+inline double advance_battery_kwh(
+    double e_kwh, double p_kw, double eta_ch, double eta_dis, double dt_s) {
     const double dt_h = dt_s / 3600.0;
     return p_kw >= 0.0 ? e_kwh + dt_h * eta_ch * p_kw : e_kwh + dt_h * p_kw / eta_dis;
 }

@@ -12,10 +12,14 @@ namespace packetgrid::pem {
 
 const char* to_string(CoordinatorRule rule) {
     switch (rule) {
-        case CoordinatorRule::kThreshold: return "threshold";
-        case CoordinatorRule::kClosestToReference: return "closest";
-        case CoordinatorRule::kPredictive: return "predictive";
-        case CoordinatorRule::kGrantAll: return "grant_all";
+        case CoordinatorRule::kThreshold:
+            return "threshold";
+        case CoordinatorRule::kClosestToReference:
+            return "closest";
+        case CoordinatorRule::kPredictive:
+            return "predictive";
+        case CoordinatorRule::kGrantAll:
+            return "grant_all";
     }
     return "?";
 }
@@ -37,14 +41,17 @@ bool CoordinatorOptions::is_valid(std::string* why) const {
     return true;
 }
 
-Coordinator::Coordinator(const CoordinatorOptions& options, std::uint64_t seed, int packet_steps,
+Coordinator::Coordinator(const CoordinatorOptions& options,
+                         std::uint64_t seed,
+                         int packet_steps,
                          double decision_period_s)
     : options_(options),
       seed_(seed),
       decision_period_s_(decision_period_s),
       ledger_mw_(static_cast<std::size_t>(std::max(packet_steps, 1)), 0.0) {}
 
-DecisionResult Coordinator::decide(const DecisionInput& in, std::span<const PacketRequest> requests,
+DecisionResult Coordinator::decide(const DecisionInput& in,
+                                   std::span<const PacketRequest> requests,
                                    std::span<std::uint8_t> granted) {
     DecisionResult r;
     if (granted.size() != requests.size() || !std::isfinite(in.p_measured_mw) ||
@@ -86,7 +93,8 @@ DecisionResult Coordinator::decide(const DecisionInput& in, std::span<const Pack
     for (std::uint32_t k : order_) {
         const double p = requests[k].power_kw * 1e-3;
         bool grant = false;
-        if (in.grant_all || (r.grants < max_grants && granted_abs_mw + std::abs(p) <= max_mw)) {
+        if (in.grant_all ||
+            (r.grants < max_grants && granted_abs_mw + std::abs(p) <= max_mw + 1e-9)) {
             switch (in.grant_all ? CoordinatorRule::kGrantAll : options_.rule) {
                 case CoordinatorRule::kThreshold:
                     grant = p > 0 ? estimate + p <= target : estimate + p >= target;
@@ -95,7 +103,9 @@ DecisionResult Coordinator::decide(const DecisionInput& in, std::span<const Pack
                 case CoordinatorRule::kPredictive:
                     grant = std::abs(estimate + p - target) < std::abs(estimate - target);
                     break;
-                case CoordinatorRule::kGrantAll: grant = true; break;
+                case CoordinatorRule::kGrantAll:
+                    grant = true;
+                    break;
             }
         }
         granted[k] = grant ? 1 : 0;

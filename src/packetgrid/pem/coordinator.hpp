@@ -44,9 +44,9 @@ struct CoordinatorOptions {
 
 /// What the coordinator knows at one decision.
 struct DecisionInput {
-    std::uint64_t step = 0;       ///< decision index (orders the coordinator's random draws)
-    double p_measured_mw = 0.0;   ///< metered fleet power over the period just ended
-    double p_target_mw = 0.0;     ///< P_base + P_ref for the next period
+    std::uint64_t step = 0;      ///< decision index (orders the coordinator's random draws)
+    double p_measured_mw = 0.0;  ///< metered fleet power over the period just ended
+    double p_target_mw = 0.0;    ///< P_base + P_ref for the next period
     /// Grant every request this period whatever the rule (the uncoordinated burn-in); the
     /// grants still enter the expiry ledger, so the predictive rule starts informed.
     bool grant_all = false;
@@ -59,33 +59,37 @@ struct DecisionResult {
     std::int64_t requests = 0, grants = 0;
     std::int64_t charge_requests = 0, charge_grants = 0;
     std::int64_t discharge_requests = 0, discharge_grants = 0;
-    double p_expiring_mw = 0.0;   ///< power the coordinator expects to expire (predictive)
-    double p_estimate_mw = 0.0;   ///< its estimate of next period's power after the grants
+    double p_expiring_mw = 0.0;  ///< power the coordinator expects to expire (predictive)
+    double p_estimate_mw = 0.0;  ///< its estimate of next period's power after the grants
 };
 
 /// The VPP coordinator: grants or denies packet requests so that the fleet's power tracks a
 /// target. The same object serves an in-process fleet and, later, requests arriving over the
 /// network; it sees only aggregate power and the requests, never device states.
 class Coordinator {
-public:
+  public:
     /// `packet_steps` is the packet length in decision periods (for the expiry ledger);
     /// `decision_period_s` converts the ramp cap into MW per decision.
-    Coordinator(const CoordinatorOptions& options, std::uint64_t seed, int packet_steps,
+    Coordinator(const CoordinatorOptions& options,
+                std::uint64_t seed,
+                int packet_steps,
                 double decision_period_s);
 
     /// Decides on `requests` (in any order; they are visited in a random order drawn from
     /// (seed, step), after sorting by device so the arrival order does not matter) and
     /// writes granted[i] = 1 or 0. `granted` must have requests.size() entries.
-    DecisionResult decide(const DecisionInput& in, std::span<const PacketRequest> requests,
+    DecisionResult decide(const DecisionInput& in,
+                          std::span<const PacketRequest> requests,
                           std::span<std::uint8_t> granted);
 
     const CoordinatorOptions& options() const { return options_; }
 
-private:
+  private:
     CoordinatorOptions options_;
     std::uint64_t seed_;
     double decision_period_s_;
-    std::vector<double> ledger_mw_;  // signed power granted at each of the last packet_steps decisions
+    std::vector<double>
+        ledger_mw_;  // signed power granted at each of the last packet_steps decisions
     std::vector<std::uint32_t> order_;
 };
 

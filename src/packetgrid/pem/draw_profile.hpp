@@ -10,10 +10,11 @@ namespace packetgrid::pem {
 /// Daily shape of hot-water use: 24 hourly rate multipliers, placed at the middle of each
 /// hour and interpolated linearly (periodic over the day), rescaled to a mean of exactly 1
 /// so a household's expected daily volume does not depend on the shape. Linear rather than
-/// stepped, so the baseline has no jump at each full hour. The default (morning peak around 7-8 h, evening peak around 19-20 h)
-/// is ours, drawn after the usual residential end-use shapes (notes/pem.md 2.2).
+/// stepped, so the baseline has no jump at each full hour. The default (morning peak around 7-8 h,
+/// evening peak around 19-20 h) is ours, drawn after the usual residential end-use shapes
+/// (notes/pem.md 2.2).
 class DrawProfile {
-public:
+  public:
     static std::vector<double> default_hourly();
 
     /// `hourly` has 24 non-negative entries with a positive sum; `start_hour` is the time of
@@ -26,12 +27,13 @@ public:
     /// with r events per day has r/86400 * cumulative(t) expected events by t.
     double cumulative(double t_s) const;
 
-private:
+  private:
     // Integral of the rate from midnight of day 0 to an absolute time of day, seconds.
     double integral_from_midnight(double abs_s) const;
 
-    std::array<double, 25> knot_{};       // rate at (k - 1/2) h, k = 0..24 (knot 0 = 23:30 of the day before)
-    std::array<double, 25> cum_knot_{};   // integral from knot 0 to knot k, s
+    std::array<double, 25>
+        knot_{};  // rate at (k - 1/2) h, k = 0..24 (knot 0 = 23:30 of the day before)
+    std::array<double, 25> cum_knot_{};  // integral from knot 0 to knot k, s
     double start_s_ = 0.0;
 };
 

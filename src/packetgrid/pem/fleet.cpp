@@ -18,7 +18,9 @@ namespace {
 // sums) never depend on the thread count.
 constexpr std::int64_t kBlock = 4096;
 
-bool is_on(Mode m) { return m == Mode::kCharge || m == Mode::kOptOutOn; }
+bool is_on(Mode m) {
+    return m == Mode::kCharge || m == Mode::kOptOutOn;
+}
 
 // Block-local sums; reduced in block order after every step.
 struct BlockSums {
@@ -41,8 +43,8 @@ struct WaterHeaterArrays {
         for (auto* v : {&temp_c, &t_min_c, &inv_band_per_k, &decay, &tinf_off_c, &tinf_on_c,
                         &capacity_j_per_k, &ua_w_per_k, &draw_next, &tol_k, &mean_draw_w_per_k})
             v->resize(n);
-        for (auto* v : {&power_w, &inlet_c, &ambient_c, &draw_gap_s, &draw_w_per_k, &band_k,
-                        &req_budget})
+        for (auto* v :
+             {&power_w, &inlet_c, &ambient_c, &draw_gap_s, &draw_w_per_k, &band_k, &req_budget})
             v->resize(n);
         for (auto* v : {&draw_steps_left, &timer, &lockout}) v->resize(n);
         mode.resize(n, Mode::kOff);
@@ -98,7 +100,8 @@ struct Fleet::Impl {
         : options(o),
           seed(s),
           pool(p),
-          profile(o.draw_profile, std::fmod(o.start_hour - std::fmod(o.burn_in_h, 24.0) + 48.0, 24.0)),
+          profile(o.draw_profile,
+                  std::fmod(o.start_hour - std::fmod(o.burn_in_h, 24.0) + 48.0, 24.0)),
           dt_s(o.device_step_s),
           packet_steps(static_cast<int>(std::llround(o.pem.packet_s / o.device_step_s))),
           lockout_steps(static_cast<int>(std::llround(o.pem.lockout_s / o.device_step_s))),
@@ -112,9 +115,15 @@ struct Fleet::Impl {
     void init_water_heaters();
     void init_batteries();
     void run_block(std::int64_t b, double f_start, double f_end, double f_next);
-    void step_water_heaters(std::int64_t lo, std::int64_t hi, BlockSums& s,
-                            std::vector<PacketRequest>& out, double f_end, double f_next);
-    void step_batteries(std::int64_t lo, std::int64_t hi, BlockSums& s,
+    void step_water_heaters(std::int64_t lo,
+                            std::int64_t hi,
+                            BlockSums& s,
+                            std::vector<PacketRequest>& out,
+                            double f_end,
+                            double f_next);
+    void step_batteries(std::int64_t lo,
+                        std::int64_t hi,
+                        BlockSums& s,
                         std::vector<PacketRequest>& out);
     void start_draw(std::int64_t i, core::RandomStream& rng);
     double draw_duration_s(std::int64_t i, core::RandomStream& rng) const;
@@ -142,17 +151,21 @@ std::int64_t FleetOptions::device_count() const {
 
 bool FleetOptions::is_valid(std::string* why) const {
     if (!pem.is_valid(why)) return false;
-    PG_CHECK_OPTION(why, device_step_s, core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
+    PG_CHECK_OPTION(why, device_step_s,
+                    core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
     const double packet_steps = pem.packet_s / device_step_s;
     if (std::abs(packet_steps - std::round(packet_steps)) > 1e-9 || packet_steps < 1.0)
-        return core::refuse(why, "packet_s", pem.packet_s, "packet_s a whole multiple of device_step_s");
+        return core::refuse(why, "packet_s", pem.packet_s,
+                            "packet_s a whole multiple of device_step_s");
     const double lockout_steps = pem.lockout_s / device_step_s;
     if (std::abs(lockout_steps - std::round(lockout_steps)) > 1e-9)
-        return core::refuse(why, "lockout_s", pem.lockout_s, "lockout_s a whole multiple of device_step_s");
+        return core::refuse(why, "lockout_s", pem.lockout_s,
+                            "lockout_s a whole multiple of device_step_s");
     PG_CHECK_OPTION(why, burn_in_h, burn_in_h >= 0.0 && burn_in_h <= 240.0);
     PG_CHECK_OPTION(why, start_hour, start_hour >= 0.0 && start_hour < 24.0);
     const auto n_devices = device_count();
-    if (n_devices <= 0) return core::refuse(why, "devices", n_devices, "a fleet has at least one device");
+    if (n_devices <= 0)
+        return core::refuse(why, "devices", n_devices, "a fleet has at least one device");
     if (n_devices > std::numeric_limits<std::uint32_t>::max() / 2)
         return core::refuse(why, "devices", n_devices, "at most 2^31 devices per fleet");
     if (draw_profile.size() != 24)
@@ -177,15 +190,17 @@ void Fleet::Impl::init_water_heaters() {
         const auto& g = options.water_heaters[gi];
         const double mean_flow_gpm = 0.5 * (g.draw_flow_gpm_min + g.draw_flow_gpm_max);
         const double mean_duration_min =
-            g.draw_duration_median_min * std::exp(0.5 * g.draw_duration_sigma * g.draw_duration_sigma);
+            g.draw_duration_median_min *
+            std::exp(0.5 * g.draw_duration_sigma * g.draw_duration_sigma);
         const double mean_event_gal = mean_flow_gpm * mean_duration_min;
         draw_models.push_back({gpm_to_heat_capacity_flow_w_per_k(g.draw_flow_gpm_min),
                                gpm_to_heat_capacity_flow_w_per_k(g.draw_flow_gpm_max),
                                g.draw_duration_median_min * 60.0, g.draw_duration_sigma});
         for (std::int64_t k = 0; k < g.count; ++k, ++i) {
-            core::RandomStream rng(seed, static_cast<std::uint32_t>(i), 0, core::RngPurpose::kInitialState);
-            const double set_f = g.setpoint_mean_f +
-                                 g.setpoint_sd_f * std::clamp(rng.normal(), -3.0, 3.0);
+            core::RandomStream rng(seed, static_cast<std::uint32_t>(i), 0,
+                                   core::RngPurpose::kInitialState);
+            const double set_f =
+                g.setpoint_mean_f + g.setpoint_sd_f * std::clamp(rng.normal(), -3.0, 3.0);
             const double ua_scale = std::clamp(1.0 + g.ua_spread * rng.normal(), 0.5, 1.5);
             const double gal_per_day = rng.uniform(g.draw_gal_per_day_min, g.draw_gal_per_day_max);
             const auto u = static_cast<std::size_t>(i);
@@ -259,12 +274,17 @@ void Fleet::Impl::start_draw(std::int64_t i, core::RandomStream& rng) {
     const auto n = static_cast<std::int32_t>(std::min(steps, 1e6));
     if (n <= 0) return;
     if (wh.draw_steps_left[u] == 0)
-        wh.draw_w_per_k[u] = static_cast<float>(rng.uniform(m.flow_min_w_per_k, m.flow_max_w_per_k));
+        wh.draw_w_per_k[u] =
+            static_cast<float>(rng.uniform(m.flow_min_w_per_k, m.flow_max_w_per_k));
     wh.draw_steps_left[u] += n;  // an event during a draw queues behind it at the same flow
 }
 
-void Fleet::Impl::step_water_heaters(std::int64_t lo, std::int64_t hi, BlockSums& s,
-                                     std::vector<PacketRequest>& out, double f_end, double f_next) {
+void Fleet::Impl::step_water_heaters(std::int64_t lo,
+                                     std::int64_t hi,
+                                     BlockSums& s,
+                                     std::vector<PacketRequest>& out,
+                                     double f_end,
+                                     double f_next) {
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
@@ -338,8 +358,8 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo, std::int64_t hi, BlockSums
                 // Integrated-hazard form of the per-step Bernoulli draw: a request fires once
                 // the summed hazard passes an Exp(1) threshold, so P(request this step) is
                 // exactly 1 - exp(-mu dt) (notes/pem.md 1.3) with one random draw per request.
-                const double mu = z <= 0.0 ? std::numeric_limits<double>::infinity()
-                                           : (1.0 - z) / z * rate;
+                const double mu =
+                    z <= 0.0 ? std::numeric_limits<double>::infinity() : (1.0 - z) / z * rate;
                 s.ramp_up_w_per_s += pw * std::min(mu, 1.0 / dt_s);
                 wh.req_budget[u] -= static_cast<float>(mu * dt_s);
                 if (wh.req_budget[u] <= 0.0f) {
@@ -368,12 +388,15 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo, std::int64_t hi, BlockSums
     }
 }
 
-void Fleet::Impl::step_batteries(std::int64_t lo, std::int64_t hi, BlockSums& s,
+void Fleet::Impl::step_batteries(std::int64_t lo,
+                                 std::int64_t hi,
+                                 BlockSums& s,
                                  std::vector<PacketRequest>& out) {
     for (std::int64_t j = lo; j < hi; ++j) {
         const auto u = static_cast<std::size_t>(j);
         Mode m = bat.mode[u];
-        const double p_kw = is_on(m) ? bat.power_kw[u] : (m == Mode::kDischarge ? -bat.power_kw[u] : 0.0);
+        const double p_kw =
+            is_on(m) ? bat.power_kw[u] : (m == Mode::kDischarge ? -bat.power_kw[u] : 0.0);
         const double e0 = bat.e_kwh[u];
         const double e1 = advance_battery_kwh(e0, p_kw, bat.eta_ch[u], bat.eta_dis[u], dt_s);
         bat.e_kwh[u] = e1;
@@ -395,13 +418,14 @@ void Fleet::Impl::step_batteries(std::int64_t lo, std::int64_t hi, BlockSums& s,
             // Below its band a battery protects its reserve: forced charge until re-entry.
             m = Mode::kOptOutOn;
             ++s.optout_events;
-        } else if (z > 1.0 && m == Mode::kCharge) {
-            // Above its band the charge packet is cut short; the hazard law then offers only
-            // discharge (mu_c = 0, mu_d infinite), so no forced-off state is needed.
-            m = Mode::kOff;
-            bat.lockout[u] = lockout_steps;
+        } else if (z > 1.0 && m != Mode::kOptOutOff && m != Mode::kDischarge) {
+            // Above its band a battery stops charging and opts out; unlike a tank it does not
+            // drift back, so while opted out it still offers discharge packets (mu_d is
+            // infinite there) and re-enters once a discharge takes it below 1 - margin.
+            m = Mode::kOptOutOff;
             ++s.optout_events;
-        } else if (m == Mode::kOptOutOn && z >= margin) {
+        } else if ((m == Mode::kOptOutOn && z >= margin) ||
+                   (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
             m = Mode::kOff;
             bat.lockout[u] = lockout_steps;
         }
@@ -413,12 +437,14 @@ void Fleet::Impl::step_batteries(std::int64_t lo, std::int64_t hi, BlockSums& s,
             s.p_max_w += pw * sustained_on_fraction(z, bat.z_set[u]);
             s.p_min_w -= pw * sustained_on_fraction(1.0 - z, 1.0 - bat.z_set[u]);
         }
-        if (m == Mode::kOff) {
+        if (m == Mode::kOff || m == Mode::kOptOutOff) {
+            if (m == Mode::kOptOutOff) ++s.opted_out;
             if (bat.lockout[u] > 0) {
                 --bat.lockout[u];
             } else {
                 const double zs = bat.z_set[u];
-                const double mu_c = charge_hazard_per_s(z, zs, mttr_s);
+                const double mu_c =
+                    m == Mode::kOptOutOff ? 0.0 : charge_hazard_per_s(z, zs, mttr_s);
                 const double mu_d = discharge_hazard_per_s(z, zs, mttr_s);
                 s.ramp_up_w_per_s += pw * std::min(mu_c, 1.0 / dt_s);
                 s.ramp_down_w_per_s += pw * std::min(mu_d, 1.0 / dt_s);
@@ -475,7 +501,9 @@ const FleetStepStats& Fleet::Impl::advance() {
     // Mean profile multiplier over the next step, for the baseline forecast.
     const double f_next = (profile.cumulative(t_start + 2.0 * dt_s) - f_end) / dt_s;
     const auto nblocks = static_cast<std::size_t>(blocks());
-    auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_start, f_end, f_next); };
+    auto task = [&](std::size_t b) {
+        run_block(static_cast<std::int64_t>(b), f_start, f_end, f_next);
+    };
     if (pool != nullptr) {
         pool->parallel_for(nblocks, task);
     } else {
@@ -546,15 +574,29 @@ Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* 
     for (std::int64_t j = 0; j < impl_->nb; ++j)
         e_cap_j += 3.6e6 / impl_->bat.inv_band_per_kwh[static_cast<std::size_t>(j)];
     impl_->stats.e_capacity_mwh = e_cap_j / 3.6e9;
+    double e_j = 0.0;
+    for (std::int64_t i = 0; i < impl_->nw; ++i) {
+        const auto u = static_cast<std::size_t>(i);
+        e_j += impl_->wh.capacity_j_per_k[u] * (impl_->wh.temp_c[u] - impl_->wh.t_min_c[u]);
+    }
+    for (std::int64_t j = 0; j < impl_->nb; ++j) {
+        const auto u = static_cast<std::size_t>(j);
+        e_j += (impl_->bat.e_kwh[u] - impl_->bat.e_min_kwh[u]) * 3.6e6;
+    }
+    impl_->stats.e_mwh = e_j / 3.6e9;  // the initial state, before any step
 }
 
 Fleet::~Fleet() = default;
 Fleet::Fleet(Fleet&&) noexcept = default;
 Fleet& Fleet::operator=(Fleet&&) noexcept = default;
 
-const FleetStepStats& Fleet::advance() { return impl_->advance(); }
+const FleetStepStats& Fleet::advance() {
+    return impl_->advance();
+}
 
-std::span<const PacketRequest> Fleet::requests() const { return impl_->requests; }
+std::span<const PacketRequest> Fleet::requests() const {
+    return impl_->requests;
+}
 
 void Fleet::apply_grants(std::span<const std::uint8_t> granted) {
     auto& im = *impl_;
@@ -570,25 +612,42 @@ void Fleet::apply_grants(std::span<const std::uint8_t> granted) {
             im.wh.timer[u] = im.packet_steps;
         } else {
             const auto u = static_cast<std::size_t>(d - im.nw);
-            if (im.bat.mode[u] != Mode::kOff) continue;
+            const bool may_discharge = im.bat.mode[u] == Mode::kOptOutOff && r.power_kw < 0;
+            if (im.bat.mode[u] != Mode::kOff && !may_discharge) continue;
             im.bat.mode[u] = r.power_kw > 0 ? Mode::kCharge : Mode::kDischarge;
             im.bat.timer[u] = im.packet_steps;
         }
     }
 }
 
-std::int64_t Fleet::size() const { return impl_->nw + impl_->nb; }
-std::int64_t Fleet::water_heater_count() const { return impl_->nw; }
+std::int64_t Fleet::size() const {
+    return impl_->nw + impl_->nb;
+}
+std::int64_t Fleet::water_heater_count() const {
+    return impl_->nw;
+}
 double Fleet::time_s() const {
     return static_cast<double>(static_cast<std::int64_t>(impl_->step) - impl_->burn_in_steps) *
            impl_->dt_s;
 }
-double Fleet::device_step_s() const { return impl_->dt_s; }
-std::int64_t Fleet::burn_in_steps() const { return impl_->burn_in_steps; }
-std::int64_t Fleet::steps_done() const { return static_cast<std::int64_t>(impl_->step); }
-int Fleet::packet_steps() const { return impl_->packet_steps; }
-const FleetStepStats& Fleet::last_stats() const { return impl_->stats; }
-const EnergyLedger& Fleet::energy() const { return impl_->ledger; }
+double Fleet::device_step_s() const {
+    return impl_->dt_s;
+}
+std::int64_t Fleet::burn_in_steps() const {
+    return impl_->burn_in_steps;
+}
+std::int64_t Fleet::steps_done() const {
+    return static_cast<std::int64_t>(impl_->step);
+}
+int Fleet::packet_steps() const {
+    return impl_->packet_steps;
+}
+const FleetStepStats& Fleet::last_stats() const {
+    return impl_->stats;
+}
+const EnergyLedger& Fleet::energy() const {
+    return impl_->ledger;
+}
 
 Mode Fleet::mode(std::int64_t d) const {
     return d < impl_->nw ? impl_->wh.mode[static_cast<std::size_t>(d)]

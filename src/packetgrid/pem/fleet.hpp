@@ -47,24 +47,24 @@ struct FleetOptions {
 /// What one device step produced: power over the step just simulated and the fleet's state
 /// at its end. Powers in MW (consumption-positive), energies in MWh.
 struct FleetStepStats {
-    double p_mw = 0.0;              ///< mean fleet power over the step just simulated
-    double p_base_mw = 0.0;         ///< expected uncoordinated power over the next step
-    double e_mwh = 0.0;             ///< energy state S above the band floors
-    double e_capacity_mwh = 0.0;    ///< S at every band ceiling
-    double p_on_mw = 0.0;           ///< power of devices on at the step's end (next step's start)
+    double p_mw = 0.0;            ///< mean fleet power over the step just simulated
+    double p_base_mw = 0.0;       ///< expected uncoordinated power over the next step
+    double e_mwh = 0.0;           ///< energy state S above the band floors
+    double e_capacity_mwh = 0.0;  ///< S at every band ceiling
+    double p_on_mw = 0.0;         ///< power of devices on at the step's end (next step's start)
     /// Charge power the fleet can sustain now: forced devices plus, for the others, the power
     /// they would draw if every charge request were granted (renewal estimate, docs/pem.md).
     double p_max_mw = 0.0;
     /// The same in the other direction: forced devices only, storage discharging at the rate
     /// its discharge requests allow.
     double p_min_mw = 0.0;
-    double ramp_up_mw_per_s = 0.0;  ///< expected charge-request arrivals x power
+    double ramp_up_mw_per_s = 0.0;    ///< expected charge-request arrivals x power
     double ramp_down_mw_per_s = 0.0;  ///< packet expiries + discharge-request arrivals
-    std::int64_t requests = 0;      ///< requests emitted at the step's end
+    std::int64_t requests = 0;        ///< requests emitted at the step's end
     std::int64_t devices_on = 0;
-    std::int64_t opted_out = 0;     ///< devices in an opt-out state at the step's end
+    std::int64_t opted_out = 0;      ///< devices in an opt-out state at the step's end
     std::int64_t optout_events = 0;  ///< QoS exits during the step (packets cut short included)
-    std::int64_t expiries = 0;      ///< packets that ran to their end during the step
+    std::int64_t expiries = 0;       ///< packets that ran to their end during the step
     /// Device-steps ending beyond the band by more than one step's largest drift while the
     /// device's power pushed the wrong way (a physical check of the opt-out, docs/pem.md).
     std::int64_t qos_violations = 0;
@@ -88,7 +88,7 @@ struct EnergyLedger {
 /// block order and every random draw is keyed by (seed, device, step), so the results are
 /// bit-identical for any thread count.
 class Fleet {
-public:
+  public:
     /// Validates the options (throws core::ConfigError) and draws each device's parameters
     /// and initial state. `pool` may be null (single thread) and must outlive the fleet.
     Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* pool);
@@ -125,7 +125,7 @@ public:
     /// Tank temperature in deg F (water heaters only).
     double temperature_f(std::int64_t device) const;
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

@@ -31,7 +31,7 @@ struct FleetVppOptions {
 /// A PEM fleet behind its coordinator, in one process: the VPP tracks
 /// P_target = P_base + P_ref and reports its virtual battery.
 class FleetVpp {
-public:
+  public:
     FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool);
 
     /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, burn_in_coordinated).
@@ -44,7 +44,7 @@ public:
     const Fleet& fleet() const { return fleet_; }
     const FleetVppOptions& options() const { return options_; }
 
-private:
+  private:
     void decide_and_advance(double p_ref_mw, bool grant_all);
 
     FleetVppOptions options_;

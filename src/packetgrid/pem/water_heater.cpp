@@ -19,19 +19,27 @@ constexpr double kFPerK = 1.8;
 double gallons_to_heat_capacity_j_per_k(double gal) {
     return gal / kGalPerFt3 * kRhoLbPerFt3 * kCpBtuPerLbF * kJPerBtu * kFPerK;
 }
-double btu_per_h_f_to_w_per_k(double ua) { return ua * kJPerBtu / 3600.0 * kFPerK; }
+double btu_per_h_f_to_w_per_k(double ua) {
+    return ua * kJPerBtu / 3600.0 * kFPerK;
+}
 double gpm_to_heat_capacity_flow_w_per_k(double gpm) {
     return gallons_to_heat_capacity_j_per_k(gpm) / 60.0;
 }
-double fahrenheit_to_celsius(double f) { return (f - 32.0) / kFPerK; }
-double fahrenheit_delta_to_kelvin(double df) { return df / kFPerK; }
-double celsius_to_fahrenheit(double c) { return c * kFPerK + 32.0; }
+double fahrenheit_to_celsius(double f) {
+    return (f - 32.0) / kFPerK;
+}
+double fahrenheit_delta_to_kelvin(double df) {
+    return df / kFPerK;
+}
+double celsius_to_fahrenheit(double c) {
+    return c * kFPerK + 32.0;
+}
 
-TankStep advance_tank(const TankParams& p, double temp_c, bool element_on, double draw_w_per_k,
-                      double dt_s) {
+TankStep advance_tank(
+    const TankParams& p, double temp_c, bool element_on, double draw_w_per_k, double dt_s) {
     const double g = p.ua_w_per_k + draw_w_per_k;  // total conductance to sinks, W/K
-    const double source_w = (element_on ? p.power_w : 0.0) + p.ua_w_per_k * p.ambient_c +
-                            draw_w_per_k * p.inlet_c;
+    const double source_w =
+        (element_on ? p.power_w : 0.0) + p.ua_w_per_k * p.ambient_c + draw_w_per_k * p.inlet_c;
     const double t_inf = source_w / g;
     const double decay = std::exp(-dt_s * g / p.capacity_j_per_k);
     TankStep out;
@@ -66,7 +74,8 @@ bool WaterHeaterOptions::is_valid(std::string* why) const {
                     draw_flow_gpm_max >= draw_flow_gpm_min && draw_flow_gpm_max <= 20.0);
     PG_CHECK_OPTION(why, draw_duration_median_min,
                     draw_duration_median_min > 0.0 && draw_duration_median_min <= 60.0);
-    PG_CHECK_OPTION(why, draw_duration_sigma, draw_duration_sigma >= 0.0 && draw_duration_sigma <= 2.0);
+    PG_CHECK_OPTION(why, draw_duration_sigma,
+                    draw_duration_sigma >= 0.0 && draw_duration_sigma <= 2.0);
     return true;
 }
 

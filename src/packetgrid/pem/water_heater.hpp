@@ -53,15 +53,15 @@ struct TankParams {
 
 /// Result of advancing a tank over one step with constant inputs.
 struct TankStep {
-    double temp_c = 0.0;            ///< temperature at the end of the step
-    double mean_temp_c = 0.0;       ///< time average of the temperature over the step
+    double temp_c = 0.0;       ///< temperature at the end of the step
+    double mean_temp_c = 0.0;  ///< time average of the temperature over the step
 };
 
 /// Exact solution of C dT/dt = P s + UA (T_amb - T) + mdot c_p (T_in - T) over dt_s with the
 /// element state s and the draw's heat-capacity flow `draw_w_per_k` = mdot c_p held constant
 /// (notes/pem.md 2.1): T(t+dt) = T_inf - (T_inf - T) exp(-dt/tau), tau = C/(UA + mdot c_p).
-TankStep advance_tank(const TankParams& p, double temp_c, bool element_on, double draw_w_per_k,
-                      double dt_s);
+TankStep advance_tank(
+    const TankParams& p, double temp_c, bool element_on, double draw_w_per_k, double dt_s);
 
 /// Unit conversions used by the water-heater model (GridLAB-D's constants, residential.h).
 double gallons_to_heat_capacity_j_per_k(double gal);

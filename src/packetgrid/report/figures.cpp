@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/report/figures.hpp"
 
+#include <sys/wait.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
-#include <sys/wait.h>
 
 namespace packetgrid::report {
 
@@ -29,7 +30,8 @@ bool run_gnuplot(const std::string& script, std::string* error) {
     std::fwrite(script.data(), 1, script.size(), p);
     const int status = pclose(p);
     if (status != 0) {
-        if (error) *error = "gnuplot failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
+        if (error)
+            *error = "gnuplot failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
         return false;
     }
     return true;
@@ -37,10 +39,14 @@ bool run_gnuplot(const std::string& script, std::string* error) {
 
 }  // namespace
 
-bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+bool gnuplot_available() {
+    return std::system("command -v gnuplot >/dev/null 2>&1") == 0;
+}
 
-bool write_vpp_tracking_figure(const std::filesystem::path& csv, const std::string& vpp,
-                               const std::filesystem::path& png, const std::string& title,
+bool write_vpp_tracking_figure(const std::filesystem::path& csv,
+                               const std::string& vpp,
+                               const std::filesystem::path& png,
+                               const std::string& title,
                                std::string* error) {
     const std::string c = "vpp_" + vpp + "_";
     std::ostringstream s;

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/sim/csv_writer.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "packetgrid/core/errors.hpp"
 
@@ -31,12 +32,14 @@ void CsvWriter::write_row(const std::vector<double>& values) {
         if (i) line_ += ',';
         const double v = values[i];
         if (columns_[i].decimals < 0) {
-            fmt::format_to(std::back_inserter(line_), "{}", static_cast<long long>(std::llround(v)));
+            fmt::format_to(std::back_inserter(line_), "{}",
+                           static_cast<long long>(std::llround(v)));
         } else {
             // Normalize -0.000000 to 0.000000 so equal values print equally.
             const double scale = std::pow(10.0, columns_[i].decimals);
             const double r = std::round(v * scale) / scale;
-            fmt::format_to(std::back_inserter(line_), "{:.{}f}", r == 0.0 ? 0.0 : r, columns_[i].decimals);
+            fmt::format_to(std::back_inserter(line_), "{:.{}f}", r == 0.0 ? 0.0 : r,
+                           columns_[i].decimals);
         }
     }
     line_ += '\n';

@@ -18,7 +18,7 @@ struct CsvColumn {
 
 /// Streams rows of numbers to a CSV file: one header row, no trailer.
 class CsvWriter {
-public:
+  public:
     CsvWriter(const std::filesystem::path& path, std::vector<CsvColumn> columns);
     ~CsvWriter();
     CsvWriter(const CsvWriter&) = delete;
@@ -29,7 +29,7 @@ public:
     /// Flushes and closes; throws core::IoError if anything failed to write.
     void close();
 
-private:
+  private:
     std::filesystem::path path_;
     std::vector<CsvColumn> columns_;
     std::FILE* file_ = nullptr;

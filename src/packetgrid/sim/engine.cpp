@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/sim/engine.hpp"
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
-#include <fmt/format.h>
 #include <memory>
 
 #include "packetgrid/core/sim_time.hpp"
@@ -32,8 +33,8 @@ std::vector<CsvColumn> columns_for(const Scenario& sc) {
         c.push_back({p + "p_dis_max_mw", 6});
         c.push_back({p + "ramp_ch_mw_per_s", 6});
         c.push_back({p + "ramp_dis_mw_per_s", 6});
-        for (const char* name : {"requests", "grants", "devices_on", "opted_out", "optout_events",
-                                 "qos_violations"})
+        for (const char* name :
+             {"requests", "grants", "devices_on", "opted_out", "optout_events", "qos_violations"})
             c.push_back({p + name, -1});
     }
     return c;
@@ -65,12 +66,14 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         const std::uint64_t seed = vpp_seed(sc.seed, i);
         auto fleet = std::make_unique<pem::FleetVpp>(spec.vpp, seed, &pool);
         const auto n = fleet->fleet().size();
-        vpps.push_back({std::move(fleet), ReferenceSignal(spec.reference, seed), VppMetrics(n, sc.device_step_s)});
+        vpps.push_back({std::move(fleet), ReferenceSignal(spec.reference, seed),
+                        VppMetrics(n, sc.device_step_s)});
     }
     for (std::size_t i = 0; i < vpps.size(); ++i) {
         if (options.progress)
-            fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h uncoordinated\n", sc.name,
-                       sc.vpps[i].name, vpps[i].fleet->fleet().size(), sc.vpps[i].vpp.fleet.burn_in_h);
+            fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h uncoordinated\n",
+                       sc.name, sc.vpps[i].name, vpps[i].fleet->fleet().size(),
+                       sc.vpps[i].vpp.fleet.burn_in_h);
         vpps[i].fleet->burn_in();
     }
 
@@ -79,7 +82,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     CsvWriter csv(result.timeseries, columns_for(sc));
     const core::SimTime dt = core::SimTime::from_seconds(sc.device_step_s);
     const std::int64_t steps = core::steps_per(core::SimTime::from_seconds(sc.duration_s), dt);
-    const std::int64_t record_every = core::steps_per(core::SimTime::from_seconds(sc.record_period_s), dt);
+    const std::int64_t record_every =
+        core::steps_per(core::SimTime::from_seconds(sc.record_period_s), dt);
     const auto burn_wall_s = wall_s();
     std::int64_t next_progress = 1;
     std::vector<double> row;
@@ -96,8 +100,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             csv.write_row(row);
         }
         if (options.progress && (k + 1) * 10 >= next_progress * steps) {
-            fmt::print(stderr, "[{}] t = {:.0f} / {:.0f} s ({}%), wall {:.1f} s\n", sc.name, t_end_s,
-                       sc.duration_s, next_progress * 10, wall_s());
+            fmt::print(stderr, "[{}] t = {:.0f} / {:.0f} s ({}%), wall {:.1f} s\n", sc.name,
+                       t_end_s, sc.duration_s, next_progress * 10, wall_s());
             ++next_progress;
         }
     }

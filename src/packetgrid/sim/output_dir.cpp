@@ -13,7 +13,8 @@ OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
     std::error_code ec;
     fs::create_directories(dir_, ec);
     if (ec || !fs::is_directory(dir_))
-        throw core::IoError(dir_.string() + ": cannot create the output folder (" + ec.message() + ")");
+        throw core::IoError(dir_.string() + ": cannot create the output folder (" + ec.message() +
+                            ")");
     const fs::path probe = dir_ / ".write-test.tmp";
     {
         std::ofstream out(probe);
@@ -46,7 +47,9 @@ void OutputDir::commit() {
         const fs::path from = dir_ / ("." + name + ".tmp");
         if (!fs::exists(from)) continue;
         fs::rename(from, dir_ / name, ec);
-        if (ec) throw core::IoError((dir_ / name).string() + ": cannot move into place: " + ec.message());
+        if (ec)
+            throw core::IoError((dir_ / name).string() +
+                                ": cannot move into place: " + ec.message());
     }
     committed_ = true;
 }

@@ -11,7 +11,7 @@ namespace packetgrid::sim {
 /// and renamed into place by commit(); an exception before commit() removes them, so a
 /// failed run leaves no half-written result (and the previous run's files stay intact).
 class OutputDir {
-public:
+  public:
     /// Creates the folder if needed; throws core::IoError if it cannot be created or written.
     explicit OutputDir(std::filesystem::path dir);
     ~OutputDir();
@@ -26,7 +26,7 @@ public:
     void commit();
     const std::filesystem::path& dir() const { return dir_; }
 
-private:
+  private:
     std::filesystem::path dir_;
     std::vector<std::string> staged_;
     bool committed_ = false;

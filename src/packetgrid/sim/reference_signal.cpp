@@ -14,7 +14,7 @@ namespace packetgrid::sim {
 namespace {
 constexpr int kRegulationComponents = 6;
 constexpr double kTaperS = 60.0;
-}
+}  // namespace
 
 bool ReferenceOptions::is_valid(std::string* why) const {
     double last_t = -INFINITY;
@@ -29,7 +29,8 @@ bool ReferenceOptions::is_valid(std::string* why) const {
     PG_CHECK_OPTION(why, regulation_mw, regulation_mw >= 0.0 && regulation_mw < 1e6);
     PG_CHECK_OPTION(why, regulation_end_s, regulation_end_s >= regulation_start_s);
     PG_CHECK_OPTION(why, regulation_min_period_s, regulation_min_period_s > 0.0);
-    PG_CHECK_OPTION(why, regulation_max_period_s, regulation_max_period_s >= regulation_min_period_s);
+    PG_CHECK_OPTION(why, regulation_max_period_s,
+                    regulation_max_period_s >= regulation_min_period_s);
     return true;
 }
 
@@ -41,8 +42,9 @@ ReferenceSignal::ReferenceSignal(const ReferenceOptions& options, std::uint64_t 
     double sum = 0.0;
     for (int k = 0; k < kRegulationComponents; ++k) {
         const double frac = k / double(kRegulationComponents - 1);
-        const double period = options.regulation_min_period_s *
-                              std::pow(options.regulation_max_period_s / options.regulation_min_period_s, frac);
+        const double period =
+            options.regulation_min_period_s *
+            std::pow(options.regulation_max_period_s / options.regulation_min_period_s, frac);
         period_s_.push_back(period);
         amplitude_mw_.push_back(period);  // equal ramp rate per component
         phase_.push_back(2.0 * std::numbers::pi * rng.uniform());
@@ -77,7 +79,8 @@ double ReferenceSignal::at(double t_s) const {
                                        (options_.regulation_end_s - t_s) / kTaperS});
         double r = 0.0;
         for (std::size_t k = 0; k < period_s_.size(); ++k)
-            r += amplitude_mw_[k] * std::sin(2.0 * std::numbers::pi * t_s / period_s_[k] + phase_[k]);
+            r += amplitude_mw_[k] *
+                 std::sin(2.0 * std::numbers::pi * t_s / period_s_[k] + phase_[k]);
         p += taper * r;
     }
     return p;

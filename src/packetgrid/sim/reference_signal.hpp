@@ -30,13 +30,13 @@ struct ReferenceOptions {
 
 /// The reference as a function of time.
 class ReferenceSignal {
-public:
+  public:
     ReferenceSignal(const ReferenceOptions& options, std::uint64_t seed);
     double at(double t_s) const;
     /// Largest rate of change of the regulation component, MW/s.
     double regulation_max_ramp_mw_per_s() const;
 
-private:
+  private:
     ReferenceOptions options_;
     std::vector<double> period_s_, amplitude_mw_, phase_;
 };

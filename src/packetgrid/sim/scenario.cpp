@@ -94,8 +94,7 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
     r("kind", spec.kind);
     if (!is_identifier(spec.name))
         r.refuse("name = '" + spec.name + "' violates a name of 1-32 characters from [a-z0-9_]");
-    if (spec.kind != "fleet")
-        r.refuse("kind = '" + spec.kind + "' violates kind is one of: fleet");
+    if (spec.kind != "fleet") r.refuse("kind = '" + spec.kind + "' violates kind is one of: fleet");
     auto& fo = spec.vpp.fleet;
     fo.device_step_s = sc.device_step_s;
     fo.start_hour = sc.start_hour;
@@ -104,7 +103,8 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
     std::string burn_in_mode = spec.vpp.burn_in_coordinated ? "coordinated" : "uncoordinated";
     r("burn_in_mode", burn_in_mode);
     if (burn_in_mode != "coordinated" && burn_in_mode != "uncoordinated")
-        r.refuse("burn_in_mode = '" + burn_in_mode + "' violates burn_in_mode is coordinated or uncoordinated");
+        r.refuse("burn_in_mode = '" + burn_in_mode +
+                 "' violates burn_in_mode is coordinated or uncoordinated");
     spec.vpp.burn_in_coordinated = burn_in_mode == "coordinated";
     r("draw_profile", fo.draw_profile);
 
@@ -113,7 +113,8 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
         std::string rule = pem::to_string(spec.vpp.coordinator.rule);
         cr("rule", rule);
         if (!pem::parse_coordinator_rule(rule, &spec.vpp.coordinator.rule))
-            cr.refuse("rule = '" + rule + "' violates rule is one of: threshold, closest, predictive, grant_all");
+            cr.refuse("rule = '" + rule +
+                      "' violates rule is one of: threshold, closest, predictive, grant_all");
         cr("max_grants_per_step", spec.vpp.coordinator.max_grants_per_step);
         cr("max_ramp_mw_per_s", spec.vpp.coordinator.max_ramp_mw_per_s);
         cr.finish();
@@ -160,7 +161,8 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
     return spec;
 }
 
-Scenario read_scenario(toml::table& root, const std::filesystem::path& source,
+Scenario read_scenario(toml::table& root,
+                       const std::filesystem::path& source,
                        const std::vector<std::string>& overrides) {
     for (const auto& o : overrides) apply_override(root, o);
     Scenario sc;
@@ -183,7 +185,8 @@ Scenario read_scenario(toml::table& root, const std::filesystem::path& source,
         const double start_hour = sc.start_hour, record_period_s = sc.record_period_s;
         auto validate = [&]() {
             PG_CHECK_OPTION(&why, duration_s, duration_s > 0.0 && duration_s <= 30 * 86400.0);
-            PG_CHECK_OPTION(&why, device_step_s, core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
+            PG_CHECK_OPTION(&why, device_step_s,
+                            core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
             PG_CHECK_OPTION(&why, start_hour, start_hour >= 0.0 && start_hour < 24.0);
             PG_CHECK_OPTION(&why, record_period_s,
                             core::steps_per(core::SimTime::from_seconds(record_period_s),
@@ -203,8 +206,8 @@ Scenario read_scenario(toml::table& root, const std::filesystem::path& source,
     for (std::size_t i = 0; i < vpps.size(); ++i) {
         VppSpec v = read_vpp(*vpps[i], "vpp[" + std::to_string(i) + "]", sc);
         if (!names.insert(v.name).second)
-            throw ConfigError(where(vpps[i]->source()) + ": vpp[" + std::to_string(i) + "].name = '" +
-                              v.name + "' violates VPP names are unique");
+            throw ConfigError(where(vpps[i]->source()) + ": vpp[" + std::to_string(i) +
+                              "].name = '" + v.name + "' violates VPP names are unique");
         sc.vpps.push_back(std::move(v));
     }
     r.finish();
@@ -221,13 +224,15 @@ toml::table parse_text(const std::string& text, const std::string& name) {
 
 }  // namespace
 
-Scenario parse_scenario(const std::string& text, const std::string& name,
+Scenario parse_scenario(const std::string& text,
+                        const std::string& name,
                         const std::vector<std::string>& overrides) {
     toml::table root = parse_text(text, name);
     return read_scenario(root, name, overrides);
 }
 
-Scenario load_scenario(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
+Scenario load_scenario(const std::filesystem::path& file,
+                       const std::vector<std::string>& overrides) {
     std::ifstream in(file, std::ios::binary);
     if (!in) {
         std::error_code ec;
@@ -258,7 +263,8 @@ std::string resolved_toml(const Scenario& sc) {
         tw("kind", v.kind);
         tw("offer_mw", v.vpp.offer_mw);
         tw("burn_in_h", v.vpp.fleet.burn_in_h);
-        tw("burn_in_mode", std::string(v.vpp.burn_in_coordinated ? "coordinated" : "uncoordinated"));
+        tw("burn_in_mode",
+           std::string(v.vpp.burn_in_coordinated ? "coordinated" : "uncoordinated"));
         tw("draw_profile", v.vpp.fleet.draw_profile);
         toml::table c;
         TomlWriter cw(c);

@@ -44,9 +44,11 @@ struct Scenario {
 /// breaks a rule throws core::ConfigError naming file:line:col, the key and the rule; a
 /// missing or unreadable file throws core::IoError. `overrides` are "key=value" strings
 /// applied before reading, as if written in the file.
-Scenario load_scenario(const std::filesystem::path& file, const std::vector<std::string>& overrides = {});
+Scenario load_scenario(const std::filesystem::path& file,
+                       const std::vector<std::string>& overrides = {});
 /// Parses a scenario from text (tests; `name` stands in for the file name in messages).
-Scenario parse_scenario(const std::string& text, const std::string& name,
+Scenario parse_scenario(const std::string& text,
+                        const std::string& name,
                         const std::vector<std::string>& overrides = {});
 
 /// Every value the run uses, as TOML that load_scenario reads back to the same scenario.

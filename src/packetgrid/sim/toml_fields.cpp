@@ -20,7 +20,9 @@ std::string where(const toml::source_region& src) {
 TomlReader::TomlReader(const toml::table& table, std::string path)
     : table_(table), path_(std::move(path)) {}
 
-std::string TomlReader::where_table() const { return where(table_.source()); }
+std::string TomlReader::where_table() const {
+    return where(table_.source());
+}
 
 const toml::node* TomlReader::find(const char* key) {
     used_.insert(key);
@@ -228,8 +230,9 @@ void apply_override(toml::table& root, const std::string& assignment) {
                 throw ConfigError("--set '" + assignment + "': '" + p + "' must be an array index");
             const auto idx = std::stoul(p);
             if (idx >= a->size())
-                throw ConfigError("--set '" + assignment + "': index " + p + " is past the end of the array (" +
-                                  std::to_string(a->size()) + " entries)");
+                throw ConfigError("--set '" + assignment + "': index " + p +
+                                  " is past the end of the array (" + std::to_string(a->size()) +
+                                  " entries)");
             cur = a->get(idx);
         } else if (toml::table* t = cur->as_table()) {
             if (t->get(p) == nullptr) t->insert(p, toml::table{});
@@ -239,7 +242,8 @@ void apply_override(toml::table& root, const std::string& assignment) {
         }
     }
     toml::table* target = cur->as_table();
-    if (target == nullptr) throw ConfigError("--set '" + assignment + "': the parent is not a table");
+    if (target == nullptr)
+        throw ConfigError("--set '" + assignment + "': the parent is not a table");
     target->insert_or_assign(parts.back(), std::move(*fragment.get("v")));
 }
 

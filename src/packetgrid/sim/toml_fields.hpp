@@ -9,12 +9,12 @@
 // `is_valid` refusals. A key the reader never asks for is an error, so a typo never becomes
 // a silently ignored default.
 
+#include <toml++/toml.h>
+
 #include <cstdint>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <toml++/toml.h>
 
 namespace packetgrid::sim {
 
@@ -23,7 +23,7 @@ std::string where(const toml::source_region& src);
 
 /// Reads fields from one TOML table; `path` names it in messages ("vpp[0].coordinator").
 class TomlReader {
-public:
+  public:
     TomlReader(const toml::table& table, std::string path);
 
     void operator()(const char* key, double& value);
@@ -47,9 +47,11 @@ public:
     const std::string& path() const { return path_; }
     std::string where_table() const;
 
-private:
+  private:
     const toml::node* find(const char* key);
-    [[noreturn]] void type_error(const char* key, const toml::node& node, const char* expected) const;
+    [[noreturn]] void type_error(const char* key,
+                                 const toml::node& node,
+                                 const char* expected) const;
 
     const toml::table& table_;
     std::string path_;
@@ -58,16 +60,20 @@ private:
 
 /// Writes fields into a TOML table (for scenario.resolved.toml).
 class TomlWriter {
-public:
+  public:
     explicit TomlWriter(toml::table& table) : table_(table) {}
     void operator()(const char* key, const double& value) { table_.insert_or_assign(key, value); }
-    void operator()(const char* key, const std::int64_t& value) { table_.insert_or_assign(key, value); }
+    void operator()(const char* key, const std::int64_t& value) {
+        table_.insert_or_assign(key, value);
+    }
     void operator()(const char* key, const bool& value) { table_.insert_or_assign(key, value); }
-    void operator()(const char* key, const std::string& value) { table_.insert_or_assign(key, value); }
+    void operator()(const char* key, const std::string& value) {
+        table_.insert_or_assign(key, value);
+    }
     void operator()(const char* key, const std::vector<double>& value);
     void operator()(const char* key, const std::vector<std::vector<double>>& value);
 
-private:
+  private:
     toml::table& table_;
 };
 

@@ -61,7 +61,7 @@ nlohmann::ordered_json VppMetrics::to_json() const {
     const double n = static_cast<double>(std::max<std::int64_t>(periods_, 1));
     j["saturated"] = first_saturation_s_.has_value();
     j["first_saturation_s"] = first_saturation_s_ ? nlohmann::ordered_json(*first_saturation_s_)
-                                                   : nlohmann::ordered_json(nullptr);
+                                                  : nlohmann::ordered_json(nullptr);
     j["soc_min"] = soc_min_;
     j["soc_max"] = soc_max_;
     j["soc_start"] = soc_start_;
@@ -82,10 +82,12 @@ nlohmann::ordered_json VppMetrics::to_json() const {
     j["qos_violations"] = qos_violations_;
     j["draw_excursions"] = draw_excursions_;
     j["optout_events"] = optout_events_;
-    j["optout_fraction"] = devices_ > 0 ? optout_device_periods_ / (n * static_cast<double>(devices_)) : 0.0;
+    j["optout_fraction"] =
+        devices_ > 0 ? optout_device_periods_ / (n * static_cast<double>(devices_)) : 0.0;
     j["requests"] = requests_;
     j["grants"] = grants_;
-    j["grant_fraction"] = requests_ > 0 ? static_cast<double>(grants_) / static_cast<double>(requests_) : 0.0;
+    j["grant_fraction"] =
+        requests_ > 0 ? static_cast<double>(grants_) / static_cast<double>(requests_) : 0.0;
     return j;
 }
 

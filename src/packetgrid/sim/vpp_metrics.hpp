@@ -2,9 +2,8 @@
 #pragma once
 
 #include <cstdint>
-#include <optional>
-
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "packetgrid/pem/virtual_battery.hpp"
 
@@ -15,7 +14,7 @@ namespace packetgrid::sim {
 /// Saturation (DESIGN.md section 4) is SoC within 1 % of a bound, or a shortfall of more
 /// than 10 % of |P_ref| lasting over 60 s while P_ref lies inside the reported limits.
 class VppMetrics {
-public:
+  public:
     /// `devices` is the fleet size (for the opt-out fraction); dt_s the period length.
     VppMetrics(std::int64_t devices, double dt_s) : devices_(devices), dt_s_(dt_s) {}
 
@@ -25,7 +24,7 @@ public:
     double tracking_rmse_mw() const;
     std::int64_t qos_violations() const { return qos_violations_; }
 
-private:
+  private:
     std::int64_t devices_;
     double dt_s_;
     std::int64_t periods_ = 0;

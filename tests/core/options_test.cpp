@@ -1,0 +1,31 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/core/options.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace packetgrid::core {
+namespace {
+
+struct Demo {
+    double rate = 1.0;
+    bool is_valid(std::string* why) const {
+        PG_CHECK_OPTION(why, rate, rate > 0.0);
+        return true;
+    }
+};
+
+TEST(Options, RefusalNamesFieldValueAndRule) {
+    Demo d;
+    std::string why;
+    EXPECT_TRUE(d.is_valid(&why));
+    d.rate = -2;
+    EXPECT_FALSE(d.is_valid(&why));
+    EXPECT_EQ(why, "rate = -2 violates rate > 0.0");
+    d.rate = std::nan("");
+    EXPECT_FALSE(d.is_valid(nullptr));  // NaN fails every check
+}
+
+}  // namespace
+}  // namespace packetgrid::core

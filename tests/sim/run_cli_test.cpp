@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: MIT
+// End-to-end tests of `packetgrid run` through the real binary.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kSource = PACKETGRID_SOURCE_DIR;
+const std::string kCli = PACKETGRID_CLI;
+
+fs::path scratch(const std::string& name) {
+    const fs::path p =
+        fs::temp_directory_path() / ("packetgrid-test-" + std::to_string(::getpid())) / name;
+    fs::remove_all(p);
+    return p;
+}
+
+int run(const std::string& args) {
+    const int status = std::system((kCli + " " + args + " >/dev/null 2>&1").c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream os;
+    os << in.rdbuf();
+    return os.str();
+}
+
+// A shortened fleet-tracking run (smaller fleet, 1 h burn-in, 20 min) keeps the test quick
+// while crossing several 4096-device blocks and both device types.
+const std::string kShort =
+    " --set vpp[0].devices[0].count=5000 --set vpp[0].devices[1].count=300"
+    " --set vpp[0].burn_in_h=1 --set duration_s=1200 -q";
+
+TEST(RunCli, SameSeedGivesIdenticalOutputsWithOneAndTwoThreads) {
+    const fs::path a = scratch("threads1"), b = scratch("threads2");
+    const std::string scenario = (kSource / "scenarios/fleet-tracking.toml").string();
+    ASSERT_EQ(run("run " + scenario + " --out " + a.string() + " --threads 1" + kShort), 0);
+    ASSERT_EQ(run("run " + scenario + " --out " + b.string() + " --threads 2" + kShort), 0);
+    const std::string ta = slurp(a / "timeseries.csv");
+    ASSERT_GT(ta.size(), 1000u);
+    EXPECT_EQ(ta, slurp(b / "timeseries.csv"));  // byte-identical
+    auto ja = nlohmann::json::parse(slurp(a / "summary.json"));
+    auto jb = nlohmann::json::parse(slurp(b / "summary.json"));
+    for (auto* j : {&ja, &jb}) {
+        j->erase("wall_s");
+        j->erase("burn_in_wall_s");
+    }
+    EXPECT_EQ(ja, jb);
+    EXPECT_EQ(ja["vpp"]["pem"]["qos_violations"], 0);
+    EXPECT_TRUE(fs::exists(a / "scenario.resolved.toml"));
+    // The resolved scenario reproduces the run.
+    const fs::path c = scratch("resolved");
+    ASSERT_EQ(
+        run("run " + (a / "scenario.resolved.toml").string() + " --out " + c.string() + " -q"), 0);
+    EXPECT_EQ(ta, slurp(c / "timeseries.csv"));
+}
+
+TEST(RunCli, BadInputFailsWithoutWritingResults) {
+    const fs::path bad = scratch("bad.toml");
+    fs::create_directories(bad.parent_path());
+    {
+        std::ofstream(bad) << "name = \"x\"\n[[vpp]]\nname = \"pem\"\n[[vpp.devices]]\ntype = "
+                              "\"water_heater\"\ncount = -5\n";
+    }
+    const fs::path out = scratch("bad-out");
+    EXPECT_EQ(run("run " + bad.string() + " --out " + out.string()), 2);
+    EXPECT_FALSE(fs::exists(out / "timeseries.csv"));
+    EXPECT_FALSE(fs::exists(out / "summary.json"));
+    EXPECT_EQ(run("run /nonexistent.toml --out " + out.string()), 1);
+    EXPECT_NE(run("run"), 0);
+}
+
+}  // namespace

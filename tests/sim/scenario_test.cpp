@@ -1,0 +1,116 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/sim/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include "packetgrid/core/errors.hpp"
+
+namespace packetgrid::sim {
+namespace {
+
+const std::string kBase = R"(name = "t"
+duration_s = 60.0
+
+[[vpp]]
+name = "pem"
+burn_in_h = 0.0
+
+[vpp.pem]
+packet_s = 180.0
+
+[[vpp.devices]]
+type = "water_heater"
+count = 10
+
+[[vpp.devices]]
+type = "battery"
+count = 5
+soc_min = 0.2
+)";
+
+// Loads `text` expecting a ConfigError whose message contains each of `parts`.
+void expect_refused(const std::string& text,
+                    std::initializer_list<const char*> parts,
+                    const std::vector<std::string>& overrides = {}) {
+    try {
+        parse_scenario(text, "case.toml", overrides);
+        FAIL() << "accepted:\n" << text;
+    } catch (const core::ConfigError& e) {
+        for (const char* p : parts)
+            EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+}
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+    const auto at = s.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return s.replace(at, from.size(), to);
+}
+
+TEST(Scenario, LoadsAndResolves) {
+    const Scenario sc = parse_scenario(kBase, "case.toml");
+    ASSERT_EQ(sc.vpps.size(), 1u);
+    EXPECT_EQ(sc.vpps[0].vpp.fleet.water_heaters[0].count, 10);
+    EXPECT_EQ(sc.vpps[0].vpp.fleet.batteries[0].soc_min, 0.2);
+    // The resolved file reads back to itself: every used value is in it.
+    const std::string resolved = resolved_toml(sc);
+    const std::string again = resolved_toml(parse_scenario(resolved, "resolved.toml"));
+    // Equal but for the first (comment) line, which names the source file.
+    EXPECT_EQ(again.substr(again.find('\n')), resolved.substr(resolved.find('\n')));
+}
+
+TEST(Scenario, RefusesANegativePacketLength) {
+    expect_refused(replace(kBase, "packet_s = 180.0", "packet_s = -180.0"),
+                   {"case.toml:9:", "vpp[0].pem.packet_s = -180", "packet_s > 0"});
+}
+
+TEST(Scenario, RefusesAnEmptyFleet) {
+    expect_refused(replace(kBase, "count = 10\n", "count = 0\n"),
+                   {"case.toml:13:", "count = 0", "count > 0"});
+    std::string no_devices = kBase.substr(0, kBase.find("[[vpp.devices]]"));
+    expect_refused(no_devices, {"case.toml", "at least one"});
+}
+
+TEST(Scenario, RefusesABandWithMinAboveMax) {
+    expect_refused(replace(kBase, "soc_min = 0.2", "soc_min = 0.9\nsoc_max = 0.4"),
+                   {"case.toml:19:", "soc_max = 0.4", "soc_max > soc_min"});
+}
+
+TEST(Scenario, RefusesAnUnknownDeviceType) {
+    expect_refused(replace(kBase, "type = \"battery\"", "type = \"heat_pump\""),
+                   {"case.toml:16:", "heat_pump", "water_heater, battery"});
+}
+
+TEST(Scenario, RefusesMalformedTomlWithItsPosition) {
+    expect_refused(replace(kBase, "duration_s = 60.0", "duration_s = = 60"),
+                   {"case.toml:2:", "malformed TOML"});
+}
+
+TEST(Scenario, RefusesUnknownKeysAndWrongTypes) {
+    expect_refused(replace(kBase, "count = 10\n", "count = 10\npowr_kw = 3\n"),
+                   {"case.toml:14:", "unknown key 'powr_kw'", "vpp[0].devices[0]"});
+    expect_refused(replace(kBase, "count = 10\n", "count = \"ten\"\n"),
+                   {"case.toml:13:", "must be an integer"});
+    expect_refused(replace(kBase, "count = 10\n", "count = 10.5\n"), {"must be an integer"});
+}
+
+TEST(Scenario, RefusesAMissingFile) {
+    EXPECT_THROW(load_scenario("/nonexistent/scenario.toml"), core::IoError);
+}
+
+TEST(Scenario, AppliesOverridesAsIfWrittenInTheFile) {
+    const Scenario sc = parse_scenario(
+        kBase, "case.toml",
+        {"vpp[0].devices[0].count=25", "vpp.0.coordinator.rule=threshold", "seed=99"});
+    EXPECT_EQ(sc.vpps[0].vpp.fleet.water_heaters[0].count, 25);
+    EXPECT_EQ(sc.vpps[0].vpp.coordinator.rule, pem::CoordinatorRule::kThreshold);
+    EXPECT_EQ(sc.seed, 99u);
+    expect_refused(kBase, {"unknown key 'cout'"}, {"vpp[0].devices[0].cout=25"});
+    expect_refused(kBase, {"--set vpp[0].pem.packet_s=-1", "packet_s > 0"},
+                   {"vpp[0].pem.packet_s=-1"});
+    expect_refused(kBase, {"index 3 is past the end"}, {"vpp[3].name=x"});
+    expect_refused(kBase, {"rule is one of"}, {"vpp[0].coordinator.rule=fastest"});
+}
+
+}  // namespace
+}  // namespace packetgrid::sim
