@@ -32,19 +32,21 @@ struct BlockSums {
 };
 
 struct WaterHeaterArrays {
-    std::vector<double> temp_c, t_min_c, inv_band_per_k, decay, tinf_off_c, tinf_on_c;
-    std::vector<double> capacity_j_per_k, ua_w_per_k, draw_next, tol_k, mean_draw_w_per_k;
+    // State in double (a step changes a tank by ~1e-4 K, below float resolution at 50 C);
+    // parameters in float, which halves the bytes streamed per device-step.
+    std::vector<double> temp_c, draw_next;
+    std::vector<float> t_min_c, inv_band_per_k, gain, tinf_off_c, tinf_on_c;
+    std::vector<float> capacity_j_per_k, ua_w_per_k, tol_k, mean_draw_w_per_k;
     std::vector<float> power_w, inlet_c, ambient_c, draw_gap_s, draw_w_per_k, band_k;
     std::vector<std::int32_t> draw_steps_left, timer, lockout;
     std::vector<float> req_budget;
     std::vector<Mode> mode;
     std::vector<std::uint16_t> group;
     void resize(std::size_t n) {
-        for (auto* v : {&temp_c, &t_min_c, &inv_band_per_k, &decay, &tinf_off_c, &tinf_on_c,
-                        &capacity_j_per_k, &ua_w_per_k, &draw_next, &tol_k, &mean_draw_w_per_k})
-            v->resize(n);
-        for (auto* v :
-             {&power_w, &inlet_c, &ambient_c, &draw_gap_s, &draw_w_per_k, &band_k, &req_budget})
+        for (auto* v : {&temp_c, &draw_next}) v->resize(n);
+        for (auto* v : {&t_min_c, &inv_band_per_k, &gain, &tinf_off_c, &tinf_on_c,
+                        &capacity_j_per_k, &ua_w_per_k, &tol_k, &mean_draw_w_per_k, &power_w,
+                        &inlet_c, &ambient_c, &draw_gap_s, &draw_w_per_k, &band_k, &req_budget})
             v->resize(n);
         for (auto* v : {&draw_steps_left, &timer, &lockout}) v->resize(n);
         mode.resize(n, Mode::kOff);
@@ -207,30 +209,35 @@ void Fleet::Impl::init_water_heaters() {
             TankParams p{gallons_to_heat_capacity_j_per_k(g.tank_gal),
                          btu_per_h_f_to_w_per_k(g.ua_btu_per_h_f) * ua_scale, g.power_kw * 1e3,
                          fahrenheit_to_celsius(g.inlet_f), fahrenheit_to_celsius(g.ambient_f)};
-            wh.capacity_j_per_k[u] = p.capacity_j_per_k;
-            wh.ua_w_per_k[u] = p.ua_w_per_k;
+            // The tank's parameters are stored in float; derive everything from the stored
+            // values so the model the fleet steps is exactly the one it books energy with.
+            wh.capacity_j_per_k[u] = static_cast<float>(p.capacity_j_per_k);
+            wh.ua_w_per_k[u] = static_cast<float>(p.ua_w_per_k);
+            p.capacity_j_per_k = wh.capacity_j_per_k[u];
+            p.ua_w_per_k = wh.ua_w_per_k[u];
             wh.power_w[u] = static_cast<float>(p.power_w);
             wh.inlet_c[u] = static_cast<float>(p.inlet_c);
             wh.ambient_c[u] = static_cast<float>(p.ambient_c);
             const double band_k = fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
             wh.band_k[u] = static_cast<float>(band_k);
-            wh.t_min_c[u] = fahrenheit_to_celsius(set_f - g.band_half_width_f);
-            wh.inv_band_per_k[u] = 1.0 / band_k;
-            wh.decay[u] = std::exp(-dt_s * p.ua_w_per_k / p.capacity_j_per_k);
-            wh.tinf_off_c[u] = p.ambient_c;
-            wh.tinf_on_c[u] = p.ambient_c + p.power_w / p.ua_w_per_k;
+            wh.t_min_c[u] = static_cast<float>(fahrenheit_to_celsius(set_f - g.band_half_width_f));
+            wh.inv_band_per_k[u] = static_cast<float>(1.0 / band_k);
+            wh.gain[u] = static_cast<float>(-std::expm1(-dt_s * p.ua_w_per_k / p.capacity_j_per_k));
+            wh.tinf_off_c[u] = wh.ambient_c[u];
+            wh.tinf_on_c[u] = static_cast<float>(wh.ambient_c[u] + p.power_w / p.ua_w_per_k);
             const double events_per_day = mean_event_gal > 0.0 ? gal_per_day / mean_event_gal : 0.0;
             wh.draw_gap_s[u] = events_per_day > 0.0 ? static_cast<float>(86400.0 / events_per_day)
                                                     : std::numeric_limits<float>::infinity();
-            wh.mean_draw_w_per_k[u] = events_per_day / 86400.0 *
-                                      gpm_to_heat_capacity_flow_w_per_k(mean_flow_gpm) *
-                                      mean_duration_min * 60.0;
+            wh.mean_draw_w_per_k[u] = static_cast<float>(
+                events_per_day / 86400.0 * gpm_to_heat_capacity_flow_w_per_k(mean_flow_gpm) *
+                mean_duration_min * 60.0);
             // Largest one-step drift: the element's heating or the steepest cooling (standby
             // at the band top plus the strongest draw), whichever is larger.
             const double t_max_c = wh.t_min_c[u] + band_k;
             const double cool_w = p.ua_w_per_k * (t_max_c - p.ambient_c) +
                                   draw_models.back().flow_max_w_per_k * (t_max_c - p.inlet_c);
-            wh.tol_k[u] = dt_s * std::max(p.power_w, cool_w) / p.capacity_j_per_k;
+            wh.tol_k[u] =
+                static_cast<float>(dt_s * std::max(p.power_w, cool_w) / p.capacity_j_per_k);
             wh.temp_c[u] = wh.t_min_c[u] + band_k * rng.uniform();
             wh.req_budget[u] = static_cast<float>(rng.exponential());
             wh.draw_next[u] = wh.draw_gap_s[u] * rng.exponential();
@@ -286,6 +293,7 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                                      double f_end,
                                      double f_next) {
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
+    const double packet_s = packet_steps * dt_s;
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
         // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
@@ -313,8 +321,10 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
             s.draw_j += draw_j;
             s.standby_j += p_w * dt_s - wh.capacity_j_per_k[u] * (t1 - t0) - draw_j;
         } else {
+            // Exact exponential step written as T + (T_inf - T)(1 - e^(-dt/tau)), the gain
+            // held in float: its relative error (6e-8) is that of the tiny change, not of T.
             const double tinf = on ? wh.tinf_on_c[u] : wh.tinf_off_c[u];
-            t1 = tinf + (t0 - tinf) * wh.decay[u];
+            t1 = t0 + (tinf - t0) * static_cast<double>(wh.gain[u]);
             s.standby_j += p_w * dt_s - wh.capacity_j_per_k[u] * (t1 - t0);
         }
         wh.temp_c[u] = t1;
@@ -350,7 +360,15 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         wh.mode[u] = m;
 
         const double pw = wh.power_w[u];
-        if (m == Mode::kCharge || m == Mode::kOff) s.p_max_w += pw * sustained_on_fraction(z, 0.5);
+        // Charge hazard at this z (set-point z = 1/2), shared by the request draw and the
+        // sustained-power estimate: one division per device-step on the hot path.
+        const double mu = z <= 0.0   ? std::numeric_limits<double>::infinity()
+                          : z >= 1.0 ? 0.0
+                                     : (1.0 - z) / z * rate;
+        if (m == Mode::kCharge || m == Mode::kOff) {
+            const double dm = packet_s * mu;  // sustained fraction dm / (1 + dm), see below
+            s.p_max_w += z <= 0.0 ? pw : pw * dm / (1.0 + dm);
+        }
         if (m == Mode::kOff) {
             if (wh.lockout[u] > 0) {
                 --wh.lockout[u];
@@ -358,8 +376,6 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                 // Integrated-hazard form of the per-step Bernoulli draw: a request fires once
                 // the summed hazard passes an Exp(1) threshold, so P(request this step) is
                 // exactly 1 - exp(-mu dt) (notes/pem.md 1.3) with one random draw per request.
-                const double mu =
-                    z <= 0.0 ? std::numeric_limits<double>::infinity() : (1.0 - z) / z * rate;
                 s.ramp_up_w_per_s += pw * std::min(mu, 1.0 / dt_s);
                 wh.req_budget[u] -= static_cast<float>(mu * dt_s);
                 if (wh.req_budget[u] <= 0.0f) {
