@@ -292,59 +292,84 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                                      std::vector<PacketRequest>& out,
                                      double f_end,
                                      double f_next) {
+    // Raw pointers: the loop writes through `s` and `out`, and without restrict the compiler
+    // reloads every vector's data pointer on each device. The two arrays start_draw() also
+    // writes are left without restrict.
+    auto* __restrict w_ambient_c = wh.ambient_c.data();
+    auto* __restrict w_band_k = wh.band_k.data();
+    auto* __restrict w_capacity_j_per_k = wh.capacity_j_per_k.data();
+    auto* __restrict w_draw_gap_s = wh.draw_gap_s.data();
+    auto* __restrict w_draw_next = wh.draw_next.data();
+    auto* w_draw_steps_left = wh.draw_steps_left.data();
+    auto* w_draw_w_per_k = wh.draw_w_per_k.data();
+    auto* __restrict w_gain = wh.gain.data();
+    auto* __restrict w_inlet_c = wh.inlet_c.data();
+    auto* __restrict w_inv_band_per_k = wh.inv_band_per_k.data();
+    auto* __restrict w_lockout = wh.lockout.data();
+    auto* __restrict w_mean_draw_w_per_k = wh.mean_draw_w_per_k.data();
+    auto* __restrict w_mode = wh.mode.data();
+    auto* __restrict w_power_w = wh.power_w.data();
+    auto* __restrict w_req_budget = wh.req_budget.data();
+    auto* __restrict w_t_min_c = wh.t_min_c.data();
+    auto* __restrict w_temp_c = wh.temp_c.data();
+    auto* __restrict w_timer = wh.timer.data();
+    auto* __restrict w_tinf_off_c = wh.tinf_off_c.data();
+    auto* __restrict w_tinf_on_c = wh.tinf_on_c.data();
+    auto* __restrict w_tol_k = wh.tol_k.data();
+    auto* __restrict w_ua_w_per_k = wh.ua_w_per_k.data();
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
     const double packet_s = packet_steps * dt_s;
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
         // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
         // advanced by comparing the profile's integral with the device's next threshold).
-        if (wh.draw_next[u] < f_end) {
+        if (w_draw_next[u] < f_end) {
             core::RandomStream rng(seed, static_cast<std::uint32_t>(i), step,
                                    core::RngPurpose::kHotWaterDraw);
             do {
                 start_draw(i, rng);
-                wh.draw_next[u] += wh.draw_gap_s[u] * rng.exponential();
-            } while (wh.draw_next[u] < f_end);
+                w_draw_next[u] += w_draw_gap_s[u] * rng.exponential();
+            } while (w_draw_next[u] < f_end);
         }
-        Mode m = wh.mode[u];
+        Mode m = w_mode[u];
         const bool on = is_on(m);
-        const double t0 = wh.temp_c[u];
-        const double p_w = on ? wh.power_w[u] : 0.0;
+        const double t0 = w_temp_c[u];
+        const double p_w = on ? w_power_w[u] : 0.0;
         double t1;
-        if (wh.draw_steps_left[u] > 0) {
-            const TankParams p{wh.capacity_j_per_k[u], wh.ua_w_per_k[u], wh.power_w[u],
-                               wh.inlet_c[u], wh.ambient_c[u]};
-            const TankStep r = advance_tank(p, t0, on, wh.draw_w_per_k[u], dt_s);
+        if (w_draw_steps_left[u] > 0) {
+            const TankParams p{w_capacity_j_per_k[u], w_ua_w_per_k[u], w_power_w[u], w_inlet_c[u],
+                               w_ambient_c[u]};
+            const TankStep r = advance_tank(p, t0, on, w_draw_w_per_k[u], dt_s);
             t1 = r.temp_c;
-            --wh.draw_steps_left[u];
-            const double draw_j = wh.draw_w_per_k[u] * (r.mean_temp_c - wh.inlet_c[u]) * dt_s;
+            --w_draw_steps_left[u];
+            const double draw_j = w_draw_w_per_k[u] * (r.mean_temp_c - w_inlet_c[u]) * dt_s;
             s.draw_j += draw_j;
-            s.standby_j += p_w * dt_s - wh.capacity_j_per_k[u] * (t1 - t0) - draw_j;
+            s.standby_j += p_w * dt_s - w_capacity_j_per_k[u] * (t1 - t0) - draw_j;
         } else {
             // Exact exponential step written as T + (T_inf - T)(1 - e^(-dt/tau)), the gain
             // held in float: its relative error (6e-8) is that of the tiny change, not of T.
-            const double tinf = on ? wh.tinf_on_c[u] : wh.tinf_off_c[u];
-            t1 = t0 + (tinf - t0) * static_cast<double>(wh.gain[u]);
-            s.standby_j += p_w * dt_s - wh.capacity_j_per_k[u] * (t1 - t0);
+            const double tinf = on ? w_tinf_on_c[u] : w_tinf_off_c[u];
+            t1 = t0 + (tinf - t0) * static_cast<double>(w_gain[u]);
+            s.standby_j += p_w * dt_s - w_capacity_j_per_k[u] * (t1 - t0);
         }
-        wh.temp_c[u] = t1;
+        w_temp_c[u] = t1;
         s.p_w += p_w;
         s.grid_in_j += p_w * dt_s;
 
-        const double band = wh.band_k[u];
-        const double below = wh.t_min_c[u] - t1;
-        if (below > wh.tol_k[u]) {
+        const double band = w_band_k[u];
+        const double below = w_t_min_c[u] - t1;
+        if (below > w_tol_k[u]) {
             on ? ++s.draw_excursions : ++s.qos_violations;
-        } else if (-below - band > wh.tol_k[u] && on) {
+        } else if (-below - band > w_tol_k[u] && on) {
             ++s.qos_violations;
         }
 
-        if (m == Mode::kCharge && --wh.timer[u] == 0) {
+        if (m == Mode::kCharge && --w_timer[u] == 0) {
             m = Mode::kOff;
-            wh.lockout[u] = lockout_steps;
+            w_lockout[u] = lockout_steps;
             ++s.expiries;
         }
-        const double z = (t1 - wh.t_min_c[u]) * wh.inv_band_per_k[u];
+        const double z = (t1 - w_t_min_c[u]) * w_inv_band_per_k[u];
         if (z < 0.0 && m != Mode::kOptOutOn) {
             m = Mode::kOptOutOn;
             ++s.optout_events;
@@ -354,12 +379,12 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         } else if ((m == Mode::kOptOutOn && z >= margin) ||
                    (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
             m = Mode::kOff;
-            wh.lockout[u] = lockout_steps;
+            w_lockout[u] = lockout_steps;
         }
-        if (m != wh.mode[u] && wh.mode[u] == Mode::kCharge) wh.timer[u] = 0;
-        wh.mode[u] = m;
+        if (m != w_mode[u] && w_mode[u] == Mode::kCharge) w_timer[u] = 0;
+        w_mode[u] = m;
 
-        const double pw = wh.power_w[u];
+        const double pw = w_power_w[u];
         // Charge hazard at this z (set-point z = 1/2), shared by the request draw and the
         // sustained-power estimate: one division per device-step on the hot path.
         const double mu = z <= 0.0   ? std::numeric_limits<double>::infinity()
@@ -370,19 +395,19 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
             s.p_max_w += z <= 0.0 ? pw : pw * dm / (1.0 + dm);
         }
         if (m == Mode::kOff) {
-            if (wh.lockout[u] > 0) {
-                --wh.lockout[u];
+            if (w_lockout[u] > 0) {
+                --w_lockout[u];
             } else {
                 // Integrated-hazard form of the per-step Bernoulli draw: a request fires once
                 // the summed hazard passes an Exp(1) threshold, so P(request this step) is
                 // exactly 1 - exp(-mu dt) (notes/pem.md 1.3) with one random draw per request.
                 s.ramp_up_w_per_s += pw * std::min(mu, 1.0 / dt_s);
-                wh.req_budget[u] -= static_cast<float>(mu * dt_s);
-                if (wh.req_budget[u] <= 0.0f) {
+                w_req_budget[u] -= static_cast<float>(mu * dt_s);
+                if (w_req_budget[u] <= 0.0f) {
                     out.push_back({static_cast<std::uint32_t>(i), static_cast<float>(pw * 1e-3)});
                     core::RandomStream rng(seed, static_cast<std::uint32_t>(i), step,
                                            core::RngPurpose::kRequest);
-                    wh.req_budget[u] = static_cast<float>(rng.exponential());
+                    w_req_budget[u] = static_cast<float>(rng.exponential());
                 }
             }
         } else if (m == Mode::kCharge) {
@@ -398,9 +423,9 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         } else {
             ++s.opted_out;
         }
-        s.e_j += wh.capacity_j_per_k[u] * (t1 - wh.t_min_c[u]);
-        s.p_base_w += wh.ua_w_per_k[u] * (t1 - wh.ambient_c[u]) +
-                      f_next * wh.mean_draw_w_per_k[u] * (t1 - wh.inlet_c[u]);
+        s.e_j += w_capacity_j_per_k[u] * (t1 - w_t_min_c[u]);
+        s.p_base_w += w_ua_w_per_k[u] * (t1 - w_ambient_c[u]) +
+                      f_next * w_mean_draw_w_per_k[u] * (t1 - w_inlet_c[u]);
     }
 }
 
