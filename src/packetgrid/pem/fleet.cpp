@@ -116,7 +116,7 @@ struct Fleet::Impl {
 
     void init_water_heaters();
     void init_batteries();
-    void run_block(std::int64_t b, double f_start, double f_end, double f_next);
+    void run_block(std::int64_t b, double f_end, double f_next);
     void step_water_heaters(std::int64_t lo,
                             std::int64_t hi,
                             BlockSums& s,
@@ -521,7 +521,7 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
     }
 }
 
-void Fleet::Impl::run_block(std::int64_t b, double /*f_start*/, double f_end, double f_next) {
+void Fleet::Impl::run_block(std::int64_t b, double f_end, double f_next) {
     BlockSums& s = block_sums[static_cast<std::size_t>(b)];
     s = BlockSums{};
     auto& out = block_requests[static_cast<std::size_t>(b)];
@@ -537,14 +537,11 @@ void Fleet::Impl::run_block(std::int64_t b, double /*f_start*/, double f_end, do
 
 const FleetStepStats& Fleet::Impl::advance() {
     const double t_start = static_cast<double>(step) * dt_s;
-    const double f_start = profile.cumulative(t_start);
     const double f_end = profile.cumulative(t_start + dt_s);
     // Mean profile multiplier over the next step, for the baseline forecast.
     const double f_next = (profile.cumulative(t_start + 2.0 * dt_s) - f_end) / dt_s;
     const auto nblocks = static_cast<std::size_t>(blocks());
-    auto task = [&](std::size_t b) {
-        run_block(static_cast<std::int64_t>(b), f_start, f_end, f_next);
-    };
+    auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_end, f_next); };
     if (pool != nullptr) {
         pool->parallel_for(nblocks, task);
     } else {
