@@ -137,9 +137,13 @@ struct Fleet::Impl {
     // charge power the fleet can sustain now (not the instantaneous "everything on", which
     // request arrivals cannot reach); it shrinks as the fleet fills (docs/pem.md).
     double sustained_on_fraction(double z, double z_set) const {
+        return renewal_on_fraction(z, charge_hazard_per_s(z, z_set, mttr_s));
+    }
+    // The same from a hazard already computed (the water-heater loop shares its division).
+    double renewal_on_fraction(double z, double mu) const {
         if (z <= 0.0) return 1.0;
         if (z >= 1.0) return 0.0;
-        const double dm = packet_steps * dt_s * charge_hazard_per_s(z, z_set, mttr_s);
+        const double dm = packet_steps * dt_s * mu;
         return dm / (1.0 + dm);
     }
 };
@@ -318,7 +322,6 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
     auto* __restrict w_tol_k = wh.tol_k.data();
     auto* __restrict w_ua_w_per_k = wh.ua_w_per_k.data();
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
-    const double packet_s = packet_steps * dt_s;
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
         // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
@@ -390,10 +393,7 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         const double mu = z <= 0.0   ? std::numeric_limits<double>::infinity()
                           : z >= 1.0 ? 0.0
                                      : (1.0 - z) / z * rate;
-        if (m == Mode::kCharge || m == Mode::kOff) {
-            const double dm = packet_s * mu;  // sustained fraction dm / (1 + dm), see below
-            s.p_max_w += z <= 0.0 ? pw : pw * dm / (1.0 + dm);
-        }
+        if (m == Mode::kCharge || m == Mode::kOff) s.p_max_w += pw * renewal_on_fraction(z, mu);
         if (m == Mode::kOff) {
             if (w_lockout[u] > 0) {
                 --w_lockout[u];
