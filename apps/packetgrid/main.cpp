@@ -6,7 +6,10 @@
 #include <CLI/CLI.hpp>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/grid/matpower_reader.hpp"
+#include "packetgrid/grid/power_flow.hpp"
 #include "packetgrid/report/figures.hpp"
+#include "packetgrid/sim/csv_writer.hpp"
 #include "packetgrid/sim/engine.hpp"
 
 namespace {
@@ -56,6 +59,44 @@ int run_command(const RunArgs& a) {
     return 0;
 }
 
+struct PfArgs {
+    std::string case_file;
+    std::string out;
+    bool ac = false;
+};
+
+int pf_command(const PfArgs& a) {
+    const pg::grid::Case c = pg::grid::read_matpower(a.case_file);
+    std::vector<double> vm(c.buses.size(), 1.0), va, pf;
+    if (a.ac) {
+        const auto r = pg::grid::solve_ac_power_flow(c);
+        if (!r.converged)
+            throw pg::core::SolverError(fmt::format(
+                "{}: AC power flow did not converge ({} iterations, mismatch {:.3g} pu)",
+                a.case_file, r.iterations, r.max_mismatch_pu));
+        vm = r.vm_pu, va = r.va_deg, pf = r.pf_mw;
+        fmt::print(stderr, "{}: AC power flow converged in {} iterations (mismatch {:.2g} pu)\n",
+                   c.name, r.iterations, r.max_mismatch_pu);
+    } else {
+        const auto r = pg::grid::solve_dc_power_flow(c);
+        va = r.va_deg, pf = r.pf_mw;
+    }
+    pg::sim::OutputDir out(a.out);
+    {
+        pg::sim::CsvWriter bus(out.stage("bus.csv"), {{"bus", -1}, {"vm_pu", 9}, {"va_deg", 9}});
+        for (std::size_t i = 0; i < c.buses.size(); ++i)
+            bus.write_row({double(c.buses[i].number), vm[i], va[i]});
+        bus.close();
+        pg::sim::CsvWriter br(out.stage("branch.csv"),
+                              {{"f_bus", -1}, {"t_bus", -1}, {"pf_mw", 9}});
+        for (std::size_t l = 0; l < c.branches.size(); ++l)
+            br.write_row({double(c.branches[l].f_bus), double(c.branches[l].t_bus), pf[l]});
+        br.close();
+    }
+    out.commit();
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -72,6 +113,12 @@ int main(int argc, char** argv) {
                         "Worker threads (0 = all cores); results do not depend on it");
     run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
 
+    PfArgs pf;
+    auto* pf_cmd = app.add_subcommand("pf", "Solve a power flow of a MATPOWER case");
+    pf_cmd->add_option("case", pf.case_file, "MATPOWER case file (.m)")->required();
+    pf_cmd->add_option("--out", pf.out, "Output folder: bus.csv and branch.csv")->required();
+    pf_cmd->add_flag("--ac", pf.ac, "AC Newton-Raphson power flow (default: DC)");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -79,6 +126,7 @@ int main(int argc, char** argv) {
     }
     try {
         if (*run_cmd) return run_command(run);
+        if (*pf_cmd) return pf_command(pf);
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 2;

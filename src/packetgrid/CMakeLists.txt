@@ -2,5 +2,6 @@
 # core <- pem, grid <- control <- sim <- net, report <- apps.
 add_subdirectory(core)
 add_subdirectory(pem)
+add_subdirectory(grid)
 add_subdirectory(report)
 add_subdirectory(sim)
