@@ -22,3 +22,6 @@ packetgrid_test(sim LABEL integration
     SOURCES sim/scenario_test.cpp sim/reference_signal_test.cpp sim/run_cli_test.cpp
     LIBS packetgrid::sim)
 add_dependencies(sim_tests packetgrid)
+packetgrid_test(grid LABEL unit
+    SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
+    LIBS packetgrid::grid)

@@ -1,0 +1,165 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Frequency dynamics of a transmission case: classical machines (swing equation behind x'd)
+// with TGOV1 governors on the DC network, loads with frequency sensitivity, renewables as
+// flat injections, and named injections (VPPs). notes/grid.md 1.3 has the equations.
+//
+// Units: inputs and outputs in MW, Hz, s (generation-positive for machines and injections);
+// machine parameters on the machine base; the network in per unit on the system base.
+//
+// The network is linear in the machines' internal angles and the bus injections, so with
+// K = B_bus + Y_g factored once per topology, every quantity the dynamics need (machine
+// electrical powers, area interchanges) is  G delta + z_inputs - D_L dw_coi z_load  with
+// small dense G and z vectors precomputed from K. A step is then a few dozen flops per
+// machine, independent of the number of buses; bus angles are solved only when asked for.
+
+#include <Eigen/Dense>
+#include <Eigen/SparseLU>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "packetgrid/grid/case.hpp"
+#include "packetgrid/grid/power_flow.hpp"
+
+namespace packetgrid::grid {
+
+/// One machine's dynamic data, on its own base (mBase of the case).
+struct MachineParams {
+    /// Inertia constant H, s. ANDES' default M = 2H = 6; our internal default is 5.
+    double h_s = 5.0;
+    /// Damping D, pu power per pu speed. Non-zero by default: with D = 0 the DC-classical
+    /// model keeps inter-area swings undamped (notes/grid.md 3.4b).
+    double d_pu = 2.0;
+    /// Transient reactance x'd, pu.
+    double xd_pu = 0.3;
+    /// Droop R, pu speed per pu power.
+    double r_pu = 0.05;
+    /// TGOV1 time constants T1 (valve), T2/T3 (turbine lead-lag), s (Kundur file values).
+    double t1_s = 0.5;
+    double t2_s = 2.1;
+    double t3_s = 7.0;
+    /// TGOV1 turbine damping Dt, pu.
+    double dt_pu = 0.0;
+
+    bool is_valid(std::string* why) const;
+};
+
+struct GridOptions {
+    /// Integration step, s (RK4). notes/grid.md 1.4: 5-20 ms give the same nadir here.
+    double step_s = 0.01;
+    double frequency_hz = 60.0;
+    /// Load frequency sensitivity D_L, % load per % frequency (Kundur: 1-2).
+    double load_damping = 1.0;
+
+    bool is_valid(std::string* why) const;
+};
+
+/// A named machine: the case generator row it stands for and its parameters.
+struct MachineSpec {
+    int generator = 0;  ///< row in Case::generators
+    MachineParams params;
+};
+
+class GridDynamics {
+  public:
+    /// Every in-service generator that is not renewable must appear in `machines`;
+    /// renewables become flat injections at their case output.
+    GridDynamics(Case c, std::vector<MachineSpec> machines, const GridOptions& options);
+
+    /// A named injection (a VPP) spread evenly over `bus_numbers`; returns its handle.
+    /// Call before initialize().
+    int add_injection(const std::vector<int>& bus_numbers);
+    void set_injection_mw(int handle, double p_mw);
+
+    /// Steady state at t = 0 (DESIGN.md section 5): a DC power flow with the case's dispatch,
+    /// the current injections, and the REF machine taking the residual; machine angles and
+    /// governors consistent with it; interchange schedules equal to the initial flows.
+    void initialize();
+
+    /// One RK4 step of step_s with inputs held over it.
+    void step();
+
+    // Inputs.
+    void set_p_ref_mw(int machine, double p_mw);  ///< governor reference
+    /// Adds `delta_mw` of load at `bus_rows`, in proportion to their load (evenly if none).
+    void step_load(const std::vector<int>& bus_rows, double delta_mw);
+    void trip_machine(int machine);
+    void trip_branch(int branch_row);
+
+    // Outputs.
+    double time_s() const { return t_s_; }
+    double f_coi_hz() const;
+    double area_f_hz(int area) const;
+    /// Net export of an area over its tie lines, MW.
+    double p_tie_mw(int area) const;
+    double p_tie_scheduled_mw(int area) const { return tie_schedule_mw_[area]; }
+    double machine_pe_mw(int machine) const;
+    double machine_pm_mw(int machine) const;
+    double machine_p_ref_mw(int machine) const { return p_ref_mw_[machine]; }
+    double machine_p_initial_mw(int machine) const { return p_initial_mw_[machine]; }
+    bool machine_in_service(int machine) const { return in_service_[machine]; }
+    double load_mw() const;
+    double renewables_mw() const { return renewables_mw_; }
+    /// Branch flows (MW, case order) from a full network solve.
+    std::vector<double> branch_flows_mw() const;
+
+    int machines() const { return static_cast<int>(specs_.size()); }
+    int machine_area(int machine) const { return machine_area_[machine]; }
+    const std::string& machine_name(int machine) const;
+    /// Areas in ascending number; `area` arguments index this list.
+    const std::vector<int>& area_numbers() const { return area_numbers_; }
+    int area_index(int number) const;
+    /// Frequency bias beta = (sum S_i (1/R_i + D_i) + D_L P_L) / f0 of an area, MW/Hz.
+    double natural_bias_mw_per_hz(int area) const;
+    const Case& grid_case() const { return case_; }
+    const GridOptions& options() const { return options_; }
+
+  private:
+    void build_network();
+    void refresh_inputs();
+    Eigen::VectorXd bus_injections_pu() const;
+    void derivative(const Eigen::VectorXd& x, Eigen::VectorXd& dx) const;
+    double coi_dw(const Eigen::VectorXd& x) const;
+
+    Case case_;
+    std::vector<MachineSpec> specs_;
+    GridOptions options_;
+    int nm_ = 0;
+    double t_s_ = 0.0;
+    std::int64_t steps_ = 0;
+
+    // Per machine (system per unit unless named otherwise).
+    std::vector<int> machine_bus_, machine_area_;
+    std::vector<bool> in_service_;
+    std::vector<double> y_, m_, d_, s_ratio_, vmin_, vmax_;
+    std::vector<double> p_ref_mw_, p_initial_mw_;
+
+    // Areas and their tie lines (branch row, +1 if it leaves the area).
+    std::vector<int> area_numbers_;
+    std::vector<int> bus_area_;
+    std::vector<std::vector<std::pair<int, double>>> ties_;
+    std::vector<double> tie_schedule_mw_;
+
+    // Inputs at the buses (per unit).
+    Eigen::VectorXd p_fixed_;  ///< renewables - loads - Gs - Pbusinj (no frequency term)
+    Eigen::VectorXd p_load_;   ///< frequency-sensitive load
+    std::vector<Eigen::VectorXd> injection_shape_;
+    std::vector<double> injection_mw_;
+    double renewables_mw_ = 0.0;
+
+    // Network: K factored, observables = [P_e of machines; interchange of areas].
+    DcModel dc_;
+    Eigen::SparseMatrix<double> k_;
+    std::unique_ptr<Eigen::SparseLU<Eigen::SparseMatrix<double>>> k_lu_;  // not movable itself
+    Eigen::MatrixXd z_;  ///< n_obs x n_bus: observables per unit bus injection
+    Eigen::MatrixXd g_;  ///< n_obs x n_machines: observables per rad of internal angle
+    Eigen::VectorXd z_const_, z_inputs_, z_load_;
+    bool inputs_dirty_ = true;
+
+    Eigen::VectorXd x_;  ///< [delta, omega, x1, x2] per machine
+    Eigen::VectorXd k1_, k2_, k3_, k4_, tmp_;
+};
+
+}  // namespace packetgrid::grid

@@ -1,0 +1,161 @@
+// SPDX-License-Identifier: MIT
+// Closed-form frequency checks (notes/grid.md 3.2) on the DC-classical model.
+
+#include "packetgrid/grid/dynamics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "packetgrid/grid/matpower_reader.hpp"
+#include "shared_cases.hpp"
+
+namespace pg = packetgrid;
+
+namespace {
+
+// Kundur's machines: 900 MVA, x'd 0.3, H 6.5 / 6.175 (kundur_full.dyr), R 0.05.
+pg::grid::GridDynamics kundur(const std::filesystem::path& dir,
+                              double d_pu,
+                              double load_damping,
+                              bool two_areas = false) {
+    auto c = pg::grid::read_matpower(dir / "matpower" / "case11kundur.m");
+    if (two_areas)
+        for (int b : {3, 4, 9, 10, 11}) c.buses[c.bus_index(b)].area = 2;
+    std::vector<pg::grid::MachineSpec> m;
+    for (int g = 0; g < 4; ++g) {
+        pg::grid::MachineSpec s;
+        s.generator = g;
+        s.params.h_s = g < 2 ? 6.5 : 6.175;
+        s.params.d_pu = d_pu;
+        s.params.xd_pu = 0.3;
+        s.params.r_pu = 0.05;
+        s.params.t1_s = 0.49;
+        m.push_back(s);
+    }
+    pg::grid::GridOptions o;
+    o.load_damping = load_damping;
+    pg::grid::GridDynamics grid(c, m, o);
+    grid.initialize();
+    return grid;
+}
+
+void run_for(pg::grid::GridDynamics& g, double seconds) {
+    const auto n = static_cast<int>(std::lround(seconds / g.options().step_s));
+    for (int k = 0; k < n; ++k) g.step();
+}
+
+TEST(GridDynamics, InitialStateIsTheDcPowerFlow) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    auto g = kundur(dir, 2.0, 1.0);
+    // notes/grid.md 1.3b: the DC power flow's outputs and tie flow at t = 0.
+    EXPECT_NEAR(g.machine_pe_mw(2), 634.0, 1e-9);  // REF machine takes the DC residual
+    for (int i : {0, 1, 3}) EXPECT_NEAR(g.machine_pe_mw(i), 700.0, 1e-9);
+    EXPECT_NEAR(g.f_coi_hz(), 60.0, 0.0);
+}
+
+TEST(GridDynamics, NoEventStaysFlat) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    auto g = kundur(dir, 2.0, 1.0, true);
+    run_for(g, 600.0);
+    // Steady state to rounding: 60,000 RK4 steps of an exact equilibrium drift only by
+    // floating-point noise.
+    EXPECT_NEAR(g.f_coi_hz(), 60.0, 1e-9);
+    EXPECT_NEAR(g.p_tie_mw(0) - g.p_tie_scheduled_mw(0), 0.0, 1e-6);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(g.machine_pe_mw(i), g.machine_p_initial_mw(i), 1e-6);
+}
+
+// +100 MW at bus 9: df = -dP / sum(S_i (1/R + D)) on the system base (notes/grid.md 3.2).
+TEST(GridDynamics, KundurLoadStepSettlesWhereDroopSays) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    struct Case {
+        double d_pu, expected_hz;
+    };
+    for (const Case& k : {Case{0.0, -60.0 / 720.0}, Case{2.0, -60.0 / 792.0}}) {
+        auto g = kundur(dir, k.d_pu, 0.0, true);
+        const double tie0 = g.p_tie_mw(0);
+        g.step_load({g.grid_case().bus_index(9)}, 100.0);
+        // D = 0 leaves an undamped inter-area swing (notes/grid.md 3.4b), so average the
+        // tail over many swing periods instead of reading one instant.
+        run_for(g, 120.0);
+        double f = 0.0, tie = 0.0, pe[4] = {0, 0, 0, 0};
+        const int n = 20000;
+        for (int s = 0; s < n; ++s) {
+            g.step();
+            f += g.f_coi_hz() / n;
+            tie += g.p_tie_mw(0) / n;
+            for (int i = 0; i < 4; ++i) pe[i] += g.machine_pe_mw(i) / n;
+        }
+        // -0.0833 Hz and -0.0758 Hz; the averaging window leaves < 0.1 mHz of swing.
+        EXPECT_NEAR(f - 60.0, k.expected_hz, 1e-4) << "D = " << k.d_pu;
+        for (int i = 0; i < 4; ++i)
+            EXPECT_NEAR(pe[i] - g.machine_p_initial_mw(i), 25.0, 0.5) << "machine " << i;
+        EXPECT_NEAR(tie - tie0, 50.0, 1.0);
+    }
+}
+
+TEST(GridDynamics, KundurWithDampingMatchesExactlyAfterSettling) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    auto g = kundur(dir, 2.0, 0.0, true);
+    g.step_load({g.grid_case().bus_index(9)}, 100.0);
+    run_for(g, 300.0);
+    EXPECT_NEAR(g.f_coi_hz() - 60.0, -60.0 / 792.0, 1e-6);
+    for (int i = 0; i < 4; ++i)
+        EXPECT_NEAR(g.machine_pe_mw(i) - g.machine_p_initial_mw(i), 25.0, 1e-3);
+}
+
+// Two areas with different droops: df = -(dPL1 + dPL2) / (b1 + b2) and
+// dP_tie,12 = (dPL2 b1 - dPL1 b2) / (b1 + b2).
+TEST(GridDynamics, TwoAreaSteadyStateMatchesTheFormula) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    auto c = pg::grid::read_matpower(dir / "matpower" / "case11kundur.m");
+    for (int b : {3, 4, 9, 10, 11}) c.buses[c.bus_index(b)].area = 2;
+    std::vector<pg::grid::MachineSpec> m;
+    for (int i = 0; i < 4; ++i) {
+        pg::grid::MachineSpec s;
+        s.generator = i;
+        s.params.r_pu = i < 2 ? 0.05 : 0.08;
+        s.params.d_pu = 1.0;
+        m.push_back(s);
+    }
+    pg::grid::GridOptions o;
+    o.load_damping = 0.0;
+    pg::grid::GridDynamics g(c, m, o);
+    g.initialize();
+    const double tie0 = g.p_tie_mw(0);
+    g.step_load({c.bus_index(7)}, 60.0);  // area 1
+    g.step_load({c.bus_index(9)}, 30.0);  // area 2
+    run_for(g, 400.0);
+    const double b1 = 2 * 900 * (1 / 0.05 + 1.0), b2 = 2 * 900 * (1 / 0.08 + 1.0);  // MW/pu
+    EXPECT_NEAR(g.f_coi_hz() - 60.0, -60.0 * 90.0 / (b1 + b2), 1e-6);
+    EXPECT_NEAR(g.p_tie_mw(0) - tie0, (30.0 * b1 - 60.0 * b2) / (b1 + b2), 1e-3);
+    EXPECT_NEAR(g.natural_bias_mw_per_hz(0), b1 / 60.0, 1e-9);
+}
+
+TEST(GridDynamics, LineTripRefactorsAndKeepsEnergyBalance) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    auto g = kundur(dir, 2.0, 1.0, true);
+    // One of the two 7-8 circuits (rows 8 and 9 of case11kundur) trips.
+    g.trip_branch(8);
+    run_for(g, 200.0);
+    double pe = 0.0;
+    for (int i = 0; i < 4; ++i) pe += g.machine_pe_mw(i);
+    EXPECT_NEAR(pe, 2734.0, 1e-6);  // lossless DC network: generation equals load
+    EXPECT_NEAR(g.f_coi_hz(), 60.0, 1e-6);
+    const auto flows = g.branch_flows_mw();
+    EXPECT_EQ(flows[8], 0.0);
+}
+
+TEST(GridDynamics, GeneratorTripIsPickedUpByTheOthers) {
+    PG_REQUIRE_SHARED_CASES(dir);
+    auto g = kundur(dir, 2.0, 0.0, true);
+    const double lost = g.machine_pe_mw(3);
+    g.trip_machine(3);
+    run_for(g, 300.0);
+    // The three remaining machines share the lost 700 MW in proportion to 1/R + D.
+    EXPECT_NEAR(g.f_coi_hz() - 60.0, -60.0 * lost / (3 * 900 * 22.0), 1e-6);
+    for (int i = 0; i < 3; ++i)
+        EXPECT_NEAR(g.machine_pe_mw(i) - g.machine_p_initial_mw(i), lost / 3.0, 1e-3);
+}
+
+}  // namespace
