@@ -4,10 +4,13 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/grid/power_flow.hpp"
+#include "packetgrid/grid/synthetic_case.hpp"
 #include "packetgrid/report/figures.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
 #include "packetgrid/sim/engine.hpp"
@@ -97,6 +100,29 @@ int pf_command(const PfArgs& a) {
     return 0;
 }
 
+struct SynthArgs {
+    std::uint64_t seed = 161;
+    std::string out;
+};
+
+// Writes next to the target and renames, so a failure never leaves half a case file.
+int synth_command(const SynthArgs& a) {
+    pg::grid::SyntheticCaseOptions o;
+    o.seed = a.seed;
+    const auto sc = pg::grid::make_synthetic_case(o);
+    const std::filesystem::path out(a.out);
+    const std::string function_name = out.stem().string();
+    const std::string text = pg::grid::to_matpower(sc.grid, function_name, sc.description);
+    const std::filesystem::path tmp = out.string() + ".tmp";
+    {
+        std::ofstream f(tmp, std::ios::binary);
+        if (!(f << text)) throw pg::core::IoError(tmp.string() + ": cannot write");
+    }
+    std::filesystem::rename(tmp, out);
+    fmt::print(stderr, "{}\nwritten to {}\n", sc.description, a.out);
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -119,6 +145,14 @@ int main(int argc, char** argv) {
     pf_cmd->add_option("--out", pf.out, "Output folder: bus.csv and branch.csv")->required();
     pf_cmd->add_flag("--ac", pf.ac, "AC Newton-Raphson power flow (default: DC)");
 
+    SynthArgs synth;
+    auto* case_cmd = app.add_subcommand("case", "Make case files");
+    case_cmd->require_subcommand(1);
+    auto* synth_cmd =
+        case_cmd->add_subcommand("synth", "Generate the synthetic 161-bus two-area system");
+    synth_cmd->add_option("--seed", synth.seed, "Seed of the generator (default 161)");
+    synth_cmd->add_option("--out", synth.out, "Case file to write (.m)")->required();
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -127,6 +161,7 @@ int main(int argc, char** argv) {
     try {
         if (*run_cmd) return run_command(run);
         if (*pf_cmd) return pf_command(pf);
+        if (*synth_cmd) return synth_command(synth);
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 2;

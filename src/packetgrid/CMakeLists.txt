@@ -3,5 +3,6 @@
 add_subdirectory(core)
 add_subdirectory(pem)
 add_subdirectory(grid)
+add_subdirectory(control)
 add_subdirectory(report)
 add_subdirectory(sim)

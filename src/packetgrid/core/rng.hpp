@@ -20,6 +20,7 @@ enum class RngPurpose : std::uint16_t {
     kHotWaterDraw = 3,
     kCoordinator = 4,
     kReference = 5,
+    kSyntheticCase = 6,
     kTest = 100,
 };
 

@@ -9,7 +9,7 @@
 
 #include "packetgrid/pem/coordinator.hpp"
 #include "packetgrid/pem/fleet.hpp"
-#include "packetgrid/pem/virtual_battery.hpp"
+#include "packetgrid/pem/vpp.hpp"
 
 namespace packetgrid::pem {
 
@@ -30,17 +30,19 @@ struct FleetVppOptions {
 
 /// A PEM fleet behind its coordinator, in one process: the VPP tracks
 /// P_target = P_base + P_ref and reports its virtual battery.
-class FleetVpp {
+class FleetVpp final : public Vpp {
   public:
     FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool);
 
     /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, burn_in_coordinated).
-    void burn_in();
+    void burn_in() override;
     /// One device step under reference p_ref_mw: decide on pending requests against the
     /// target, start the granted packets, simulate the step. Returns the report of that step.
-    const VirtualBatteryReport& step(double p_ref_mw);
+    const VirtualBatteryReport& step(double p_ref_mw) override;
 
-    const VirtualBatteryReport& report() const { return report_; }
+    const VirtualBatteryReport& report() const override { return report_; }
+    double period_s() const override { return options_.fleet.device_step_s; }
+    std::int64_t devices() const override { return static_cast<std::int64_t>(fleet_.size()); }
     const Fleet& fleet() const { return fleet_; }
     const FleetVppOptions& options() const { return options_; }
 

@@ -7,9 +7,12 @@
 #include <cmath>
 #include <memory>
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/sim_time.hpp"
 #include "packetgrid/core/thread_pool.hpp"
+#include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
+#include "packetgrid/sim/grid_metrics.hpp"
 #include "packetgrid/sim/vpp_metrics.hpp"
 
 namespace packetgrid::sim {
@@ -21,8 +24,84 @@ std::uint64_t vpp_seed(std::uint64_t seed, std::size_t index) {
     return seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull * (index + 1);
 }
 
-std::vector<CsvColumn> columns_for(const Scenario& sc) {
+struct VppSlot {
+    std::unique_ptr<pem::Vpp> vpp;
+    ReferenceSignal reference;
+    VppMetrics metrics;
+    std::int64_t period_ticks = 1;
+    int injection = -1;
+    double p_ref_mw = 0.0;
+};
+
+// An AGC participant resolved to a machine or a VPP.
+struct Participant {
+    int machine = -1;
+    int vpp = -1;
+    double own_ramp_mw_per_s = 0.0;
+    double share_mw = 0.0;
+};
+
+struct AreaControl {
+    int area = 0;
+    double bias_mw_per_hz = 0.0;
+    std::unique_ptr<control::AreaAgc> agc;
+    std::vector<Participant> participants;
+};
+
+std::string area_name(const Scenario& sc, int number) {
+    for (const auto& a : sc.grid.areas)
+        if (a.number == number) return a.name;
+    return "area" + std::to_string(number);
+}
+
+std::unique_ptr<grid::GridDynamics> make_grid(const Scenario& sc) {
+    const auto dir = sc.source.parent_path();
+    const auto file = std::filesystem::path(sc.grid.case_file).is_absolute()
+                          ? std::filesystem::path(sc.grid.case_file)
+                          : dir / sc.grid.case_file;
+    grid::Case c = grid::read_matpower(file);
+    std::vector<grid::MachineSpec> machines;
+    std::vector<bool> named(sc.grid.machines.size(), false);
+    for (std::size_t g = 0; g < c.generators.size(); ++g) {
+        const auto& gen = c.generators[g];
+        if (!gen.in_service || gen.is_renewable()) continue;
+        grid::MachineSpec m;
+        m.generator = static_cast<int>(g);
+        for (std::size_t k = 0; k < sc.grid.machines.size(); ++k)
+            if (sc.grid.machines[k].name == gen.name) {
+                m.params = sc.grid.machines[k].params;
+                named[k] = true;
+            }
+        machines.push_back(m);
+    }
+    for (std::size_t k = 0; k < named.size(); ++k)
+        if (!named[k])
+            throw core::ConfigError(
+                fmt::format("{}: grid.machine[{}].name = '{}' violates a machine "
+                            "of the case (in service, not renewable)",
+                            sc.source.string(), k, sc.grid.machines[k].name));
+    return std::make_unique<grid::GridDynamics>(std::move(c), std::move(machines), sc.grid.options);
+}
+
+std::vector<CsvColumn> columns_for(const Scenario& sc, const grid::GridDynamics* g) {
     std::vector<CsvColumn> c{{"t_s", 3}};
+    if (g) {
+        c.push_back({"f_coi_hz", 7});
+        for (int number : g->area_numbers()) {
+            const std::string a = area_name(sc, number);
+            c.push_back({"f_" + a + "_hz", 7});
+            c.push_back({"ace_" + a + "_mw", 5});
+            c.push_back({"p_tie_" + a + "_mw", 5});
+        }
+        for (int i = 0; i < g->machines(); ++i) {
+            const std::string p = "gen_" + g->machine_name(i) + "_";
+            c.push_back({p + "p_mw", 5});
+            c.push_back({p + "p_ref_mw", 5});
+            c.push_back({p + "p_m_mw", 5});
+        }
+        c.push_back({"load_mw", 5});
+        c.push_back({"renewables_mw", 5});
+    }
     for (const auto& v : sc.vpps) {
         const std::string p = "vpp_" + v.name + "_";
         for (const char* name : {"p_mw", "p_ref_mw", "p_base_mw", "p_total_mw"})
@@ -47,6 +126,11 @@ void append_row(std::vector<double>& row, const pem::VirtualBatteryReport& r) {
                            double(r.opted_out), double(r.optout_events), double(r.qos_violations)});
 }
 
+double ace_mw(const grid::GridDynamics& g, const AreaControl& a) {
+    return g.p_tie_mw(a.area) - g.p_tie_scheduled_mw(a.area) +
+           a.bias_mw_per_hz * (g.area_f_hz(a.area) - g.options().frequency_hz);
+}
+
 }  // namespace
 
 RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& options) {
@@ -55,48 +139,237 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     auto wall_s = [&] { return std::chrono::duration<double>(clock::now() - wall_start).count(); };
     core::ThreadPool pool(options.threads);
 
-    struct Vpp {
-        std::unique_ptr<pem::FleetVpp> fleet;
-        ReferenceSignal reference;
-        VppMetrics metrics;
-    };
-    std::vector<Vpp> vpps;
+    // Build everything (and refuse bad names) before the first step.
+    std::unique_ptr<grid::GridDynamics> grid = sc.grid.enabled ? make_grid(sc) : nullptr;
+    const core::SimTime tick =
+        core::SimTime::from_seconds(grid ? sc.grid.options.step_s : sc.device_step_s);
+    std::vector<VppSlot> vpps;
     for (std::size_t i = 0; i < sc.vpps.size(); ++i) {
         const auto& spec = sc.vpps[i];
         const std::uint64_t seed = vpp_seed(sc.seed, i);
-        auto fleet = std::make_unique<pem::FleetVpp>(spec.vpp, seed, &pool);
-        const auto n = fleet->fleet().size();
-        vpps.push_back({std::move(fleet), ReferenceSignal(spec.reference, seed),
-                        VppMetrics(n, sc.device_step_s)});
+        VppSlot slot{nullptr, ReferenceSignal(spec.reference, seed), VppMetrics(1, 1.0)};
+        if (spec.kind == "battery")
+            slot.vpp = std::make_unique<pem::GridBatteryVpp>(spec.battery);
+        else
+            slot.vpp = std::make_unique<pem::FleetVpp>(spec.vpp, seed, &pool);
+        const double period_s = slot.vpp->period_s();
+        slot.period_ticks = core::steps_per(core::SimTime::from_seconds(period_s), tick);
+        if (slot.period_ticks <= 0)
+            throw core::ConfigError(
+                fmt::format("vpp '{}': its period {} s is not a whole number of "
+                            "steps of {} s",
+                            spec.name, period_s, tick.seconds()));
+        slot.metrics = VppMetrics(slot.vpp->devices(), period_s);
+        if (grid) slot.injection = grid->add_injection(spec.buses);
+        vpps.push_back(std::move(slot));
     }
+    std::vector<AreaControl> areas;
+    if (grid && sc.controller == "agc") {
+        for (const auto& o : sc.agc.areas) {
+            AreaControl a;
+            a.area = -1;
+            for (int number : grid->area_numbers())
+                if (area_name(sc, number) == o.area) a.area = grid->area_index(number);
+            if (a.area < 0)
+                throw core::ConfigError(fmt::format("{}: agc area '{}' is not an area of the grid",
+                                                    sc.source.string(), o.area));
+            for (const auto& p : o.participants) {
+                Participant q;
+                for (int m = 0; m < grid->machines(); ++m)
+                    if (grid->machine_name(m) == p.unit) q.machine = m;
+                for (std::size_t v = 0; v < sc.vpps.size(); ++v)
+                    if (sc.vpps[v].name == p.unit) q.vpp = static_cast<int>(v);
+                if (q.machine < 0 && q.vpp < 0)
+                    throw core::ConfigError(
+                        fmt::format("{}: agc participant '{}' is neither a machine nor a VPP",
+                                    sc.source.string(), p.unit));
+                a.participants.push_back(q);
+            }
+            a.agc = std::make_unique<control::AreaAgc>(o, sc.agc.period_s);
+            areas.push_back(std::move(a));
+        }
+    }
+
     for (std::size_t i = 0; i < vpps.size(); ++i) {
-        if (options.progress)
-            fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h uncoordinated\n",
-                       sc.name, sc.vpps[i].name, vpps[i].fleet->fleet().size(),
-                       sc.vpps[i].vpp.fleet.burn_in_h);
-        vpps[i].fleet->burn_in();
+        if (options.progress && vpps[i].vpp->devices() > 1)
+            fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h\n", sc.name,
+                       sc.vpps[i].name, vpps[i].vpp->devices(), sc.vpps[i].vpp.fleet.burn_in_h);
+        vpps[i].vpp->burn_in();
+        if (grid) grid->set_injection_mw(vpps[i].injection, -vpps[i].vpp->report().p_total_mw);
     }
+    GridMetrics grid_metrics;
+    if (grid) {
+        grid->initialize();
+        for (auto& a : areas) {
+            const auto& o = a.agc->options();
+            a.bias_mw_per_hz =
+                o.bias_mw_per_hz > 0.0 ? o.bias_mw_per_hz : grid->natural_bias_mw_per_hz(a.area);
+        }
+        grid_metrics = GridMetrics(*grid);
+    }
+    // Machine ramp for AGC: the case's RAMP_AGC (MW/min), unlimited when absent.
+    auto machine_ramp = [&](int m) {
+        const auto& gens = grid->grid_case().generators;
+        for (const auto& gen : gens)
+            if (gen.name == grid->machine_name(m))
+                return gen.ramp_agc_mw_per_min > 0.0 ? gen.ramp_agc_mw_per_min / 60.0 : 1e9;
+        return 1e9;
+    };
+    auto machine_limits = [&](int m, double* lo, double* hi) {
+        for (const auto& gen : grid->grid_case().generators)
+            if (gen.name == grid->machine_name(m)) {
+                *lo = gen.pmin_mw - grid->machine_p_initial_mw(m);
+                *hi = gen.pmax_mw - grid->machine_p_initial_mw(m);
+            }
+    };
 
     RunResult result;
     result.timeseries = out.stage("timeseries.csv");
-    CsvWriter csv(result.timeseries, columns_for(sc));
-    const core::SimTime dt = core::SimTime::from_seconds(sc.device_step_s);
-    const std::int64_t steps = core::steps_per(core::SimTime::from_seconds(sc.duration_s), dt);
-    const std::int64_t record_every =
-        core::steps_per(core::SimTime::from_seconds(sc.record_period_s), dt);
+    CsvWriter csv(result.timeseries, columns_for(sc, grid.get()));
+    const std::int64_t steps = core::steps_per(core::SimTime::from_seconds(sc.duration_s), tick);
+    const std::int64_t record_every = std::max<std::int64_t>(
+        1, core::steps_per(core::SimTime::from_seconds(sc.record_period_s), tick));
+    const std::int64_t agc_every =
+        grid ? core::steps_per(core::SimTime::from_seconds(sc.agc.period_s), tick) : 0;
     const auto burn_wall_s = wall_s();
+    nlohmann::ordered_json event_log = nlohmann::ordered_json::array();
     std::int64_t next_progress = 1;
     std::vector<double> row;
+    std::vector<control::ParticipantState> states;
+    std::vector<double> shares;
+    std::vector<control::AgcLimitEvent> limit_events;
     for (std::int64_t k = 0; k < steps; ++k) {
-        const double t_start_s = (k * dt).seconds();
-        const double t_end_s = ((k + 1) * dt).seconds();
-        for (auto& v : vpps) {
-            const auto& r = v.fleet->step(v.reference.at(t_start_s));
-            v.metrics.add(r, t_end_s);
+        const core::SimTime t = k * tick;
+        const double t_s = t.seconds();
+        // 1. Events at exactly this instant.
+        for (const auto& e : sc.events) {
+            if (core::SimTime::from_seconds(e.t_s).us != t.us) continue;
+            if (e.kind == "load_step") {
+                std::vector<int> rows;
+                const auto& gc = grid->grid_case();
+                for (std::size_t b = 0; b < gc.buses.size(); ++b) {
+                    const bool in_area =
+                        !e.area.empty() && area_name(sc, gc.buses[b].area) == e.area;
+                    bool listed = false;
+                    for (int n : e.buses) listed |= n == gc.buses[b].number;
+                    if (in_area || listed) rows.push_back(static_cast<int>(b));
+                }
+                if (rows.empty())
+                    throw core::ConfigError(fmt::format("{}: load_step at t = {} s has no buses",
+                                                        sc.source.string(), e.t_s));
+                grid->step_load(rows, e.delta_mw);
+            } else if (e.kind == "machine_trip") {
+                int m = -1;
+                for (int i = 0; i < grid->machines(); ++i)
+                    if (grid->machine_name(i) == e.unit) m = i;
+                if (m < 0)
+                    throw core::ConfigError(fmt::format(
+                        "{}: machine_trip unit '{}' is not a machine", sc.source.string(), e.unit));
+                grid->trip_machine(m);
+            } else {
+                if (e.branch > static_cast<std::int64_t>(grid->grid_case().branches.size()))
+                    throw core::ConfigError(fmt::format("{}: branch_trip row {} is not a branch",
+                                                        sc.source.string(), e.branch));
+                grid->trip_branch(static_cast<int>(e.branch - 1));
+            }
+            event_log.push_back({{"t_s", t_s}, {"kind", e.kind}, {"delta_mw", e.delta_mw}});
+            if (options.progress)
+                fmt::print(stderr, "[{}] t = {:.2f} s: {}\n", sc.name, t_s, e.kind);
+        }
+        // 2-3. Measurements and controllers, slowest first: AGC, then the coordinators.
+        if (!areas.empty() && k % agc_every == 0) {
+            for (auto& a : areas) {
+                states.clear();
+                for (const auto& p : a.participants) {
+                    control::ParticipantState s;
+                    s.previous_mw = p.share_mw;
+                    if (p.machine >= 0) {
+                        machine_limits(p.machine, &s.lower_mw, &s.upper_mw);
+                        s.ramp_mw_per_s = machine_ramp(p.machine);
+                        if (!grid->machine_in_service(p.machine)) s.lower_mw = s.upper_mw = 0.0;
+                    } else {
+                        const auto& r = vpps[static_cast<std::size_t>(p.vpp)].vpp->report();
+                        // Ramp from what it delivers: a saturated VPP's power has already
+                        // dropped, whatever it was asked for.
+                        s.previous_mw = -r.p_mw;
+                        s.lower_mw = -r.p_ch_max_mw;
+                        s.upper_mw = r.p_dis_max_mw;
+                        s.ramp_mw_per_s = std::max(r.ramp_ch_mw_per_s, r.ramp_dis_mw_per_s);
+                    }
+                    states.push_back(s);
+                }
+                for (std::size_t j = 0; j < a.participants.size(); ++j) {
+                    const auto& po = a.agc->options().participants[j];
+                    if (po.ramp_mw_per_s > 0.0) states[j].ramp_mw_per_s = po.ramp_mw_per_s;
+                }
+                limit_events.clear();
+                a.agc->update(ace_mw(*grid, a), states, shares, &limit_events);
+                for (std::size_t j = 0; j < a.participants.size(); ++j) {
+                    auto& p = a.participants[j];
+                    p.share_mw = shares[j];
+                    if (p.machine >= 0)
+                        grid->set_p_ref_mw(p.machine,
+                                           grid->machine_p_initial_mw(p.machine) + p.share_mw);
+                    else
+                        vpps[static_cast<std::size_t>(p.vpp)].p_ref_mw =
+                            -p.share_mw;  // DESIGN.md 3
+                }
+                for (const auto& le : limit_events) {
+                    const auto& unit = a.agc->options()
+                                           .participants[static_cast<std::size_t>(le.participant)]
+                                           .unit;
+                    event_log.push_back({{"t_s", t_s},
+                                         {"kind", le.saturated ? "agc_limit" : "agc_available"},
+                                         {"unit", unit},
+                                         {"share_mw", le.share_mw}});
+                    if (options.progress)
+                        fmt::print(
+                            stderr,
+                            "[{}] t = {:.0f} s: AGC {} '{}' (share {:.1f} MW); renormalized\n",
+                            sc.name, t_s,
+                            le.saturated ? "limit reached by" : "available again:", unit,
+                            le.share_mw);
+                }
+            }
+        }
+        for (std::size_t i = 0; i < vpps.size(); ++i) {
+            auto& v = vpps[i];
+            if (k % v.period_ticks != 0) continue;
+            const double ref = grid ? v.p_ref_mw : v.reference.at(t_s);
+            const auto& r = v.vpp->step(ref);
+            v.metrics.add(r, t_s + v.vpp->period_s());
+            if (grid) grid->set_injection_mw(v.injection, -r.p_total_mw);
+        }
+        // 4. The plant.
+        const double t_end_s = ((k + 1) * tick).seconds();
+        if (grid) {
+            grid->step();
+            grid_metrics.add(*grid, tick.seconds(), [&](int area) {
+                for (const auto& a : areas)
+                    if (a.area == area) return ace_mw(*grid, a);
+                return grid->p_tie_mw(area) - grid->p_tie_scheduled_mw(area) +
+                       grid->natural_bias_mw_per_hz(area) *
+                           (grid->area_f_hz(area) - grid->options().frequency_hz);
+            });
         }
         if ((k + 1) % record_every == 0) {
             row.assign(1, t_end_s);
-            for (auto& v : vpps) append_row(row, v.fleet->report());
+            if (grid) {
+                row.push_back(grid->f_coi_hz());
+                for (int a = 0; a < static_cast<int>(grid->area_numbers().size()); ++a) {
+                    row.push_back(grid->area_f_hz(a));
+                    row.push_back(grid_metrics.last_ace_mw(a));
+                    row.push_back(grid->p_tie_mw(a));
+                }
+                for (int m = 0; m < grid->machines(); ++m) {
+                    row.push_back(grid->machine_pe_mw(m));
+                    row.push_back(grid->machine_p_ref_mw(m));
+                    row.push_back(grid->machine_pm_mw(m));
+                }
+                row.push_back(grid->load_mw());
+                row.push_back(grid->renewables_mw());
+            }
+            for (auto& v : vpps) append_row(row, v.vpp->report());
             csv.write_row(row);
         }
         if (options.progress && (k + 1) * 10 >= next_progress * steps) {
@@ -109,15 +382,24 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
 
     nlohmann::ordered_json& s = result.summary;
     s["scenario"] = sc.name;
-    s["controller"] = "reference";
+    s["controller"] = sc.controller;
     s["seed"] = sc.seed;
     s["duration_s"] = sc.duration_s;
     s["device_step_s"] = sc.device_step_s;
+    if (grid) {
+        s["grid_step_s"] = sc.grid.options.step_s;
+        grid_metrics.to_json(
+            *grid, [&](int number) { return area_name(sc, number); }, s);
+        s["events"] = event_log;
+    }
     for (std::size_t i = 0; i < vpps.size(); ++i) {
         auto j = vpps[i].metrics.to_json();
-        j["devices"] = vpps[i].fleet->fleet().size();
-        j["coordinator"] = pem::to_string(sc.vpps[i].vpp.coordinator.rule);
-        j["offer_mw"] = sc.vpps[i].vpp.offer_mw;
+        j["kind"] = sc.vpps[i].kind;
+        j["devices"] = vpps[i].vpp->devices();
+        if (sc.vpps[i].kind == "fleet") {
+            j["coordinator"] = pem::to_string(sc.vpps[i].vpp.coordinator.rule);
+            j["offer_mw"] = sc.vpps[i].vpp.offer_mw;
+        }
         s["vpp"][sc.vpps[i].name] = j;
     }
     // Wall-clock values: the only keys that may differ between two runs of one scenario.

@@ -70,6 +70,54 @@ void visit_reference(V& v, T& o) {
     v("regulation_max_period_s", o.regulation_max_period_s);
 }
 
+template <class V, class T>
+void visit_grid_battery(V& v, T& o) {
+    v("power_mw", o.power_mw);
+    v("capacity_mwh", o.capacity_mwh);
+    v("soc_min", o.soc_min);
+    v("soc_max", o.soc_max);
+    v("soc_initial", o.soc_initial);
+    v("eta_ch", o.eta_ch);
+    v("eta_dis", o.eta_dis);
+    v("ramp_mw_per_s", o.ramp_mw_per_s);
+}
+
+template <class V, class T>
+void visit_machine(V& v, T& o) {
+    v("h_s", o.h_s);
+    v("d_pu", o.d_pu);
+    v("xd_pu", o.xd_pu);
+    v("r_pu", o.r_pu);
+    v("t1_s", o.t1_s);
+    v("t2_s", o.t2_s);
+    v("t3_s", o.t3_s);
+    v("dt_pu", o.dt_pu);
+}
+
+template <class V, class T>
+void visit_area_agc(V& v, T& o) {
+    v("ki_per_s", o.ki_per_s);
+    v("kp", o.kp);
+    v("bias_mw_per_hz", o.bias_mw_per_hz);
+}
+
+template <class V, class T>
+void visit_participant(V& v, T& o) {
+    v("unit", o.unit);
+    v("factor", o.factor);
+    v("ramp_mw_per_s", o.ramp_mw_per_s);
+}
+
+std::vector<int> to_ints(const TomlReader& r, const char* key, const std::vector<double>& v) {
+    std::vector<int> out;
+    for (double x : v) {
+        if (x != std::round(x) || x < 1 || x > 1e9)
+            r.refuse(std::string(key) + " violates a list of bus numbers (positive integers)");
+        out.push_back(static_cast<int>(x));
+    }
+    return out;
+}
+
 template <class Options>
 void check(const TomlReader& r, const Options& o) {
     std::string why;
@@ -94,7 +142,17 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
     r("kind", spec.kind);
     if (!is_identifier(spec.name))
         r.refuse("name = '" + spec.name + "' violates a name of 1-32 characters from [a-z0-9_]");
-    if (spec.kind != "fleet") r.refuse("kind = '" + spec.kind + "' violates kind is one of: fleet");
+    if (spec.kind != "fleet" && spec.kind != "battery")
+        r.refuse("kind = '" + spec.kind + "' violates kind is one of: fleet, battery");
+    std::vector<double> buses;
+    r("buses", buses);
+    spec.buses = to_ints(r, "buses", buses);
+    if (spec.kind == "battery") {
+        visit_grid_battery(r, spec.battery);
+        r.finish();
+        check(r, spec.battery);
+        return spec;
+    }
     auto& fo = spec.vpp.fleet;
     fo.device_step_s = sc.device_step_s;
     fo.start_hour = sc.start_hour;
@@ -161,6 +219,136 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
     return spec;
 }
 
+void read_grid_parts(TomlReader& r, Scenario& sc) {
+    r("controller", sc.controller);
+    if (sc.controller != "reference" && sc.controller != "droop" && sc.controller != "agc")
+        r.refuse("controller = '" + sc.controller +
+                 "' violates controller is one of: reference, droop, agc");
+    if (const toml::table* gt = r.table("grid")) {
+        TomlReader gr(*gt, "grid");
+        sc.grid.enabled = true;
+        gr("case", sc.grid.case_file);
+        gr("step_s", sc.grid.options.step_s);
+        gr("frequency_hz", sc.grid.options.frequency_hz);
+        gr("load_damping", sc.grid.options.load_damping);
+        if (sc.grid.case_file.empty()) gr.refuse("case violates [grid] names a MATPOWER case file");
+        const auto machines = gr.array_of_tables("machine");
+        for (std::size_t i = 0; i < machines.size(); ++i) {
+            TomlReader mr(*machines[i], index_path("grid", "machine", i));
+            MachineSpecToml m;
+            mr("name", m.name);
+            visit_machine(mr, m.params);
+            mr.finish();
+            check(mr, m.params);
+            sc.grid.machines.push_back(m);
+        }
+        const auto areas = gr.array_of_tables("area");
+        for (std::size_t i = 0; i < areas.size(); ++i) {
+            TomlReader ar(*areas[i], index_path("grid", "area", i));
+            AreaSpec a;
+            std::int64_t number = 1;
+            ar("number", number);
+            ar("name", a.name);
+            a.number = static_cast<int>(number);
+            if (!is_identifier(a.name))
+                ar.refuse("name = '" + a.name +
+                          "' violates a name of 1-32 characters from [a-z0-9_]");
+            ar.finish();
+            sc.grid.areas.push_back(a);
+        }
+        gr.finish();
+        check(gr, sc.grid.options);
+    }
+    if (sc.controller != "reference" && !sc.grid.enabled)
+        r.refuse("controller = '" + sc.controller + "' violates droop and agc need a [grid]");
+    if (sc.controller == "reference" && sc.grid.enabled)
+        r.refuse("controller = 'reference' violates a scenario with a [grid] uses droop or agc");
+    if (const toml::table* at = r.table("agc")) {
+        TomlReader ar(*at, "agc");
+        ar("period_s", sc.agc.period_s);
+        const auto areas = ar.array_of_tables("area");
+        for (std::size_t i = 0; i < areas.size(); ++i) {
+            const std::string path = index_path("agc", "area", i);
+            TomlReader aa(*areas[i], path);
+            control::AreaAgcOptions o;
+            aa("name", o.area);
+            visit_area_agc(aa, o);
+            const auto parts = aa.array_of_tables("participant");
+            for (std::size_t j = 0; j < parts.size(); ++j) {
+                TomlReader pr(*parts[j], index_path(path, "participant", j));
+                control::AgcParticipant p;
+                std::int64_t tier = 1;
+                visit_participant(pr, p);
+                pr("tier", tier);
+                p.tier = static_cast<int>(tier);
+                pr.finish();
+                check(pr, p);
+                o.participants.push_back(p);
+            }
+            aa.finish();
+            check(aa, o);
+            sc.agc.areas.push_back(o);
+        }
+        ar.finish();
+        const double period_s = sc.agc.period_s, step_s = sc.grid.options.step_s;
+        std::string why;
+        auto valid = [&] {
+            PG_CHECK_OPTION(&why, period_s,
+                            core::steps_per(core::SimTime::from_seconds(period_s),
+                                            core::SimTime::from_seconds(step_s)) > 0);
+            return true;
+        };
+        if (!valid()) ar.refuse(why + " (a whole number of grid steps)");
+    }
+    if (sc.controller == "agc" && sc.agc.areas.empty())
+        r.refuse("controller = 'agc' violates agc needs at least one [[agc.area]]");
+    const auto events = r.array_of_tables("event");
+    for (std::size_t i = 0; i < events.size(); ++i) {
+        TomlReader er(*events[i], index_path("", "event", i).substr(1));
+        EventSpec e;
+        er("t_s", e.t_s);
+        er("kind", e.kind);
+        er("area", e.area);
+        std::vector<double> buses;
+        er("buses", buses);
+        e.buses = to_ints(er, "buses", buses);
+        er("delta_mw", e.delta_mw);
+        er("unit", e.unit);
+        er("branch", e.branch);
+        er.finish();
+        if (!sc.grid.enabled) er.refuse("kind violates events need a [grid]");
+        if (e.kind != "load_step" && e.kind != "machine_trip" && e.kind != "branch_trip")
+            er.refuse("kind = '" + e.kind +
+                      "' violates kind is one of: load_step, machine_trip, branch_trip");
+        const double t_s = e.t_s, step_s = sc.grid.options.step_s, duration_s = sc.duration_s;
+        std::string why;
+        auto valid = [&] {
+            PG_CHECK_OPTION(
+                &why, t_s,
+                t_s >= 0.0 && t_s < duration_s && core::is_whole_us(t_s) &&
+                    core::SimTime::from_seconds(t_s).us % core::SimTime::from_seconds(step_s).us ==
+                        0);
+            return true;
+        };
+        if (!valid()) er.refuse(why + " (inside the run, on a grid step)");
+        if (e.kind == "load_step" && e.area.empty() == e.buses.empty())
+            er.refuse("area violates a load_step names either an area or buses");
+        if (e.kind == "machine_trip" && e.unit.empty())
+            er.refuse("unit violates a machine_trip names its unit");
+        if (e.kind == "branch_trip" && e.branch < 1)
+            er.refuse("branch violates a branch_trip names a row >= 1");
+        sc.events.push_back(e);
+    }
+    const double unit_step_s = sc.grid.enabled ? sc.grid.options.step_s : sc.device_step_s;
+    for (std::size_t i = 0; i < sc.vpps.size(); ++i) {
+        auto& v = sc.vpps[i];
+        v.battery.step_s = unit_step_s;
+        if (sc.grid.enabled && v.buses.empty())
+            throw ConfigError(sc.source.string() + ": vpp[" + std::to_string(i) +
+                              "].buses violates a VPP on a grid names its buses");
+    }
+}
+
 Scenario read_scenario(toml::table& root,
                        const std::filesystem::path& source,
                        const std::vector<std::string>& overrides) {
@@ -201,7 +389,8 @@ Scenario read_scenario(toml::table& root,
     if (sc.name.empty() || sc.name.size() > 64 || sc.name.find_first_of("/\\") != std::string::npos)
         r.refuse("name = '" + sc.name + "' violates 1-64 characters, no path separators");
     const auto vpps = r.array_of_tables("vpp");
-    if (vpps.empty()) r.refuse("vpp = [] violates a scenario has at least one [[vpp]]");
+    if (vpps.empty() && !root.contains("grid"))
+        r.refuse("vpp = [] violates a scenario without a [grid] has at least one [[vpp]]");
     std::set<std::string> names;
     for (std::size_t i = 0; i < vpps.size(); ++i) {
         VppSpec v = read_vpp(*vpps[i], "vpp[" + std::to_string(i) + "]", sc);
@@ -210,6 +399,7 @@ Scenario read_scenario(toml::table& root,
                               "].name = '" + v.name + "' violates VPP names are unique");
         sc.vpps.push_back(std::move(v));
     }
+    read_grid_parts(r, sc);
     r.finish();
     return sc;
 }

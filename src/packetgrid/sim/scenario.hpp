@@ -6,19 +6,64 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/control/agc.hpp"
+#include "packetgrid/grid/dynamics.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
+#include "packetgrid/pem/grid_battery.hpp"
 #include "packetgrid/sim/reference_signal.hpp"
 
 namespace packetgrid::sim {
 
-/// One VPP of a scenario: a PEM fleet behind a coordinator, following a reference.
+/// One VPP of a scenario: a PEM fleet behind a coordinator, or a grid-scale battery.
 struct VppSpec {
     std::string name = "pem";
-    /// Only "fleet" so far (a PEM fleet); the grid-scale battery comes with the grid layer.
+    /// "fleet" (a PEM fleet behind its coordinator) or "battery" (grid-scale battery).
     std::string kind = "fleet";
     pem::FleetVppOptions vpp;
+    pem::GridBatteryOptions battery;
+    /// Buses it connects to (its power is spread evenly over them); needed with a grid.
+    std::vector<int> buses;
     /// The reference of a stand-alone fleet run (no grid controller).
     ReferenceOptions reference;
+};
+
+struct MachineSpecToml {
+    std::string name;
+    grid::MachineParams params;
+};
+
+struct AreaSpec {
+    int number = 1;
+    std::string name;
+};
+
+/// The transmission grid of a scenario ([grid]); absent for a stand-alone fleet run.
+struct GridSpec {
+    bool enabled = false;
+    /// MATPOWER case, relative to the scenario file's folder.
+    std::string case_file;
+    grid::GridOptions options;
+    /// Machine parameters by name; machines not listed take MachineParams' defaults.
+    std::vector<MachineSpecToml> machines;
+    /// Area names by number; unnamed areas are "area<number>".
+    std::vector<AreaSpec> areas;
+};
+
+struct AgcSpec {
+    double period_s = 4.0;
+    std::vector<control::AreaAgcOptions> areas;
+};
+
+/// A disturbance at an exact time: load_step (area or buses, delta_mw), machine_trip
+/// (unit) or branch_trip (branch, its 1-based row in the case).
+struct EventSpec {
+    double t_s = 0.0;
+    std::string kind = "load_step";
+    std::string area;
+    std::vector<int> buses;
+    double delta_mw = 0.0;
+    std::string unit;
+    std::int64_t branch = 0;
 };
 
 /// A scenario as loaded and validated; docs/scenario.md lists every key.
@@ -34,6 +79,12 @@ struct Scenario {
     /// Period of the rows of timeseries.csv, seconds (a multiple of device_step_s).
     double record_period_s = 2.0;
     std::vector<VppSpec> vpps;
+    /// "reference" (each VPP follows its own reference signal, no grid), "droop" (grid with
+    /// primary control only) or "agc".
+    std::string controller = "reference";
+    GridSpec grid;
+    AgcSpec agc;
+    std::vector<EventSpec> events;
 
     /// The file it came from (for messages) and the overrides applied to it.
     std::filesystem::path source;

@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Automatic generation control of one area (notes/grid.md 1.3g, DESIGN.md section 5).
+//
+// Sign conventions: ACE = dP_tie + B df (MW, B > 0 in MW/Hz); the AGC command and every
+// participant's share are generation-positive deviations from schedule. A VPP is told
+// P_ref = -share (consumption-positive), so after a load drop (ACE > 0, command < 0) the
+// VPPs charge.
+
+#include <string>
+#include <vector>
+
+namespace packetgrid::control {
+
+struct AgcParticipant {
+    /// A machine or VPP name.
+    std::string unit;
+    /// Priority tier: tier 1 is dispatched first, later tiers take what it cannot.
+    int tier = 1;
+    /// Participation factor within its tier (renormalized over the available units).
+    double factor = 1.0;
+    /// Largest change of its set-point, MW/s; 0 takes the unit's own (the case's RAMP_AGC
+    /// for a machine, the reported ramp limits for a VPP).
+    double ramp_mw_per_s = 0.0;
+
+    bool is_valid(std::string* why) const;
+};
+
+struct AreaAgcOptions {
+    std::string area;
+    /// Integral gain on ACE, 1/s: z <- z - ki T ACE. With tie-line bias the closed loop
+    /// settles with a time constant near 1/ki (notes/grid.md 1.4: ACE -> 0 in 1-3 min).
+    double ki_per_s = 0.02;
+    /// Proportional gain on ACE (dimensionless), 0 = pure integral.
+    double kp = 0.0;
+    /// Frequency bias B, MW/Hz; 0 uses the area's natural response beta.
+    double bias_mw_per_hz = 0.0;
+    std::vector<AgcParticipant> participants;
+
+    bool is_valid(std::string* why) const;
+};
+
+/// What the AGC needs to know of a participant each cycle (generation-positive MW,
+/// deviations from its schedule).
+struct ParticipantState {
+    double previous_mw = 0.0;  ///< its share last cycle
+    double lower_mw = 0.0;     ///< lowest deviation it can take now (power, SoC limits)
+    double upper_mw = 0.0;     ///< highest
+    double ramp_mw_per_s = 0.0;
+};
+
+/// A participant that reached or left a limit: what the renormalization log records.
+struct AgcLimitEvent {
+    int participant = 0;
+    bool saturated = false;  ///< true: reached a limit; false: available again
+    double share_mw = 0.0;
+};
+
+class AreaAgc {
+  public:
+    AreaAgc(AreaAgcOptions options, double period_s);
+
+    /// One AGC cycle. Updates the integrator with anti-windup on the participants' total
+    /// range, then splits the command tier by tier: within a tier by participation factors,
+    /// renormalized (water-filling) over units not at a power, SoC or ramp limit; what a tier
+    /// cannot take passes to the next. Writes each participant's share into `share_mw`.
+    void update(double ace_mw,
+                const std::vector<ParticipantState>& states,
+                std::vector<double>& share_mw,
+                std::vector<AgcLimitEvent>* events);
+
+    double integrator_mw() const { return z_mw_; }
+    double command_mw() const { return command_mw_; }
+    void reset_integrator(double z_mw) { z_mw_ = z_mw; }
+    const AreaAgcOptions& options() const { return options_; }
+
+  private:
+    AreaAgcOptions options_;
+    double period_s_;
+    double z_mw_ = 0.0;
+    double command_mw_ = 0.0;
+    std::vector<bool> limited_;
+};
+
+/// Splits `demand` over units with factors `alpha` and ranges [lo, hi] so that the shares
+/// sum to demand clamped to [sum lo, sum hi], each inside its range and, among units not at
+/// a bound, proportional to alpha. Returns the shares.
+std::vector<double> water_fill(double demand,
+                               const std::vector<double>& alpha,
+                               const std::vector<double>& lo,
+                               const std::vector<double>& hi);
+
+}  // namespace packetgrid::control

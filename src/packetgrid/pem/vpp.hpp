@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Sign convention: consumption-positive MW; p_ref_mw is regulation power (DESIGN.md
+// section 3).
+
+#include <cstdint>
+
+#include "packetgrid/pem/virtual_battery.hpp"
+
+namespace packetgrid::pem {
+
+/// What the grid side and its controllers see of a VPP, whatever is behind it (a PEM fleet
+/// and its coordinator, a grid-scale battery; later the same over the network). The engine
+/// calls step() at the start of each of the VPP's periods with the reference for it.
+class Vpp {
+  public:
+    virtual ~Vpp() = default;
+    /// Brings the VPP to its state at t = 0.
+    virtual void burn_in() {}
+    /// Length of one period, seconds.
+    virtual double period_s() const = 0;
+    /// Follows `p_ref_mw` over the coming period; returns the report of that period.
+    virtual const VirtualBatteryReport& step(double p_ref_mw) = 0;
+    virtual const VirtualBatteryReport& report() const = 0;
+    /// Devices behind it (1 for a battery).
+    virtual std::int64_t devices() const = 0;
+};
+
+}  // namespace packetgrid::pem
