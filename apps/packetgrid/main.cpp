@@ -35,6 +35,24 @@ int run_command(const RunArgs& a) {
     opts.progress = !a.quiet;
     const auto result = pg::sim::run_scenario(sc, out, opts);
     if (pg::report::gnuplot_available()) {
+        bool has_battery = false, has_fleet = false;
+        for (const auto& v : sc.vpps) (v.kind == "battery" ? has_battery : has_fleet) = true;
+        // The paper's four panels need a grid, a battery and a PEM fleet.
+        const bool has = sc.grid.enabled && has_battery && has_fleet;
+        if (has) {
+            pg::report::PaperPanels panels;
+            panels.title = sc.name + " (" + sc.controller + ")";
+            for (const auto& v : sc.vpps)
+                (v.kind == "battery" ? panels.battery : panels.pem) = v.name;
+            for (const auto& [name, g] : result.summary["generators"].items()) {
+                panels.machines.push_back(name);
+                panels.initial_mw.push_back(g["p_initial_mw"].get<double>());
+            }
+            std::string err;
+            if (!pg::report::write_paper_panels_figure(result.timeseries, panels,
+                                                       out.stage("paper_panels.png"), &err))
+                fmt::print(stderr, "warning: figure paper_panels.png not written: {}\n", err);
+        }
         for (const auto& v : sc.vpps) {
             std::string err;
             const std::string name = "vpp_" + v.name + "_tracking.png";

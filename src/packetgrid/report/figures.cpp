@@ -68,3 +68,49 @@ bool write_vpp_tracking_figure(const std::filesystem::path& csv,
 }
 
 }  // namespace packetgrid::report
+
+namespace packetgrid::report {
+
+bool write_paper_panels_figure(const std::filesystem::path& csv,
+                               const PaperPanels& p,
+                               const std::filesystem::path& png,
+                               std::string* error) {
+    const std::string f = quoted(csv.string());
+    auto col = [](const std::string& name) { return "(column('" + name + "'))"; };
+    std::ostringstream s;
+    s << "set terminal pngcairo size 1400,1000 font 'Sans,10' noenhanced\n"
+      << "set output " << quoted(png.string()) << "\n"
+      << "set datafile separator ','\nset datafile columnheaders\n"
+      << "set multiplot layout 2,2 title " << quoted(p.title) << "\n"
+      << "set grid\nset key top right\nset xlabel 'time (min)'\n";
+    // (a) PEM VPP power and reference.
+    s << "set title '(a) PEM VPP " << p.pem << "'\nset ylabel 'regulation power (MW)'\n"
+      << "plot " << f << " using ($1/60):" << col("vpp_" + p.pem + "_p_ref_mw")
+      << " with lines lw 2 lc rgb '#d62728' title 'reference', '' using ($1/60):"
+      << col("vpp_" + p.pem + "_p_mw") << " with lines lc rgb '#1f77b4' title 'power'\n";
+    // (b) Battery power, reference and SoC.
+    s << "set title '(b) battery " << p.battery << "'\nset ylabel 'power (MW)'\n"
+      << "set y2label 'SoC'\nset y2range [0:1.05]\nset y2tics\n"
+      << "plot " << f << " using ($1/60):" << col("vpp_" + p.battery + "_p_ref_mw")
+      << " with lines lw 2 lc rgb '#d62728' title 'reference', '' using ($1/60):"
+      << col("vpp_" + p.battery + "_p_mw") << " with lines lc rgb '#1f77b4' title 'power', "
+      << "'' using ($1/60):" << col("vpp_" + p.battery + "_soc")
+      << " axes x1y2 with lines lw 2 lc rgb '#2ca02c' title 'SoC'\n"
+      << "unset y2label\nunset y2tics\nset autoscale y2\n";
+    // (c) Generator outputs, as deviations from the schedule so that ext and g2 share an axis.
+    s << "set title '(c) generator outputs'\nset ylabel 'P - P(0) (MW)'\nplot ";
+    for (std::size_t i = 0; i < p.machines.size(); ++i) {
+        const std::string c = "gen_" + p.machines[i] + "_p_mw";
+        s << (i ? ", " : "") << f << " using ($1/60):(column('" << c << "') - " << p.initial_mw[i]
+          << ") with lines lw 2 title '" << p.machines[i] << "'";
+    }
+    s << "\n";
+    // (d) Generators' mean frequency.
+    s << "set title '(d) generators'' mean frequency'\nset ylabel 'frequency (Hz)'\n"
+      << "plot " << f << " using ($1/60):" << col("f_coi_hz")
+      << " with lines lw 1 lc rgb '#9467bd' title 'centre of inertia'\n"
+      << "unset multiplot\n";
+    return run_gnuplot(s.str(), error);
+}
+
+}  // namespace packetgrid::report

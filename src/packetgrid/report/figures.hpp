@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace packetgrid::report {
 
@@ -13,6 +14,20 @@ bool write_vpp_tracking_figure(const std::filesystem::path& csv,
                                const std::string& vpp,
                                const std::filesystem::path& png,
                                const std::string& title,
+                               std::string* error);
+
+/// The paper's four panels (Figs. 4 and 5): (a) PEM VPP power and reference, (b) battery
+/// power, reference and SoC, (c) generator outputs, (d) generators' mean frequency.
+struct PaperPanels {
+    std::string title;
+    std::string pem = "pem";
+    std::string battery = "battery";
+    std::vector<std::string> machines;
+    std::vector<double> initial_mw;  ///< each machine's output at t = 0 (panel c plots deviations)
+};
+bool write_paper_panels_figure(const std::filesystem::path& csv,
+                               const PaperPanels& panels,
+                               const std::filesystem::path& png,
                                std::string* error);
 
 /// True when a gnuplot binary is on PATH.

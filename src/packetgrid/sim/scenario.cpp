@@ -445,12 +445,88 @@ std::string resolved_toml(const Scenario& sc) {
     w("device_step_s", sc.device_step_s);
     w("start_hour", sc.start_hour);
     w("record_period_s", sc.record_period_s);
+    w("controller", sc.controller);
+    auto ints = [](const std::vector<int>& v) {
+        std::vector<double> d(v.begin(), v.end());
+        return d;
+    };
+    if (sc.grid.enabled) {
+        toml::table g;
+        TomlWriter gw(g);
+        gw("case", sc.grid.case_file);
+        gw("step_s", sc.grid.options.step_s);
+        gw("frequency_hz", sc.grid.options.frequency_hz);
+        gw("load_damping", sc.grid.options.load_damping);
+        toml::array machines;
+        for (const auto& m : sc.grid.machines) {
+            toml::table mt;
+            TomlWriter mw(mt);
+            mw("name", m.name);
+            visit_machine(mw, m.params);
+            machines.push_back(std::move(mt));
+        }
+        if (!machines.empty()) g.insert("machine", std::move(machines));
+        toml::array areas;
+        for (const auto& a : sc.grid.areas) {
+            toml::table at;
+            at.insert("number", static_cast<std::int64_t>(a.number));
+            at.insert("name", a.name);
+            areas.push_back(std::move(at));
+        }
+        if (!areas.empty()) g.insert("area", std::move(areas));
+        root.insert("grid", std::move(g));
+    }
+    if (!sc.agc.areas.empty()) {
+        toml::table a;
+        a.insert("period_s", sc.agc.period_s);
+        toml::array areas;
+        for (const auto& o : sc.agc.areas) {
+            toml::table at;
+            TomlWriter aw(at);
+            aw("name", o.area);
+            visit_area_agc(aw, o);
+            toml::array parts;
+            for (const auto& p : o.participants) {
+                toml::table pt;
+                TomlWriter pw(pt);
+                visit_participant(pw, p);
+                pt.insert("tier", static_cast<std::int64_t>(p.tier));
+                parts.push_back(std::move(pt));
+            }
+            at.insert("participant", std::move(parts));
+            areas.push_back(std::move(at));
+        }
+        a.insert("area", std::move(areas));
+        root.insert("agc", std::move(a));
+    }
+    if (!sc.events.empty()) {
+        toml::array events;
+        for (const auto& e : sc.events) {
+            toml::table et;
+            TomlWriter ew(et);
+            ew("t_s", e.t_s);
+            ew("kind", e.kind);
+            ew("area", e.area);
+            ew("buses", ints(e.buses));
+            ew("delta_mw", e.delta_mw);
+            ew("unit", e.unit);
+            ew("branch", e.branch);
+            events.push_back(std::move(et));
+        }
+        root.insert("event", std::move(events));
+    }
     toml::array vpps;
     for (const auto& v : sc.vpps) {
         toml::table t;
         TomlWriter tw(t);
         tw("name", v.name);
         tw("kind", v.kind);
+        tw("buses", ints(v.buses));
+        if (v.kind == "battery") {
+            visit_grid_battery(tw, v.battery);
+            vpps.push_back(std::move(t));
+            continue;
+        }
         tw("offer_mw", v.vpp.offer_mw);
         tw("burn_in_h", v.vpp.fleet.burn_in_h);
         tw("burn_in_mode",
