@@ -4,5 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
 tools/build.sh
-build/bin/packetgrid run scenarios/fleet-tracking.toml --out out/fleet-tracking
-echo "outputs: out/fleet-tracking (timeseries.csv, summary.json, vpp_pem_tracking.png)"
+build/bin/packetgrid run scenarios/paper-agc.toml --out out/paper-agc
+echo "outputs: out/paper-agc (timeseries.csv, summary.json, paper_panels.png)"
