@@ -26,3 +26,6 @@ add_dependencies(sim_tests packetgrid)
 packetgrid_test(grid LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)
+packetgrid_test(control LABEL unit
+    SOURCES control/agc_test.cpp
+    LIBS packetgrid::control)
