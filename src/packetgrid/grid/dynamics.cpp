@@ -96,10 +96,13 @@ int GridDynamics::area_index(int number) const {
                                                       : -1;
 }
 
-const std::string& GridDynamics::machine_name(int machine) const {
+const Generator& GridDynamics::machine_generator(int machine) const {
     return case_
-        .generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)]
-        .name;
+        .generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)];
+}
+
+const std::string& GridDynamics::machine_name(int machine) const {
+    return machine_generator(machine).name;
 }
 
 int GridDynamics::add_injection(const std::vector<int>& bus_numbers) {
@@ -335,18 +338,19 @@ double GridDynamics::area_f_hz(int area) const {
     return options_.frequency_hz * (1.0 + dw);
 }
 
-double GridDynamics::p_tie_mw(int area) const {
-    const auto row = static_cast<Eigen::Index>(nm_ + area);
+double GridDynamics::observable_pu(Eigen::Index row) const {
     double p = z_inputs_[row] - options_.load_damping * coi_dw(x_) * z_load_[row];
     for (int j = 0; j < nm_; ++j) p += g_(row, j) * x_[4 * j];
-    return p * case_.base_mva;
+    return p;
+}
+
+double GridDynamics::p_tie_mw(int area) const {
+    return observable_pu(static_cast<Eigen::Index>(nm_ + area)) * case_.base_mva;
 }
 
 double GridDynamics::machine_pe_mw(int machine) const {
     if (!in_service_[static_cast<std::size_t>(machine)]) return 0.0;
-    double p = z_inputs_[machine] - options_.load_damping * coi_dw(x_) * z_load_[machine];
-    for (int j = 0; j < nm_; ++j) p += g_(machine, j) * x_[4 * j];
-    return p * case_.base_mva;
+    return observable_pu(machine) * case_.base_mva;
 }
 
 double GridDynamics::machine_pm_mw(int machine) const {

@@ -108,6 +108,8 @@ class GridDynamics {
     int machines() const { return static_cast<int>(specs_.size()); }
     int machine_area(int machine) const { return machine_area_[machine]; }
     const std::string& machine_name(int machine) const;
+    /// The case generator a machine stands for (limits, ramp, cost).
+    const Generator& machine_generator(int machine) const;
     /// Areas in ascending number; `area` arguments index this list.
     const std::vector<int>& area_numbers() const { return area_numbers_; }
     int area_index(int number) const;
@@ -122,6 +124,9 @@ class GridDynamics {
     Eigen::VectorXd bus_injections_pu() const;
     void derivative(const Eigen::VectorXd& x, Eigen::VectorXd& dx) const;
     double coi_dw(const Eigen::VectorXd& x) const;
+    /// Row `row` of the observables (P_e of machine `row`, or interchange of area
+    /// row - machines), per unit.
+    double observable_pu(Eigen::Index row) const;
 
     Case case_;
     std::vector<MachineSpec> specs_;

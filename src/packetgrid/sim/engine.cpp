@@ -43,7 +43,6 @@ struct Participant {
 
 struct AreaControl {
     int area = 0;
-    double bias_mw_per_hz = 0.0;
     std::unique_ptr<control::AreaAgc> agc;
     std::vector<Participant> participants;
 };
@@ -126,9 +125,9 @@ void append_row(std::vector<double>& row, const pem::VirtualBatteryReport& r) {
                            double(r.opted_out), double(r.optout_events), double(r.qos_violations)});
 }
 
-double ace_mw(const grid::GridDynamics& g, const AreaControl& a) {
-    return g.p_tie_mw(a.area) - g.p_tie_scheduled_mw(a.area) +
-           a.bias_mw_per_hz * (g.area_f_hz(a.area) - g.options().frequency_hz);
+double ace_mw(const grid::GridDynamics& g, int area, double bias_mw_per_hz) {
+    return g.p_tie_mw(area) - g.p_tie_scheduled_mw(area) +
+           bias_mw_per_hz * (g.area_f_hz(area) - g.options().frequency_hz);
 }
 
 }  // namespace
@@ -198,29 +197,19 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         if (grid) grid->set_injection_mw(vpps[i].injection, -vpps[i].vpp->report().p_total_mw);
     }
     GridMetrics grid_metrics;
+    // Each area's frequency bias, fixed for the run: the AGC's own, or the natural beta.
+    std::vector<double> area_bias;
     if (grid) {
         grid->initialize();
-        for (auto& a : areas) {
-            const auto& o = a.agc->options();
-            a.bias_mw_per_hz =
-                o.bias_mw_per_hz > 0.0 ? o.bias_mw_per_hz : grid->natural_bias_mw_per_hz(a.area);
-        }
+        for (int a = 0; a < static_cast<int>(grid->area_numbers().size()); ++a)
+            area_bias.push_back(grid->natural_bias_mw_per_hz(a));
+        for (auto& a : areas)
+            if (a.agc->options().bias_mw_per_hz > 0.0)
+                area_bias[static_cast<std::size_t>(a.area)] = a.agc->options().bias_mw_per_hz;
         grid_metrics = GridMetrics(*grid);
     }
-    // Machine ramp for AGC: the case's RAMP_AGC (MW/min), unlimited when absent.
-    auto machine_ramp = [&](int m) {
-        const auto& gens = grid->grid_case().generators;
-        for (const auto& gen : gens)
-            if (gen.name == grid->machine_name(m))
-                return gen.ramp_agc_mw_per_min > 0.0 ? gen.ramp_agc_mw_per_min / 60.0 : 1e9;
-        return 1e9;
-    };
-    auto machine_limits = [&](int m, double* lo, double* hi) {
-        for (const auto& gen : grid->grid_case().generators)
-            if (gen.name == grid->machine_name(m)) {
-                *lo = gen.pmin_mw - grid->machine_p_initial_mw(m);
-                *hi = gen.pmax_mw - grid->machine_p_initial_mw(m);
-            }
+    auto area_ace_mw = [&](int area) {
+        return ace_mw(*grid, area, area_bias[static_cast<std::size_t>(area)]);
     };
 
     RunResult result;
@@ -284,8 +273,14 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                     control::ParticipantState s;
                     s.previous_mw = p.share_mw;
                     if (p.machine >= 0) {
-                        machine_limits(p.machine, &s.lower_mw, &s.upper_mw);
-                        s.ramp_mw_per_s = machine_ramp(p.machine);
+                        // Range from the case's limits, ramp from its RAMP_AGC (MW/min;
+                        // unlimited when absent).
+                        const auto& gen = grid->machine_generator(p.machine);
+                        const double p0 = grid->machine_p_initial_mw(p.machine);
+                        s.lower_mw = gen.pmin_mw - p0;
+                        s.upper_mw = gen.pmax_mw - p0;
+                        s.ramp_mw_per_s =
+                            gen.ramp_agc_mw_per_min > 0.0 ? gen.ramp_agc_mw_per_min / 60.0 : 1e9;
                         if (!grid->machine_in_service(p.machine)) s.lower_mw = s.upper_mw = 0.0;
                     } else {
                         const auto& r = vpps[static_cast<std::size_t>(p.vpp)].vpp->report();
@@ -303,7 +298,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                     if (po.ramp_mw_per_s > 0.0) states[j].ramp_mw_per_s = po.ramp_mw_per_s;
                 }
                 limit_events.clear();
-                a.agc->update(ace_mw(*grid, a), states, shares, &limit_events);
+                a.agc->update(area_ace_mw(a.area), states, shares, &limit_events);
                 for (std::size_t j = 0; j < a.participants.size(); ++j) {
                     auto& p = a.participants[j];
                     p.share_mw = shares[j];
@@ -344,13 +339,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         const double t_end_s = ((k + 1) * tick).seconds();
         if (grid) {
             grid->step();
-            grid_metrics.add(*grid, tick.seconds(), [&](int area) {
-                for (const auto& a : areas)
-                    if (a.area == area) return ace_mw(*grid, a);
-                return grid->p_tie_mw(area) - grid->p_tie_scheduled_mw(area) +
-                       grid->natural_bias_mw_per_hz(area) *
-                           (grid->area_f_hz(area) - grid->options().frequency_hz);
-            });
+            grid_metrics.add(*grid, tick.seconds(), area_ace_mw);
         }
         if ((k + 1) % record_every == 0) {
             row.assign(1, t_end_s);
