@@ -1,0 +1,555 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/control/interior_point.hpp"
+
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <cstdio>
+#include <cstdlib>
+
+namespace packetgrid::control {
+
+namespace {
+
+// Quasi-definite regularization of the KKT matrix; iterative refinement removes its effect
+// on the step (Friedlander & Orban, Math. Prog. Comp. 4:71-107, 2012).
+constexpr double kPrimalRegularization = 1e-9;
+constexpr double kDualRegularization = 1e-9;
+constexpr int kRefinementSteps = 2;
+// Fraction of the way to the boundary a step may go.
+constexpr double kStepToBoundary = 0.995;
+// Multipliers this large with the primal residual still open mean there is no feasible point.
+constexpr double kInfeasibleMultiplier = 1e9;
+constexpr double kUnboundedPrimal = 1e12;
+
+// One one-sided constraint sign * (row r of A, or variable j) - d >= 0.
+struct OneSided {
+    int row = -1;  ///< row of A, or -1 for a variable bound
+    int var = -1;
+    double sign = 1.0;
+    double d = 0.0;
+};
+
+double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+
+// Largest alpha in (0, 1] with v + alpha dv >= 0.
+double max_step(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
+    double alpha = 1.0;
+    for (Eigen::Index k = 0; k < v.size(); ++k)
+        if (dv[k] < 0.0) alpha = std::min(alpha, -v[k] / dv[k]);
+    return alpha;
+}
+
+}  // namespace
+
+struct InteriorPointSolver::Impl {
+    QpSettings settings;
+    int analyses = 0;
+
+    // Structure of the cached problem (what decides the index maps below).
+    std::vector<int> p_outer, p_inner, a_outer, a_inner, var_stage, row_stage;
+    std::vector<std::uint8_t> row_kind, var_kind;  // bit 0: finite lower, bit 1: finite upper
+
+    Eigen::Index n = 0, m = 0, meq = 0;
+    std::vector<int> eq_rows, eq_of_row;  // eq_of_row[r] = equality index or -1
+    std::vector<OneSided> cons;
+    Eigen::SparseMatrix<double, Eigen::RowMajor> a_rows;
+    std::vector<int> pos_var, pos_eq;  // position in the KKT unknowns
+
+    // KKT matrix (upper triangle, permuted) and where each term goes into its values.
+    Eigen::SparseMatrix<double> kkt;
+    std::vector<double> kkt_base;  // P, A_eq, regularization
+    std::vector<int> p_slot;       // per nonzero of P (column-major order)
+    std::vector<int> aeq_slot;     // per nonzero of a_rows on equality rows (row-major order)
+    std::vector<int> var_diag_slot, eq_diag_slot;
+    double extra_shift = 0.0;  // diagonal shift added after a failed factorization
+    std::vector<int> ineq_rows;              // rows of A with a finite lower or upper bound
+    std::vector<int> prod_ptr, prod_slot;    // per inequality row: its outer-product entries
+    std::vector<double> prod_coef;           // a_ri * a_rj
+    std::vector<int> kkt_outer, kkt_inner;   // pattern the factorization was analyzed for
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>
+        ldlt;
+
+    // Work vectors.
+    Eigen::VectorXd b, w_row, d_row, d_var, rhs, sol, res;
+
+    bool same_structure(const QpProblem& qp) const;
+    void setup(const QpProblem& qp);
+    void refresh_values(const QpProblem& qp);
+    bool factor(const Eigen::VectorXd& s, const Eigen::VectorXd& z);
+    void solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::VectorXd& out);
+    // c = C x, and C' v added into out.
+    void c_times(const Eigen::VectorXd& ax, const Eigen::VectorXd& x, Eigen::VectorXd& c) const;
+    void ct_times(const Eigen::VectorXd& v, Eigen::VectorXd& out);
+    QpResult run(const QpProblem& qp);
+};
+
+namespace {
+
+std::vector<int> to_vector(const int* p, Eigen::Index size) { return std::vector<int>(p, p + size); }
+
+std::vector<std::uint8_t> bound_kinds(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
+    std::vector<std::uint8_t> k(static_cast<std::size_t>(lo.size()));
+    for (Eigen::Index i = 0; i < lo.size(); ++i) {
+        const bool eq = lo[i] == hi[i];
+        k[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(
+            eq ? 4 : (std::isfinite(lo[i]) ? 1 : 0) | (std::isfinite(hi[i]) ? 2 : 0));
+    }
+    return k;
+}
+
+}  // namespace
+
+bool InteriorPointSolver::Impl::same_structure(const QpProblem& qp) const {
+    auto same = [](const std::vector<int>& v, const int* p, Eigen::Index size) {
+        return static_cast<Eigen::Index>(v.size()) == size && std::equal(v.begin(), v.end(), p);
+    };
+    return n == qp.variables() && m == qp.rows() &&
+           same(p_outer, qp.p.outerIndexPtr(), qp.p.outerSize() + 1) &&
+           same(p_inner, qp.p.innerIndexPtr(), qp.p.nonZeros()) &&
+           same(a_outer, qp.a.outerIndexPtr(), qp.a.outerSize() + 1) &&
+           same(a_inner, qp.a.innerIndexPtr(), qp.a.nonZeros()) && var_stage == qp.var_stage &&
+           row_stage == qp.row_stage && row_kind == bound_kinds(qp.l, qp.u) &&
+           var_kind == bound_kinds(qp.x_lower, qp.x_upper);
+}
+
+void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
+    n = qp.variables();
+    m = qp.rows();
+    p_outer = to_vector(qp.p.outerIndexPtr(), qp.p.outerSize() + 1);
+    p_inner = to_vector(qp.p.innerIndexPtr(), qp.p.nonZeros());
+    a_outer = to_vector(qp.a.outerIndexPtr(), qp.a.outerSize() + 1);
+    a_inner = to_vector(qp.a.innerIndexPtr(), qp.a.nonZeros());
+    var_stage = qp.var_stage;
+    row_stage = qp.row_stage;
+    row_kind = bound_kinds(qp.l, qp.u);
+    var_kind = bound_kinds(qp.x_lower, qp.x_upper);
+    a_rows = qp.a;
+
+    eq_rows.clear();
+    ineq_rows.clear();
+    eq_of_row.assign(static_cast<std::size_t>(m), -1);
+    for (int r = 0; r < m; ++r) {
+        const auto kind = row_kind[static_cast<std::size_t>(r)];
+        if (kind == 4) {
+            eq_of_row[static_cast<std::size_t>(r)] = static_cast<int>(eq_rows.size());
+            eq_rows.push_back(r);
+        } else if (kind != 0) {
+            ineq_rows.push_back(r);
+        }
+    }
+    meq = static_cast<Eigen::Index>(eq_rows.size());
+
+    // Ordering of the KKT unknowns: by stage (variables, then that stage's equality rows),
+    // or AMD on the pattern when there are no hints.
+    const Eigen::Index dim = n + meq;
+    std::vector<int> order(static_cast<std::size_t>(dim));
+    std::iota(order.begin(), order.end(), 0);
+    if (!var_stage.empty() && !row_stage.empty()) {
+        auto stage = [&](int u) {
+            return u < n ? var_stage[static_cast<std::size_t>(u)]
+                         : row_stage[static_cast<std::size_t>(eq_rows[static_cast<std::size_t>(u - n)])];
+        };
+        std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+            return std::pair(stage(x), x >= n) < std::pair(stage(y), y >= n);
+        });
+    }
+    pos_var.assign(static_cast<std::size_t>(n), 0);
+    pos_eq.assign(static_cast<std::size_t>(meq), 0);
+    auto place = [&](const std::vector<int>& ord) {
+        for (Eigen::Index k = 0; k < dim; ++k) {
+            const int u = ord[static_cast<std::size_t>(k)];
+            if (u < n)
+                pos_var[static_cast<std::size_t>(u)] = static_cast<int>(k);
+            else
+                pos_eq[static_cast<std::size_t>(u - n)] = static_cast<int>(k);
+        }
+    };
+    place(order);
+
+    // Pattern, in unknown numbering, then permuted.
+    std::vector<Eigen::Triplet<double>> pattern;
+    auto add = [&](int i, int j) { pattern.emplace_back(std::min(i, j), std::max(i, j), 0.0); };
+    for (int j = 0; j < n; ++j) {
+        add(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
+        for (Eigen::SparseMatrix<double>::InnerIterator it(qp.p, j); it; ++it)
+            if (it.row() <= j)
+                add(pos_var[static_cast<std::size_t>(it.row())], pos_var[static_cast<std::size_t>(j)]);
+    }
+    for (int e = 0; e < meq; ++e) {
+        const int pe = pos_eq[static_cast<std::size_t>(e)];
+        add(pe, pe);
+        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it; ++it)
+            add(pos_var[static_cast<std::size_t>(it.col())], pe);
+    }
+    for (int r : ineq_rows)
+        for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
+            for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
+                add(pos_var[static_cast<std::size_t>(i.col())], pos_var[static_cast<std::size_t>(j.col())]);
+
+    if (var_stage.empty() || row_stage.empty()) {
+        // AMD on the symmetric pattern, then renumber.
+        Eigen::SparseMatrix<double> sym(dim, dim);
+        std::vector<Eigen::Triplet<double>> both;
+        for (const auto& t : pattern) {
+            both.emplace_back(t.row(), t.col(), 1.0);
+            both.emplace_back(t.col(), t.row(), 1.0);
+        }
+        sym.setFromTriplets(both.begin(), both.end());
+        Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
+        Eigen::AMDOrdering<int> amd;
+        amd(sym, perm);
+        // perm maps new index -> old index in Eigen's convention (P^-1); invert it.
+        std::vector<int> new_of_old(static_cast<std::size_t>(dim));
+        for (Eigen::Index k = 0; k < dim; ++k) new_of_old[static_cast<std::size_t>(perm.indices()[k])] = static_cast<int>(k);
+        for (auto& t : pattern) {
+            const int i = new_of_old[static_cast<std::size_t>(t.row())];
+            const int j = new_of_old[static_cast<std::size_t>(t.col())];
+            t = Eigen::Triplet<double>(std::min(i, j), std::max(i, j), 0.0);
+        }
+        for (auto& p : pos_var) p = new_of_old[static_cast<std::size_t>(p)];
+        for (auto& p : pos_eq) p = new_of_old[static_cast<std::size_t>(p)];
+    }
+    kkt.resize(dim, dim);
+    kkt.setFromTriplets(pattern.begin(), pattern.end());
+    kkt.makeCompressed();
+
+    auto slot = [&](int i, int j) {
+        const int r = std::min(i, j), c = std::max(i, j);
+        const int* begin = kkt.innerIndexPtr() + kkt.outerIndexPtr()[c];
+        const int* end = kkt.innerIndexPtr() + kkt.outerIndexPtr()[c + 1];
+        return static_cast<int>(std::lower_bound(begin, end, r) - kkt.innerIndexPtr());
+    };
+    p_slot.clear();
+    for (int j = 0; j < n; ++j)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(qp.p, j); it; ++it)
+            p_slot.push_back(it.row() <= j ? slot(pos_var[static_cast<std::size_t>(it.row())],
+                                                  pos_var[static_cast<std::size_t>(j)])
+                                           : -1);
+    aeq_slot.clear();
+    for (int e = 0; e < meq; ++e)
+        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it; ++it)
+            aeq_slot.push_back(slot(pos_var[static_cast<std::size_t>(it.col())], pos_eq[static_cast<std::size_t>(e)]));
+    var_diag_slot.resize(static_cast<std::size_t>(n));
+    for (int j = 0; j < n; ++j)
+        var_diag_slot[static_cast<std::size_t>(j)] =
+            slot(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
+    eq_diag_slot.resize(static_cast<std::size_t>(meq));
+    for (int e = 0; e < meq; ++e)
+        eq_diag_slot[static_cast<std::size_t>(e)] =
+            slot(pos_eq[static_cast<std::size_t>(e)], pos_eq[static_cast<std::size_t>(e)]);
+    prod_ptr.assign(1, 0);
+    prod_slot.clear();
+    for (int r : ineq_rows) {
+        for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
+            for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
+                if (pos_var[static_cast<std::size_t>(i.col())] <= pos_var[static_cast<std::size_t>(j.col())])
+                    prod_slot.push_back(slot(pos_var[static_cast<std::size_t>(i.col())],
+                                             pos_var[static_cast<std::size_t>(j.col())]));
+        prod_ptr.push_back(static_cast<int>(prod_slot.size()));
+    }
+    prod_coef.resize(prod_slot.size());
+
+    cons.clear();
+    for (int r = 0; r < m; ++r) {
+        const auto kind = row_kind[static_cast<std::size_t>(r)];
+        if (kind & 4) continue;
+        if (kind & 1) cons.push_back({r, -1, 1.0, 0.0});
+        if (kind & 2) cons.push_back({r, -1, -1.0, 0.0});
+    }
+    for (int j = 0; j < n; ++j) {
+        const auto kind = var_kind[static_cast<std::size_t>(j)];
+        // A fixed variable (lower == upper) is two one-sided bounds.
+        if (kind & 5) cons.push_back({-1, j, 1.0, 0.0});
+        if (kind & 6) cons.push_back({-1, j, -1.0, 0.0});
+    }
+
+    // Analyze the pattern only when it differs from the one factored last.
+    const auto outer = to_vector(kkt.outerIndexPtr(), kkt.outerSize() + 1);
+    const auto inner = to_vector(kkt.innerIndexPtr(), kkt.nonZeros());
+    if (outer != kkt_outer || inner != kkt_inner) {
+        kkt_outer = outer;
+        kkt_inner = inner;
+        ldlt.analyzePattern(kkt);
+        ++analyses;
+    }
+}
+
+void InteriorPointSolver::Impl::refresh_values(const QpProblem& qp) {
+    a_rows = qp.a;  // same pattern, new values
+    kkt_base.assign(static_cast<std::size_t>(kkt.nonZeros()), 0.0);
+    for (Eigen::Index k = 0; k < qp.p.nonZeros(); ++k)
+        if (p_slot[static_cast<std::size_t>(k)] >= 0)
+            kkt_base[static_cast<std::size_t>(p_slot[static_cast<std::size_t>(k)])] += qp.p.valuePtr()[k];
+    std::size_t k = 0;
+    for (int e = 0; e < meq; ++e)
+        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it; ++it)
+            kkt_base[static_cast<std::size_t>(aeq_slot[k++])] += it.value();
+    for (int j = 0; j < n; ++j)
+        kkt_base[static_cast<std::size_t>(var_diag_slot[static_cast<std::size_t>(j)])] += kPrimalRegularization;
+    for (int e = 0; e < meq; ++e)
+        kkt_base[static_cast<std::size_t>(eq_diag_slot[static_cast<std::size_t>(e)])] -=
+            kDualRegularization;
+    std::size_t c = 0;
+    for (int r : ineq_rows)
+        for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
+            for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
+                if (pos_var[static_cast<std::size_t>(i.col())] <= pos_var[static_cast<std::size_t>(j.col())])
+                    prod_coef[c++] = i.value() * j.value();
+    b.resize(meq);
+    for (int e = 0; e < meq; ++e) b[e] = qp.l[eq_rows[static_cast<std::size_t>(e)]];
+    for (auto& o : cons) {
+        if (o.row >= 0)
+            o.d = o.sign > 0 ? qp.l[o.row] : -qp.u[o.row];
+        else
+            o.d = o.sign > 0 ? qp.x_lower[o.var] : -qp.x_upper[o.var];
+    }
+}
+
+void InteriorPointSolver::Impl::c_times(const Eigen::VectorXd& ax, const Eigen::VectorXd& x,
+                                        Eigen::VectorXd& c) const {
+    c.resize(static_cast<Eigen::Index>(cons.size()));
+    for (std::size_t k = 0; k < cons.size(); ++k) {
+        const auto& o = cons[k];
+        c[static_cast<Eigen::Index>(k)] = o.sign * (o.row >= 0 ? ax[o.row] : x[o.var]);
+    }
+}
+
+void InteriorPointSolver::Impl::ct_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) {
+    w_row.setZero(m);
+    for (std::size_t k = 0; k < cons.size(); ++k) {
+        const auto& o = cons[k];
+        if (o.row >= 0)
+            w_row[o.row] += o.sign * v[static_cast<Eigen::Index>(k)];
+        else
+            out[o.var] += o.sign * v[static_cast<Eigen::Index>(k)];
+    }
+    out.noalias() += a_rows.transpose() * w_row;
+}
+
+bool InteriorPointSolver::Impl::factor(const Eigen::VectorXd& s, const Eigen::VectorXd& z) {
+    double* values = kkt.valuePtr();
+    std::copy(kkt_base.begin(), kkt_base.end(), values);
+    d_row.setZero(m);
+    d_var.setZero(n);
+    for (std::size_t k = 0; k < cons.size(); ++k) {
+        const auto& o = cons[k];
+        const double dk = z[static_cast<Eigen::Index>(k)] / s[static_cast<Eigen::Index>(k)];
+        if (o.row >= 0)
+            d_row[o.row] += dk;
+        else
+            d_var[o.var] += dk;
+    }
+    for (int j = 0; j < n; ++j) values[var_diag_slot[static_cast<std::size_t>(j)]] += d_var[j];
+    for (std::size_t i = 0; i < ineq_rows.size(); ++i) {
+        const double dr = d_row[ineq_rows[i]];
+        for (int k = prod_ptr[i]; k < prod_ptr[i + 1]; ++k)
+            values[prod_slot[static_cast<std::size_t>(k)]] += dr * prod_coef[static_cast<std::size_t>(k)];
+    }
+    // A pivot can cancel to exactly zero when z/s spans many orders of magnitude; then the
+    // diagonal is shifted further (refinement below works against the true matrix).
+    extra_shift = 0.0;
+    for (int attempt = 0; attempt < 4; ++attempt) {
+        ldlt.factorize(kkt);
+        if (ldlt.info() == Eigen::Success) return true;
+        const double add = 1e-8 * std::pow(100.0, attempt);
+        for (int j = 0; j < n; ++j) values[var_diag_slot[static_cast<std::size_t>(j)]] += add;
+        for (int e = 0; e < meq; ++e) values[eq_diag_slot[static_cast<std::size_t>(e)]] -= add;
+        extra_shift += add;
+    }
+    return false;
+}
+
+void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::VectorXd& out) {
+    out = ldlt.solve(rhs_in);
+    // Refine against the unregularized matrix: K0 = K - rho I_var + delta I_eq.
+    for (int it = 0; it < kRefinementSteps; ++it) {
+        res = kkt.selfadjointView<Eigen::Upper>() * out;
+        for (int j = 0; j < n; ++j) {
+            const int pj = pos_var[static_cast<std::size_t>(j)];
+            res[pj] -= (kPrimalRegularization + extra_shift) * out[pj];
+        }
+        for (int e = 0; e < meq; ++e) {
+            const int pe = pos_eq[static_cast<std::size_t>(e)];
+            res[pe] += (kDualRegularization + extra_shift) * out[pe];
+        }
+        res = rhs_in - res;
+        out += ldlt.solve(res);
+    }
+}
+
+QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
+    using clock = std::chrono::steady_clock;
+    const auto start = clock::now();
+    auto elapsed_ms = [&] { return std::chrono::duration<double, std::milli>(clock::now() - start).count(); };
+    QpResult result;
+    std::string why;
+    if (!qp.is_valid(&why)) {
+        result.status = QpStatus::kInvalidProblem;
+        return result;
+    }
+    if (!same_structure(qp)) setup(qp);
+    refresh_values(qp);
+
+    const Eigen::Index mc = static_cast<Eigen::Index>(cons.size());
+    const Eigen::Index dim = n + meq;
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n), y = Eigen::VectorXd::Zero(meq);
+    Eigen::VectorXd s = Eigen::VectorXd::Ones(mc), z = Eigen::VectorXd::Ones(mc);
+    Eigen::VectorXd d(mc);
+    for (Eigen::Index k = 0; k < mc; ++k) d[k] = cons[static_cast<std::size_t>(k)].d;
+    Eigen::VectorXd ax, cx, px, rd(n), rp(meq), rc(mc), rsz(mc), tmp(mc);
+    Eigen::VectorXd dx(n), dy(meq), ds(mc), dz(mc), dx_a, ds_a(mc), dz_a(mc);
+    rhs.resize(dim);
+
+    // Newton step for the right-hand side rsz (complementarity) at the current residuals.
+    auto newton = [&](const Eigen::VectorXd& r_sz, Eigen::VectorXd& ddx, Eigen::VectorXd& ddy,
+                      Eigen::VectorXd& dds, Eigen::VectorXd& ddz) {
+        for (Eigen::Index k = 0; k < mc; ++k) tmp[k] = (r_sz[k] - z[k] * rc[k]) / s[k];
+        Eigen::VectorXd top = -rd;
+        ct_times(tmp, top);
+        for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = top[j];
+        for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = -rp[e];
+        solve_kkt(rhs, sol);
+        ddx.resize(n);
+        ddy.resize(meq);
+        for (int j = 0; j < n; ++j) ddx[j] = sol[pos_var[static_cast<std::size_t>(j)]];
+        for (int e = 0; e < meq; ++e) ddy[e] = -sol[pos_eq[static_cast<std::size_t>(e)]];
+        ax = a_rows * ddx;
+        c_times(ax, ddx, dds);
+        dds += rc;
+        for (Eigen::Index k = 0; k < mc; ++k) ddz[k] = (r_sz[k] - z[k] * dds[k]) / s[k];
+    };
+    auto residuals = [&] {
+        ax = a_rows * x;
+        px = qp.p.selfadjointView<Eigen::Upper>() * x;
+        c_times(ax, x, cx);
+        rc = cx - s - d;
+        for (int e = 0; e < meq; ++e) rp[e] = ax[eq_rows[static_cast<std::size_t>(e)]] - b[e];
+        // rd = P x + q - A_eq' y - C' z
+        rd = px + qp.q;
+        Eigen::VectorXd wz(n);
+        wz.setZero();
+        ct_times(z, wz);
+        w_row.setZero(m);
+        for (int e = 0; e < meq; ++e) w_row[eq_rows[static_cast<std::size_t>(e)]] = y[e];
+        wz.noalias() += a_rows.transpose() * w_row;
+        rd -= wz;
+        return inf_norm(wz);
+    };
+
+    // Starting point (as CVXOPT's coneqp): x minimizes 1/2 x'Px + q'x + 1/2 |C x - d|^2
+    // subject to A_eq x = b; its slack s = C x - d and z = -s satisfy the dual equations;
+    // both are shifted into the interior by as much as the most negative entry needs.
+    if (!factor(s, z)) {
+        result.status = QpStatus::kNumericalError;
+        return result;
+    }
+    {
+        Eigen::VectorXd top = -qp.q;
+        ct_times(d, top);
+        for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = top[j];
+        for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = b[e];
+        solve_kkt(rhs, sol);
+        for (int j = 0; j < n; ++j) x[j] = sol[pos_var[static_cast<std::size_t>(j)]];
+        ax = a_rows * x;
+        c_times(ax, x, cx);
+        s = cx - d;
+        z = -s;
+        if (mc) {
+            const double lift_s = -s.minCoeff(), lift_z = -z.minCoeff();
+            if (lift_s >= 0.0) s.array() += 1.0 + lift_s;
+            if (lift_z >= 0.0) z.array() += 1.0 + lift_z;
+        }
+    }
+    const double scale_p = 1.0 + std::max(inf_norm(b), inf_norm(d));
+    double scale_d = 1.0 + inf_norm(qp.q);
+    const double tol = settings.tolerance;
+    for (int iter = 0;; ++iter) {
+        const double wz_norm = residuals();
+        const double obj = 0.5 * x.dot(px) + qp.q.dot(x) + qp.offset;
+        const double pres = std::max(inf_norm(rp), inf_norm(rc));
+        const double dres = inf_norm(rd);
+        const double gap = mc ? s.dot(z) : 0.0;
+        const double mu = mc ? gap / static_cast<double>(mc) : 0.0;
+        scale_d = 1.0 + std::max({inf_norm(qp.q), inf_norm(px), wz_norm});
+        result.iterations = iter;
+        result.primal_residual = pres;
+        result.dual_residual = dres;
+        result.objective = obj;
+        if (pres <= tol * scale_p && dres <= tol * scale_d && gap <= tol * (1.0 + std::abs(obj))) {
+            result.status = QpStatus::kSolved;
+            break;
+        }
+        if (inf_norm(x) > kUnboundedPrimal) {
+            result.status = QpStatus::kDualInfeasible;
+            break;
+        }
+        if (iter > 10 && pres > 1e3 * tol * scale_p &&
+            std::max(inf_norm(z), inf_norm(y)) > kInfeasibleMultiplier * scale_d) {
+            result.status = QpStatus::kPrimalInfeasible;
+            break;
+        }
+        if (iter >= settings.max_iterations) {
+            result.status = QpStatus::kMaxIterations;
+            break;
+        }
+        if (settings.time_limit_ms > 0.0 && elapsed_ms() > settings.time_limit_ms) {
+            result.status = QpStatus::kTimeLimit;
+            break;
+        }
+        if (!factor(s, z)) {
+            result.status = QpStatus::kNumericalError;
+            break;
+        }
+        // Predictor (affine scaling).
+        rsz = -s.cwiseProduct(z);
+        newton(rsz, dx_a, dy, ds_a, dz_a);
+        double alpha = std::min(max_step(s, ds_a), max_step(z, dz_a));
+        double sigma = 0.0;
+        if (mc) {
+            const double mu_aff =
+                (s + alpha * ds_a).dot(z + alpha * dz_a) / static_cast<double>(mc);
+            sigma = std::pow(std::clamp(mu_aff / mu, 0.0, 1.0), 3);
+        }
+        // Corrector: centering plus the second-order term.
+        rsz = -s.cwiseProduct(z) - ds_a.cwiseProduct(dz_a);
+        // Never aim below a tenth of the stopping gap: complementarity far below it only
+        // spreads z/s over more orders of magnitude and costs the linear solves accuracy
+        // the dual residual needs.
+        const double mu_floor = 0.1 * tol * (1.0 + std::abs(obj)) / static_cast<double>(std::max<Eigen::Index>(mc, 1));
+        rsz.array() += std::max(sigma * mu, mu_floor);
+        newton(rsz, dx, dy, ds, dz);
+        alpha = std::min(1.0, kStepToBoundary * std::min(max_step(s, ds), max_step(z, dz)));
+        if (!dx.allFinite() || !dz.allFinite()) {
+            result.status = QpStatus::kNumericalError;
+            break;
+        }
+        if (std::getenv("PG_IPM_TRACE")) fprintf(stderr, "it %d alpha %.3g mu %.3g pres %.3g dres %.3g sigma %.3g\n", iter, alpha, mu, pres, dres, sigma);
+        x += alpha * dx;
+        y += alpha * dy;
+        s += alpha * ds;
+        z += alpha * dz;
+    }
+    result.x = x;
+    // Row multipliers in the sign convention of l <= A x <= u.
+    result.y = Eigen::VectorXd::Zero(m);
+    for (int e = 0; e < meq; ++e) result.y[eq_rows[static_cast<std::size_t>(e)]] = y[e];
+    for (std::size_t k = 0; k < cons.size(); ++k)
+        if (cons[k].row >= 0) result.y[cons[k].row] += cons[k].sign * z[static_cast<Eigen::Index>(k)];
+    result.solve_ms = elapsed_ms();
+    return result;
+}
+
+InteriorPointSolver::InteriorPointSolver(QpSettings settings) : impl_(std::make_unique<Impl>()) {
+    impl_->settings = settings;
+}
+InteriorPointSolver::~InteriorPointSolver() = default;
+
+QpResult InteriorPointSolver::solve(const QpProblem& problem) { return impl_->run(problem); }
+
+int InteriorPointSolver::symbolic_analyses() const { return impl_->analyses; }
+
+}  // namespace packetgrid::control
