@@ -6,9 +6,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
-#include <cstdio>
-#include <cstdlib>
 
 namespace packetgrid::control {
 
@@ -33,7 +32,9 @@ struct OneSided {
     double d = 0.0;
 };
 
-double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+double inf_norm(const Eigen::VectorXd& v) {
+    return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0;
+}
 
 // Largest alpha in (0, 1] with v + alpha dv >= 0.
 double max_step(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
@@ -65,11 +66,10 @@ struct InteriorPointSolver::Impl {
     std::vector<int> p_slot;       // per nonzero of P (column-major order)
     std::vector<int> aeq_slot;     // per nonzero of a_rows on equality rows (row-major order)
     std::vector<int> var_diag_slot, eq_diag_slot;
-    double extra_shift = 0.0;  // diagonal shift added after a failed factorization
-    std::vector<int> ineq_rows;              // rows of A with a finite lower or upper bound
-    std::vector<int> prod_ptr, prod_slot;    // per inequality row: its outer-product entries
-    std::vector<double> prod_coef;           // a_ri * a_rj
-    std::vector<int> kkt_outer, kkt_inner;   // pattern the factorization was analyzed for
+    std::vector<int> ineq_rows;             // rows of A with a finite lower or upper bound
+    std::vector<int> prod_ptr, prod_slot;   // per inequality row: its outer-product entries
+    std::vector<double> prod_coef;          // a_ri * a_rj
+    std::vector<int> kkt_outer, kkt_inner;  // pattern the factorization was analyzed for
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>
         ldlt;
 
@@ -89,7 +89,9 @@ struct InteriorPointSolver::Impl {
 
 namespace {
 
-std::vector<int> to_vector(const int* p, Eigen::Index size) { return std::vector<int>(p, p + size); }
+std::vector<int> to_vector(const int* p, Eigen::Index size) {
+    return std::vector<int>(p, p + size);
+}
 
 std::vector<std::uint8_t> bound_kinds(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
     std::vector<std::uint8_t> k(static_cast<std::size_t>(lo.size()));
@@ -151,7 +153,8 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
     if (!var_stage.empty() && !row_stage.empty()) {
         auto stage = [&](int u) {
             return u < n ? var_stage[static_cast<std::size_t>(u)]
-                         : row_stage[static_cast<std::size_t>(eq_rows[static_cast<std::size_t>(u - n)])];
+                         : row_stage[static_cast<std::size_t>(
+                               eq_rows[static_cast<std::size_t>(u - n)])];
         };
         std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
             return std::pair(stage(x), x >= n) < std::pair(stage(y), y >= n);
@@ -177,18 +180,21 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
         add(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
         for (Eigen::SparseMatrix<double>::InnerIterator it(qp.p, j); it; ++it)
             if (it.row() <= j)
-                add(pos_var[static_cast<std::size_t>(it.row())], pos_var[static_cast<std::size_t>(j)]);
+                add(pos_var[static_cast<std::size_t>(it.row())],
+                    pos_var[static_cast<std::size_t>(j)]);
     }
     for (int e = 0; e < meq; ++e) {
         const int pe = pos_eq[static_cast<std::size_t>(e)];
         add(pe, pe);
-        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it; ++it)
+        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
+             ++it)
             add(pos_var[static_cast<std::size_t>(it.col())], pe);
     }
     for (int r : ineq_rows)
         for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
             for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
-                add(pos_var[static_cast<std::size_t>(i.col())], pos_var[static_cast<std::size_t>(j.col())]);
+                add(pos_var[static_cast<std::size_t>(i.col())],
+                    pos_var[static_cast<std::size_t>(j.col())]);
 
     if (var_stage.empty() || row_stage.empty()) {
         // AMD on the symmetric pattern, then renumber.
@@ -204,7 +210,8 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
         amd(sym, perm);
         // perm maps new index -> old index in Eigen's convention (P^-1); invert it.
         std::vector<int> new_of_old(static_cast<std::size_t>(dim));
-        for (Eigen::Index k = 0; k < dim; ++k) new_of_old[static_cast<std::size_t>(perm.indices()[k])] = static_cast<int>(k);
+        for (Eigen::Index k = 0; k < dim; ++k)
+            new_of_old[static_cast<std::size_t>(perm.indices()[k])] = static_cast<int>(k);
         for (auto& t : pattern) {
             const int i = new_of_old[static_cast<std::size_t>(t.row())];
             const int j = new_of_old[static_cast<std::size_t>(t.col())];
@@ -231,8 +238,10 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
                                            : -1);
     aeq_slot.clear();
     for (int e = 0; e < meq; ++e)
-        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it; ++it)
-            aeq_slot.push_back(slot(pos_var[static_cast<std::size_t>(it.col())], pos_eq[static_cast<std::size_t>(e)]));
+        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
+             ++it)
+            aeq_slot.push_back(slot(pos_var[static_cast<std::size_t>(it.col())],
+                                    pos_eq[static_cast<std::size_t>(e)]));
     var_diag_slot.resize(static_cast<std::size_t>(n));
     for (int j = 0; j < n; ++j)
         var_diag_slot[static_cast<std::size_t>(j)] =
@@ -246,7 +255,8 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
     for (int r : ineq_rows) {
         for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
             for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
-                if (pos_var[static_cast<std::size_t>(i.col())] <= pos_var[static_cast<std::size_t>(j.col())])
+                if (pos_var[static_cast<std::size_t>(i.col())] <=
+                    pos_var[static_cast<std::size_t>(j.col())])
                     prod_slot.push_back(slot(pos_var[static_cast<std::size_t>(i.col())],
                                              pos_var[static_cast<std::size_t>(j.col())]));
         prod_ptr.push_back(static_cast<int>(prod_slot.size()));
@@ -283,13 +293,16 @@ void InteriorPointSolver::Impl::refresh_values(const QpProblem& qp) {
     kkt_base.assign(static_cast<std::size_t>(kkt.nonZeros()), 0.0);
     for (Eigen::Index k = 0; k < qp.p.nonZeros(); ++k)
         if (p_slot[static_cast<std::size_t>(k)] >= 0)
-            kkt_base[static_cast<std::size_t>(p_slot[static_cast<std::size_t>(k)])] += qp.p.valuePtr()[k];
+            kkt_base[static_cast<std::size_t>(p_slot[static_cast<std::size_t>(k)])] +=
+                qp.p.valuePtr()[k];
     std::size_t k = 0;
     for (int e = 0; e < meq; ++e)
-        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it; ++it)
+        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
+             ++it)
             kkt_base[static_cast<std::size_t>(aeq_slot[k++])] += it.value();
     for (int j = 0; j < n; ++j)
-        kkt_base[static_cast<std::size_t>(var_diag_slot[static_cast<std::size_t>(j)])] += kPrimalRegularization;
+        kkt_base[static_cast<std::size_t>(var_diag_slot[static_cast<std::size_t>(j)])] +=
+            kPrimalRegularization;
     for (int e = 0; e < meq; ++e)
         kkt_base[static_cast<std::size_t>(eq_diag_slot[static_cast<std::size_t>(e)])] -=
             kDualRegularization;
@@ -297,7 +310,8 @@ void InteriorPointSolver::Impl::refresh_values(const QpProblem& qp) {
     for (int r : ineq_rows)
         for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
             for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
-                if (pos_var[static_cast<std::size_t>(i.col())] <= pos_var[static_cast<std::size_t>(j.col())])
+                if (pos_var[static_cast<std::size_t>(i.col())] <=
+                    pos_var[static_cast<std::size_t>(j.col())])
                     prod_coef[c++] = i.value() * j.value();
     b.resize(meq);
     for (int e = 0; e < meq; ++e) b[e] = qp.l[eq_rows[static_cast<std::size_t>(e)]];
@@ -309,7 +323,8 @@ void InteriorPointSolver::Impl::refresh_values(const QpProblem& qp) {
     }
 }
 
-void InteriorPointSolver::Impl::c_times(const Eigen::VectorXd& ax, const Eigen::VectorXd& x,
+void InteriorPointSolver::Impl::c_times(const Eigen::VectorXd& ax,
+                                        const Eigen::VectorXd& x,
                                         Eigen::VectorXd& c) const {
     c.resize(static_cast<Eigen::Index>(cons.size()));
     for (std::size_t k = 0; k < cons.size(); ++k) {
@@ -331,34 +346,34 @@ void InteriorPointSolver::Impl::ct_times(const Eigen::VectorXd& v, Eigen::Vector
 }
 
 bool InteriorPointSolver::Impl::factor(const Eigen::VectorXd& s, const Eigen::VectorXd& z) {
-    double* values = kkt.valuePtr();
-    std::copy(kkt_base.begin(), kkt_base.end(), values);
-    d_row.setZero(m);
-    d_var.setZero(n);
-    for (std::size_t k = 0; k < cons.size(); ++k) {
-        const auto& o = cons[k];
-        const double dk = z[static_cast<Eigen::Index>(k)] / s[static_cast<Eigen::Index>(k)];
-        if (o.row >= 0)
-            d_row[o.row] += dk;
-        else
-            d_var[o.var] += dk;
-    }
-    for (int j = 0; j < n; ++j) values[var_diag_slot[static_cast<std::size_t>(j)]] += d_var[j];
-    for (std::size_t i = 0; i < ineq_rows.size(); ++i) {
-        const double dr = d_row[ineq_rows[i]];
-        for (int k = prod_ptr[i]; k < prod_ptr[i + 1]; ++k)
-            values[prod_slot[static_cast<std::size_t>(k)]] += dr * prod_coef[static_cast<std::size_t>(k)];
-    }
-    // A pivot can cancel to exactly zero when z/s spans many orders of magnitude; then the
-    // diagonal is shifted further (refinement below works against the true matrix).
-    extra_shift = 0.0;
+    // A pivot can cancel to exactly zero when z/s spans many orders of magnitude (1e20 -
+    // 1e20). Then z/s is capped, lower each attempt: a bound that tight is pinned either way,
+    // and the step stays a descent step for the residuals (only less exact for that bound).
+    double cap = std::numeric_limits<double>::infinity();
     for (int attempt = 0; attempt < 4; ++attempt) {
+        double* values = kkt.valuePtr();
+        std::copy(kkt_base.begin(), kkt_base.end(), values);
+        d_row.setZero(m);
+        d_var.setZero(n);
+        for (std::size_t k = 0; k < cons.size(); ++k) {
+            const auto& o = cons[k];
+            const double dk =
+                std::min(z[static_cast<Eigen::Index>(k)] / s[static_cast<Eigen::Index>(k)], cap);
+            if (o.row >= 0)
+                d_row[o.row] += dk;
+            else
+                d_var[o.var] += dk;
+        }
+        for (int j = 0; j < n; ++j) values[var_diag_slot[static_cast<std::size_t>(j)]] += d_var[j];
+        for (std::size_t i = 0; i < ineq_rows.size(); ++i) {
+            const double dr = d_row[ineq_rows[i]];
+            for (int k = prod_ptr[i]; k < prod_ptr[i + 1]; ++k)
+                values[prod_slot[static_cast<std::size_t>(k)]] +=
+                    dr * prod_coef[static_cast<std::size_t>(k)];
+        }
         ldlt.factorize(kkt);
         if (ldlt.info() == Eigen::Success) return true;
-        const double add = 1e-8 * std::pow(100.0, attempt);
-        for (int j = 0; j < n; ++j) values[var_diag_slot[static_cast<std::size_t>(j)]] += add;
-        for (int e = 0; e < meq; ++e) values[eq_diag_slot[static_cast<std::size_t>(e)]] -= add;
-        extra_shift += add;
+        cap = 1e14 / std::pow(100.0, attempt);
     }
     return false;
 }
@@ -370,11 +385,11 @@ void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::
         res = kkt.selfadjointView<Eigen::Upper>() * out;
         for (int j = 0; j < n; ++j) {
             const int pj = pos_var[static_cast<std::size_t>(j)];
-            res[pj] -= (kPrimalRegularization + extra_shift) * out[pj];
+            res[pj] -= kPrimalRegularization * out[pj];
         }
         for (int e = 0; e < meq; ++e) {
             const int pe = pos_eq[static_cast<std::size_t>(e)];
-            res[pe] += (kDualRegularization + extra_shift) * out[pe];
+            res[pe] += kDualRegularization * out[pe];
         }
         res = rhs_in - res;
         out += ldlt.solve(res);
@@ -384,7 +399,9 @@ void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::
 QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
     using clock = std::chrono::steady_clock;
     const auto start = clock::now();
-    auto elapsed_ms = [&] { return std::chrono::duration<double, std::milli>(clock::now() - start).count(); };
+    auto elapsed_ms = [&] {
+        return std::chrono::duration<double, std::milli>(clock::now() - start).count();
+    };
     QpResult result;
     std::string why;
     if (!qp.is_valid(&why)) {
@@ -519,7 +536,8 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
         // Never aim below a tenth of the stopping gap: complementarity far below it only
         // spreads z/s over more orders of magnitude and costs the linear solves accuracy
         // the dual residual needs.
-        const double mu_floor = 0.1 * tol * (1.0 + std::abs(obj)) / static_cast<double>(std::max<Eigen::Index>(mc, 1));
+        const double mu_floor =
+            0.1 * tol * (1.0 + std::abs(obj)) / static_cast<double>(std::max<Eigen::Index>(mc, 1));
         rsz.array() += std::max(sigma * mu, mu_floor);
         newton(rsz, dx, dy, ds, dz);
         alpha = std::min(1.0, kStepToBoundary * std::min(max_step(s, ds), max_step(z, dz)));
@@ -527,7 +545,6 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
             result.status = QpStatus::kNumericalError;
             break;
         }
-        if (std::getenv("PG_IPM_TRACE")) fprintf(stderr, "it %d alpha %.3g mu %.3g pres %.3g dres %.3g sigma %.3g\n", iter, alpha, mu, pres, dres, sigma);
         x += alpha * dx;
         y += alpha * dy;
         s += alpha * ds;
@@ -538,7 +555,8 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
     result.y = Eigen::VectorXd::Zero(m);
     for (int e = 0; e < meq; ++e) result.y[eq_rows[static_cast<std::size_t>(e)]] = y[e];
     for (std::size_t k = 0; k < cons.size(); ++k)
-        if (cons[k].row >= 0) result.y[cons[k].row] += cons[k].sign * z[static_cast<Eigen::Index>(k)];
+        if (cons[k].row >= 0)
+            result.y[cons[k].row] += cons[k].sign * z[static_cast<Eigen::Index>(k)];
     result.solve_ms = elapsed_ms();
     return result;
 }
@@ -548,8 +566,12 @@ InteriorPointSolver::InteriorPointSolver(QpSettings settings) : impl_(std::make_
 }
 InteriorPointSolver::~InteriorPointSolver() = default;
 
-QpResult InteriorPointSolver::solve(const QpProblem& problem) { return impl_->run(problem); }
+QpResult InteriorPointSolver::solve(const QpProblem& problem) {
+    return impl_->run(problem);
+}
 
-int InteriorPointSolver::symbolic_analyses() const { return impl_->analyses; }
+int InteriorPointSolver::symbolic_analyses() const {
+    return impl_->analyses;
+}
 
 }  // namespace packetgrid::control

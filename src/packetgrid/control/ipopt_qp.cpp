@@ -27,8 +27,8 @@ class QpNlp final : public Ipopt::TNLP {
     QpNlp(const QpProblem& qp, double time_limit_ms)
         : qp_(qp), time_limit_ms_(time_limit_ms), start_(std::chrono::steady_clock::now()) {}
 
-    bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
-                      IndexStyleEnum& style) override {
+    bool get_nlp_info(
+        Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& style) override {
         n = static_cast<Index>(qp_.variables());
         m = static_cast<Index>(qp_.rows());
         nnz_jac_g = static_cast<Index>(qp_.a.nonZeros());
@@ -40,8 +40,8 @@ class QpNlp final : public Ipopt::TNLP {
         style = C_STYLE;
         return true;
     }
-    bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
-                         Number* g_u) override {
+    bool get_bounds_info(
+        Index n, Number* x_l, Number* x_u, Index m, Number* g_l, Number* g_u) override {
         for (Index i = 0; i < n; ++i) {
             x_l[i] = to_ipopt(qp_.x_lower[i]);
             x_u[i] = to_ipopt(qp_.x_upper[i]);
@@ -52,8 +52,8 @@ class QpNlp final : public Ipopt::TNLP {
         }
         return true;
     }
-    bool get_starting_point(Index n, bool, Number* x, bool, Number*, Number*, Index, bool,
-                            Number*) override {
+    bool get_starting_point(
+        Index n, bool, Number* x, bool, Number*, Number*, Index, bool, Number*) override {
         // The projection of 0 onto the bounds; Ipopt pushes it into the interior.
         for (Index i = 0; i < n; ++i) x[i] = std::clamp(0.0, qp_.x_lower[i], qp_.x_upper[i]);
         return true;
@@ -71,7 +71,13 @@ class QpNlp final : public Ipopt::TNLP {
         Eigen::Map<Eigen::VectorXd>(g, m) = qp_.a * Eigen::Map<const Eigen::VectorXd>(x, n);
         return true;
     }
-    bool eval_jac_g(Index, const Number*, bool, Index, Index, Index* rows, Index* cols,
+    bool eval_jac_g(Index,
+                    const Number*,
+                    bool,
+                    Index,
+                    Index,
+                    Index* rows,
+                    Index* cols,
                     Number* values) override {
         Index k = 0;
         for (int j = 0; j < qp_.a.outerSize(); ++j)
@@ -85,8 +91,17 @@ class QpNlp final : public Ipopt::TNLP {
             }
         return true;
     }
-    bool eval_h(Index, const Number*, bool, Number obj_factor, Index, const Number*, bool, Index,
-                Index* rows, Index* cols, Number* values) override {
+    bool eval_h(Index,
+                const Number*,
+                bool,
+                Number obj_factor,
+                Index,
+                const Number*,
+                bool,
+                Index,
+                Index* rows,
+                Index* cols,
+                Number* values) override {
         // Ipopt wants the lower triangle; P's upper triangle transposed is that.
         Index k = 0;
         for (int j = 0; j < qp_.p.outerSize(); ++j)
@@ -102,20 +117,37 @@ class QpNlp final : public Ipopt::TNLP {
             }
         return true;
     }
-    bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
-                               Number, Number, Number, Index, const Ipopt::IpoptData*,
+    bool intermediate_callback(Ipopt::AlgorithmMode,
+                               Index,
+                               Number,
+                               Number,
+                               Number,
+                               Number,
+                               Number,
+                               Number,
+                               Number,
+                               Number,
+                               Index,
+                               const Ipopt::IpoptData*,
                                Ipopt::IpoptCalculatedQuantities*) override {
         // Ipopt 3.11 has a CPU-time cap only; the wall-time cap is ours.
         if (time_limit_ms_ <= 0.0) return true;
-        const double ms = std::chrono::duration<double, std::milli>(
-                              std::chrono::steady_clock::now() - start_)
-                              .count();
+        const double ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
+                .count();
         timed_out_ = ms > time_limit_ms_;
         return !timed_out_;
     }
-    void finalize_solution(Ipopt::SolverReturn status, Index n, const Number* x, const Number*,
-                           const Number*, Index m, const Number*, const Number* lambda,
-                           Number obj, const Ipopt::IpoptData*,
+    void finalize_solution(Ipopt::SolverReturn status,
+                           Index n,
+                           const Number* x,
+                           const Number*,
+                           const Number*,
+                           Index m,
+                           const Number*,
+                           const Number* lambda,
+                           Number obj,
+                           const Ipopt::IpoptData*,
                            Ipopt::IpoptCalculatedQuantities*) override {
         status_ = status;
         x_ = Eigen::Map<const Eigen::VectorXd>(x, n);
@@ -138,20 +170,28 @@ class QpNlp final : public Ipopt::TNLP {
 
 QpStatus map_status(Ipopt::SolverReturn s, bool timed_out) {
     switch (s) {
-        case Ipopt::SUCCESS: return QpStatus::kSolved;
-        case Ipopt::MAXITER_EXCEEDED: return QpStatus::kMaxIterations;
-        case Ipopt::CPUTIME_EXCEEDED: return QpStatus::kTimeLimit;
-        case Ipopt::LOCAL_INFEASIBILITY: return QpStatus::kPrimalInfeasible;
-        case Ipopt::DIVERGING_ITERATES: return QpStatus::kDualInfeasible;
+        case Ipopt::SUCCESS:
+        case Ipopt::STOP_AT_ACCEPTABLE_POINT:
+            return QpStatus::kSolved;
+        case Ipopt::MAXITER_EXCEEDED:
+            return QpStatus::kMaxIterations;
+        case Ipopt::CPUTIME_EXCEEDED:
+            return QpStatus::kTimeLimit;
+        case Ipopt::LOCAL_INFEASIBILITY:
+            return QpStatus::kPrimalInfeasible;
+        case Ipopt::DIVERGING_ITERATES:
+            return QpStatus::kDualInfeasible;
         case Ipopt::USER_REQUESTED_STOP:
             return timed_out ? QpStatus::kTimeLimit : QpStatus::kNumericalError;
-        default: return QpStatus::kNumericalError;
+        default:
+            return QpStatus::kNumericalError;
     }
 }
 
 }  // namespace
 
-IpoptQpSolver::IpoptQpSolver(QpSettings settings) : settings_(settings) {}
+IpoptQpSolver::IpoptQpSolver(QpSettings settings, bool mehrotra)
+    : settings_(settings), mehrotra_(mehrotra) {}
 
 QpResult IpoptQpSolver::solve(const QpProblem& problem) {
     const auto start = std::chrono::steady_clock::now();
@@ -166,11 +206,16 @@ QpResult IpoptQpSolver::solve(const QpProblem& problem) {
     o.SetIntegerValue("print_level", 0);
     o.SetStringValue("sb", "yes");
     o.SetNumericValue("tol", settings_.tolerance);
+    // An "acceptable" stop must still be within 10x the tolerance to count as solved.
+    o.SetNumericValue("acceptable_tol", 10.0 * settings_.tolerance);
+    o.SetNumericValue("acceptable_constr_viol_tol", 10.0 * settings_.tolerance);
+    o.SetNumericValue("acceptable_dual_inf_tol", 10.0 * settings_.tolerance);
+    o.SetNumericValue("acceptable_compl_inf_tol", 10.0 * settings_.tolerance);
     o.SetIntegerValue("max_iter", settings_.max_iterations);
     o.SetStringValue("hessian_constant", "yes");
     o.SetStringValue("jac_c_constant", "yes");
     o.SetStringValue("jac_d_constant", "yes");
-    o.SetStringValue("mehrotra_algorithm", "yes");
+    if (mehrotra_) o.SetStringValue("mehrotra_algorithm", "yes");
     // Ipopt relaxes every bound by 1e-8 by default; with exact-penalty slacks priced at 1e5
     // per unit that alone moves the objective by 1e-6 relative. Both backends solve the
     // same problem only without it.

@@ -12,12 +12,15 @@ namespace packetgrid::control {
 
 class IpoptQpSolver final : public QpSolver {
   public:
-    explicit IpoptQpSolver(QpSettings settings = {});
+    /// `mehrotra` false runs Ipopt's default (monotone barrier) algorithm: slower, and more
+    /// robust on the degenerate B-theta form with its free angles.
+    explicit IpoptQpSolver(QpSettings settings = {}, bool mehrotra = true);
     QpResult solve(const QpProblem& problem) override;
     const char* name() const override { return "ipopt"; }
 
   private:
     QpSettings settings_;
+    bool mehrotra_;
 };
 
 }  // namespace packetgrid::control

@@ -94,7 +94,7 @@ struct MpcController::Impl {
     std::vector<MpcGenerator> gens;
     std::vector<MpcVpp> vpps;
     MpcOptions options;
-    std::unique_ptr<QpSolver> solver;
+    std::unique_ptr<QpSolver> solver, retry;
     int ng = 0, nv = 0, stride = 0, horizon = 0;
     // PTDF columns of the decisions (per branch): generators, and each VPP's injection
     // (discharge-positive), the mean of its buses' columns.
@@ -111,6 +111,12 @@ struct MpcController::Impl {
     int bal_neg(int t) const { return bal_pos(t) + 1; }
     int line_slack(int t) const { return bal_pos(t) + 2; }
     int soc_slack(int t, int j) const { return bal_pos(t) + 3 + j; }
+    // The QP's energy unit, MWh: 100 MW for one sample time.
+    double e_unit() const { return kBaseMva * options.sample_s / 3600.0; }
+    // Slack prices per QP unit (per unit power, or energy unit).
+    double balance_price() const { return options.balance_penalty_per_mw * kBaseMva; }
+    double line_price() const { return options.line_penalty_per_mw * kBaseMva; }
+    double soc_price() const { return options.soc_penalty_per_mwh * e_unit(); }
 
     // The input after checks: what every formulation uses.
     struct Prepared {
@@ -118,16 +124,22 @@ struct MpcController::Impl {
         std::vector<bool> active;
         std::vector<std::string> dropped;
         std::vector<double> gen_prev_mw;
-        std::vector<Eigen::VectorXd> inj_mw;  // per step
+        std::vector<Eigen::VectorXd> inj_mw;        // per step
         std::vector<Eigen::VectorXd> base_flow_mw;  // per step, PTDF * inj
-        std::vector<double> area_rhs_mw;  // export - area's fixed injection, per step
+        std::vector<double> area_rhs_mw;            // export - area's fixed injection, per step
     };
     Prepared prepare(const MpcInput& in) const;
     // Rows and objective common to both formulations, for `stage_width` variables per stage
     // of which the first `stride` are the common layout.
-    void add_common(const Prepared& p, const MpcInput& in, int stage_width, RowBuilder& rows,
-                    std::vector<Eigen::Triplet<double>>& hess, Eigen::VectorXd& q, double& offset,
-                    Eigen::VectorXd& lo, Eigen::VectorXd& hi) const;
+    void add_common(const Prepared& p,
+                    const MpcInput& in,
+                    int stage_width,
+                    RowBuilder& rows,
+                    std::vector<Eigen::Triplet<double>>& hess,
+                    Eigen::VectorXd& q,
+                    double& offset,
+                    Eigen::VectorXd& lo,
+                    Eigen::VectorXd& hi) const;
     void build_ptdf_qp(const Prepared& p, const MpcInput& in);
     MpcPlan extract(const Prepared& p, const Eigen::VectorXd& x) const;
 };
@@ -159,17 +171,21 @@ MpcController::Impl::Prepared MpcController::Impl::prepare(const MpcInput& in) c
     p.gen_prev_mw.resize(static_cast<std::size_t>(ng));
     for (int g = 0; g < ng; ++g) {
         const auto& gd = gens[static_cast<std::size_t>(g)];
-        const double v = g < static_cast<int>(in.gen_p_mw.size()) ? in.gen_p_mw[static_cast<std::size_t>(g)] : 0.0;
+        const double v = g < static_cast<int>(in.gen_p_mw.size())
+                             ? in.gen_p_mw[static_cast<std::size_t>(g)]
+                             : 0.0;
         // Clamped into its limits so that the first ramp row can always be met.
         p.gen_prev_mw[static_cast<std::size_t>(g)] =
             std::isfinite(v) ? std::clamp(v, gd.p_min_mw, gd.p_max_mw) : gd.p_min_mw;
     }
     const auto nb = net.ptdf.cols();
     for (int t = 0; t < horizon; ++t) {
-        const std::size_t src = std::min<std::size_t>(static_cast<std::size_t>(t), in.bus_injection_mw.size() - 1);
+        const std::size_t src =
+            std::min<std::size_t>(static_cast<std::size_t>(t), in.bus_injection_mw.size() - 1);
         p.inj_mw.push_back(in.bus_injection_mw[src]);
         // A flat forecast repeats the same vector: one product serves all its steps.
-        if (t > 0 && src == std::min<std::size_t>(static_cast<std::size_t>(t - 1), in.bus_injection_mw.size() - 1))
+        if (t > 0 && src == std::min<std::size_t>(static_cast<std::size_t>(t - 1),
+                                                  in.bus_injection_mw.size() - 1))
             p.base_flow_mw.push_back(p.base_flow_mw.back());
         else
             p.base_flow_mw.push_back(net.ptdf * in.bus_injection_mw[src]);
@@ -181,11 +197,16 @@ MpcController::Impl::Prepared MpcController::Impl::prepare(const MpcInput& in) c
     return p;
 }
 
-void MpcController::Impl::add_common(const Prepared& p, const MpcInput& in, int width,
-                                     RowBuilder& rows, std::vector<Eigen::Triplet<double>>& hess,
-                                     Eigen::VectorXd& q, double& offset, Eigen::VectorXd& lo,
+void MpcController::Impl::add_common(const Prepared& p,
+                                     const MpcInput& in,
+                                     int width,
+                                     RowBuilder& rows,
+                                     std::vector<Eigen::Triplet<double>>& hess,
+                                     Eigen::VectorXd& q,
+                                     double& offset,
+                                     Eigen::VectorXd& lo,
                                      Eigen::VectorXd& hi) const {
-    const double ts_h = options.sample_s / 3600.0;
+    const double e_unit = this->e_unit();
     auto at = [&](int t, int local) { return t * width + local; };
     auto local = [&](int index) { return index - (index / stride) * stride; };
     auto G = [&](int t, int g) { return at(t, local(gen(0, g))); };
@@ -205,6 +226,7 @@ void MpcController::Impl::add_common(const Prepared& p, const MpcInput& in, int 
         }
         for (int j = 0; j < nv; ++j) {
             const auto& s = p.vpp[static_cast<std::size_t>(j)];
+            (void)s;
             const double eps = options.vpp_regularization * kBaseMva /
                                (vpps[static_cast<std::size_t>(j)].rating_mw / kBaseMva);
             for (int k = 0; k < 2; ++k) {
@@ -212,14 +234,15 @@ void MpcController::Impl::add_common(const Prepared& p, const MpcInput& in, int 
                 q[V(t, j, k)] = options.throughput_cost_per_mw * kBaseMva;
                 lo[V(t, j, k)] = 0.0;
             }
-            hi[V(t, j, 0)] = s.p_ch_max_mw / kBaseMva;  // Eq. (1g)
+            hi[V(t, j, 0)] = s.p_ch_max_mw / kBaseMva;   // Eq. (1g)
             hi[V(t, j, 1)] = s.p_dis_max_mw / kBaseMva;  // Eq. (1h)
             const int sl = at(t, local(soc_slack(0, j)));
-            q[sl] = options.soc_penalty_per_mwh * kBaseMva;
+            q[sl] = 1.0;
             lo[sl] = 0.0;
         }
-        q[at(t, bp)] = q[at(t, bn)] = options.balance_penalty_per_mw * kBaseMva;
-        q[at(t, ls)] = options.line_penalty_per_mw * kBaseMva;
+        // Slacks are measured in $/h of penalty (price 1), so that their multipliers are of
+        // order one like every other's; the rows scale them back by 1 / price.
+        q[at(t, bp)] = q[at(t, bn)] = q[at(t, ls)] = 1.0;
         lo[at(t, bp)] = lo[at(t, bn)] = lo[at(t, ls)] = 0.0;
 
         // Eq. (1b) summed over the area: generation - VPP consumption = export - fixed
@@ -233,15 +256,16 @@ void MpcController::Impl::add_common(const Prepared& p, const MpcInput& in, int 
             rows.coef(bal, V(t, j, 0), -1.0);
             rows.coef(bal, V(t, j, 1), 1.0);
         }
-        rows.coef(bal, at(t, bp), 1.0);
-        rows.coef(bal, at(t, bn), -1.0);
+        rows.coef(bal, at(t, bp), 1.0 / balance_price());
+        rows.coef(bal, at(t, bn), -1.0 / balance_price());
 
         // Eq. (1f): generator ramps, step 0 from the present set-point.
         for (int g = 0; g < ng; ++g) {
             const auto& gd = gens[static_cast<std::size_t>(g)];
             if (gd.ramp_mw_per_min <= 0.0) continue;
             const double step = gd.ramp_mw_per_min * options.sample_s / 60.0 / kBaseMva;
-            const double prev = t == 0 ? p.gen_prev_mw[static_cast<std::size_t>(g)] / kBaseMva : 0.0;
+            const double prev =
+                t == 0 ? p.gen_prev_mw[static_cast<std::size_t>(g)] / kBaseMva : 0.0;
             const int r = rows.add(prev - step, prev + step, t);
             rows.coef(r, G(t, g), 1.0);
             if (t > 0) rows.coef(r, G(t - 1, g), -1.0);
@@ -256,7 +280,8 @@ void MpcController::Impl::add_common(const Prepared& p, const MpcInput& in, int 
             // the limits so that a limit that just shrank stays feasible.
             const double up = s.ramp_ch_mw_per_s * options.sample_s / kBaseMva;
             const double down = s.ramp_dis_mw_per_s * options.sample_s / kBaseMva;
-            const double p0 = t == 0 ? std::clamp(s.p_mw, -s.p_dis_max_mw, s.p_ch_max_mw) / kBaseMva : 0.0;
+            const double p0 =
+                t == 0 ? std::clamp(s.p_mw, -s.p_dis_max_mw, s.p_ch_max_mw) / kBaseMva : 0.0;
             const int r = rows.add(p0 - down, p0 + up, t);
             rows.coef(r, V(t, j, 0), 1.0);
             rows.coef(r, V(t, j, 1), -1.0);
@@ -264,21 +289,22 @@ void MpcController::Impl::add_common(const Prepared& p, const MpcInput& in, int 
                 rows.coef(r, V(t - 1, j, 0), -1.0);
                 rows.coef(r, V(t - 1, j, 1), 1.0);
             }
-            // Eq. (1k): S[l+1] = S[l] + T_s (eta_ch P_ch - P_dis / eta_dis).
-            const double e0 = t == 0 ? s.e_mwh / kBaseMva : 0.0;
+            // Eq. (1k): S[l+1] = S[l] + T_s (eta_ch P_ch - P_dis / eta_dis), with S in units
+            // of 100 MW x T_s so that every coefficient is of order one.
+            const double e0 = t == 0 ? s.e_mwh / e_unit : 0.0;
             const int d = rows.add(e0, e0, t);
             rows.coef(d, V(t, j, 2), 1.0);
             if (t > 0) rows.coef(d, V(t - 1, j, 2), -1.0);
-            rows.coef(d, V(t, j, 0), -ts_h * vd.eta_ch);
-            rows.coef(d, V(t, j, 1), ts_h / vd.eta_dis);
+            rows.coef(d, V(t, j, 0), -vd.eta_ch);
+            rows.coef(d, V(t, j, 1), 1.0 / vd.eta_dis);
             // Eq. (1l), soft: S_min - sigma <= S <= S_max + sigma.
             const int sl = at(t, local(soc_slack(0, j)));
-            const int rl = rows.add(s.e_min_mwh / kBaseMva, kInf, t);
+            const int rl = rows.add(s.e_min_mwh / e_unit, kInf, t);
             rows.coef(rl, V(t, j, 2), 1.0);
-            rows.coef(rl, sl, 1.0);
-            const int ru = rows.add(-kInf, s.e_max_mwh / kBaseMva, t);
+            rows.coef(rl, sl, 1.0 / soc_price());
+            const int ru = rows.add(-kInf, s.e_max_mwh / e_unit, t);
             rows.coef(ru, V(t, j, 2), 1.0);
-            rows.coef(ru, sl, -1.0);
+            rows.coef(ru, sl, -1.0 / soc_price());
         }
     }
 }
@@ -303,13 +329,14 @@ void MpcController::Impl::build_ptdf_qp(const Prepared& p, const MpcInput& in) {
             for (int side = 0; side < 2; ++side) {
                 const int r = side == 0 ? rows.add(-kInf, (f - base) / kBaseMva, t)
                                         : rows.add((-f - base) / kBaseMva, kInf, t);
-                for (int g = 0; g < ng; ++g) rows.coef(r, gen(t, g), phi_gen[static_cast<std::size_t>(g)][l]);
+                for (int g = 0; g < ng; ++g)
+                    rows.coef(r, gen(t, g), phi_gen[static_cast<std::size_t>(g)][l]);
                 for (int j = 0; j < nv; ++j) {
                     const double ph = phi_vpp[static_cast<std::size_t>(j)][l];
                     rows.coef(r, vpp(t, j, 0), -ph);
                     rows.coef(r, vpp(t, j, 1), ph);
                 }
-                rows.coef(r, line_slack(t), side == 0 ? -1.0 : 1.0);
+                rows.coef(r, line_slack(t), (side == 0 ? -1.0 : 1.0) / line_price());
             }
         }
     const auto m = static_cast<Eigen::Index>(rows.lower.size());
@@ -329,18 +356,22 @@ MpcPlan MpcController::Impl::extract(const Prepared& p, const Eigen::VectorXd& x
     plan.dropped = p.dropped;
     plan.vpp_active = p.active;
     for (int t = 0; t < horizon; ++t) {
-        std::vector<double> g(static_cast<std::size_t>(ng)), v(static_cast<std::size_t>(nv)),
-            ch(v), dis(v), e(v);
+        std::vector<double> g(static_cast<std::size_t>(ng)), v(static_cast<std::size_t>(nv)), ch(v),
+            dis(v), e(v);
         for (int i = 0; i < ng; ++i) g[static_cast<std::size_t>(i)] = x[gen(t, i)] * kBaseMva;
         for (int j = 0; j < nv; ++j) {
             ch[static_cast<std::size_t>(j)] = x[vpp(t, j, 0)] * kBaseMva;
             dis[static_cast<std::size_t>(j)] = x[vpp(t, j, 1)] * kBaseMva;
-            e[static_cast<std::size_t>(j)] = x[vpp(t, j, 2)] * kBaseMva;
-            v[static_cast<std::size_t>(j)] = ch[static_cast<std::size_t>(j)] - dis[static_cast<std::size_t>(j)];
-            plan.soc_slack_mwh = std::max(plan.soc_slack_mwh, x[soc_slack(t, j)] * kBaseMva);
+            e[static_cast<std::size_t>(j)] = x[vpp(t, j, 2)] * e_unit();
+            v[static_cast<std::size_t>(j)] =
+                ch[static_cast<std::size_t>(j)] - dis[static_cast<std::size_t>(j)];
+            plan.soc_slack_mwh =
+                std::max(plan.soc_slack_mwh, x[soc_slack(t, j)] / soc_price() * e_unit());
         }
-        plan.balance_slack_mw = std::max({plan.balance_slack_mw, x[bal_pos(t)] * kBaseMva, x[bal_neg(t)] * kBaseMva});
-        plan.line_slack_mw = std::max(plan.line_slack_mw, x[line_slack(t)] * kBaseMva);
+        const double bal = std::max(x[bal_pos(t)], x[bal_neg(t)]) / balance_price();
+        plan.balance_slack_mw = std::max(plan.balance_slack_mw, bal * kBaseMva);
+        plan.line_slack_mw =
+            std::max(plan.line_slack_mw, x[line_slack(t)] / line_price() * kBaseMva);
         plan.gen_p_mw.push_back(std::move(g));
         plan.vpp_p_mw.push_back(std::move(v));
         plan.vpp_ch_mw.push_back(std::move(ch));
@@ -350,21 +381,27 @@ MpcPlan MpcController::Impl::extract(const Prepared& p, const Eigen::VectorXd& x
     return plan;
 }
 
-MpcController::MpcController(MpcNetwork network, std::vector<MpcGenerator> generators,
-                             std::vector<MpcVpp> vpps, MpcOptions options)
+MpcController::MpcController(MpcNetwork network,
+                             std::vector<MpcGenerator> generators,
+                             std::vector<MpcVpp> vpps,
+                             MpcOptions options)
     : impl_(std::make_unique<Impl>()) {
     std::string why;
     if (!options.is_valid(&why)) throw core::ConfigError("mpc." + why);
     for (const auto& g : generators)
-        if (!g.is_valid(&why)) throw core::ConfigError(fmt::format("mpc generator '{}': {}", g.name, why));
+        if (!g.is_valid(&why))
+            throw core::ConfigError(fmt::format("mpc generator '{}': {}", g.name, why));
     for (const auto& v : vpps)
-        if (!v.is_valid(&why)) throw core::ConfigError(fmt::format("mpc vpp '{}': {}", v.name, why));
+        if (!v.is_valid(&why))
+            throw core::ConfigError(fmt::format("mpc vpp '{}': {}", v.name, why));
     auto& im = *impl_;
     im.net = std::move(network);
     im.gens = std::move(generators);
     im.vpps = std::move(vpps);
     im.options = options;
     im.solver = make_qp_solver(options.backend, options.qp);
+    if (options.retry_with_ipopt && options.backend == QpBackend::kInteriorPoint)
+        im.retry = make_qp_solver(QpBackend::kIpopt, options.qp);
     im.ng = static_cast<int>(im.gens.size());
     im.nv = static_cast<int>(im.vpps.size());
     im.stride = im.ng + 4 * im.nv + 3;
@@ -404,6 +441,11 @@ MpcPlan MpcController::solve(const MpcInput& input) {
         im.build_ptdf_qp(prepared, input);
         r = im.solver->solve(im.qp);
         iterations += r.iterations;
+        if (r.status != QpStatus::kSolved && im.retry) {
+            r = im.retry->solve(im.qp);
+            iterations += r.iterations;
+            ++plan.retried;
+        }
         if (r.status != QpStatus::kSolved) break;
         // Screen every flow of the plan; add the pairs near or over their rating.
         bool violated = false;
@@ -418,7 +460,8 @@ MpcPlan MpcController::solve(const MpcInput& input) {
                     f += im.phi_vpp[static_cast<std::size_t>(j)][l] *
                          (r.x[im.vpp(t, j, 1)] - r.x[im.vpp(t, j, 0)]) * kBaseMva;
                 const double rating = im.net.rating_mw[static_cast<std::size_t>(l)];
-                if (set[static_cast<std::size_t>(l)] || std::abs(f) < (1.0 - im.options.lazy_margin) * rating)
+                if (set[static_cast<std::size_t>(l)] ||
+                    std::abs(f) < (1.0 - im.options.lazy_margin) * rating)
                     continue;
                 set[static_cast<std::size_t>(l)] = 1;
                 violated |= std::abs(f) > rating + kLineViolationMw;
@@ -427,7 +470,9 @@ MpcPlan MpcController::solve(const MpcInput& input) {
         if (!violated || rounds >= im.options.max_lazy_rounds) break;
     }
     if (r.status == QpStatus::kSolved) {
+        const int retried = plan.retried;
         plan = im.extract(prepared, r.x);
+        plan.retried = retried;
     } else {
         plan.dropped = prepared.dropped;
         plan.vpp_active = prepared.active;
@@ -494,7 +539,7 @@ QpProblem MpcController::b_theta_qp(const MpcInput& input) const {
                 const int r = side == 0 ? rows.add(-kInf, f, t) : rows.add(-f, kInf, t);
                 for (decltype(bf_r)::InnerIterator it(bf_r, l); it; ++it)
                     rows.coef(r, theta0 + static_cast<int>(it.col()), it.value());
-                rows.coef(r, o + im.ng + 3 * im.nv + 2, side == 0 ? -1.0 : 1.0);
+                rows.coef(r, o + im.ng + 3 * im.nv + 2, (side == 0 ? -1.0 : 1.0) / im.line_price());
             }
         }
     }
@@ -508,11 +553,23 @@ QpProblem MpcController::b_theta_qp(const MpcInput& input) const {
     return b;
 }
 
-const QpProblem& MpcController::last_qp() const { return impl_->qp; }
-const MpcOptions& MpcController::options() const { return impl_->options; }
-const std::vector<MpcGenerator>& MpcController::generators() const { return impl_->gens; }
-const std::vector<MpcVpp>& MpcController::vpps() const { return impl_->vpps; }
-int MpcController::gen_var(int t, int g) const { return impl_->gen(t, g); }
-int MpcController::vpp_var(int t, int j, int k) const { return impl_->vpp(t, j, k); }
+const QpProblem& MpcController::last_qp() const {
+    return impl_->qp;
+}
+const MpcOptions& MpcController::options() const {
+    return impl_->options;
+}
+const std::vector<MpcGenerator>& MpcController::generators() const {
+    return impl_->gens;
+}
+const std::vector<MpcVpp>& MpcController::vpps() const {
+    return impl_->vpps;
+}
+int MpcController::gen_var(int t, int g) const {
+    return impl_->gen(t, g);
+}
+int MpcController::vpp_var(int t, int j, int k) const {
+    return impl_->vpp(t, j, k);
+}
 
 }  // namespace packetgrid::control

@@ -55,6 +55,11 @@ struct MpcOptions {
     int max_lazy_rounds = 5;
     /// false: every (step, line) row from the start (the full-PTDF fallback).
     bool lazy_lines = true;
+    /// When our interior-point method fails on a QP, solve that QP again with Ipopt before
+    /// giving up on the solve (counted in MpcPlan::retried). Our method's known weak spot:
+    /// its normal equations lose the P_ch / P_dis split when a VPP's net ramp row is tight
+    /// to ~1e-15 (docs/mpc.md).
+    bool retry_with_ipopt = true;
     QpSettings qp;
 
     bool is_valid(std::string* why) const;
@@ -87,10 +92,10 @@ struct MpcVpp {
 /// The network as the MPC sees it: PTDF and ratings of the whole case, and the area it
 /// controls.
 struct MpcNetwork {
-    Eigen::MatrixXd ptdf;             ///< nbranch x nbus, REF bus as slack
-    std::vector<double> rating_mw;    ///< per branch; 0 = unlimited (or out of service)
-    std::vector<bool> bus_in_area;    ///< buses of the controlled area
-    grid::DcModel dc;                 ///< for the B-theta oracle
+    Eigen::MatrixXd ptdf;           ///< nbranch x nbus, REF bus as slack
+    std::vector<double> rating_mw;  ///< per branch; 0 = unlimited (or out of service)
+    std::vector<bool> bus_in_area;  ///< buses of the controlled area
+    grid::DcModel dc;               ///< for the B-theta oracle
     int ref_bus = 0;
 };
 MpcNetwork make_mpc_network(const grid::Case& c, int area_number);
@@ -131,6 +136,8 @@ struct MpcPlan {
     int line_rows = 0;  ///< (step, line) pairs in the final QP
     int iterations = 0;
     double solve_ms = 0.0;
+    /// Rounds whose QP our method failed and Ipopt solved.
+    int retried = 0;
 
     bool ok() const { return status == QpStatus::kSolved; }
 };

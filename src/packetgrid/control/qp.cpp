@@ -21,8 +21,8 @@ bool QpProblem::is_valid(std::string* why) const {
     if (p.rows() != n || p.cols() != n)
         return refuse(fmt::format("P is {}x{}, expected {}x{}", p.rows(), p.cols(), n, n));
     if (a.rows() != m || a.cols() != n || u.size() != m)
-        return refuse(fmt::format("A is {}x{} with {} / {} bounds, expected {} rows x {}",
-                                  a.rows(), a.cols(), l.size(), u.size(), m, n));
+        return refuse(fmt::format("A is {}x{} with {} / {} bounds, expected {} rows x {}", a.rows(),
+                                  a.cols(), l.size(), u.size(), m, n));
     if (x_lower.size() != n || x_upper.size() != n)
         return refuse("x_lower / x_upper do not have one entry per variable");
     if (!var_stage.empty() && static_cast<Eigen::Index>(var_stage.size()) != n)
@@ -32,7 +32,8 @@ bool QpProblem::is_valid(std::string* why) const {
     for (Eigen::Index i = 0; i < n; ++i) {
         if (!std::isfinite(q[i])) return refuse(fmt::format("q[{}] = {} is not finite", i, q[i]));
         if (std::isnan(x_lower[i]) || std::isnan(x_upper[i]) || !(x_lower[i] <= x_upper[i]))
-            return refuse(fmt::format("variable {} has bounds [{}, {}]", i, x_lower[i], x_upper[i]));
+            return refuse(
+                fmt::format("variable {} has bounds [{}, {}]", i, x_lower[i], x_upper[i]));
     }
     for (Eigen::Index r = 0; r < m; ++r)
         if (std::isnan(l[r]) || std::isnan(u[r]) || !(l[r] <= u[r]))
@@ -52,8 +53,7 @@ double QpProblem::objective(const Eigen::VectorXd& x) const {
 double QpProblem::max_violation(const Eigen::VectorXd& x) const {
     const Eigen::VectorXd ax = a * x;
     double v = 0.0;
-    for (Eigen::Index r = 0; r < ax.size(); ++r)
-        v = std::max({v, l[r] - ax[r], ax[r] - u[r]});
+    for (Eigen::Index r = 0; r < ax.size(); ++r) v = std::max({v, l[r] - ax[r], ax[r] - u[r]});
     for (Eigen::Index i = 0; i < x.size(); ++i)
         v = std::max({v, x_lower[i] - x[i], x[i] - x_upper[i]});
     return v;
@@ -61,13 +61,20 @@ double QpProblem::max_violation(const Eigen::VectorXd& x) const {
 
 const char* to_string(QpStatus status) {
     switch (status) {
-        case QpStatus::kSolved: return "solved";
-        case QpStatus::kPrimalInfeasible: return "primal_infeasible";
-        case QpStatus::kDualInfeasible: return "dual_infeasible";
-        case QpStatus::kMaxIterations: return "max_iterations";
-        case QpStatus::kTimeLimit: return "time_limit";
-        case QpStatus::kNumericalError: return "numerical_error";
-        case QpStatus::kInvalidProblem: return "invalid_problem";
+        case QpStatus::kSolved:
+            return "solved";
+        case QpStatus::kPrimalInfeasible:
+            return "primal_infeasible";
+        case QpStatus::kDualInfeasible:
+            return "dual_infeasible";
+        case QpStatus::kMaxIterations:
+            return "max_iterations";
+        case QpStatus::kTimeLimit:
+            return "time_limit";
+        case QpStatus::kNumericalError:
+            return "numerical_error";
+        case QpStatus::kInvalidProblem:
+            return "invalid_problem";
     }
     return "unknown";
 }
