@@ -102,6 +102,10 @@ class GridDynamics {
     bool machine_in_service(int machine) const { return in_service_[machine]; }
     double load_mw() const;
     double renewables_mw() const { return renewables_mw_; }
+    /// Net injection per bus (MW, generation-positive, case order) of loads, shunts and
+    /// renewables at nominal frequency, load steps included: what meters of the loads and
+    /// renewables report. Machines and VPP injections are not in it.
+    Eigen::VectorXd metered_injection_mw() const { return p_fixed_ * case_.base_mva; }
     /// Branch flows (MW, case order) from a full network solve.
     std::vector<double> branch_flows_mw() const;
 

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -46,6 +47,29 @@ struct AreaControl {
     std::unique_ptr<control::AreaAgc> agc;
     std::vector<Participant> participants;
 };
+
+// The MPC of one area and what it applies between solves (DESIGN.md section 6).
+struct MpcControl {
+    std::unique_ptr<control::MpcController> mpc;
+    int area = 0;
+    std::vector<int> machines;  // dispatched machines, in the controller's order
+    std::vector<int> vpps;      // dispatched VPPs
+    std::vector<double> schedule_mw;
+    std::vector<double> target_mw;  // the plan's set-point for the current step
+    control::MpcPlan plan;
+    bool has_plan = false;
+    int plan_age = 0;  // steps since the plan was made
+    std::vector<double> solve_ms;
+    int fallbacks = 0, retried = 0, max_rounds = 0, max_line_rows = 0;
+    double max_balance_slack_mw = 0.0;
+};
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    const std::size_t h = v.size() / 2;
+    return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
 
 std::string area_name(const Scenario& sc, int number) {
     for (const auto& a : sc.grid.areas)
@@ -163,7 +187,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         vpps.push_back(std::move(slot));
     }
     std::vector<AreaControl> areas;
-    if (grid && sc.controller == "agc") {
+    if (grid && (sc.controller == "agc" || sc.controller == "mpc")) {
         for (const auto& o : sc.agc.areas) {
             AreaControl a;
             a.area = -1;
@@ -189,6 +213,78 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         }
     }
 
+    std::unique_ptr<MpcControl> mpc;
+    if (grid && sc.controller == "mpc") {
+        mpc = std::make_unique<MpcControl>();
+        int number = -1;
+        for (int n : grid->area_numbers())
+            if (area_name(sc, n) == sc.mpc.area) number = n;
+        if (number < 0)
+            throw core::ConfigError(fmt::format("{}: mpc.area = '{}' is not an area of the grid",
+                                                sc.source.string(), sc.mpc.area));
+        mpc->area = grid->area_index(number);
+        const auto& gc = grid->grid_case();
+        std::vector<control::MpcGenerator> gens;
+        for (int m = 0; m < grid->machines(); ++m) {
+            if (grid->machine_area(m) != mpc->area) continue;
+            const auto& gen = grid->machine_generator(m);
+            const auto gi = static_cast<std::size_t>(&gen - gc.generators.data());
+            double cost = 0.0;
+            for (const auto& [name, c] : sc.mpc.deviation_cost)
+                if (name == grid->machine_name(m)) cost = c;
+            if (cost == 0.0 && gi < gc.gencost.size() && gc.gencost[gi].model == 2 &&
+                gc.gencost[gi].coefficients.size() >= 3)
+                cost = gc.gencost[gi].coefficients[gc.gencost[gi].coefficients.size() - 3];
+            if (!(cost > 0.0))
+                throw core::ConfigError(fmt::format(
+                    "{}: machine '{}' has no quadratic cost in the case; give it "
+                    "mpc.deviation_cost.{} = c ($/h per MW^2)",
+                    sc.source.string(), grid->machine_name(m), grid->machine_name(m)));
+            gens.push_back({grid->machine_name(m), gc.bus_index(gen.bus), gen.pmin_mw,
+                            gen.pmax_mw, gen.ramp_agc_mw_per_min, cost});
+            mpc->machines.push_back(m);
+        }
+        std::vector<control::MpcVpp> mv;
+        for (std::size_t v = 0; v < sc.vpps.size(); ++v) {
+            const auto& spec = sc.vpps[v];
+            control::MpcVpp d;
+            d.name = spec.name;
+            bool in_area = true;
+            for (int bus : spec.buses) {
+                const int row = gc.bus_index(bus);
+                d.buses.push_back(row);
+                in_area &= row >= 0 && gc.buses[static_cast<std::size_t>(row)].area == number;
+            }
+            if (!in_area) continue;
+            // A PEM fleet maps onto Eq. (1) with efficiency 1 (DESIGN.md section 4).
+            if (spec.kind == "battery") {
+                d.eta_ch = spec.battery.eta_ch;
+                d.eta_dis = spec.battery.eta_dis;
+                d.rating_mw = spec.battery.power_mw;
+            } else {
+                d.rating_mw = spec.vpp.offer_mw;
+            }
+            mv.push_back(d);
+            mpc->vpps.push_back(static_cast<int>(v));
+        }
+        mpc->mpc = std::make_unique<control::MpcController>(
+            control::make_mpc_network(gc, number), std::move(gens), std::move(mv), sc.mpc.options);
+        // Between solves the area's AGC acts on its machines only (its VPPs follow the plan).
+        for (auto& a : areas) {
+            if (a.area != mpc->area) continue;
+            std::vector<Participant> kept;
+            control::AreaAgcOptions o = a.agc->options();
+            o.participants.clear();
+            for (std::size_t j = 0; j < a.participants.size(); ++j)
+                if (a.participants[j].machine >= 0) {
+                    kept.push_back(a.participants[j]);
+                    o.participants.push_back(a.agc->options().participants[j]);
+                }
+            a.participants = kept;
+            a.agc = std::make_unique<control::AreaAgc>(o, sc.agc.period_s);
+        }
+    }
+
     for (std::size_t i = 0; i < vpps.size(); ++i) {
         if (options.progress && vpps[i].vpp->devices() > 1)
             fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h\n", sc.name,
@@ -208,6 +304,28 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                 area_bias[static_cast<std::size_t>(a.area)] = a.agc->options().bias_mw_per_hz;
         grid_metrics = GridMetrics(*grid);
     }
+    // Machines the MPC dispatches: their schedule P_G^r is the initial dispatch (the case's,
+    // through the steady-state power flow), and their set-point follows the plan plus the
+    // residual AGC's share at the machine's ramp rate.
+    std::vector<int> mpc_slot(grid ? static_cast<std::size_t>(grid->machines()) : 0, -1);
+    std::vector<double> agc_share_mw(mpc_slot.size(), 0.0);
+    if (mpc) {
+        for (std::size_t g = 0; g < mpc->machines.size(); ++g) {
+            const int m = mpc->machines[g];
+            mpc_slot[static_cast<std::size_t>(m)] = static_cast<int>(g);
+            mpc->schedule_mw.push_back(grid->machine_p_initial_mw(m));
+        }
+        mpc->target_mw = mpc->schedule_mw;
+    }
+    auto machine_base_mw = [&](int m) {
+        const int g = mpc_slot.empty() ? -1 : mpc_slot[static_cast<std::size_t>(m)];
+        return g >= 0 ? mpc->target_mw[static_cast<std::size_t>(g)] : grid->machine_p_initial_mw(m);
+    };
+    const std::int64_t mpc_every =
+        mpc ? core::steps_per(core::SimTime::from_seconds(sc.mpc.options.sample_s), tick) : 0;
+    if (mpc && mpc_every <= 0)
+        throw core::ConfigError(fmt::format("{}: mpc.sample_s = {} is not a whole number of grid steps",
+                                            sc.source.string(), sc.mpc.options.sample_s));
     auto area_ace_mw = [&](int area) {
         return ace_mw(*grid, area, area_bias[static_cast<std::size_t>(area)]);
     };
@@ -230,6 +348,75 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     for (std::int64_t k = 0; k < steps; ++k) {
         const core::SimTime t = k * tick;
         const double t_s = t.seconds();
+        // 0. The MPC, on what is measured at this instant (before its events): it learns of
+        // a disturbance from the meters, never from the event list.
+        if (mpc && k % mpc_every == 0) {
+            control::MpcInput in;
+            for (std::size_t g = 0; g < mpc->machines.size(); ++g)
+                in.gen_p_mw.push_back(grid->machine_p_ref_mw(mpc->machines[g]));
+            in.gen_schedule_mw = mpc->schedule_mw;
+            Eigen::VectorXd inj = grid->metered_injection_mw();
+            const auto& gc = grid->grid_case();
+            for (int v : mpc->vpps) {
+                const auto& r = vpps[static_cast<std::size_t>(v)].vpp->report();
+                const auto& spec = sc.vpps[static_cast<std::size_t>(v)];
+                control::MpcVppState st;
+                st.e_mwh = r.e_mwh;
+                st.e_min_mwh = spec.kind == "battery" ? spec.battery.soc_min * r.e_capacity_mwh : 0.0;
+                st.e_max_mwh = spec.kind == "battery" ? spec.battery.soc_max * r.e_capacity_mwh
+                                                      : r.e_capacity_mwh;
+                st.p_mw = r.p_mw;
+                st.p_ch_max_mw = r.p_ch_max_mw;
+                st.p_dis_max_mw = r.p_dis_max_mw;
+                st.ramp_ch_mw_per_s = r.ramp_ch_mw_per_s;
+                st.ramp_dis_mw_per_s = r.ramp_dis_mw_per_s;
+                in.vpps.push_back(st);
+                // Its baseline belongs with the load forecast (DESIGN.md section 4).
+                for (int bus : spec.buses)
+                    inj[gc.bus_index(bus)] -= r.p_base_mw / static_cast<double>(spec.buses.size());
+            }
+            // Persistence: the forecast is flat at what is metered now.
+            in.bus_injection_mw.push_back(std::move(inj));
+            in.area_export_mw = grid->p_tie_scheduled_mw(mpc->area);
+            auto plan = mpc->mpc->solve(in);
+            mpc->solve_ms.push_back(plan.solve_ms);
+            mpc->retried += plan.retried;
+            mpc->max_rounds = std::max(mpc->max_rounds, plan.lazy_rounds);
+            mpc->max_line_rows = std::max(mpc->max_line_rows, plan.line_rows);
+            for (const auto& why : plan.dropped) {
+                event_log.push_back({{"t_s", t_s}, {"kind", "mpc_vpp_dropped"}, {"why", why}});
+                if (options.progress)
+                    fmt::print(stderr, "[{}] t = {:.0f} s: MPC dropped VPP {}\n", sc.name, t_s, why);
+            }
+            if (plan.ok()) {
+                mpc->plan = std::move(plan);
+                mpc->has_plan = true;
+                mpc->plan_age = 0;
+                mpc->max_balance_slack_mw =
+                    std::max(mpc->max_balance_slack_mw, mpc->plan.balance_slack_mw);
+            } else {
+                // The previous plan, shifted one step (held at its last step when used up).
+                ++mpc->fallbacks;
+                ++mpc->plan_age;
+                event_log.push_back({{"t_s", t_s}, {"kind", "mpc_fallback"},
+                                     {"status", control::to_string(plan.status)}});
+            }
+            if (mpc->has_plan) {
+                const auto step = static_cast<std::size_t>(
+                    std::min<int>(mpc->plan_age, static_cast<int>(mpc->plan.gen_p_mw.size()) - 1));
+                mpc->target_mw = mpc->plan.gen_p_mw[step];
+                for (std::size_t j = 0; j < mpc->vpps.size(); ++j)
+                    vpps[static_cast<std::size_t>(mpc->vpps[j])].p_ref_mw =
+                        mpc->plan.vpp_active[j] ? mpc->plan.vpp_p_mw[step][j] : 0.0;
+            }
+            // The residual AGC starts from zero under each new plan.
+            for (auto& a : areas)
+                if (a.area == mpc->area) {
+                    a.agc->reset_integrator(0.0);
+                    for (auto& p : a.participants) p.share_mw = 0.0;
+                }
+            std::fill(agc_share_mw.begin(), agc_share_mw.end(), 0.0);
+        }
         // 1. Events at exactly this instant.
         for (const auto& e : sc.events) {
             if (core::SimTime::from_seconds(e.t_s).us != t.us) continue;
@@ -276,7 +463,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                         // Range from the case's limits, ramp from its RAMP_AGC (MW/min;
                         // unlimited when absent).
                         const auto& gen = grid->machine_generator(p.machine);
-                        const double p0 = grid->machine_p_initial_mw(p.machine);
+                        const double p0 = machine_base_mw(p.machine);
                         s.lower_mw = gen.pmin_mw - p0;
                         s.upper_mw = gen.pmax_mw - p0;
                         s.ramp_mw_per_s =
@@ -302,7 +489,9 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                 for (std::size_t j = 0; j < a.participants.size(); ++j) {
                     auto& p = a.participants[j];
                     p.share_mw = shares[j];
-                    if (p.machine >= 0)
+                    if (p.machine >= 0 && mpc && mpc_slot[static_cast<std::size_t>(p.machine)] >= 0)
+                        agc_share_mw[static_cast<std::size_t>(p.machine)] = p.share_mw;
+                    else if (p.machine >= 0)
                         grid->set_p_ref_mw(p.machine,
                                            grid->machine_p_initial_mw(p.machine) + p.share_mw);
                     else
@@ -335,6 +524,16 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             v.metrics.add(r, t_s + v.vpp->period_s());
             if (grid) grid->set_injection_mw(v.injection, -r.p_total_mw);
         }
+        // The MPC's machines move toward plan + residual AGC at their ramp rate.
+        if (mpc)
+            for (std::size_t g = 0; g < mpc->machines.size(); ++g) {
+                const int m = mpc->machines[g];
+                const double ramp = grid->machine_generator(m).ramp_agc_mw_per_min / 60.0;
+                const double want = mpc->target_mw[g] + agc_share_mw[static_cast<std::size_t>(m)];
+                const double now = grid->machine_p_ref_mw(m);
+                const double step = ramp > 0.0 ? ramp * tick.seconds() : 1e9;
+                grid->set_p_ref_mw(m, now + std::clamp(want - now, -step, step));
+            }
         // 4. The plant.
         const double t_end_s = ((k + 1) * tick).seconds();
         if (grid) {
@@ -381,6 +580,19 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             *grid, [&](int number) { return area_name(sc, number); }, s);
         s["events"] = event_log;
     }
+    if (mpc) {
+        auto& m = s["mpc"];
+        m["area"] = sc.mpc.area;
+        m["backend"] = sc.mpc.backend;
+        m["sample_s"] = sc.mpc.options.sample_s;
+        m["horizon_steps"] = sc.mpc.options.horizon_steps;
+        m["solves"] = mpc->solve_ms.size();
+        m["fallbacks"] = mpc->fallbacks;
+        m["ipopt_retries"] = mpc->retried;
+        m["lazy_rounds_max"] = mpc->max_rounds;
+        m["line_rows_max"] = mpc->max_line_rows;
+        m["balance_slack_max_mw"] = mpc->max_balance_slack_mw;
+    }
     for (std::size_t i = 0; i < vpps.size(); ++i) {
         auto j = vpps[i].metrics.to_json();
         j["kind"] = sc.vpps[i].kind;
@@ -394,6 +606,11 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     // Wall-clock values: the only keys that may differ between two runs of one scenario.
     s["wall_s"] = wall_s();
     s["burn_in_wall_s"] = burn_wall_s;
+    if (mpc) {
+        s["mpc"]["solve_ms_median"] = median(mpc->solve_ms);
+        s["mpc"]["solve_ms_max"] =
+            mpc->solve_ms.empty() ? 0.0 : *std::max_element(mpc->solve_ms.begin(), mpc->solve_ms.end());
+    }
     out.write_text("summary.json", s.dump(2) + "\n");
     out.write_text("scenario.resolved.toml", resolved_toml(sc));
     return result;

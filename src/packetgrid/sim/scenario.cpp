@@ -102,6 +102,21 @@ void visit_area_agc(V& v, T& o) {
 }
 
 template <class V, class T>
+void visit_mpc(V& v, T& o) {
+    v("sample_s", o.sample_s);
+    v("balance_penalty_per_mw", o.balance_penalty_per_mw);
+    v("line_penalty_per_mw", o.line_penalty_per_mw);
+    v("soc_penalty_per_mwh", o.soc_penalty_per_mwh);
+    v("vpp_regularization", o.vpp_regularization);
+    v("throughput_cost_per_mw", o.throughput_cost_per_mw);
+    v("lazy_margin", o.lazy_margin);
+    v("lazy_lines", o.lazy_lines);
+    v("retry_with_ipopt", o.retry_with_ipopt);
+    v("tolerance", o.qp.tolerance);
+    v("time_limit_ms", o.qp.time_limit_ms);
+}
+
+template <class V, class T>
 void visit_participant(V& v, T& o) {
     v("unit", o.unit);
     v("factor", o.factor);
@@ -221,9 +236,10 @@ VppSpec read_vpp(const toml::table& t, const std::string& path, const Scenario& 
 
 void read_grid_parts(TomlReader& r, Scenario& sc) {
     r("controller", sc.controller);
-    if (sc.controller != "reference" && sc.controller != "droop" && sc.controller != "agc")
+    if (sc.controller != "reference" && sc.controller != "droop" && sc.controller != "agc" &&
+        sc.controller != "mpc")
         r.refuse("controller = '" + sc.controller +
-                 "' violates controller is one of: reference, droop, agc");
+                 "' violates controller is one of: reference, droop, agc, mpc");
     if (const toml::table* gt = r.table("grid")) {
         TomlReader gr(*gt, "grid");
         sc.grid.enabled = true;
@@ -302,6 +318,45 @@ void read_grid_parts(TomlReader& r, Scenario& sc) {
     }
     if (sc.controller == "agc" && sc.agc.areas.empty())
         r.refuse("controller = 'agc' violates agc needs at least one [[agc.area]]");
+    if (const toml::table* mt = r.table("mpc")) {
+        TomlReader mr(*mt, "mpc");
+        mr("area", sc.mpc.area);
+        visit_mpc(mr, sc.mpc.options);
+        std::int64_t horizon = sc.mpc.options.horizon_steps, rounds = sc.mpc.options.max_lazy_rounds,
+                     iterations = sc.mpc.options.qp.max_iterations;
+        mr("horizon_steps", horizon);
+        mr("max_lazy_rounds", rounds);
+        mr("max_iterations", iterations);
+        auto to_int = [&](std::int64_t v, const char* key) {
+            if (v < -1000000 || v > 1000000)
+                mr.refuse(std::string(key) + " = " + std::to_string(v) + " violates |value| <= 1e6");
+            return static_cast<int>(v);
+        };
+        sc.mpc.options.horizon_steps = to_int(horizon, "horizon_steps");
+        sc.mpc.options.max_lazy_rounds = to_int(rounds, "max_lazy_rounds");
+        sc.mpc.options.qp.max_iterations = to_int(iterations, "max_iterations");
+        mr("backend", sc.mpc.backend);
+        if (sc.mpc.backend != "ipm" && sc.mpc.backend != "ipopt")
+            mr.refuse("backend = '" + sc.mpc.backend + "' violates backend is one of: ipm, ipopt");
+        sc.mpc.options.backend = control::parse_qp_backend(sc.mpc.backend);
+        if (const toml::table* ct = mr.table("deviation_cost")) {
+            TomlReader cr(*ct, "mpc.deviation_cost");
+            for (const auto& [key, node] : *ct) {
+                double c = 0.0;
+                const std::string name(key.str());
+                cr(name.c_str(), c);
+                if (!(c > 0.0) || !std::isfinite(c))
+                    cr.refuse(name + " = " + std::to_string(c) + " violates deviation_cost > 0");
+                sc.mpc.deviation_cost.emplace_back(name, c);
+            }
+            cr.finish();
+        }
+        mr.finish();
+        check(mr, sc.mpc.options);
+        if (sc.mpc.area.empty()) mr.refuse("area violates [mpc] names the area it controls");
+    }
+    if (sc.controller == "mpc" && sc.mpc.area.empty())
+        r.refuse("controller = 'mpc' violates mpc needs an [mpc] table with its area");
     const auto events = r.array_of_tables("event");
     for (std::size_t i = 0; i < events.size(); ++i) {
         TomlReader er(*events[i], index_path("", "event", i).substr(1));
@@ -498,6 +553,22 @@ std::string resolved_toml(const Scenario& sc) {
         }
         a.insert("area", std::move(areas));
         root.insert("agc", std::move(a));
+    }
+    if (!sc.mpc.area.empty()) {
+        toml::table m;
+        TomlWriter mw(m);
+        mw("area", sc.mpc.area);
+        visit_mpc(mw, sc.mpc.options);
+        mw("horizon_steps", static_cast<std::int64_t>(sc.mpc.options.horizon_steps));
+        mw("max_lazy_rounds", static_cast<std::int64_t>(sc.mpc.options.max_lazy_rounds));
+        mw("max_iterations", static_cast<std::int64_t>(sc.mpc.options.qp.max_iterations));
+        mw("backend", sc.mpc.backend);
+        if (!sc.mpc.deviation_cost.empty()) {
+            toml::table c;
+            for (const auto& [name, v] : sc.mpc.deviation_cost) c.insert(name, v);
+            m.insert("deviation_cost", std::move(c));
+        }
+        root.insert("mpc", std::move(m));
     }
     if (!sc.events.empty()) {
         toml::array events;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "packetgrid/control/agc.hpp"
+#include "packetgrid/control/mpc.hpp"
 #include "packetgrid/grid/dynamics.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 #include "packetgrid/pem/grid_battery.hpp"
@@ -54,6 +55,20 @@ struct AgcSpec {
     std::vector<control::AreaAgcOptions> areas;
 };
 
+/// The energy-aware MPC ([mpc], controller = "mpc"): it dispatches one area's machines and
+/// VPPs; that area's [[agc.area]] runs between its solves as the residual AGC on the
+/// machines only; other areas keep their AGC.
+struct MpcSpec {
+    std::string area;
+    control::MpcOptions options;
+    /// "ipm" (ours) or "ipopt".
+    std::string backend = "ipm";
+    /// c_G of Eq. (1a) per machine, $/h per MW^2; a machine not listed takes its gencost
+    /// quadratic coefficient (the curvature of its cost, which is what a deviation from the
+    /// economic dispatch costs to second order).
+    std::vector<std::pair<std::string, double>> deviation_cost;
+};
+
 /// A disturbance at an exact time: load_step (area or buses, delta_mw), machine_trip
 /// (unit) or branch_trip (branch, its 1-based row in the case).
 struct EventSpec {
@@ -80,10 +95,11 @@ struct Scenario {
     double record_period_s = 2.0;
     std::vector<VppSpec> vpps;
     /// "reference" (each VPP follows its own reference signal, no grid), "droop" (grid with
-    /// primary control only) or "agc".
+    /// primary control only), "agc" or "mpc".
     std::string controller = "reference";
     GridSpec grid;
     AgcSpec agc;
+    MpcSpec mpc;
     std::vector<EventSpec> events;
 
     /// The file it came from (for messages) and the overrides applied to it.

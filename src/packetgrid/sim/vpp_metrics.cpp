@@ -10,6 +10,7 @@ namespace {
 constexpr double kSocSaturationBand = 0.01;
 constexpr double kShortfallFraction = 0.10;
 constexpr double kShortfallHoldS = 60.0;
+constexpr double kShortfallNoiseFraction = 0.02;
 }  // namespace
 
 void VppMetrics::add(const pem::VirtualBatteryReport& r, double t_end_s) {
@@ -44,8 +45,13 @@ void VppMetrics::add(const pem::VirtualBatteryReport& r, double t_end_s) {
     requests_ += r.requests;
     grants_ += r.grants;
 
-    const bool short_now = inside && std::abs(r.p_ref_mw) > 0.0 &&
-                           std::abs(err) > kShortfallFraction * std::abs(r.p_ref_mw);
+    // A shortfall delivers less than asked, in the reference's direction (an overshoot is
+    // not one), by more than 10 % of |P_ref| and more than the tracking noise of a small
+    // reference: 2 % of the limit in that direction (0.1 MW on a 5 MW offer).
+    const double limit_mw = r.p_ref_mw >= 0.0 ? r.p_ch_max_mw : r.p_dis_max_mw;
+    const double short_mw = r.p_ref_mw >= 0.0 ? r.p_ref_mw - r.p_mw : r.p_mw - r.p_ref_mw;
+    const bool short_now = inside && short_mw > kShortfallFraction * std::abs(r.p_ref_mw) &&
+                           short_mw > kShortfallNoiseFraction * limit_mw;
     shortfall_s_ = short_now ? shortfall_s_ + dt_s_ : 0.0;
     const bool soc_at_bound = r.soc <= kSocSaturationBand || r.soc >= 1.0 - kSocSaturationBand;
     if (!first_saturation_s_ && (soc_at_bound || shortfall_s_ > kShortfallHoldS))
