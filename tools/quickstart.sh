@@ -4,5 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
 tools/build.sh
-build/bin/packetgrid run scenarios/paper-agc.toml --out out/paper-agc
-echo "outputs: out/paper-agc (timeseries.csv, summary.json, paper_panels.png)"
+build/bin/packetgrid demo --out out/demo
+echo "outputs: out/demo (comparison.md, paper-agc/ and paper-mpc/ with their figures)"

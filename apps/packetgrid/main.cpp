@@ -4,8 +4,12 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
@@ -141,6 +145,121 @@ int synth_command(const SynthArgs& a) {
     return 0;
 }
 
+// One run's figures for the comparison table, from its summary.json and timeseries.csv.
+nlohmann::ordered_json comparison_row(const std::filesystem::path& dir) {
+    std::ifstream in(dir / "summary.json");
+    const auto s = nlohmann::json::parse(in);
+    double t_step = 0.0;
+    for (const auto& e : s["events"])
+        if (e["kind"] == "load_step") {
+            t_step = e["t_s"].get<double>();
+            break;
+        }
+    // Largest |f - f0| after the step and after minute 30, from the time series.
+    std::ifstream ts(dir / "timeseries.csv");
+    std::string line;
+    std::getline(ts, line);
+    std::vector<std::string> names;
+    std::stringstream hs(line);
+    for (std::string c; std::getline(hs, c, ',');) names.push_back(c);
+    const auto f_col =
+        static_cast<std::size_t>(std::find(names.begin(), names.end(), "f_coi_hz") - names.begin());
+    double after_step = 0.0, after_30 = 0.0;
+    while (std::getline(ts, line)) {
+        std::stringstream ss(line);
+        std::vector<double> v;
+        for (std::string c; std::getline(ss, c, ',');) v.push_back(std::stod(c));
+        if (f_col >= v.size()) continue;
+        const double dev = std::abs(v[f_col] - 60.0);
+        if (v[0] > t_step) after_step = std::max(after_step, dev);
+        if (v[0] > 1800.0) after_30 = std::max(after_30, dev);
+    }
+    nlohmann::ordered_json r;
+    r["controller"] = s["controller"];
+    for (const auto& [name, v] : s["vpp"].items())
+        r["first_saturation_s"][name] = v["first_saturation_s"];
+    r["max_abs_df_after_step_hz"] = after_step;
+    r["max_abs_df_after_30_min_hz"] = after_30;
+    for (const auto& [name, a] : s["ace"].items()) r["ace_rms_mw"][name] = a["rms_mw"];
+    double cost = 0.0;
+    for (const auto& [name, g] : s["generators"].items()) cost += g["deviation_cost"].get<double>();
+    r["generator_deviation_cost"] = cost;
+    r["mpc_solve_ms_median"] = s.contains("mpc") ? s["mpc"]["solve_ms_median"] : nlohmann::json();
+    r["mpc_solve_ms_max"] = s.contains("mpc") ? s["mpc"]["solve_ms_max"] : nlohmann::json();
+    return r;
+}
+
+std::string cell(const nlohmann::ordered_json& v, const char* format, const char* null_text) {
+    if (v.is_null()) return null_text;
+    if (v.is_number()) return fmt::format(fmt::runtime(format), v.get<double>());
+    return v.dump();
+}
+
+struct DemoArgs {
+    std::string out;
+    std::string scenarios;
+    unsigned threads = 0;
+    bool quiet = false;
+};
+
+// The paper's two experiments side by side (DESIGN.md section 7).
+int demo_command(const DemoArgs& a) {
+    namespace fs = std::filesystem;
+    fs::path dir = a.scenarios;
+    if (dir.empty())
+        dir = fs::exists("scenarios/paper-agc.toml") ? fs::path("scenarios")
+                                                     : fs::path(PACKETGRID_SOURCE_DIR "/scenarios");
+    nlohmann::ordered_json rows;
+    for (const char* name : {"paper-agc", "paper-mpc"}) {
+        RunArgs r;
+        r.scenario = (dir / (std::string(name) + ".toml")).string();
+        r.out = (fs::path(a.out) / name).string();
+        r.threads = a.threads;
+        r.quiet = a.quiet;
+        run_command(r);
+        rows[name] = comparison_row(r.out);
+    }
+    const auto& agc = rows["paper-agc"];
+    const auto& mpc = rows["paper-mpc"];
+    std::string md = "# packetgrid demo: AGC against the energy-aware MPC\n\n";
+    md +=
+        "The paper's two experiments on the same system, fleet, seed and 50 MW load drop at "
+        "t = 3 min (scenarios/paper-agc.toml, scenarios/paper-mpc.toml). Figures: "
+        "paper-agc/paper_panels.png and paper-mpc/paper_panels.png.\n\n";
+    md += "| figure | AGC | MPC |\n| --- | --- | --- |\n";
+    auto row = [&](const std::string& label, const nlohmann::ordered_json& x,
+                   const nlohmann::ordered_json& y, const char* f = "{:.4g}",
+                   const char* null_text = "never") {
+        md +=
+            fmt::format("| {} | {} | {} |\n", label, cell(x, f, null_text), cell(y, f, null_text));
+    };
+    for (const auto& [vpp, _] : agc["first_saturation_s"].items())
+        row(fmt::format("VPP `{}` first saturation, s", vpp), agc["first_saturation_s"][vpp],
+            mpc["first_saturation_s"][vpp], "{:.1f}");
+    row("largest abs(f - 60 Hz) after the load step, Hz", agc["max_abs_df_after_step_hz"],
+        mpc["max_abs_df_after_step_hz"]);
+    row("largest abs(f - 60 Hz) after minute 30, Hz", agc["max_abs_df_after_30_min_hz"],
+        mpc["max_abs_df_after_30_min_hz"]);
+    for (const auto& [area, _] : agc["ace_rms_mw"].items())
+        row(fmt::format("ACE RMS, area `{}`, MW", area), agc["ace_rms_mw"][area],
+            mpc["ace_rms_mw"][area]);
+    row("generator deviation cost, $ (sum c_G (P - P0)^2 dt)", agc["generator_deviation_cost"],
+        mpc["generator_deviation_cost"]);
+    row("MPC solve time, median, ms", agc["mpc_solve_ms_median"], mpc["mpc_solve_ms_median"],
+        "{:.3g}", "n/a");
+    row("MPC solve time, max, ms", agc["mpc_solve_ms_max"], mpc["mpc_solve_ms_max"], "{:.3g}",
+        "n/a");
+    md +=
+        "\n\"never\" means the VPP did not saturate during the run; solve times are wall "
+        "clock, the only values that differ between two runs.\n";
+    pg::sim::OutputDir out(a.out);
+    out.write_text("comparison.json", rows.dump(2) + "\n");
+    out.write_text("comparison.md", md);
+    out.commit();
+    if (!a.quiet) fmt::print("{}", md);
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -171,6 +290,15 @@ int main(int argc, char** argv) {
     synth_cmd->add_option("--seed", synth.seed, "Seed of the generator (default 161)");
     synth_cmd->add_option("--out", synth.out, "Case file to write (.m)")->required();
 
+    DemoArgs demo;
+    auto* demo_cmd = app.add_subcommand(
+        "demo", "Run paper-agc and paper-mpc and write a side-by-side comparison");
+    demo_cmd->add_option("--out", demo.out, "Output folder (created if missing)")->required();
+    demo_cmd->add_option("--scenarios", demo.scenarios,
+                         "Folder with paper-agc.toml and paper-mpc.toml (default: ./scenarios)");
+    demo_cmd->add_option("--threads", demo.threads, "Worker threads (0 = all cores)");
+    demo_cmd->add_flag("--quiet,-q", demo.quiet, "No progress output");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -180,6 +308,7 @@ int main(int argc, char** argv) {
         if (*run_cmd) return run_command(run);
         if (*pf_cmd) return pf_command(pf);
         if (*synth_cmd) return synth_command(synth);
+        if (*demo_cmd) return demo_command(demo);
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 2;

@@ -14,6 +14,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "csv_columns.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -24,19 +26,7 @@ struct Series {
 };
 
 Series read_csv(const fs::path& p) {
-    std::ifstream in(p);
-    std::string line;
-    std::getline(in, line);
-    std::vector<std::string> names;
-    std::stringstream hs(line);
-    for (std::string c; std::getline(hs, c, ',');) names.push_back(c);
-    Series s;
-    while (std::getline(in, line)) {
-        std::stringstream ss(line);
-        std::size_t i = 0;
-        for (std::string c; std::getline(ss, c, ','); ++i) s.col[names[i]].push_back(std::stod(c));
-    }
-    return s;
+    return Series{packetgrid::testing::read_columns(p)};
 }
 
 class PaperAgc : public ::testing::Test {

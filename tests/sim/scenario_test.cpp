@@ -114,3 +114,35 @@ TEST(Scenario, AppliesOverridesAsIfWrittenInTheFile) {
 
 }  // namespace
 }  // namespace packetgrid::sim
+
+namespace packetgrid::sim {
+namespace {
+
+// Bad MPC inputs are refused before the run, naming the key and the rule.
+TEST(ScenarioMpc, RefusesBadMpcInputsBeforeTheRun) {
+    const std::string file = PACKETGRID_SOURCE_DIR "/scenarios/paper-mpc.toml";
+    const auto sc = load_scenario(file);
+    EXPECT_EQ(sc.controller, "mpc");
+    EXPECT_EQ(sc.mpc.options.horizon_steps, 25);
+    for (const auto& [set, key] : std::vector<std::pair<std::string, std::string>>{
+             {"mpc.horizon_steps=0", "horizon_steps"},
+             {"vpp[0].ramp_mw_per_s=-1", "ramp_mw_per_s"},
+             {"vpp[0].soc_min=-0.2", "soc_min"},
+             {"vpp[0].eta_dis=1.1", "eta_dis"},
+             {"mpc.backend='clp'", "backend"},
+             {"mpc.fleet_limit_fraction=0", "fleet_limit_fraction"}}) {
+        try {
+            load_scenario(file, {set});
+            ADD_FAILURE() << "accepted " << set;
+        } catch (const core::ConfigError& e) {
+            EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+        }
+    }
+    // What the run used is written back and reads the same.
+    const auto again = parse_scenario(resolved_toml(sc), "resolved");
+    EXPECT_EQ(again.mpc.options.horizon_steps, 25);
+    EXPECT_EQ(again.mpc.backend, "ipm");
+}
+
+}  // namespace
+}  // namespace packetgrid::sim

@@ -236,12 +236,12 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                 gc.gencost[gi].coefficients.size() >= 3)
                 cost = gc.gencost[gi].coefficients[gc.gencost[gi].coefficients.size() - 3];
             if (!(cost > 0.0))
-                throw core::ConfigError(fmt::format(
-                    "{}: machine '{}' has no quadratic cost in the case; give it "
-                    "mpc.deviation_cost.{} = c ($/h per MW^2)",
-                    sc.source.string(), grid->machine_name(m), grid->machine_name(m)));
-            gens.push_back({grid->machine_name(m), gc.bus_index(gen.bus), gen.pmin_mw,
-                            gen.pmax_mw, gen.ramp_agc_mw_per_min, cost});
+                throw core::ConfigError(
+                    fmt::format("{}: machine '{}' has no quadratic cost in the case; give it "
+                                "mpc.deviation_cost.{} = c ($/h per MW^2)",
+                                sc.source.string(), grid->machine_name(m), grid->machine_name(m)));
+            gens.push_back({grid->machine_name(m), gc.bus_index(gen.bus), gen.pmin_mw, gen.pmax_mw,
+                            gen.ramp_agc_mw_per_min, cost});
             mpc->machines.push_back(m);
         }
         std::vector<control::MpcVpp> mv;
@@ -324,8 +324,9 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     const std::int64_t mpc_every =
         mpc ? core::steps_per(core::SimTime::from_seconds(sc.mpc.options.sample_s), tick) : 0;
     if (mpc && mpc_every <= 0)
-        throw core::ConfigError(fmt::format("{}: mpc.sample_s = {} is not a whole number of grid steps",
-                                            sc.source.string(), sc.mpc.options.sample_s));
+        throw core::ConfigError(
+            fmt::format("{}: mpc.sample_s = {} is not a whole number of grid steps",
+                        sc.source.string(), sc.mpc.options.sample_s));
     auto area_ace_mw = [&](int area) {
         return ace_mw(*grid, area, area_bias[static_cast<std::size_t>(area)]);
     };
@@ -362,12 +363,14 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                 const auto& spec = sc.vpps[static_cast<std::size_t>(v)];
                 control::MpcVppState st;
                 st.e_mwh = r.e_mwh;
-                st.e_min_mwh = spec.kind == "battery" ? spec.battery.soc_min * r.e_capacity_mwh : 0.0;
+                st.e_min_mwh =
+                    spec.kind == "battery" ? spec.battery.soc_min * r.e_capacity_mwh : 0.0;
                 st.e_max_mwh = spec.kind == "battery" ? spec.battery.soc_max * r.e_capacity_mwh
                                                       : r.e_capacity_mwh;
                 st.p_mw = r.p_mw;
-                st.p_ch_max_mw = r.p_ch_max_mw;
-                st.p_dis_max_mw = r.p_dis_max_mw;
+                const double margin = spec.kind == "fleet" ? sc.mpc.fleet_limit_fraction : 1.0;
+                st.p_ch_max_mw = margin * r.p_ch_max_mw;
+                st.p_dis_max_mw = margin * r.p_dis_max_mw;
                 st.ramp_ch_mw_per_s = r.ramp_ch_mw_per_s;
                 st.ramp_dis_mw_per_s = r.ramp_dis_mw_per_s;
                 in.vpps.push_back(st);
@@ -386,7 +389,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             for (const auto& why : plan.dropped) {
                 event_log.push_back({{"t_s", t_s}, {"kind", "mpc_vpp_dropped"}, {"why", why}});
                 if (options.progress)
-                    fmt::print(stderr, "[{}] t = {:.0f} s: MPC dropped VPP {}\n", sc.name, t_s, why);
+                    fmt::print(stderr, "[{}] t = {:.0f} s: MPC dropped VPP {}\n", sc.name, t_s,
+                               why);
             }
             if (plan.ok()) {
                 mpc->plan = std::move(plan);
@@ -398,7 +402,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                 // The previous plan, shifted one step (held at its last step when used up).
                 ++mpc->fallbacks;
                 ++mpc->plan_age;
-                event_log.push_back({{"t_s", t_s}, {"kind", "mpc_fallback"},
+                event_log.push_back({{"t_s", t_s},
+                                     {"kind", "mpc_fallback"},
                                      {"status", control::to_string(plan.status)}});
             }
             if (mpc->has_plan) {
@@ -609,7 +614,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     if (mpc) {
         s["mpc"]["solve_ms_median"] = median(mpc->solve_ms);
         s["mpc"]["solve_ms_max"] =
-            mpc->solve_ms.empty() ? 0.0 : *std::max_element(mpc->solve_ms.begin(), mpc->solve_ms.end());
+            mpc->solve_ms.empty() ? 0.0
+                                  : *std::max_element(mpc->solve_ms.begin(), mpc->solve_ms.end());
     }
     out.write_text("summary.json", s.dump(2) + "\n");
     out.write_text("scenario.resolved.toml", resolved_toml(sc));

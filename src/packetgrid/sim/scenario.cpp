@@ -322,19 +322,25 @@ void read_grid_parts(TomlReader& r, Scenario& sc) {
         TomlReader mr(*mt, "mpc");
         mr("area", sc.mpc.area);
         visit_mpc(mr, sc.mpc.options);
-        std::int64_t horizon = sc.mpc.options.horizon_steps, rounds = sc.mpc.options.max_lazy_rounds,
+        std::int64_t horizon = sc.mpc.options.horizon_steps,
+                     rounds = sc.mpc.options.max_lazy_rounds,
                      iterations = sc.mpc.options.qp.max_iterations;
         mr("horizon_steps", horizon);
         mr("max_lazy_rounds", rounds);
         mr("max_iterations", iterations);
         auto to_int = [&](std::int64_t v, const char* key) {
             if (v < -1000000 || v > 1000000)
-                mr.refuse(std::string(key) + " = " + std::to_string(v) + " violates |value| <= 1e6");
+                mr.refuse(std::string(key) + " = " + std::to_string(v) +
+                          " violates |value| <= 1e6");
             return static_cast<int>(v);
         };
         sc.mpc.options.horizon_steps = to_int(horizon, "horizon_steps");
         sc.mpc.options.max_lazy_rounds = to_int(rounds, "max_lazy_rounds");
         sc.mpc.options.qp.max_iterations = to_int(iterations, "max_iterations");
+        mr("fleet_limit_fraction", sc.mpc.fleet_limit_fraction);
+        if (!(sc.mpc.fleet_limit_fraction > 0.0 && sc.mpc.fleet_limit_fraction <= 1.0))
+            mr.refuse("fleet_limit_fraction = " + std::to_string(sc.mpc.fleet_limit_fraction) +
+                      " violates 0 < fleet_limit_fraction <= 1");
         mr("backend", sc.mpc.backend);
         if (sc.mpc.backend != "ipm" && sc.mpc.backend != "ipopt")
             mr.refuse("backend = '" + sc.mpc.backend + "' violates backend is one of: ipm, ipopt");
@@ -563,6 +569,7 @@ std::string resolved_toml(const Scenario& sc) {
         mw("max_lazy_rounds", static_cast<std::int64_t>(sc.mpc.options.max_lazy_rounds));
         mw("max_iterations", static_cast<std::int64_t>(sc.mpc.options.qp.max_iterations));
         mw("backend", sc.mpc.backend);
+        mw("fleet_limit_fraction", sc.mpc.fleet_limit_fraction);
         if (!sc.mpc.deviation_cost.empty()) {
             toml::table c;
             for (const auto& [name, v] : sc.mpc.deviation_cost) c.insert(name, v);

@@ -67,6 +67,10 @@ struct MpcSpec {
     /// quadratic coefficient (the curvature of its cost, which is what a deviation from the
     /// economic dispatch costs to second order).
     std::vector<std::pair<std::string, double>> deviation_cost;
+    /// The MPC plans a PEM fleet up to this fraction of its reported power limits: the
+    /// reported sustained limit runs a few percent above what a fleet near its offer delivers
+    /// for long (docs/pem.md), and a plan held at the limit for an hour would show it.
+    double fleet_limit_fraction = 0.9;
 };
 
 /// A disturbance at an exact time: load_step (area or buses, delta_mw), machine_trip

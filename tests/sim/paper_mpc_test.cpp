@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: MIT
+// The paper's MPC experiment (Fig. 5) end to end through `packetgrid demo`, which runs
+// paper-agc and paper-mpc (about 7 s of wall time) and compares them.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "csv_columns.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class PaperMpc : public ::testing::Test {
+  protected:
+    static void SetUpTestSuite() {
+        out_ = fs::temp_directory_path() / ("packetgrid-demo-" + std::to_string(::getpid()));
+        fs::remove_all(out_);
+        const std::string cmd = std::string(PACKETGRID_CLI) + " demo --scenarios " +
+                                PACKETGRID_SOURCE_DIR + "/scenarios --out " + out_.string() +
+                                " -q >/dev/null 2>&1";
+        const int status = std::system(cmd.c_str());
+        ok_ = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+        if (!ok_) return;
+        std::ifstream in(out_ / "paper-mpc" / "summary.json");
+        summary_ = nlohmann::json::parse(in);
+        std::ifstream cin(out_ / "comparison.json");
+        comparison_ = nlohmann::json::parse(cin);
+        ts_ = packetgrid::testing::read_columns(out_ / "paper-mpc" / "timeseries.csv");
+    }
+    static void TearDownTestSuite() { fs::remove_all(out_); }
+    void SetUp() override { ASSERT_TRUE(ok_) << "packetgrid demo failed"; }
+
+    // Mean of column `c` over rows with t in [a, b] seconds.
+    static double mean(const std::string& c, double a, double b) {
+        double sum = 0.0;
+        int n = 0;
+        for (std::size_t i = 0; i < ts_["t_s"].size(); ++i)
+            if (ts_["t_s"][i] >= a && ts_["t_s"][i] <= b) sum += ts_[c][i], ++n;
+        return n ? sum / n : std::nan("");
+    }
+    static inline fs::path out_;
+    static inline bool ok_ = false;
+    static inline nlohmann::json summary_, comparison_;
+    static inline std::map<std::string, std::vector<double>> ts_;
+};
+
+TEST_F(PaperMpc, BatteryChargesAtFullPowerThenStepsDownBeforeItFills) {
+    // At least 40 MW over minutes 4-12 (the AGC run holds 43.7 MW there).
+    EXPECT_GE(mean("vpp_battery_p_mw", 240.0, 720.0), 40.0);
+    // The reference starts to come down (0.5 MW below its running peak: more than the
+    // minute-to-minute change while it is held) between minutes 10 and 16...
+    const auto& t = ts_["t_s"];
+    const auto& ref = ts_["vpp_battery_p_ref_mw"];
+    double peak = 0.0, turn_s = -1.0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        if (t[i] < 240.0) continue;
+        peak = std::max(peak, ref[i]);
+        if (ref[i] < peak - 0.5) {
+            turn_s = t[i];
+            break;
+        }
+    }
+    EXPECT_GE(turn_s, 600.0);
+    EXPECT_LE(turn_s, 960.0);
+    // ...and keeps stepping down: each later 5-minute mean below the one before, to minute 65.
+    for (double a = 960.0; a + 600.0 <= 3900.0; a += 300.0)
+        EXPECT_LT(mean("vpp_battery_p_ref_mw", a + 300.0, a + 600.0),
+                  mean("vpp_battery_p_ref_mw", a, a + 300.0))
+            << "minute " << a / 60.0;
+}
+
+TEST_F(PaperMpc, UsesItsHeadroomYetNeitherVppSaturatesBeforeMinute65) {
+    const auto& t = ts_["t_s"];
+    const auto& soc = ts_["vpp_battery_soc"];
+    const auto at65 = std::find_if(t.begin(), t.end(), [](double x) { return x >= 3900.0; });
+    ASSERT_NE(at65, t.end());
+    const double soc65 = soc[static_cast<std::size_t>(at65 - t.begin())];
+    EXPECT_GE((soc65 - 0.5) / 0.5, 0.8) << "soc at minute 65 = " << soc65;
+    for (const char* v : {"battery", "pem"}) {
+        const auto& s = summary_["vpp"][v]["first_saturation_s"];
+        EXPECT_TRUE(s.is_null() || s.get<double>() > 3900.0) << v << ": " << s;
+    }
+    EXPECT_EQ(summary_["mpc"]["fallbacks"], 0);
+    EXPECT_EQ(summary_["mpc"]["solves"], 75);
+}
+
+TEST_F(PaperMpc, G2NeverMovesFasterThanItsRampLimit) {
+    // 20 MW/min = 1/3 MW/s on g2's set-point between any two rows (2 s apart), plus 1e-6 MW
+    // for the CSV's six decimals.
+    const auto& t = ts_["t_s"];
+    const auto& p = ts_["gen_g2_p_ref_mw"];
+    for (std::size_t i = 1; i < t.size(); ++i)
+        ASSERT_LE(std::abs(p[i] - p[i - 1]), 20.0 / 60.0 * (t[i] - t[i - 1]) + 1e-5) << t[i];
+}
+
+TEST_F(PaperMpc, FrequencyAfterMinute30IsCalmerThanUnderAgc) {
+    const double mpc = comparison_["paper-mpc"]["max_abs_df_after_30_min_hz"];
+    const double agc = comparison_["paper-agc"]["max_abs_df_after_30_min_hz"];
+    EXPECT_LT(mpc, agc);
+    // The AGC run's battery saturates near minute 36, the MPC's not before minute 65.
+    EXPECT_LT(comparison_["paper-agc"]["first_saturation_s"]["battery"].get<double>(), 2400.0);
+    EXPECT_TRUE(fs::exists(out_ / "comparison.md"));
+}
+
+}  // namespace
