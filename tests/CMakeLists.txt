@@ -27,5 +27,5 @@ packetgrid_test(grid LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)
 packetgrid_test(control LABEL unit
-    SOURCES control/agc_test.cpp control/qp_test.cpp control/mpc_test.cpp
+    SOURCES control/agc_test.cpp control/qp_test.cpp control/mpc_test.cpp control/dc_opf_test.cpp
     LIBS packetgrid::control)

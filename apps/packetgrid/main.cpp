@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/grid/power_flow.hpp"
@@ -119,6 +120,37 @@ int pf_command(const PfArgs& a) {
         br.close();
     }
     out.commit();
+    return 0;
+}
+
+struct OpfArgs {
+    std::string case_file;
+    std::string out;
+};
+
+// DC OPF: gen.csv (bus, pg_mw) and summary.json (objective in $/h).
+int opf_command(const OpfArgs& a) {
+    const pg::grid::Case c = pg::grid::read_matpower(a.case_file);
+    const auto r = pg::control::solve_dc_opf(c);
+    if (r.status != pg::control::QpStatus::kSolved)
+        throw pg::core::SolverError(fmt::format("{}: DC OPF not solved: {} after {} iterations",
+                                                a.case_file, pg::control::to_string(r.status),
+                                                r.iterations));
+    pg::sim::OutputDir out(a.out);
+    {
+        pg::sim::CsvWriter gen(out.stage("gen.csv"), {{"bus", -1}, {"pg_mw", 9}});
+        for (std::size_t g = 0; g < c.generators.size(); ++g)
+            gen.write_row({double(c.generators[g].bus), r.pg_mw[g]});
+        gen.close();
+    }
+    nlohmann::ordered_json s;
+    s["case"] = c.name;
+    s["objective"] = r.objective;
+    s["iterations"] = r.iterations;
+    out.write_text("summary.json", s.dump(2) + "\n");
+    out.commit();
+    fmt::print(stderr, "{}: DC OPF objective {:.6f} $/h ({} iterations)\n", c.name, r.objective,
+               r.iterations);
     return 0;
 }
 
@@ -290,6 +322,11 @@ int main(int argc, char** argv) {
     synth_cmd->add_option("--seed", synth.seed, "Seed of the generator (default 161)");
     synth_cmd->add_option("--out", synth.out, "Case file to write (.m)")->required();
 
+    OpfArgs opf;
+    auto* opf_cmd = app.add_subcommand("opf", "Solve a DC optimal power flow of a MATPOWER case");
+    opf_cmd->add_option("case", opf.case_file, "MATPOWER case file (.m)")->required();
+    opf_cmd->add_option("--out", opf.out, "Output folder: gen.csv and summary.json")->required();
+
     DemoArgs demo;
     auto* demo_cmd = app.add_subcommand(
         "demo", "Run paper-agc and paper-mpc and write a side-by-side comparison");
@@ -309,6 +346,7 @@ int main(int argc, char** argv) {
         if (*pf_cmd) return pf_command(pf);
         if (*synth_cmd) return synth_command(synth);
         if (*demo_cmd) return demo_command(demo);
+        if (*opf_cmd) return opf_command(opf);
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 2;
