@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
@@ -17,6 +16,7 @@
 #include "packetgrid/grid/power_flow.hpp"
 #include "packetgrid/grid/synthetic_case.hpp"
 #include "packetgrid/report/figures.hpp"
+#include "packetgrid/sim/csv_reader.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
 #include "packetgrid/sim/engine.hpp"
 
@@ -188,23 +188,16 @@ nlohmann::ordered_json comparison_row(const std::filesystem::path& dir) {
             break;
         }
     // Largest |f - f0| after the step and after minute 30, from the time series.
-    std::ifstream ts(dir / "timeseries.csv");
-    std::string line;
-    std::getline(ts, line);
-    std::vector<std::string> names;
-    std::stringstream hs(line);
-    for (std::string c; std::getline(hs, c, ',');) names.push_back(c);
-    const auto f_col =
-        static_cast<std::size_t>(std::find(names.begin(), names.end(), "f_coi_hz") - names.begin());
+    const auto ts = pg::sim::read_csv_columns(dir / "timeseries.csv");
+    const auto& t = ts.at("t_s");
+    const auto& f = ts.at("f_coi_hz");
+    const double f0 =
+        pg::sim::load_scenario(dir / "scenario.resolved.toml").grid.options.frequency_hz;
     double after_step = 0.0, after_30 = 0.0;
-    while (std::getline(ts, line)) {
-        std::stringstream ss(line);
-        std::vector<double> v;
-        for (std::string c; std::getline(ss, c, ',');) v.push_back(std::stod(c));
-        if (f_col >= v.size()) continue;
-        const double dev = std::abs(v[f_col] - 60.0);
-        if (v[0] > t_step) after_step = std::max(after_step, dev);
-        if (v[0] > 1800.0) after_30 = std::max(after_30, dev);
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        const double dev = std::abs(f[i] - f0);
+        if (t[i] > t_step) after_step = std::max(after_step, dev);
+        if (t[i] > 1800.0) after_30 = std::max(after_30, dev);
     }
     nlohmann::ordered_json r;
     r["controller"] = s["controller"];
@@ -268,9 +261,9 @@ int demo_command(const DemoArgs& a) {
     for (const auto& [vpp, _] : agc["first_saturation_s"].items())
         row(fmt::format("VPP `{}` first saturation, s", vpp), agc["first_saturation_s"][vpp],
             mpc["first_saturation_s"][vpp], "{:.1f}");
-    row("largest abs(f - 60 Hz) after the load step, Hz", agc["max_abs_df_after_step_hz"],
+    row("largest abs(f - f0) after the load step, Hz", agc["max_abs_df_after_step_hz"],
         mpc["max_abs_df_after_step_hz"]);
-    row("largest abs(f - 60 Hz) after minute 30, Hz", agc["max_abs_df_after_30_min_hz"],
+    row("largest abs(f - f0) after minute 30, Hz", agc["max_abs_df_after_30_min_hz"],
         mpc["max_abs_df_after_30_min_hz"]);
     for (const auto& [area, _] : agc["ace_rms_mw"].items())
         row(fmt::format("ACE RMS, area `{}`, MW", area), agc["ace_rms_mw"][area],

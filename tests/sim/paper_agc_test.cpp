@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "csv_columns.hpp"
+#include "packetgrid/sim/csv_reader.hpp"
 
 namespace {
 
@@ -26,7 +26,7 @@ struct Series {
 };
 
 Series read_csv(const fs::path& p) {
-    return Series{packetgrid::testing::read_columns(p)};
+    return Series{packetgrid::sim::read_csv_columns(p)};
 }
 
 class PaperAgc : public ::testing::Test {

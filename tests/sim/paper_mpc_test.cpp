@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "csv_columns.hpp"
+#include "packetgrid/sim/csv_reader.hpp"
 
 namespace {
 
@@ -35,7 +35,7 @@ class PaperMpc : public ::testing::Test {
         summary_ = nlohmann::json::parse(in);
         std::ifstream cin(out_ / "comparison.json");
         comparison_ = nlohmann::json::parse(cin);
-        ts_ = packetgrid::testing::read_columns(out_ / "paper-mpc" / "timeseries.csv");
+        ts_ = packetgrid::sim::read_csv_columns(out_ / "paper-mpc" / "timeseries.csv");
     }
     static void TearDownTestSuite() { fs::remove_all(out_); }
     void SetUp() override { ASSERT_TRUE(ok_) << "packetgrid demo failed"; }

@@ -81,9 +81,15 @@ struct InteriorPointSolver::Impl {
     void refresh_values(const QpProblem& qp);
     bool factor(const Eigen::VectorXd& s, const Eigen::VectorXd& z);
     void solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::VectorXd& out);
-    // c = C x, and C' v added into out.
+    // c = C x (from A x and x). C' v = A' w_row + (variable part): scatter_ct writes w_row
+    // and adds the variable part into out; the caller applies A' once, with anything else
+    // it adds to w_row (the equality multipliers).
     void c_times(const Eigen::VectorXd& ax, const Eigen::VectorXd& x, Eigen::VectorXd& c) const;
-    void ct_times(const Eigen::VectorXd& v, Eigen::VectorXd& out);
+    void scatter_ct(const Eigen::VectorXd& v, Eigen::VectorXd& out);
+    void ct_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) {
+        scatter_ct(v, out);
+        out.noalias() += a_rows.transpose() * w_row;
+    }
     QpResult run(const QpProblem& qp);
 };
 
@@ -333,7 +339,7 @@ void InteriorPointSolver::Impl::c_times(const Eigen::VectorXd& ax,
     }
 }
 
-void InteriorPointSolver::Impl::ct_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) {
+void InteriorPointSolver::Impl::scatter_ct(const Eigen::VectorXd& v, Eigen::VectorXd& out) {
     w_row.setZero(m);
     for (std::size_t k = 0; k < cons.size(); ++k) {
         const auto& o = cons[k];
@@ -342,7 +348,6 @@ void InteriorPointSolver::Impl::ct_times(const Eigen::VectorXd& v, Eigen::Vector
         else
             out[o.var] += o.sign * v[static_cast<Eigen::Index>(k)];
     }
-    out.noalias() += a_rows.transpose() * w_row;
 }
 
 bool InteriorPointSolver::Impl::factor(const Eigen::VectorXd& s, const Eigen::VectorXd& z) {
@@ -418,14 +423,14 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
     Eigen::VectorXd d(mc);
     for (Eigen::Index k = 0; k < mc; ++k) d[k] = cons[static_cast<std::size_t>(k)].d;
     Eigen::VectorXd ax, cx, px, rd(n), rp(meq), rc(mc), rsz(mc), tmp(mc);
-    Eigen::VectorXd dx(n), dy(meq), ds(mc), dz(mc), dx_a, ds_a(mc), dz_a(mc);
+    Eigen::VectorXd dx(n), dy(meq), ds(mc), dz(mc), dx_a, ds_a(mc), dz_a(mc), top(n), wz(n);
     rhs.resize(dim);
 
     // Newton step for the right-hand side rsz (complementarity) at the current residuals.
     auto newton = [&](const Eigen::VectorXd& r_sz, Eigen::VectorXd& ddx, Eigen::VectorXd& ddy,
                       Eigen::VectorXd& dds, Eigen::VectorXd& ddz) {
         for (Eigen::Index k = 0; k < mc; ++k) tmp[k] = (r_sz[k] - z[k] * rc[k]) / s[k];
-        Eigen::VectorXd top = -rd;
+        top = -rd;
         ct_times(tmp, top);
         for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = top[j];
         for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = -rp[e];
@@ -447,11 +452,9 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
         for (int e = 0; e < meq; ++e) rp[e] = ax[eq_rows[static_cast<std::size_t>(e)]] - b[e];
         // rd = P x + q - A_eq' y - C' z
         rd = px + qp.q;
-        Eigen::VectorXd wz(n);
         wz.setZero();
-        ct_times(z, wz);
-        w_row.setZero(m);
-        for (int e = 0; e < meq; ++e) w_row[eq_rows[static_cast<std::size_t>(e)]] = y[e];
+        scatter_ct(z, wz);
+        for (int e = 0; e < meq; ++e) w_row[eq_rows[static_cast<std::size_t>(e)]] += y[e];
         wz.noalias() += a_rows.transpose() * w_row;
         rd -= wz;
         return inf_norm(wz);
@@ -465,7 +468,7 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
         return result;
     }
     {
-        Eigen::VectorXd top = -qp.q;
+        top = -qp.q;
         ct_times(d, top);
         for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = top[j];
         for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = b[e];

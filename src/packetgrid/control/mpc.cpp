@@ -208,10 +208,9 @@ void MpcController::Impl::add_common(const Prepared& p,
                                      Eigen::VectorXd& hi) const {
     const double e_unit = this->e_unit();
     auto at = [&](int t, int local) { return t * width + local; };
-    auto local = [&](int index) { return index - (index / stride) * stride; };
-    auto G = [&](int t, int g) { return at(t, local(gen(0, g))); };
-    auto V = [&](int t, int j, int k) { return at(t, local(vpp(0, j, k))); };
-    const int bp = local(bal_pos(0)), bn = local(bal_neg(0)), ls = local(line_slack(0));
+    auto G = [&](int t, int g) { return at(t, gen(0, g)); };  // stage-0 index = offset
+    auto V = [&](int t, int j, int k) { return at(t, vpp(0, j, k)); };
+    const int bp = bal_pos(0), bn = bal_neg(0), ls = line_slack(0);
     for (int t = 0; t < horizon; ++t) {
         // Eq. (1a): c_G (P_G - P_G^r)^2 in per unit.
         for (int g = 0; g < ng; ++g) {
@@ -226,7 +225,6 @@ void MpcController::Impl::add_common(const Prepared& p,
         }
         for (int j = 0; j < nv; ++j) {
             const auto& s = p.vpp[static_cast<std::size_t>(j)];
-            (void)s;
             const double eps = options.vpp_regularization * kBaseMva /
                                (vpps[static_cast<std::size_t>(j)].rating_mw / kBaseMva);
             for (int k = 0; k < 2; ++k) {
@@ -236,7 +234,7 @@ void MpcController::Impl::add_common(const Prepared& p,
             }
             hi[V(t, j, 0)] = s.p_ch_max_mw / kBaseMva;   // Eq. (1g)
             hi[V(t, j, 1)] = s.p_dis_max_mw / kBaseMva;  // Eq. (1h)
-            const int sl = at(t, local(soc_slack(0, j)));
+            const int sl = at(t, soc_slack(0, j));
             q[sl] = 1.0;
             lo[sl] = 0.0;
         }
@@ -298,7 +296,7 @@ void MpcController::Impl::add_common(const Prepared& p,
             rows.coef(d, V(t, j, 0), -vd.eta_ch);
             rows.coef(d, V(t, j, 1), 1.0 / vd.eta_dis);
             // Eq. (1l), soft: S_min - sigma <= S <= S_max + sigma.
-            const int sl = at(t, local(soc_slack(0, j)));
+            const int sl = at(t, soc_slack(0, j));
             const int rl = rows.add(s.e_min_mwh / e_unit, kInf, t);
             rows.coef(rl, V(t, j, 2), 1.0);
             rows.coef(rl, sl, 1.0 / soc_price());
@@ -520,14 +518,15 @@ QpProblem MpcController::b_theta_qp(const MpcInput& input) const {
             for (decltype(bbus_r)::InnerIterator it(bbus_r, bus); it; ++it)
                 rows.coef(r, theta0 + static_cast<int>(it.col()), it.value());
             for (int g = 0; g < im.ng; ++g)
-                if (im.gens[static_cast<std::size_t>(g)].bus == bus) rows.coef(r, o + g, -1.0);
+                if (im.gens[static_cast<std::size_t>(g)].bus == bus)
+                    rows.coef(r, o + im.gen(0, g), -1.0);
             for (int j = 0; j < im.nv; ++j) {
                 const auto& buses = im.vpps[static_cast<std::size_t>(j)].buses;
                 const double share = 1.0 / static_cast<double>(buses.size());
                 for (int vb : buses)
                     if (vb == bus) {
-                        rows.coef(r, o + im.ng + 3 * j, share);       // charging withdraws
-                        rows.coef(r, o + im.ng + 3 * j + 1, -share);  // discharging injects
+                        rows.coef(r, o + im.vpp(0, j, 0), share);   // charging withdraws
+                        rows.coef(r, o + im.vpp(0, j, 1), -share);  // discharging injects
                     }
             }
             if (bus == im.net.ref_bus) rows.coef(r, p_ref, -1.0);
@@ -539,7 +538,7 @@ QpProblem MpcController::b_theta_qp(const MpcInput& input) const {
                 const int r = side == 0 ? rows.add(-kInf, f, t) : rows.add(-f, kInf, t);
                 for (decltype(bf_r)::InnerIterator it(bf_r, l); it; ++it)
                     rows.coef(r, theta0 + static_cast<int>(it.col()), it.value());
-                rows.coef(r, o + im.ng + 3 * im.nv + 2, (side == 0 ? -1.0 : 1.0) / im.line_price());
+                rows.coef(r, o + im.line_slack(0), (side == 0 ? -1.0 : 1.0) / im.line_price());
             }
         }
     }
