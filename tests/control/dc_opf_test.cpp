@@ -47,6 +47,23 @@ TEST(DcOpf, MatchesMatpowersObjectivesOnCase9Case14Case39) {
     }
 }
 
+TEST(DcOpf, Synth161sDispatchIsItsOwnOptimum) {
+    // The synthetic case's costs put every dispatchable machine's marginal cost at 40 $/MWh at
+    // its Pg, with no line binding, so the OPF (the MPC's schedule P_G^r) returns the dispatch.
+    // 1e-4 MW: the IPM stops at 1e-9 relative complementarity, far inside that.
+    const auto c = grid::read_matpower(PACKETGRID_SOURCE_DIR "/data/cases/synth161.m");
+    const auto r = solve_dc_opf(c);
+    ASSERT_EQ(r.status, QpStatus::kSolved);
+    double objective = 0.0;
+    for (std::size_t g = 0; g < c.generators.size(); ++g) {
+        EXPECT_NEAR(r.pg_mw[g], c.generators[g].pg_mw, 1e-4) << c.generators[g].name;
+        const auto& k = c.gencost[g].coefficients;
+        const double p = c.generators[g].pg_mw;
+        objective += k[0] * p * p + k[1] * p + k[2];
+    }
+    EXPECT_NEAR(r.objective, objective, 1e-6 * objective);
+}
+
 TEST(DcOpf, RefusesACaseWithoutCosts) {
     PG_REQUIRE_SHARED_CASES(dir);
     const auto c = grid::read_matpower(dir / "matpower" / "case11kundur.m");

@@ -92,6 +92,9 @@ TEST_F(PaperMpc, UsesItsHeadroomYetNeitherVppSaturatesBeforeMinute65) {
     }
     EXPECT_EQ(summary_["mpc"]["fallbacks"], 0);
     EXPECT_EQ(summary_["mpc"]["solves"], 75);
+    // The schedule P_G^r is the case's DC OPF, which for synth161 is its dispatch (dc_opf_test).
+    EXPECT_EQ(summary_["mpc"]["schedule"], "dc_opf");
+    EXPECT_NEAR(summary_["mpc"]["schedule_mw"]["g2"].get<double>(), 150.0, 1e-4);
 }
 
 TEST_F(PaperMpc, G2NeverMovesFasterThanItsRampLimit) {

@@ -218,16 +218,23 @@ SyntheticCase make_synthetic_case(const SyntheticCaseOptions& o) {
         add_gen(ren_buses[k], fmt::format("{}_{}", wind ? "wind" : "solar", k + 1),
                 wind ? "wind" : "solar", pg, pg, pg, std::ceil(pg / 0.9), 0.0, 1.0);
     }
-    // Polynomial costs ($/h): the external energy is dearest, renewables free.
+    // Polynomial costs ($/h), set so that the case's dispatch is its own DC OPF optimum: every
+    // dispatchable machine's marginal cost 2 c2 P + c1 equals lambda = 40 $/MWh at its Pg (no
+    // line binds there), so the OPF schedule P_G^r is the operating point the scenarios start
+    // from. The external energy has the flattest curve, renewables are free.
+    constexpr double kLambda = 40.0;
     for (const Generator& g : c.generators) {
         GenCost k;
         k.model = 2;
+        auto marginal_at_dispatch = [&](double c2) {
+            return std::vector<double>{c2, kLambda - 2.0 * c2 * g.pg_mw, 0.0};
+        };
         if (g.name == "ext")
-            k.coefficients = {0.01, 35.0, 0.0};
+            k.coefficients = marginal_at_dispatch(0.01);
         else if (g.name == "g1")
-            k.coefficients = {0.02, 20.0, 0.0};
+            k.coefficients = marginal_at_dispatch(0.02);
         else if (g.name == "g2")
-            k.coefficients = {0.015, 25.0, 0.0};
+            k.coefficients = marginal_at_dispatch(0.015);
         else
             k.coefficients = {0.0, 0.0, 0.0};
         c.gencost.push_back(k);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <memory>
 
+#include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/sim_time.hpp"
 #include "packetgrid/core/thread_pool.hpp"
@@ -52,10 +53,12 @@ struct AreaControl {
 struct MpcControl {
     std::unique_ptr<control::MpcController> mpc;
     int area = 0;
-    std::vector<int> machines;  // dispatched machines, in the controller's order
-    std::vector<int> vpps;      // dispatched VPPs
-    std::vector<double> schedule_mw;
-    std::vector<double> target_mw;  // the plan's set-point for the current step
+    std::vector<int> machines;        // dispatched machines, in the controller's order
+    std::vector<int> vpps;            // dispatched VPPs
+    std::vector<double> schedule_mw;  // P_G^r per dispatched machine
+    std::string schedule_source;      // "dc_opf", or "initial_dispatch" for a case without costs
+    double schedule_objective = 0.0;  // $/h, the OPF's
+    std::vector<double> target_mw;    // the plan's set-point for the current step
     control::MpcPlan plan;
     bool has_plan = false;
     int plan_age = 0;  // steps since the plan was made
@@ -225,6 +228,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         mpc->area = grid->area_index(number);
         const auto& gc = grid->grid_case();
         std::vector<control::MpcGenerator> gens;
+        std::vector<std::size_t> opf_generator;  // case generator row of each dispatched machine
         for (int m = 0; m < grid->machines(); ++m) {
             if (grid->machine_area(m) != mpc->area) continue;
             const auto& gen = grid->machine_generator(m);
@@ -243,6 +247,21 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             gens.push_back({grid->machine_name(m), gc.bus_index(gen.bus), gen.pmin_mw, gen.pmax_mw,
                             gen.ramp_agc_mw_per_min, cost});
             mpc->machines.push_back(m);
+            opf_generator.push_back(gi);
+        }
+        // The schedule P_G^r (DESIGN.md section 6): the case's DC OPF with its own costs. A case
+        // without costs (deviation costs from the scenario) keeps its initial dispatch.
+        if (gc.gencost.empty()) {
+            mpc->schedule_source = "initial_dispatch";
+        } else {
+            const control::DcOpfResult opf = control::solve_dc_opf(gc);
+            if (opf.status != control::QpStatus::kSolved)
+                throw core::ConfigError(fmt::format(
+                    "{}: the DC OPF of case '{}' that gives the MPC's schedule failed ({})",
+                    sc.source.string(), gc.name, control::to_string(opf.status)));
+            mpc->schedule_source = "dc_opf";
+            mpc->schedule_objective = opf.objective;
+            for (std::size_t gi : opf_generator) mpc->schedule_mw.push_back(opf.pg_mw[gi]);
         }
         std::vector<control::MpcVpp> mv;
         for (std::size_t v = 0; v < sc.vpps.size(); ++v) {
@@ -304,16 +323,16 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                 area_bias[static_cast<std::size_t>(a.area)] = a.agc->options().bias_mw_per_hz;
         grid_metrics = GridMetrics(*grid);
     }
-    // Machines the MPC dispatches: their schedule P_G^r is the initial dispatch (the case's,
-    // through the steady-state power flow), and their set-point follows the plan plus the
-    // residual AGC's share at the machine's ramp rate.
+    // Machines the MPC dispatches: their set-point follows the plan plus the residual AGC's
+    // share at the machine's ramp rate.
     std::vector<int> mpc_slot(grid ? static_cast<std::size_t>(grid->machines()) : 0, -1);
     std::vector<double> agc_share_mw(mpc_slot.size(), 0.0);
     if (mpc) {
         for (std::size_t g = 0; g < mpc->machines.size(); ++g) {
             const int m = mpc->machines[g];
             mpc_slot[static_cast<std::size_t>(m)] = static_cast<int>(g);
-            mpc->schedule_mw.push_back(grid->machine_p_initial_mw(m));
+            if (mpc->schedule_source == "initial_dispatch")
+                mpc->schedule_mw.push_back(grid->machine_p_initial_mw(m));
         }
         mpc->target_mw = mpc->schedule_mw;
     }
@@ -591,6 +610,10 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         m["backend"] = sc.mpc.backend;
         m["sample_s"] = sc.mpc.options.sample_s;
         m["horizon_steps"] = sc.mpc.options.horizon_steps;
+        m["schedule"] = mpc->schedule_source;
+        if (mpc->schedule_source == "dc_opf") m["schedule_objective"] = mpc->schedule_objective;
+        for (std::size_t g = 0; g < mpc->machines.size(); ++g)
+            m["schedule_mw"][grid->machine_name(mpc->machines[g])] = mpc->schedule_mw[g];
         m["solves"] = mpc->solve_ms.size();
         m["fallbacks"] = mpc->fallbacks;
         m["ipopt_retries"] = mpc->retried;
