@@ -21,7 +21,7 @@ packetgrid_test(pem LABEL unit
 packetgrid_test(sim LABEL integration
     SOURCES sim/scenario_test.cpp sim/reference_signal_test.cpp sim/run_cli_test.cpp
             sim/paper_agc_test.cpp sim/paper_mpc_test.cpp
-    LIBS packetgrid::sim)
+    LIBS packetgrid::sim packetgrid::report)
 add_dependencies(sim_tests packetgrid)
 packetgrid_test(grid LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp

@@ -250,7 +250,8 @@ int demo_command(const DemoArgs& a) {
     md +=
         "The paper's two experiments on the same system, fleet, seed and 50 MW load drop at "
         "t = 3 min (scenarios/paper-agc.toml, scenarios/paper-mpc.toml). Figures: "
-        "paper-agc/paper_panels.png and paper-mpc/paper_panels.png.\n\n";
+        "comparison.png (the two runs overlaid panel by panel), paper-agc/paper_panels.png and "
+        "paper-mpc/paper_panels.png (each run's four panels, the paper's Figs. 4 and 5).\n\n";
     md += "| figure | AGC | MPC |\n| --- | --- | --- |\n";
     auto row = [&](const std::string& label, const nlohmann::ordered_json& x,
                    const nlohmann::ordered_json& y, const char* f = "{:.4g}",
@@ -278,6 +279,18 @@ int demo_command(const DemoArgs& a) {
         "\n\"never\" means the VPP did not saturate during the run; solve times are wall "
         "clock, the only values that differ between two runs.\n";
     pg::sim::OutputDir out(a.out);
+    if (pg::report::gnuplot_available()) {
+        const pg::sim::Scenario sc = pg::sim::load_scenario(dir / "paper-mpc.toml");
+        pg::report::ComparisonPanels panels;
+        panels.title = "paper-agc against paper-mpc (same system, fleet, seed and load drop)";
+        for (const auto& v : sc.vpps) (v.kind == "battery" ? panels.battery : panels.pem) = v.name;
+        std::string err;
+        if (!pg::report::write_comparison_figure(
+                {{"AGC", fs::path(a.out) / "paper-agc" / "timeseries.csv"},
+                 {"MPC", fs::path(a.out) / "paper-mpc" / "timeseries.csv"}},
+                panels, out.stage("comparison.png"), &err))
+            fmt::print(stderr, "warning: figure comparison.png not written: {}\n", err);
+    }
     out.write_text("comparison.json", rows.dump(2) + "\n");
     out.write_text("comparison.md", md);
     out.commit();

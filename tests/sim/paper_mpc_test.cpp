@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "packetgrid/report/figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
 
 namespace {
@@ -113,6 +114,10 @@ TEST_F(PaperMpc, FrequencyAfterMinute30IsCalmerThanUnderAgc) {
     // The AGC run's battery saturates near minute 36, the MPC's not before minute 65.
     EXPECT_LT(comparison_["paper-agc"]["first_saturation_s"]["battery"].get<double>(), 2400.0);
     EXPECT_TRUE(fs::exists(out_ / "comparison.md"));
+    // The overlaid figure is drawn whenever gnuplot is there (CI installs it).
+    if (packetgrid::report::gnuplot_available()) {
+        EXPECT_GT(fs::file_size(out_ / "comparison.png"), 10000u);
+    }
 }
 
 }  // namespace

@@ -113,4 +113,47 @@ bool write_paper_panels_figure(const std::filesystem::path& csv,
     return run_gnuplot(s.str(), error);
 }
 
+bool write_comparison_figure(const std::vector<ComparedRun>& runs,
+                             const ComparisonPanels& p,
+                             const std::filesystem::path& png,
+                             std::string* error) {
+    // One colour per run, shared by every panel; a dashed line of the same colour is the
+    // run's reference where a panel has one.
+    static const char* const kColours[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd"};
+    auto colour = [&](std::size_t i) { return kColours[i % std::size(kColours)]; };
+    std::ostringstream s;
+    s << "set terminal pngcairo size 1400,1200 font 'Sans,10' noenhanced\n"
+      << "set output " << quoted(png.string()) << "\n"
+      << "set datafile separator ','\nset datafile columnheaders\n"
+      << "set multiplot layout 3,2 title " << quoted(p.title) << "\n"
+      << "set grid\nset key top right\nset xlabel 'time (min)'\n";
+    auto panel = [&](const std::string& title, const std::string& ylabel, const std::string& column,
+                     const std::string& reference) {
+        s << "set title " << quoted(title) << "\nset ylabel " << quoted(ylabel) << "\nplot ";
+        for (std::size_t i = 0; i < runs.size(); ++i) {
+            const std::string f = quoted(runs[i].csv.string());
+            s << (i ? ", " : "") << f << " using ($1/60):(column('" << column << "'))"
+              << " with lines lw 2 lc rgb '" << colour(i) << "' title " << quoted(runs[i].label);
+            if (!reference.empty())
+                s << ", " << f << " using ($1/60):(column('" << reference << "'))"
+                  << " with lines lw 1 dt 2 lc rgb '" << colour(i) << "' title "
+                  << quoted(runs[i].label + " reference");
+        }
+        s << "\n";
+    };
+    const std::string b = "vpp_" + p.battery + "_", v = "vpp_" + p.pem + "_";
+    panel("battery VPP '" + p.battery + "': power", "power (MW)", b + "p_mw", b + "p_ref_mw");
+    s << "set yrange [0:1.05]\nset key bottom right\n";
+    panel("battery VPP '" + p.battery + "': state of charge", "SoC", b + "soc", "");
+    s << "set autoscale y\nset key top right\n";
+    panel("PEM VPP '" + p.pem + "': regulation power", "power (MW)", v + "p_mw", v + "p_ref_mw");
+    s << "set key bottom right\n";
+    panel("PEM VPP '" + p.pem + "': state of charge", "SoC", v + "soc", "");
+    s << "set key top right\n";
+    panel("machine '" + p.machine + "': output", "P (MW)", "gen_" + p.machine + "_p_mw", "");
+    panel("generators' mean frequency", "frequency (Hz)", "f_coi_hz", "");
+    s << "unset multiplot\n";
+    return run_gnuplot(s.str(), error);
+}
+
 }  // namespace packetgrid::report

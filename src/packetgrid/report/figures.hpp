@@ -30,6 +30,24 @@ bool write_paper_panels_figure(const std::filesystem::path& csv,
                                const std::filesystem::path& png,
                                std::string* error);
 
+/// Two or more runs of the paper's system overlaid panel by panel (the demo's side-by-side
+/// comparison): battery power and SoC, PEM VPP power and SoC, one machine's output, the
+/// generators' mean frequency. Every run's timeseries.csv must have the same columns.
+struct ComparedRun {
+    std::string label;  ///< legend text, e.g. "AGC"
+    std::filesystem::path csv;
+};
+struct ComparisonPanels {
+    std::string title;
+    std::string pem = "pem";
+    std::string battery = "battery";
+    std::string machine = "g2";  ///< the dispatched machine to plot
+};
+bool write_comparison_figure(const std::vector<ComparedRun>& runs,
+                             const ComparisonPanels& panels,
+                             const std::filesystem::path& png,
+                             std::string* error);
+
 /// True when a gnuplot binary is on PATH.
 bool gnuplot_available();
 
