@@ -18,6 +18,8 @@ namespace {
 constexpr double kPrimalRegularization = 1e-9;
 constexpr double kDualRegularization = 1e-9;
 constexpr int kRefinementSteps = 2;
+// A refined solution's residual, relative to max(1, |rhs|_inf), that needs no correction.
+constexpr double kRefinementTolerance = 1e-13;
 // Fraction of the way to the boundary a step may go.
 constexpr double kStepToBoundary = 0.995;
 // Multipliers this large with the primal residual still open mean there is no feasible point.
@@ -385,8 +387,11 @@ bool InteriorPointSolver::Impl::factor(const Eigen::VectorXd& s, const Eigen::Ve
 
 void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::VectorXd& out) {
     out = ldlt.solve(rhs_in);
-    // Refine against the unregularized matrix: K0 = K - rho I_var + delta I_eq.
-    for (int it = 0; it < kRefinementSteps; ++it) {
+    // Refine against the unregularized matrix: K0 = K - rho I_var + delta I_eq, until the
+    // residual is at rounding level (most solves need one check and no correction; a
+    // correction costs as much as the solve).
+    const double enough = kRefinementTolerance * std::max(1.0, rhs_in.lpNorm<Eigen::Infinity>());
+    for (int it = 0; it <= kRefinementSteps; ++it) {
         res = kkt.selfadjointView<Eigen::Upper>() * out;
         for (int j = 0; j < n; ++j) {
             const int pj = pos_var[static_cast<std::size_t>(j)];
@@ -397,6 +402,7 @@ void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::
             res[pe] += kDualRegularization * out[pe];
         }
         res = rhs_in - res;
+        if (it == kRefinementSteps || res.lpNorm<Eigen::Infinity>() <= enough) break;
         out += ldlt.solve(res);
     }
 }
