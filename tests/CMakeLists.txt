@@ -29,3 +29,6 @@ packetgrid_test(grid LABEL unit
 packetgrid_test(control LABEL unit
     SOURCES control/agc_test.cpp control/qp_test.cpp control/mpc_test.cpp control/dc_opf_test.cpp
     LIBS packetgrid::control)
+packetgrid_test(net LABEL integration
+    SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/vpp_server_test.cpp
+    LIBS packetgrid::net nlohmann_json::nlohmann_json)

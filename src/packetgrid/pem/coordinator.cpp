@@ -50,6 +50,51 @@ Coordinator::Coordinator(const CoordinatorOptions& options,
       decision_period_s_(decision_period_s),
       ledger_mw_(static_cast<std::size_t>(std::max(packet_steps, 1)), 0.0) {}
 
+void Coordinator::begin_period(const DecisionInput& in) {
+    period_ = in;
+    // The ledger slot of this decision holds the grants of one packet length ago: exactly the
+    // packets that were on during the period just metered and are off in the next one.
+    double& slot = ledger_mw_[in.step % ledger_mw_.size()];
+    estimate_mw_ = in.p_measured_mw;
+    if (options_.rule == CoordinatorRule::kPredictive) estimate_mw_ -= slot;
+    slot = 0.0;
+    granted_abs_mw_ = 0.0;
+    period_grants_ = 0;
+}
+
+bool Coordinator::decide_one(const PacketRequest& request) {
+    const double p = request.power_kw * 1e-3;
+    const double target = period_.p_target_mw;
+    const std::int64_t max_grants =
+        options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
+    const double max_mw = options_.max_ramp_mw_per_s > 0.0
+                              ? options_.max_ramp_mw_per_s * decision_period_s_
+                              : INFINITY;
+    bool grant = false;
+    if (period_.grant_all ||
+        (period_grants_ < max_grants && granted_abs_mw_ + std::abs(p) <= max_mw + 1e-9)) {
+        switch (period_.grant_all ? CoordinatorRule::kGrantAll : options_.rule) {
+            case CoordinatorRule::kThreshold:
+                grant = p > 0 ? estimate_mw_ + p <= target : estimate_mw_ + p >= target;
+                break;
+            case CoordinatorRule::kClosestToReference:
+            case CoordinatorRule::kPredictive:
+                grant = std::abs(estimate_mw_ + p - target) < std::abs(estimate_mw_ - target);
+                break;
+            case CoordinatorRule::kGrantAll:
+                grant = true;
+                break;
+        }
+    }
+    if (grant) {
+        estimate_mw_ += p;
+        granted_abs_mw_ += std::abs(p);
+        ++period_grants_;
+        ledger_mw_[period_.step % ledger_mw_.size()] += p;
+    }
+    return grant;
+}
+
 DecisionResult Coordinator::decide(const DecisionInput& in,
                                    std::span<const PacketRequest> requests,
                                    std::span<std::uint8_t> granted) {
@@ -60,13 +105,8 @@ DecisionResult Coordinator::decide(const DecisionInput& in,
         std::fill(granted.begin(), granted.end(), 0);
         return r;
     }
-    // Ledger slot of this decision holds the grants of one packet length ago: exactly the
-    // packets that were on during the period just metered and are off in the next one.
-    double& slot = ledger_mw_[in.step % ledger_mw_.size()];
-    r.p_expiring_mw = slot;
-    double estimate = in.p_measured_mw;
-    if (options_.rule == CoordinatorRule::kPredictive) estimate -= slot;
-    const double target = in.p_target_mw;
+    r.p_expiring_mw = ledger_mw_[in.step % ledger_mw_.size()];
+    begin_period(in);
 
     const auto n = static_cast<std::uint32_t>(requests.size());
     order_.resize(n);
@@ -83,44 +123,16 @@ DecisionResult Coordinator::decide(const DecisionInput& in,
     core::RandomStream rng(seed_, 0, in.step, core::RngPurpose::kCoordinator);
     for (std::uint32_t i = n; i > 1; --i) std::swap(order_[i - 1], order_[rng.below(i)]);
 
-    const std::int64_t max_grants =
-        options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
-    const double max_mw = options_.max_ramp_mw_per_s > 0.0
-                              ? options_.max_ramp_mw_per_s * decision_period_s_
-                              : INFINITY;
-    double granted_mw = 0.0;
-    double granted_abs_mw = 0.0;
     for (std::uint32_t k : order_) {
-        const double p = requests[k].power_kw * 1e-3;
-        bool grant = false;
-        if (in.grant_all ||
-            (r.grants < max_grants && granted_abs_mw + std::abs(p) <= max_mw + 1e-9)) {
-            switch (in.grant_all ? CoordinatorRule::kGrantAll : options_.rule) {
-                case CoordinatorRule::kThreshold:
-                    grant = p > 0 ? estimate + p <= target : estimate + p >= target;
-                    break;
-                case CoordinatorRule::kClosestToReference:
-                case CoordinatorRule::kPredictive:
-                    grant = std::abs(estimate + p - target) < std::abs(estimate - target);
-                    break;
-                case CoordinatorRule::kGrantAll:
-                    grant = true;
-                    break;
-            }
-        }
+        const bool grant = decide_one(requests[k]);
         granted[k] = grant ? 1 : 0;
-        (p > 0 ? r.charge_requests : r.discharge_requests)++;
-        if (grant) {
-            estimate += p;
-            granted_mw += p;
-            granted_abs_mw += std::abs(p);
-            ++r.grants;
-            (p > 0 ? r.charge_grants : r.discharge_grants)++;
-        }
+        const bool charge = requests[k].power_kw > 0;
+        (charge ? r.charge_requests : r.discharge_requests)++;
+        if (grant) (charge ? r.charge_grants : r.discharge_grants)++;
     }
     r.requests = n;
-    slot = granted_mw;
-    r.p_estimate_mw = estimate;
+    r.grants = period_grants_;
+    r.p_estimate_mw = estimate_mw_;
     return r;
 }
 

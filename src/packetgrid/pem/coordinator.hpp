@@ -82,6 +82,15 @@ class Coordinator {
                           std::span<const PacketRequest> requests,
                           std::span<std::uint8_t> granted);
 
+    /// Online use (a live server deciding each request as it arrives): begin_period() starts
+    /// a decision period from the metered power and the target, as decide() does, and
+    /// decide_one() then decides requests in arrival order against the running estimate,
+    /// with the same rule and caps. decide() is begin_period() plus a shuffled visit.
+    void begin_period(const DecisionInput& in);
+    bool decide_one(const PacketRequest& request);
+    /// The running estimate of the period's power after the grants so far, MW.
+    double estimate_mw() const { return estimate_mw_; }
+
     const CoordinatorOptions& options() const { return options_; }
 
   private:
@@ -91,6 +100,11 @@ class Coordinator {
     std::vector<double>
         ledger_mw_;  // signed power granted at each of the last packet_steps decisions
     std::vector<std::uint32_t> order_;
+    // The period in progress.
+    DecisionInput period_;
+    double estimate_mw_ = 0.0;
+    double granted_abs_mw_ = 0.0;
+    std::int64_t period_grants_ = 0;
 };
 
 }  // namespace packetgrid::pem

@@ -87,7 +87,8 @@ struct Fleet::Impl {
     double mttr_s;
     double margin;
     std::int64_t burn_in_steps;
-    std::uint64_t step = 0;  // steps simulated since the start of the burn-in
+    std::uint64_t step = 0;    // steps simulated since the start of the burn-in
+    double last_f_next = 1.0;  // draw-profile factor of the coming step (for device())
     std::int64_t nw = 0, nb = 0;
     WaterHeaterArrays wh;
     BatteryArrays bat;
@@ -540,6 +541,7 @@ const FleetStepStats& Fleet::Impl::advance() {
     const double f_end = profile.cumulative(t_start + dt_s);
     // Mean profile multiplier over the next step, for the baseline forecast.
     const double f_next = (profile.cumulative(t_start + 2.0 * dt_s) - f_end) / dt_s;
+    last_f_next = f_next;
     const auto nblocks = static_cast<std::size_t>(blocks());
     auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_end, f_next); };
     if (pool != nullptr) {
@@ -705,6 +707,32 @@ double Fleet::z(std::int64_t d) const {
 double Fleet::temperature_f(std::int64_t d) const {
     return d < impl_->nw ? celsius_to_fahrenheit(impl_->wh.temp_c[static_cast<std::size_t>(d)])
                          : std::numeric_limits<double>::quiet_NaN();
+}
+
+DeviceReading Fleet::device(std::int64_t d) const {
+    const auto& im = *impl_;
+    DeviceReading r;
+    const Mode m = mode(d);
+    if (d < im.nw) {
+        const auto u = static_cast<std::size_t>(d);
+        const double t = im.wh.temp_c[u];
+        r.rating_kw = im.wh.power_w[u] * 1e-3;
+        r.p_kw = is_on(m) ? r.rating_kw : 0.0;
+        r.e_kwh = im.wh.capacity_j_per_k[u] * (t - im.wh.t_min_c[u]) / 3.6e6;
+        r.e_cap_kwh = im.wh.capacity_j_per_k[u] * im.wh.band_k[u] / 3.6e6;
+        // The same forecast the fleet sums into p_base_mw.
+        r.p_base_kw = (im.wh.ua_w_per_k[u] * (t - im.wh.ambient_c[u]) +
+                       im.last_f_next * im.wh.mean_draw_w_per_k[u] * (t - im.wh.inlet_c[u])) *
+                      1e-3;
+        return r;
+    }
+    const auto u = static_cast<std::size_t>(d - im.nw);
+    r.battery = true;
+    r.rating_kw = im.bat.power_kw[u];
+    r.p_kw = is_on(m) ? r.rating_kw : (m == Mode::kDischarge ? -r.rating_kw : 0.0);
+    r.e_kwh = im.bat.e_kwh[u] - im.bat.e_min_kwh[u];
+    r.e_cap_kwh = 1.0 / im.bat.inv_band_per_kwh[u];
+    return r;
 }
 
 }  // namespace packetgrid::pem

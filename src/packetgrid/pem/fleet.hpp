@@ -82,6 +82,16 @@ struct EnergyLedger {
     double conversion_loss_mwh = 0.0;
 };
 
+/// One device as it would report itself (the network emulator's status messages).
+struct DeviceReading {
+    bool battery = false;
+    double rating_kw = 0.0;  ///< packet power
+    double p_kw = 0.0;       ///< power in its present mode, consumption-positive
+    double e_kwh = 0.0;      ///< stored energy above the band floor
+    double e_cap_kwh = 0.0;  ///< stored energy at the band ceiling
+    double p_base_kw = 0.0;  ///< forecast uncoordinated mean power over the next step
+};
+
 /// A fleet of packetized water heaters and batteries as a structure of arrays.
 ///
 /// Stepping is data-parallel over fixed blocks of devices; each block's sums are reduced in
@@ -122,6 +132,7 @@ class Fleet {
     Mode mode(std::int64_t device) const;
     /// Normalized state z (0 at the band floor, 1 at the ceiling) of one device.
     double z(std::int64_t device) const;
+    DeviceReading device(std::int64_t device) const;
     /// Tank temperature in deg F (water heaters only).
     double temperature_f(std::int64_t device) const;
 

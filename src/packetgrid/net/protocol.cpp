@@ -1,0 +1,402 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/protocol.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace packetgrid::net {
+
+using nlohmann::json;
+
+const char* to_string(ErrorCode code) {
+    switch (code) {
+        case ErrorCode::kBadJson:
+            return "bad_json";
+        case ErrorCode::kBadMessage:
+            return "bad_message";
+        case ErrorCode::kUnsupportedVersion:
+            return "unsupported_version";
+        case ErrorCode::kTooLarge:
+            return "too_large";
+        case ErrorCode::kUnauthorized:
+            return "unauthorized";
+        case ErrorCode::kNotRegistered:
+            return "not_registered";
+        case ErrorCode::kDuplicateDevice:
+            return "duplicate_device";
+        case ErrorCode::kReplayedSequence:
+            return "replayed_sequence";
+        case ErrorCode::kWrongMode:
+            return "wrong_mode";
+        case ErrorCode::kRateLimited:
+            return "rate_limited";
+        case ErrorCode::kUnknownVpp:
+            return "unknown_vpp";
+    }
+    return "?";
+}
+
+const char* to_string(DeviceKind kind) {
+    return kind == DeviceKind::kBattery ? "battery" : "water_heater";
+}
+const char* to_string(PacketMode mode) {
+    return mode == PacketMode::kDischarge ? "discharge" : "charge";
+}
+const char* to_string(DeviceMode mode) {
+    switch (mode) {
+        case DeviceMode::kIdle:
+            return "idle";
+        case DeviceMode::kCharging:
+            return "charging";
+        case DeviceMode::kDischarging:
+            return "discharging";
+        case DeviceMode::kOptedOut:
+            return "opted_out";
+    }
+    return "?";
+}
+
+namespace {
+
+// Deeper nesting than any message has is refused before the JSON parser sees it.
+constexpr int kMaxDepth = 8;
+
+bool nesting_within(std::string_view text, int max_depth) {
+    int depth = 0;
+    bool in_string = false, escaped = false;
+    for (char c : text) {
+        if (in_string) {
+            if (escaped)
+                escaped = false;
+            else if (c == '\\')
+                escaped = true;
+            else if (c == '"')
+                in_string = false;
+        } else if (c == '"') {
+            in_string = true;
+        } else if (c == '[' || c == '{') {
+            if (++depth > max_depth) return false;
+        } else if (c == ']' || c == '}') {
+            --depth;
+        }
+    }
+    return true;
+}
+
+// Field readers: each names the field it refuses.
+struct Reader {
+    const json& j;
+    ProtocolError* error;
+
+    bool fail(const std::string& why) {
+        error->code = ErrorCode::kBadMessage;
+        error->message = why;
+        return false;
+    }
+    const json* find(const char* key) {
+        const auto it = j.find(key);
+        return it == j.end() ? nullptr : &*it;
+    }
+    bool uint(const char* key, std::uint64_t max, std::uint64_t* out) {
+        const json* v = find(key);
+        if (!v) return fail(fmt::format("'{}' is missing", key));
+        if (!v->is_number_unsigned() || v->get<std::uint64_t>() > max)
+            return fail(fmt::format("'{}' must be an integer in [0, {}]", key, max));
+        *out = v->get<std::uint64_t>();
+        return true;
+    }
+    bool number(const char* key, double lo, double hi, double* out, bool required = true) {
+        const json* v = find(key);
+        if (!v) return required ? fail(fmt::format("'{}' is missing", key)) : true;
+        if (!v->is_number() || !std::isfinite(v->get<double>()) || v->get<double>() < lo ||
+            v->get<double>() > hi)
+            return fail(fmt::format("'{}' must be a number in [{}, {}]", key, lo, hi));
+        *out = v->get<double>();
+        return true;
+    }
+    bool text(const char* key, std::size_t max_len, std::string* out, bool required) {
+        const json* v = find(key);
+        if (!v) return required ? fail(fmt::format("'{}' is missing", key)) : true;
+        if (!v->is_string() || v->get_ref<const std::string&>().size() > max_len)
+            return fail(fmt::format("'{}' must be a string of at most {} bytes", key, max_len));
+        *out = v->get<std::string>();
+        return true;
+    }
+    template <typename E, std::size_t N>
+    bool choice(const char* key, const std::pair<const char*, E> (&options)[N], E* out) {
+        std::string s;
+        if (!text(key, 32, &s, true)) return false;
+        for (const auto& [name, value] : options)
+            if (s == name) {
+                *out = value;
+                return true;
+            }
+        std::string names;
+        for (const auto& [name, value] : options)
+            names += (names.empty() ? "" : ", ") + std::string(name);
+        return fail(fmt::format("'{}' must be one of {}", key, names));
+    }
+};
+
+constexpr std::uint64_t kMaxDevice = 0xFFFFFFFFull;
+constexpr std::uint64_t kMaxSeq = (1ull << 53);  // exact in a JSON double everywhere
+
+ParsedItem parse_item(const json& j, bool in_batch) {
+    ProtocolError err;
+    if (!j.is_object()) {
+        err.message = "a message must be a JSON object";
+        return err;
+    }
+    Reader r{j, &err};
+    // The device and sequence number, when readable, go into any error about the item.
+    if (const json* d = r.find("device");
+        d && d->is_number_unsigned() && d->get<std::uint64_t>() <= kMaxDevice)
+        err.device = static_cast<std::int64_t>(d->get<std::uint64_t>());
+    if (const json* s = r.find("seq");
+        s && s->is_number_unsigned() && s->get<std::uint64_t>() <= kMaxSeq)
+        err.seq = static_cast<std::int64_t>(s->get<std::uint64_t>());
+    if (!in_batch) {
+        const json* v = r.find("v");
+        if (!v || !v->is_number_integer() || v->get<std::int64_t>() != kProtocolVersion) {
+            err.code = ErrorCode::kUnsupportedVersion;
+            err.message = fmt::format("'v' must be {}", kProtocolVersion);
+            return err;
+        }
+    }
+    std::string type;
+    if (!r.text("type", 32, &type, true)) return err;
+    std::uint64_t device = 0, seq = 0;
+    if (type == "heartbeat") return DeviceMessage{Heartbeat{}};
+    if (type == "hello") {
+        Hello h;
+        if (!r.uint("device", kMaxDevice, &device)) return err;
+        h.device = static_cast<std::uint32_t>(device);
+        if (!r.choice("kind",
+                      {std::pair{"water_heater", DeviceKind::kWaterHeater},
+                       std::pair{"battery", DeviceKind::kBattery}},
+                      &h.kind) ||
+            !r.number("rating_kw", 1e-3, 1e4, &h.rating_kw) || !r.text("vpp", 64, &h.vpp, false) ||
+            !r.text("token", 256, &h.token, false))
+            return err;
+        return DeviceMessage{h};
+    }
+    if (type == "request") {
+        Request q;
+        if (!r.uint("device", kMaxDevice, &device) || !r.uint("seq", kMaxSeq, &seq)) return err;
+        q.device = static_cast<std::uint32_t>(device);
+        q.seq = seq;
+        if (!r.choice("mode",
+                      {std::pair{"charge", PacketMode::kCharge},
+                       std::pair{"discharge", PacketMode::kDischarge}},
+                      &q.mode) ||
+            !r.number("z", -1.0, 2.0, &q.z))
+            return err;
+        return DeviceMessage{q};
+    }
+    if (type == "status") {
+        Status s;
+        if (!r.uint("device", kMaxDevice, &device) || !r.uint("seq", kMaxSeq, &seq)) return err;
+        s.device = static_cast<std::uint32_t>(device);
+        s.seq = seq;
+        if (!r.choice(
+                "mode",
+                {std::pair{"idle", DeviceMode::kIdle}, std::pair{"charging", DeviceMode::kCharging},
+                 std::pair{"discharging", DeviceMode::kDischarging},
+                 std::pair{"opted_out", DeviceMode::kOptedOut}},
+                &s.mode) ||
+            !r.number("p_kw", -1e4, 1e4, &s.p_kw) || !r.number("z", -1.0, 2.0, &s.z) ||
+            !r.number("e_kwh", -1e6, 1e6, &s.e_kwh, false) ||
+            !r.number("e_cap_kwh", 0.0, 1e6, &s.e_cap_kwh, false) ||
+            !r.number("p_base_kw", -1e4, 1e4, &s.p_base_kw, false))
+            return err;
+        return DeviceMessage{s};
+    }
+    err.message = fmt::format("unknown message type '{}'", type);
+    return err;
+}
+
+void append_error(const ProtocolError& e, std::string& out) {
+    out += fmt::format(R"({{"type":"error","code":"{}","message":{})", to_string(e.code),
+                       json(e.message).dump());
+    if (e.device >= 0) out += fmt::format(R"(,"device":{})", e.device);
+    if (e.seq >= 0) out += fmt::format(R"(,"seq":{})", e.seq);
+    out += '}';
+}
+
+}  // namespace
+
+ParsedFrame parse_device_frame(std::string_view text, std::size_t max_batch_items) {
+    ParsedFrame f;
+    ProtocolError err;
+    err.code = ErrorCode::kBadJson;
+    if (!nesting_within(text, kMaxDepth)) {
+        err.message = fmt::format("nesting deeper than {} levels", kMaxDepth);
+        f.items.emplace_back(err);
+        return f;
+    }
+    const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded()) {
+        err.message = "not valid JSON";
+        f.items.emplace_back(err);
+        return f;
+    }
+    const auto type = j.is_object() ? j.find("type") : j.end();
+    if (type == j.end() || *type != "batch") {
+        f.items.push_back(parse_item(j, false));
+        return f;
+    }
+    f.batch = true;
+    const auto v = j.find("v");
+    const auto items = j.find("items");
+    err.code = ErrorCode::kBadMessage;
+    if (v == j.end() || !v->is_number_integer() || v->get<std::int64_t>() != kProtocolVersion) {
+        err.code = ErrorCode::kUnsupportedVersion;
+        err.message = fmt::format("'v' must be {}", kProtocolVersion);
+    } else if (items == j.end() || !items->is_array()) {
+        err.message = "a batch needs an array 'items'";
+    } else if (items->size() > max_batch_items) {
+        err.code = ErrorCode::kTooLarge;
+        err.message = fmt::format("a batch carries at most {} items", max_batch_items);
+    } else {
+        f.items.reserve(items->size());
+        for (const auto& item : *items) f.items.push_back(parse_item(item, true));
+        return f;
+    }
+    f.items.emplace_back(err);
+    return f;
+}
+
+void append_json(const ServerMessage& m, std::string& out) {
+    std::visit(
+        [&](const auto& x) {
+            using T = std::decay_t<decltype(x)>;
+            if constexpr (std::is_same_v<T, Welcome>) {
+                out += fmt::format(
+                    R"({{"type":"welcome","device":{},"vpp":{},"packet_s":{},"step_s":{}}})",
+                    x.device, json(x.vpp).dump(), x.packet_s, x.step_s);
+            } else if constexpr (std::is_same_v<T, Grant>) {
+                out += fmt::format(
+                    R"({{"type":"grant","device":{},"seq":{},"mode":"{}","packet_s":{}}})",
+                    x.device, x.seq, to_string(x.mode), x.packet_s);
+            } else if constexpr (std::is_same_v<T, Deny>) {
+                out += fmt::format(R"({{"type":"deny","device":{},"seq":{}}})", x.device, x.seq);
+            } else if constexpr (std::is_same_v<T, HeartbeatAck>) {
+                out += fmt::format(R"({{"type":"heartbeat","server_time_s":{}}})", x.server_time_s);
+            } else {
+                append_error(x, out);
+            }
+        },
+        m);
+}
+
+namespace {
+template <typename Message>
+std::string encode(const std::vector<Message>& messages, bool batch) {
+    std::string out;
+    if (!batch && messages.size() == 1) {
+        append_json(messages.front(), out);
+        // A single message carries the version inside it.
+        out.insert(1, R"("v":1,)");
+        return out;
+    }
+    out = R"({"v":1,"type":"batch","items":[)";
+    for (std::size_t i = 0; i < messages.size(); ++i) {
+        if (i) out += ',';
+        append_json(messages[i], out);
+    }
+    out += "]}";
+    return out;
+}
+}  // namespace
+
+std::string encode_frame(const std::vector<ServerMessage>& messages, bool batch) {
+    return encode(messages, batch);
+}
+
+void append_json(const DeviceMessage& m, std::string& out) {
+    std::visit(
+        [&](const auto& x) {
+            using T = std::decay_t<decltype(x)>;
+            if constexpr (std::is_same_v<T, Hello>) {
+                out += fmt::format(R"({{"type":"hello","device":{},"kind":"{}","rating_kw":{})",
+                                   x.device, to_string(x.kind), x.rating_kw);
+                if (!x.vpp.empty()) out += fmt::format(R"(,"vpp":{})", json(x.vpp).dump());
+                if (!x.token.empty()) out += fmt::format(R"(,"token":{})", json(x.token).dump());
+                out += '}';
+            } else if constexpr (std::is_same_v<T, Request>) {
+                out +=
+                    fmt::format(R"({{"type":"request","device":{},"seq":{},"mode":"{}","z":{}}})",
+                                x.device, x.seq, to_string(x.mode), x.z);
+            } else if constexpr (std::is_same_v<T, Status>) {
+                out += fmt::format(
+                    R"({{"type":"status","device":{},"seq":{},"mode":"{}","p_kw":{},"z":{},"e_kwh":{},"e_cap_kwh":{},"p_base_kw":{}}})",
+                    x.device, x.seq, to_string(x.mode), x.p_kw, x.z, x.e_kwh, x.e_cap_kwh,
+                    x.p_base_kw);
+            } else {
+                out += R"({"type":"heartbeat"})";
+            }
+        },
+        m);
+}
+
+std::string encode_device_frame(const std::vector<DeviceMessage>& messages, bool batch) {
+    return encode(messages, batch);
+}
+
+bool parse_server_frame(std::string_view text,
+                        std::vector<ServerMessage>& out,
+                        std::string* error) {
+    const json j = json::parse(text, nullptr, false);
+    auto fail = [&](const std::string& why) {
+        if (error) *error = why;
+        return false;
+    };
+    if (j.is_discarded() || !j.is_object()) return fail("not a JSON object");
+    auto one = [&](const json& m) {
+        const std::string type = m.value("type", "");
+        const auto device = m.value("device", std::uint32_t{0});
+        const auto seq = m.value("seq", std::uint64_t{0});
+        if (type == "grant") {
+            out.push_back(Grant{device, seq,
+                                m.value("mode", "charge") == "discharge" ? PacketMode::kDischarge
+                                                                         : PacketMode::kCharge,
+                                m.value("packet_s", 0.0)});
+        } else if (type == "deny") {
+            out.push_back(Deny{device, seq});
+        } else if (type == "welcome") {
+            out.push_back(Welcome{device, m.value("vpp", ""), m.value("packet_s", 0.0),
+                                  m.value("step_s", 0.0)});
+        } else if (type == "heartbeat") {
+            out.push_back(HeartbeatAck{m.value("server_time_s", 0.0)});
+        } else if (type == "error") {
+            ProtocolError e;
+            const std::string code = m.value("code", "");
+            for (int c = 0; c <= static_cast<int>(ErrorCode::kUnknownVpp); ++c)
+                if (code == to_string(static_cast<ErrorCode>(c)))
+                    e.code = static_cast<ErrorCode>(c);
+            e.message = m.value("message", "");
+            e.device = m.value("device", std::int64_t{-1});
+            e.seq = m.value("seq", std::int64_t{-1});
+            out.push_back(e);
+        } else {
+            return false;
+        }
+        return true;
+    };
+    try {
+        if (j.value("type", "") == "batch") {
+            const auto it = j.find("items");
+            if (it == j.end() || !it->is_array()) return fail("batch without items");
+            for (const auto& m : *it)
+                if (!m.is_object() || !one(m)) return fail("unknown item in a batch");
+            return true;
+        }
+        return one(j) ? true : fail("unknown message type");
+    } catch (const json::exception& e) {
+        return fail(std::string("a field has the wrong type: ") + e.what());
+    }
+}
+
+}  // namespace packetgrid::net

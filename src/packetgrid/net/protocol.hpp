@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The VPP wire protocol, version 1 (docs/protocol.md): JSON text frames over WebSocket.
+//
+// Devices (or an emulator speaking for many) send hello, request, status and heartbeat
+// messages and get welcome, grant, deny, heartbeat and error replies. A frame carries one
+// message or a batch {"v":1,"type":"batch","items":[...]} of them; the reply to a batch is
+// a batch. Parsing never throws: a bad frame or a bad item is an error value with a code
+// and a message naming the field, which the server sends back and counts.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+namespace packetgrid::net {
+
+inline constexpr int kProtocolVersion = 1;
+
+/// Why a frame or an item was refused; the code travels in the error reply.
+enum class ErrorCode {
+    kBadJson,             ///< not JSON
+    kBadMessage,          ///< JSON, but a field is missing, of the wrong type or out of range
+    kUnsupportedVersion,  ///< "v" is not kProtocolVersion
+    kTooLarge,            ///< frame above the server's size limit, or a batch too long
+    kUnauthorized,        ///< wrong or missing token
+    kNotRegistered,       ///< a message for a device that did not say hello on this connection
+    kDuplicateDevice,     ///< hello for a device already live on another connection
+    kReplayedSequence,    ///< a sequence number not above the device's last one
+    kWrongMode,           ///< a discharge request from a device that cannot discharge
+    kRateLimited,         ///< the connection sent more than its message rate allows
+    kUnknownVpp,          ///< hello names a VPP the server does not run
+};
+const char* to_string(ErrorCode code);
+
+enum class DeviceKind : std::uint8_t { kWaterHeater, kBattery };
+enum class PacketMode : std::uint8_t { kCharge, kDischarge };
+/// What a device is doing, as it reports it.
+enum class DeviceMode : std::uint8_t { kIdle, kCharging, kDischarging, kOptedOut };
+const char* to_string(DeviceKind kind);
+const char* to_string(PacketMode mode);
+const char* to_string(DeviceMode mode);
+
+// ---- device -> server ----
+
+struct Hello {
+    std::uint32_t device = 0;  ///< the device's id, unique within its VPP
+    DeviceKind kind = DeviceKind::kWaterHeater;
+    double rating_kw = 0.0;  ///< packet power
+    std::string vpp;         ///< empty: the server's first VPP
+    std::string token;       ///< may be empty inside a batch whose connection said hello
+};
+struct Request {
+    std::uint32_t device = 0;
+    std::uint64_t seq = 0;  ///< strictly increasing per device, over requests and statuses
+    PacketMode mode = PacketMode::kCharge;
+    double z = 0.0;  ///< normalized state in [0, 1] (0 at the band floor)
+};
+/// A device's own report of its state: the server aggregates these (not its grant ledger)
+/// into the VPP's power and energy.
+struct Status {
+    std::uint32_t device = 0;
+    std::uint64_t seq = 0;
+    DeviceMode mode = DeviceMode::kIdle;
+    double p_kw = 0.0;       ///< power now, consumption-positive
+    double z = 0.0;          ///< normalized state
+    double e_kwh = 0.0;      ///< stored energy above the band floor
+    double e_cap_kwh = 0.0;  ///< stored energy at the band ceiling
+    /// The device's own forecast of its uncoordinated mean power over the next period (a
+    /// tank's standby loss and expected draws); the VPP's baseline is their sum.
+    double p_base_kw = 0.0;
+};
+struct Heartbeat {};
+
+using DeviceMessage = std::variant<Hello, Request, Status, Heartbeat>;
+
+struct ProtocolError {
+    ErrorCode code = ErrorCode::kBadMessage;
+    std::string message;
+    std::int64_t device = -1;  ///< the device concerned, -1 if none
+    std::int64_t seq = -1;
+};
+
+/// One item of a parsed frame: a message, or why that item was refused.
+using ParsedItem = std::variant<DeviceMessage, ProtocolError>;
+
+struct ParsedFrame {
+    bool batch = false;
+    std::vector<ParsedItem> items;  ///< one for a single message
+};
+
+/// Parses a device frame. A frame that is not JSON, or a batch that is not an array, gives
+/// one ProtocolError item; a bad item inside a batch gives an error for that item alone.
+ParsedFrame parse_device_frame(std::string_view text, std::size_t max_batch_items);
+
+// ---- server -> device ----
+
+struct Welcome {
+    std::uint32_t device = 0;
+    std::string vpp;
+    double packet_s = 0.0;  ///< packet length
+    double step_s = 0.0;    ///< the VPP's decision period
+};
+struct Grant {
+    std::uint32_t device = 0;
+    std::uint64_t seq = 0;
+    PacketMode mode = PacketMode::kCharge;
+    double packet_s = 0.0;
+};
+struct Deny {
+    std::uint32_t device = 0;
+    std::uint64_t seq = 0;
+};
+struct HeartbeatAck {
+    double server_time_s = 0.0;
+};
+using ServerMessage = std::variant<Welcome, Grant, Deny, HeartbeatAck, ProtocolError>;
+
+/// Appends one message's JSON object to `out` (no framing).
+void append_json(const ServerMessage& m, std::string& out);
+/// A frame of one message, or a batch frame of many.
+std::string encode_frame(const std::vector<ServerMessage>& messages, bool batch);
+
+// ---- client side: encoding device messages and decoding server replies ----
+
+void append_json(const DeviceMessage& m, std::string& out);
+std::string encode_device_frame(const std::vector<DeviceMessage>& messages, bool batch);
+
+/// Parses a server frame (single or batch) into `out`; false with `error` set if it is not
+/// a valid server frame.
+bool parse_server_frame(std::string_view text, std::vector<ServerMessage>& out, std::string* error);
+
+}  // namespace packetgrid::net

@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: MIT
+// The wire protocol: round trips and every kind of malformed frame (docs/protocol.md).
+#include "packetgrid/net/protocol.hpp"
+
+#include <gtest/gtest.h>
+
+namespace packetgrid::net {
+namespace {
+
+ProtocolError only_error(const std::string& text) {
+    const auto f = parse_device_frame(text, 100);
+    EXPECT_EQ(f.items.size(), 1u) << text;
+    const auto* e = std::get_if<ProtocolError>(&f.items.front());
+    EXPECT_NE(e, nullptr) << text;
+    return e ? *e : ProtocolError{};
+}
+
+TEST(Protocol, DeviceMessagesRoundTrip) {
+    const std::vector<DeviceMessage> sent = {
+        Hello{7, DeviceKind::kBattery, 5.0, "pem", "secret"},
+        Request{7, 12, PacketMode::kDischarge, 0.625},
+        Status{7, 13, DeviceMode::kCharging, 4.5, 0.3125, 1.25, 2.5, 0.75}, Heartbeat{}};
+    for (bool batch : {false, true}) {
+        std::vector<DeviceMessage> in = batch ? sent : std::vector<DeviceMessage>{sent[1]};
+        const auto f = parse_device_frame(encode_device_frame(in, batch), 100);
+        ASSERT_EQ(f.batch, batch);
+        ASSERT_EQ(f.items.size(), in.size());
+        for (const auto& item : f.items) ASSERT_TRUE(std::holds_alternative<DeviceMessage>(item));
+    }
+    const auto f = parse_device_frame(encode_device_frame(sent, true), 100);
+    const auto& h = std::get<Hello>(std::get<DeviceMessage>(f.items[0]));
+    EXPECT_EQ(h.device, 7u);
+    EXPECT_EQ(h.kind, DeviceKind::kBattery);
+    EXPECT_EQ(h.token, "secret");
+    const auto& q = std::get<Request>(std::get<DeviceMessage>(f.items[1]));
+    EXPECT_EQ(q.seq, 12u);
+    EXPECT_EQ(q.mode, PacketMode::kDischarge);
+    EXPECT_EQ(q.z, 0.625);
+    const auto& s = std::get<Status>(std::get<DeviceMessage>(f.items[2]));
+    // Doubles travel in their shortest exact form: the server sums what the device sent.
+    EXPECT_EQ(s.p_kw, 4.5);
+    EXPECT_EQ(s.p_base_kw, 0.75);
+    EXPECT_EQ(s.e_cap_kwh, 2.5);
+}
+
+TEST(Protocol, ServerMessagesRoundTrip) {
+    const std::vector<ServerMessage> sent = {
+        Welcome{3, "pem", 180.0, 2.0}, Grant{3, 9, PacketMode::kCharge, 180.0}, Deny{4, 10},
+        HeartbeatAck{1.5}, ProtocolError{ErrorCode::kReplayedSequence, "old \"seq\"", 4, 10}};
+    std::vector<ServerMessage> got;
+    std::string why;
+    ASSERT_TRUE(parse_server_frame(encode_frame(sent, true), got, &why)) << why;
+    ASSERT_EQ(got.size(), sent.size());
+    EXPECT_EQ(std::get<Grant>(got[1]).seq, 9u);
+    EXPECT_EQ(std::get<Deny>(got[2]).device, 4u);
+    const auto& e = std::get<ProtocolError>(got[4]);
+    EXPECT_EQ(e.code, ErrorCode::kReplayedSequence);
+    EXPECT_EQ(e.message, "old \"seq\"");
+    EXPECT_EQ(e.seq, 10);
+}
+
+TEST(Protocol, MalformedFramesAreErrorsNamingTheField) {
+    EXPECT_EQ(only_error("{not json").code, ErrorCode::kBadJson);
+    EXPECT_EQ(only_error("").code, ErrorCode::kBadJson);
+    EXPECT_EQ(only_error(std::string(100, '[')).code, ErrorCode::kBadJson);  // nesting bomb
+    EXPECT_EQ(only_error("[1,2]").code, ErrorCode::kBadMessage);
+    EXPECT_EQ(only_error(R"({"type":"request","device":1,"seq":1,"mode":"charge","z":0.5})").code,
+              ErrorCode::kUnsupportedVersion);
+    EXPECT_EQ(only_error(R"({"v":2,"type":"heartbeat"})").code, ErrorCode::kUnsupportedVersion);
+    const auto e =
+        only_error(R"({"v":1,"type":"request","device":1,"seq":-3,"mode":"charge","z":0.5})");
+    EXPECT_EQ(e.code, ErrorCode::kBadMessage);
+    EXPECT_NE(e.message.find("'seq'"), std::string::npos) << e.message;
+    EXPECT_EQ(e.device, 1);
+    EXPECT_NE(only_error(R"({"v":1,"type":"request","device":1,"seq":2,"mode":"sideways","z":0.5})")
+                  .message.find("'mode'"),
+              std::string::npos);
+    EXPECT_NE(
+        only_error(
+            R"({"v":1,"type":"status","device":1,"seq":2,"mode":"idle","p_kw":1e300,"z":0.5})")
+            .message.find("'p_kw'"),
+        std::string::npos);
+    EXPECT_NE(
+        only_error(R"({"v":1,"type":"hello","device":4294967296,"kind":"battery","rating_kw":5})")
+            .message.find("'device'"),
+        std::string::npos);
+    EXPECT_NE(only_error(R"({"v":1,"type":"teleport"})").message.find("teleport"),
+              std::string::npos);
+}
+
+TEST(Protocol, ABadItemInABatchSparesTheOthers) {
+    const auto f = parse_device_frame(
+        R"({"v":1,"type":"batch","items":[{"type":"heartbeat"},{"type":"request"},{"type":"heartbeat"}]})",
+        100);
+    ASSERT_EQ(f.items.size(), 3u);
+    EXPECT_TRUE(std::holds_alternative<DeviceMessage>(f.items[0]));
+    EXPECT_TRUE(std::holds_alternative<ProtocolError>(f.items[1]));
+    EXPECT_TRUE(std::holds_alternative<DeviceMessage>(f.items[2]));
+    EXPECT_EQ(only_error(R"({"v":1,"type":"batch","items":{}})").code, ErrorCode::kBadMessage);
+    std::string big = R"({"v":1,"type":"batch","items":[)";
+    for (int i = 0; i < 101; ++i) big += std::string(i ? "," : "") + R"({"type":"heartbeat"})";
+    EXPECT_EQ(only_error(big + "]}").code, ErrorCode::kTooLarge);
+}
+
+}  // namespace
+}  // namespace packetgrid::net

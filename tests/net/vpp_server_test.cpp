@@ -1,0 +1,227 @@
+// SPDX-License-Identifier: MIT
+// The live server over real sockets on loopback: hostile and broken clients each get an error
+// reply or a counted drop, everyone else keeps being served, no granted packet goes
+// unaccounted, and the operator API reads and steers it.
+#include "packetgrid/net/vpp_server.hpp"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/ws_client.hpp"
+
+namespace packetgrid::net {
+namespace {
+
+constexpr double kTimeout = 5.0;  // generous for a loaded CI machine; a pass takes ms
+
+VppServerOptions server_options() {
+    VppServerOptions o;
+    o.port = 0;
+    o.vpps.front().device_token = "dev";
+    o.vpps.front().coordinator.rule = pem::CoordinatorRule::kGrantAll;
+    o.operator_token = "op";
+    o.max_message_bytes = 4096;
+    o.io_timeout_s = 10.0;
+    return o;
+}
+
+struct Client {
+    WsClient ws;
+    explicit Client(std::uint16_t port) { ws.connect("127.0.0.1", port, "/ws/device", kTimeout); }
+    std::vector<ServerMessage> ask(const std::vector<DeviceMessage>& m, bool batch = false) {
+        ws.send(encode_device_frame(m, batch), kTimeout);
+        const auto text = ws.receive(kTimeout);
+        std::vector<ServerMessage> out;
+        std::string why;
+        EXPECT_TRUE(text.has_value());
+        if (text) {
+            EXPECT_TRUE(parse_server_frame(*text, out, &why)) << why << ": " << *text;
+        }
+        return out;
+    }
+    std::vector<ServerMessage> ask_raw(const std::string& text) {
+        ws.send(text, kTimeout);
+        const auto reply = ws.receive(kTimeout);
+        std::vector<ServerMessage> out;
+        std::string why;
+        if (reply) parse_server_frame(*reply, out, &why);
+        return out;
+    }
+};
+
+Hello hello(std::uint32_t d) {
+    return Hello{d, DeviceKind::kBattery, 5.0, "", "dev"};
+}
+
+ErrorCode error_of(const std::vector<ServerMessage>& r) {
+    EXPECT_EQ(r.size(), 1u);
+    const auto* e = r.empty() ? nullptr : std::get_if<ProtocolError>(&r.front());
+    EXPECT_NE(e, nullptr);
+    return e ? e->code : ErrorCode::kBadMessage;
+}
+
+nlohmann::json state(VppServer& s) {
+    return nlohmann::json::parse(s.state_json());
+}
+
+// A well-behaved device on its own connection: still served after each attack.
+void expect_served(std::uint16_t port, std::uint32_t device) {
+    Client c(port);
+    const auto w = c.ask({hello(device)});
+    ASSERT_TRUE(std::holds_alternative<Welcome>(w.front()));
+    const auto g = c.ask({Request{device, 1, PacketMode::kCharge, 0.5}});
+    EXPECT_TRUE(std::holds_alternative<Grant>(g.front()));
+}
+
+TEST(VppServer, MalformedAndUnauthenticatedMessagesGetErrorReplies) {
+    VppServer server(server_options());
+    server.start();
+    Client bad(server.port());
+    EXPECT_EQ(error_of(bad.ask_raw("{\"v\":1,")), ErrorCode::kBadJson);
+    EXPECT_EQ(error_of(bad.ask_raw(R"({"v":1,"type":"request","device":1})")),
+              ErrorCode::kBadMessage);
+    EXPECT_EQ(error_of(bad.ask({Hello{9, DeviceKind::kBattery, 5.0, "", "guess"}})),
+              ErrorCode::kUnauthorized);
+    EXPECT_EQ(error_of(bad.ask({Request{9, 1, PacketMode::kCharge, 0.5}})),
+              ErrorCode::kNotRegistered);
+    EXPECT_EQ(error_of(bad.ask({Hello{9, DeviceKind::kBattery, 5.0, "elsewhere", "dev"}})),
+              ErrorCode::kUnknownVpp);
+    expect_served(server.port(), 100);
+    const auto s = state(server);
+    EXPECT_EQ(s["vpp"]["pem"]["counters"]["errors"], 5);
+}
+
+TEST(VppServer, DuplicateIdsAndReplayedSequencesAreRefused) {
+    VppServer server(server_options());
+    server.start();
+    Client a(server.port()), b(server.port());
+    ASSERT_TRUE(std::holds_alternative<Welcome>(a.ask({hello(1)}).front()));
+    EXPECT_EQ(error_of(b.ask({hello(1)})), ErrorCode::kDuplicateDevice);
+    ASSERT_TRUE(
+        std::holds_alternative<Grant>(a.ask({Request{1, 5, PacketMode::kCharge, 0.5}}).front()));
+    EXPECT_EQ(error_of(a.ask({Request{1, 5, PacketMode::kCharge, 0.5}})),
+              ErrorCode::kReplayedSequence);
+    EXPECT_EQ(error_of(a.ask({Request{1, 4, PacketMode::kCharge, 0.5}})),
+              ErrorCode::kReplayedSequence);
+    expect_served(server.port(), 101);
+}
+
+TEST(VppServer, AnOversizeMessageClosesOnlyThatConnection) {
+    VppServer server(server_options());
+    server.start();
+    Client big(server.port());
+    big.ws.send(std::string(8192, ' ') + "{}", kTimeout);  // 8 kB > 4 kB limit
+    EXPECT_THROW(
+        {
+            while (big.ws.receive(kTimeout)) {
+            }
+        },
+        core::IoError);
+    EXPECT_EQ(big.ws.close_code(), 1009);  // "message too big"
+    expect_served(server.port(), 102);
+    EXPECT_EQ(state(server)["server"]["oversize_closes"], 1);
+}
+
+TEST(VppServer, AFloodIsRateLimitedAndOthersAreStillServed) {
+    auto o = server_options();
+    o.max_messages_per_s = 50.0;
+    VppServer server(o);
+    server.start();
+    Client flood(server.port());
+    int limited = 0;
+    for (int i = 0; i < 200; ++i) {
+        const auto r = flood.ask({Heartbeat{}});
+        if (!r.empty() && std::holds_alternative<ProtocolError>(r.front())) ++limited;
+    }
+    // A burst of one second's worth (50) passes; most of the other 150, sent within well
+    // under a second, are refused.
+    EXPECT_GT(limited, 100);
+    expect_served(server.port(), 103);
+    EXPECT_EQ(state(server)["server"]["rate_limited_frames"], limited);
+}
+
+TEST(VppServer, ADeviceThatVanishesMidPacketIsAccountedAsLost) {
+    VppServer server(server_options());
+    server.start();
+    {
+        Client c(server.port());
+        c.ask({hello(7), hello(8)}, true);
+        c.ask({Request{7, 1, PacketMode::kCharge, 0.5}, Request{8, 1, PacketMode::kDischarge, 0.5}},
+              true);
+        // No close frame: the socket just goes away with the client.
+    }
+    // The server notices the closed socket; give its thread a moment.
+    nlohmann::json s;
+    for (int i = 0; i < 100; ++i) {
+        s = state(server)["vpp"]["pem"];
+        if (s["counters"]["packets_lost"] == 2) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const auto& c = s["counters"];
+    EXPECT_EQ(c["grants"], 2);
+    EXPECT_EQ(c["packets_lost"], 2);
+    EXPECT_EQ(c["packets_active"], 0);
+    EXPECT_EQ(s["devices_online"], 0);
+    // The emulator restarts: the same ids come back on a new connection, sequences go on.
+    Client again(server.port());
+    const auto w = again.ask({hello(7), hello(8)}, true);
+    ASSERT_EQ(w.size(), 2u);
+    EXPECT_TRUE(std::holds_alternative<Welcome>(w[1]));
+    EXPECT_TRUE(std::holds_alternative<Grant>(
+        again.ask({Request{7, 2, PacketMode::kCharge, 0.5}}).front()));
+}
+
+TEST(VppServer, ARestartedServerTakesItsDevicesBack) {
+    auto o = server_options();
+    auto first = std::make_unique<VppServer>(o);
+    first->start();
+    o.port = first->port();
+    Client c(o.port);
+    c.ask({hello(1)});
+    first.reset();  // stop under a live connection
+    EXPECT_THROW(
+        {
+            for (int i = 0; i < 10; ++i)
+                c.ask({Request{1, 2u + static_cast<unsigned>(i), PacketMode::kCharge, 0.5}});
+        },
+        core::IoError);
+    VppServer second(o);
+    second.start();
+    expect_served(o.port, 1);
+}
+
+TEST(VppServer, OperatorApiReadsStateAndSetsTheReference) {
+    VppServer server(server_options());
+    server.start();
+    std::string body;
+    EXPECT_EQ(http_request("127.0.0.1", server.port(), "GET", "/api/state", "", "", &body), 200);
+    EXPECT_EQ(nlohmann::json::parse(body)["protocol"], kProtocolVersion);
+    EXPECT_EQ(http_request("127.0.0.1", server.port(), "POST", "/api/reference",
+                           R"({"vpp":"pem","p_ref_mw":1.5})", "", &body),
+              401);
+    EXPECT_EQ(http_request("127.0.0.1", server.port(), "POST", "/api/reference",
+                           R"({"vpp":"pem","p_ref_mw":"lots"})", "op", &body),
+              400);
+    EXPECT_NE(body.find("p_ref_mw"), std::string::npos);
+    EXPECT_EQ(http_request("127.0.0.1", server.port(), "POST", "/api/reference",
+                           R"({"vpp":"pem","p_ref_mw":1.5})", "op", &body),
+              200);
+    EXPECT_EQ(state(server)["vpp"]["pem"]["p_ref_mw"], 1.5);
+    EXPECT_EQ(http_request("127.0.0.1", server.port(), "GET", "/nowhere", "", "", &body), 404);
+}
+
+TEST(VppServer, RefusesBadOptions) {
+    auto o = server_options();
+    o.io_timeout_s = 0.0;
+    EXPECT_THROW(VppServer{o}, core::ConfigError);
+    o = server_options();
+    o.address = "not-an-address";
+    VppServer s(o);
+    EXPECT_THROW(s.start(), core::ConfigError);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
