@@ -10,6 +10,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "net_commands.hpp"
 #include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
@@ -342,6 +343,9 @@ int main(int argc, char** argv) {
     demo_cmd->add_option("--threads", demo.threads, "Worker threads (0 = all cores)");
     demo_cmd->add_flag("--quiet,-q", demo.quiet, "No progress output");
 
+    NetArgs net;
+    add_net_commands(app, net);
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -352,6 +356,8 @@ int main(int argc, char** argv) {
         if (*pf_cmd) return pf_command(pf);
         if (*synth_cmd) return synth_command(synth);
         if (*demo_cmd) return demo_command(demo);
+        if (*net.server_cmd) return run_vpp_server(net);
+        if (*net.emulate_cmd) return run_emulate(net);
         if (*opf_cmd) return opf_command(opf);
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());

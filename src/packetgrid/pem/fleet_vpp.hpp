@@ -44,6 +44,9 @@ class FleetVpp final : public Vpp {
     double period_s() const override { return options_.fleet.device_step_s; }
     std::int64_t devices() const override { return static_cast<std::int64_t>(fleet_.size()); }
     const Fleet& fleet() const { return fleet_; }
+    /// The network emulator takes the fleet over after the burn-in (its requests then go to
+    /// a server's coordinator instead of this one).
+    Fleet& fleet_for_emulation() { return fleet_; }
     const FleetVppOptions& options() const { return options_; }
 
   private:

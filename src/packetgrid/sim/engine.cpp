@@ -19,12 +19,11 @@
 
 namespace packetgrid::sim {
 
-namespace {
-
-// Each VPP's random streams get their own seed, so adding a VPP does not change another's.
 std::uint64_t vpp_seed(std::uint64_t seed, std::size_t index) {
     return seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull * (index + 1);
 }
+
+namespace {
 
 struct VppSlot {
     std::unique_ptr<pem::Vpp> vpp;

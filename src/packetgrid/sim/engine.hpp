@@ -32,4 +32,8 @@ struct RunResult {
 /// that ends at t_s: mean power over it, the reference it was asked for, state at t_s.
 RunResult run_scenario(const Scenario& scenario, OutputDir& out, const RunOptions& options);
 
+/// The seed of the scenario's VPP number `index`: each VPP's random streams get their own,
+/// so adding a VPP does not change another's (the emulator builds the same fleet with it).
+std::uint64_t vpp_seed(std::uint64_t seed, std::size_t index);
+
 }  // namespace packetgrid::sim

@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: MIT
+// `packetgrid vpp-server` and `packetgrid emulate` (DESIGN.md section 8, docs/protocol.md).
+#include "net_commands.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <thread>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/thread_pool.hpp"
+#include "packetgrid/net/emulator.hpp"
+#include "packetgrid/net/vpp_server.hpp"
+#include "packetgrid/pem/fleet_vpp.hpp"
+#include "packetgrid/sim/engine.hpp"
+#include "packetgrid/sim/scenario.hpp"
+
+namespace pg = packetgrid;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) {
+    g_stop = true;
+}
+
+// The scenario's fleet VPPs as server hubs: same coordinator, period and packet length.
+std::vector<pg::net::DeviceHubOptions> hubs_from(const pg::sim::Scenario& sc,
+                                                 const std::string& token) {
+    std::vector<pg::net::DeviceHubOptions> hubs;
+    for (std::size_t i = 0; i < sc.vpps.size(); ++i) {
+        const auto& v = sc.vpps[i];
+        if (v.kind != "fleet") continue;
+        pg::net::DeviceHubOptions h;
+        h.vpp = v.name;
+        h.step_s = v.vpp.fleet.device_step_s;
+        h.packet_s = v.vpp.fleet.pem.packet_s;
+        h.coordinator = v.vpp.coordinator;
+        h.seed = pg::sim::vpp_seed(sc.seed, i);
+        h.device_token = token;
+        hubs.push_back(h);
+    }
+    if (hubs.empty())
+        throw pg::core::ConfigError(fmt::format("{}: no fleet VPP to serve", sc.source.string()));
+    return hubs;
+}
+
+const pg::sim::VppSpec& fleet_spec(const pg::sim::Scenario& sc,
+                                   const std::string& name,
+                                   std::size_t* index) {
+    for (std::size_t i = 0; i < sc.vpps.size(); ++i)
+        if (sc.vpps[i].kind == "fleet" && (name.empty() || sc.vpps[i].name == name)) {
+            *index = i;
+            return sc.vpps[i];
+        }
+    throw pg::core::ConfigError(
+        fmt::format("{}: no fleet VPP named '{}'", sc.source.string(), name));
+}
+
+}  // namespace
+
+void add_net_commands(CLI::App& app, NetArgs& a) {
+    a.server_cmd = app.add_subcommand(
+        "vpp-server", "Run the VPP as a live WebSocket server (devices at /ws/device)");
+    auto* s = a.server_cmd;
+    s->add_option("scenario", a.scenario,
+                  "Scenario whose fleet VPPs are served (coordinator, period, packet)");
+    s->add_option("--address", a.address, "Address to bind (default 127.0.0.1)");
+    s->add_option("--port", a.port, "TCP port (default 8750; 0 picks a free one)");
+    s->add_option("--device-token", a.device_token, "Token every device hello must carry");
+    s->add_option("--operator-token", a.operator_token, "Bearer token of the operator API");
+    s->add_option("--speed", a.speed, "Clock speed of the decision periods (default 1)");
+    s->add_option("--duration-s", a.duration_s, "Stop after this many seconds (default: Ctrl-C)");
+    s->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
+
+    a.emulate_cmd = app.add_subcommand(
+        "emulate", "Emulate a scenario's PEM fleet as devices connecting to a VPP server");
+    auto* e = a.emulate_cmd;
+    e->add_option("scenario", a.scenario, "Scenario whose fleet is emulated")->required();
+    e->add_option("--vpp", a.vpp, "Fleet VPP of the scenario (default: the first)");
+    e->add_option("--address", a.address, "Server address (default 127.0.0.1)");
+    e->add_option("--port", a.port, "Server port (default 8750)");
+    e->add_option("--device-token", a.device_token, "Token of the devices' hellos");
+    e->add_option("--connections", a.connections,
+                  "Connections: 0 = one per device (single messages), K = K batched shards");
+    e->add_option("--steps", a.steps, "Device steps to run (default: the scenario's duration)");
+    e->add_option("--speed", a.speed, "1 = real time, 0 = as fast as the server answers");
+    e->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
+    e->add_flag("--quiet,-q", a.quiet, "No progress output");
+}
+
+int run_vpp_server(const NetArgs& a) {
+    pg::net::VppServerOptions o;
+    o.address = a.address;
+    o.port = a.port;
+    o.operator_token = a.operator_token;
+    o.speed = a.speed > 0.0 ? a.speed : 1.0;
+    if (!a.scenario.empty()) {
+        o.vpps = hubs_from(pg::sim::load_scenario(a.scenario, a.overrides), a.device_token);
+    } else {
+        o.vpps.front().device_token = a.device_token;
+    }
+    pg::net::VppServer server(o);
+    server.start();
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    fmt::print(stderr,
+               "vpp-server: listening on {}:{} (devices: /ws/device; operator: /api/state)\n",
+               o.address, server.port());
+    const auto start = std::chrono::steady_clock::now();
+    while (!g_stop) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (a.duration_s > 0.0 &&
+            std::chrono::steady_clock::now() - start > std::chrono::duration<double>(a.duration_s))
+            break;
+    }
+    fmt::print("{}", server.state_json());
+    server.stop();
+    return 0;
+}
+
+int run_emulate(const NetArgs& a) {
+    const auto sc = pg::sim::load_scenario(a.scenario, a.overrides);
+    std::size_t index = 0;
+    const auto& spec = fleet_spec(sc, a.vpp, &index);
+    pg::core::ThreadPool pool(0);
+    pg::pem::FleetVpp vpp(spec.vpp, pg::sim::vpp_seed(sc.seed, index), &pool);
+    if (!a.quiet)
+        fmt::print(stderr, "emulate: burn-in of '{}' ({} devices, {:.1f} h)\n", spec.name,
+                   vpp.devices(), spec.vpp.fleet.burn_in_h);
+    vpp.burn_in();
+    pg::net::EmulatorOptions o;
+    o.host = a.address;
+    o.port = a.port;
+    o.vpp = spec.name;
+    o.token = a.device_token;
+    o.connections = a.connections;
+    o.speed = a.speed;
+    o.steps = a.steps > 0 ? a.steps
+                          : static_cast<std::int64_t>(sc.duration_s / spec.vpp.fleet.device_step_s);
+    std::int64_t next_print = 1;
+    const auto report =
+        pg::net::run_emulator(vpp.fleet_for_emulation(), o, [&](const pg::net::EmulatorReport& r) {
+            if (a.quiet || r.steps < next_print) return;
+            next_print = r.steps + std::max<std::int64_t>(1, o.steps / 10);
+            fmt::print(stderr,
+                       "emulate: step {}/{}: {} requests, {} grants, {} errors, {} reconnects\n",
+                       r.steps, o.steps, r.requests, r.grants, r.errors, r.reconnects);
+        });
+    auto samples = report.request_to_reply_ms;
+    std::sort(samples.begin(), samples.end());
+    auto pct = [&](double q) {
+        return samples.empty()
+                   ? 0.0
+                   : samples[static_cast<std::size_t>(q * static_cast<double>(samples.size() - 1))];
+    };
+    fmt::print(
+        "{{\"steps\": {}, \"requests\": {}, \"grants\": {}, \"denies\": {}, \"errors\": {}, "
+        "\"reconnects\": {}, \"requests_while_down\": {}, \"request_to_reply_p50_ms\": {:.3f}, "
+        "\"request_to_reply_p99_ms\": {:.3f}, \"wall_s\": {:.3f}}}\n",
+        report.steps, report.requests, report.grants, report.denies, report.errors,
+        report.reconnects, report.requests_while_down, pct(0.5), pct(0.99), report.wall_s);
+    return 0;
+}

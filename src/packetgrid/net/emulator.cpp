@@ -1,0 +1,298 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/emulator.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <thread>
+#include <unordered_map>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/options.hpp"
+#include "packetgrid/net/protocol.hpp"
+#include "packetgrid/net/ws_client.hpp"
+
+namespace packetgrid::net {
+
+bool EmulatorOptions::is_valid(std::string* why) const {
+    PG_CHECK_OPTION(why, connections, connections >= 0);
+    PG_CHECK_OPTION(why, steps, steps >= 0);
+    PG_CHECK_OPTION(why, speed, speed >= 0.0 && speed <= 1e6);
+    PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 600.0);
+    PG_CHECK_OPTION(why, backoff_initial_s, backoff_initial_s > 0.0);
+    PG_CHECK_OPTION(why, backoff_max_s, backoff_max_s >= backoff_initial_s);
+    return true;
+}
+
+namespace {
+
+using clock = std::chrono::steady_clock;
+
+// Messages per frame at most: well inside the server's default size and batch limits.
+constexpr std::size_t kItemsPerFrame = 2000;
+
+DeviceMode device_mode(pem::Mode m) {
+    switch (m) {
+        case pem::Mode::kOff:
+            return DeviceMode::kIdle;
+        case pem::Mode::kCharge:
+            return DeviceMode::kCharging;
+        case pem::Mode::kDischarge:
+            return DeviceMode::kDischarging;
+        case pem::Mode::kOptOutOn:
+        case pem::Mode::kOptOutOff:
+            return DeviceMode::kOptedOut;
+    }
+    return DeviceMode::kIdle;
+}
+
+struct Shard {
+    WsClient ws;
+    std::uint32_t first = 0, end = 0;  // its devices [first, end)
+    bool up = false;
+    double backoff_s = 0.0;
+    clock::time_point next_try;
+    // This step's frames: sent, and the replies still to come.
+    std::vector<std::string> frames;
+    std::vector<clock::time_point> sent_at;
+    std::vector<bool> carries_requests;
+};
+
+class Emulator {
+  public:
+    Emulator(pem::Fleet& fleet, const EmulatorOptions& o) : fleet_(fleet), o_(o) {
+        const auto n = static_cast<std::uint32_t>(fleet.size());
+        const std::uint32_t k =
+            o.connections == 0
+                ? n
+                : std::min<std::uint32_t>(n, static_cast<std::uint32_t>(o.connections));
+        per_device_ = o.connections == 0;
+        shards_.resize(std::max<std::uint32_t>(k, 1));
+        for (std::uint32_t s = 0; s < shards_.size(); ++s) {
+            shards_[s].first = static_cast<std::uint32_t>(std::uint64_t{n} * s / shards_.size());
+            shards_[s].end =
+                static_cast<std::uint32_t>(std::uint64_t{n} * (s + 1) / shards_.size());
+            shards_[s].backoff_s = o.backoff_initial_s;
+        }
+        seq_ = o.first_seq > 0 ? o.first_seq
+                               : static_cast<std::uint64_t>(
+                                     std::chrono::duration_cast<std::chrono::microseconds>(
+                                         std::chrono::system_clock::now().time_since_epoch())
+                                         .count());
+    }
+
+    EmulatorReport run(const std::function<void(const EmulatorReport&)>& on_step) {
+        const auto start = clock::now();
+        for (auto& s : shards_) connect(s, /*first=*/true);
+        for (std::int64_t k = 0; k < o_.steps; ++k) {
+            step();
+            ++report_.steps;
+            if (on_step) on_step(report_);
+            if (o_.speed > 0.0)
+                std::this_thread::sleep_until(
+                    start +
+                    std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(
+                        static_cast<double>(k + 1) * fleet_.device_step_s() / o_.speed)));
+        }
+        for (auto& s : shards_) s.ws.close();
+        report_.wall_s = std::chrono::duration<double>(clock::now() - start).count();
+        return report_;
+    }
+
+  private:
+    void connect(Shard& s, bool first) {
+        try {
+            s.ws = WsClient();
+            s.ws.connect(o_.host, o_.port, "/ws/device", o_.timeout_s);
+            std::vector<DeviceMessage> hellos;
+            for (std::uint32_t d = s.first; d < s.end; ++d) {
+                const pem::DeviceReading r = fleet_.device(d);
+                hellos.push_back(Hello{d,
+                                       r.battery ? DeviceKind::kBattery : DeviceKind::kWaterHeater,
+                                       r.rating_kw, o_.vpp, o_.token});
+            }
+            for (std::size_t i = 0; i < hellos.size(); i += kItemsPerFrame) {
+                std::vector<DeviceMessage> chunk(
+                    hellos.begin() + static_cast<std::ptrdiff_t>(i),
+                    hellos.begin() +
+                        static_cast<std::ptrdiff_t>(std::min(hellos.size(), i + kItemsPerFrame)));
+                s.ws.send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
+                const auto reply = s.ws.receive(o_.timeout_s);
+                if (!reply) throw core::IoError("no reply to hello");
+                count_errors(*reply);
+            }
+            s.up = true;
+            s.backoff_s = o_.backoff_initial_s;
+            if (!first) ++report_.reconnects;
+        } catch (const core::IoError& e) {
+            if (first && &s == &shards_.front())
+                throw core::IoError(
+                    fmt::format("emulator: cannot reach the VPP server: {}", e.what()));
+            s.up = false;
+            s.next_try = clock::now() + std::chrono::duration_cast<clock::duration>(
+                                            std::chrono::duration<double>(s.backoff_s));
+            s.backoff_s = std::min(o_.backoff_max_s, 2.0 * s.backoff_s);
+        }
+    }
+
+    void count_errors(const std::string& frame) {
+        std::vector<ServerMessage> m;
+        std::string why;
+        if (!parse_server_frame(frame, m, &why)) {
+            ++report_.errors;
+            return;
+        }
+        for (const auto& x : m) report_.errors += std::holds_alternative<ProtocolError>(x);
+    }
+
+    Status status_of(std::uint32_t d) {
+        const pem::DeviceReading r = fleet_.device(d);
+        return Status{d,           seq_++,      device_mode(fleet_.mode(d)),
+                      r.p_kw,      fleet_.z(d), r.e_kwh,
+                      r.e_cap_kwh, r.p_base_kw};
+    }
+
+    void step() {
+        fleet_.advance();
+        const auto requests = fleet_.requests();
+        granted_.assign(requests.size(), 0);
+        request_index_.clear();
+        // Frames per shard: statuses, then requests, a heartbeat closing each batch frame so
+        // that every frame is answered.
+        std::size_t q = 0;
+        for (auto& s : shards_) {
+            s.frames.clear();
+            s.sent_at.clear();
+            s.carries_requests.clear();
+            if (!s.up && clock::now() >= s.next_try) connect(s, false);
+            std::vector<DeviceMessage> items;
+            std::vector<DeviceMessage> reqs;
+            for (std::uint32_t d = s.first; d < s.end; ++d) items.push_back(status_of(d));
+            for (; q < requests.size() && requests[q].device < s.end; ++q) {
+                const auto& r = requests[q];
+                const std::uint64_t seq = seq_++;
+                request_index_[{r.device, seq}] = q;
+                reqs.push_back(Request{
+                    r.device, seq, r.power_kw > 0 ? PacketMode::kCharge : PacketMode::kDischarge,
+                    fleet_.z(r.device)});
+            }
+            report_.requests += static_cast<std::int64_t>(reqs.size());
+            if (!s.up) {
+                report_.requests_while_down += static_cast<std::int64_t>(reqs.size());
+                report_.denies += static_cast<std::int64_t>(reqs.size());
+                continue;
+            }
+            if (per_device_) {
+                // The paper's layout: single messages; a status gets no reply.
+                s.frames.push_back(encode_device_frame({items.front()}, false));
+                s.carries_requests.push_back(false);
+                for (const auto& r : reqs) {
+                    s.frames.push_back(encode_device_frame({r}, false));
+                    s.carries_requests.push_back(true);
+                }
+            } else {
+                items.insert(items.end(), reqs.begin(), reqs.end());
+                for (std::size_t i = 0; i < items.size(); i += kItemsPerFrame - 1) {
+                    std::vector<DeviceMessage> chunk(
+                        items.begin() + static_cast<std::ptrdiff_t>(i),
+                        items.begin() + static_cast<std::ptrdiff_t>(
+                                            std::min(items.size(), i + kItemsPerFrame - 1)));
+                    const bool with_requests = std::any_of(
+                        chunk.begin(), chunk.end(),
+                        [](const DeviceMessage& m) { return std::holds_alternative<Request>(m); });
+                    chunk.push_back(Heartbeat{});
+                    s.frames.push_back(encode_device_frame(chunk, true));
+                    s.carries_requests.push_back(with_requests);
+                }
+            }
+            try {
+                for (const auto& f : s.frames) {
+                    s.ws.send(f, o_.timeout_s);
+                    s.sent_at.push_back(clock::now());
+                }
+            } catch (const core::IoError&) {
+                drop(s, reqs.size());
+            }
+        }
+        for (auto& s : shards_) collect(s);
+        fleet_.apply_grants(granted_);
+    }
+
+    void drop(Shard& s, std::size_t requests) {
+        report_.requests_while_down += static_cast<std::int64_t>(requests);
+        s.up = false;
+        s.next_try = clock::now();
+        s.frames.clear();
+    }
+
+    void collect(Shard& s) {
+        if (!s.up) return;
+        for (std::size_t i = 0; i < s.frames.size(); ++i) {
+            // A single status frame gets no reply.
+            if (per_device_ && !s.carries_requests[i]) continue;
+            std::optional<std::string> reply;
+            try {
+                reply = s.ws.receive(o_.timeout_s);
+            } catch (const core::IoError&) {
+            }
+            if (!reply) {
+                drop(s, 0);
+                return;
+            }
+            if (s.carries_requests[i])
+                report_.request_to_reply_ms.push_back(
+                    std::chrono::duration<double, std::milli>(clock::now() - s.sent_at[i]).count());
+            std::vector<ServerMessage> m;
+            std::string why;
+            if (!parse_server_frame(*reply, m, &why)) {
+                ++report_.errors;
+                continue;
+            }
+            for (const auto& x : m) {
+                if (const auto* g = std::get_if<Grant>(&x)) {
+                    const auto it = request_index_.find({g->device, g->seq});
+                    if (it == request_index_.end()) continue;
+                    granted_[it->second] = 1;
+                    ++report_.grants;
+                } else if (std::holds_alternative<Deny>(x)) {
+                    ++report_.denies;
+                } else if (std::holds_alternative<ProtocolError>(x)) {
+                    ++report_.errors;
+                }
+            }
+        }
+    }
+
+    struct Key {
+        std::uint32_t device;
+        std::uint64_t seq;
+        bool operator==(const Key&) const = default;
+    };
+    struct KeyHash {
+        std::size_t operator()(const Key& k) const {
+            return std::hash<std::uint64_t>()(k.seq * 31 + k.device);
+        }
+    };
+
+    pem::Fleet& fleet_;
+    EmulatorOptions o_;
+    bool per_device_ = false;
+    std::vector<Shard> shards_;
+    std::uint64_t seq_ = 1;
+    std::vector<std::uint8_t> granted_;
+    std::unordered_map<Key, std::size_t, KeyHash> request_index_;
+    EmulatorReport report_;
+};
+
+}  // namespace
+
+EmulatorReport run_emulator(pem::Fleet& fleet,
+                            const EmulatorOptions& options,
+                            const std::function<void(const EmulatorReport&)>& on_step) {
+    std::string why;
+    if (!options.is_valid(&why)) throw core::ConfigError("emulate: " + why);
+    return Emulator(fleet, options).run(on_step);
+}
+
+}  // namespace packetgrid::net

@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// `packetgrid emulate`: a PEM fleet's devices as network clients of the VPP server.
+//
+// The devices are a pem::Fleet (the same physics and request process as in-process); each
+// device step the emulator reports every device's status and sends its requests, then
+// starts the packets the server granted. N devices travel over K connections: one per
+// device, single messages (the paper's layout), or K shards carrying batch frames. A broken
+// connection is reopened with exponential backoff; while it is down its devices' requests
+// count as denied.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "packetgrid/pem/fleet.hpp"
+
+namespace packetgrid::net {
+
+struct EmulatorOptions {
+    std::string host = "127.0.0.1";
+    std::uint16_t port = 8750;
+    std::string vpp;    ///< empty: the server's first VPP
+    std::string token;  ///< device token
+    /// Connections; 0 = one per device (single messages), else K shards of batch frames.
+    int connections = 1;
+    /// Device steps to run; the fleet's step length sets the period.
+    std::int64_t steps = 0;
+    /// Pace: 1 = real time, 10 = ten times faster; 0 = as fast as the replies come.
+    double speed = 1.0;
+    /// Every send and receive; a connection silent this long is reopened.
+    double timeout_s = 5.0;
+    double backoff_initial_s = 0.05, backoff_max_s = 5.0;
+    /// First sequence number; 0 = microseconds since the Unix epoch, so an emulator that is
+    /// restarted continues above the sequence numbers the server saw from the last one.
+    std::uint64_t first_seq = 0;
+    bool is_valid(std::string* why) const;
+};
+
+struct EmulatorReport {
+    std::int64_t steps = 0, requests = 0, grants = 0, denies = 0, errors = 0;
+    std::int64_t reconnects = 0, requests_while_down = 0;
+    std::vector<double> request_to_reply_ms;  ///< one sample per frame that carried requests
+    double wall_s = 0.0;
+};
+
+/// Runs the fleet against the server. `on_step` (may be empty) is called after each step.
+/// Throws core::IoError if the server cannot be reached at the start.
+EmulatorReport run_emulator(pem::Fleet& fleet,
+                            const EmulatorOptions& options,
+                            const std::function<void(const EmulatorReport&)>& on_step = {});
+
+}  // namespace packetgrid::net

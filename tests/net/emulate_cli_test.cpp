@@ -1,0 +1,119 @@
+// SPDX-License-Identifier: MIT
+// `packetgrid emulate` end to end against a live server on loopback: a real fleet's devices
+// say hello, report and request over both layouts (one connection per device, batched
+// shards), the server decides, and its ledger accounts for every packet; an emulator killed
+// mid-run and started again is taken back.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "packetgrid/net/vpp_server.hpp"
+
+namespace packetgrid::net {
+namespace {
+
+const std::string kCli = PACKETGRID_CLI;
+const std::string kScenario = std::string(PACKETGRID_SOURCE_DIR) + "/scenarios/fleet-tracking.toml";
+
+VppServerOptions server_options() {
+    VppServerOptions o;
+    o.port = 0;
+    o.vpps.front().device_token = "dev";
+    o.speed = 1000.0;  // decision periods of 2 ms: many periods within a short run
+    return o;
+}
+
+// Runs the CLI, returns its exit status and its standard output.
+int emulate(std::uint16_t port, const std::string& args, std::string* out) {
+    const std::string cmd = kCli + " emulate " + kScenario + " --port " + std::to_string(port) +
+                            " --device-token dev --speed 0 -q" + " --set vpp[0].burn_in_h=0.5 " +
+                            args + " 2>/dev/null";
+    FILE* p = popen(cmd.c_str(), "r");
+    char buf[4096];
+    out->clear();
+    while (p && fgets(buf, sizeof buf, p)) *out += buf;
+    const int status = p ? pclose(p) : -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+void expect_every_packet_accounted(const nlohmann::json& c) {
+    EXPECT_EQ(c["grants"].get<int>(),
+              c["packets_active"].get<int>() + c["packets_completed"].get<int>() +
+                  c["packets_opted_out"].get<int>() + c["packets_lost"].get<int>());
+}
+
+TEST(EmulateCli, BatchedShardsAndOneConnectionPerDeviceAreServed) {
+    VppServer server(server_options());
+    server.start();
+    std::string out;
+    // 2,000 tanks and 100 batteries over 3 batched shards, 30 steps.
+    ASSERT_EQ(emulate(server.port(),
+                      "--connections 3 --steps 30 --set vpp[0].devices[0].count=2000"
+                      " --set vpp[0].devices[1].count=100",
+                      &out),
+              0);
+    auto r = nlohmann::json::parse(out);
+    EXPECT_GT(r["requests"].get<int>(), 0);
+    EXPECT_EQ(r["grants"].get<int>() + r["denies"].get<int>(), r["requests"].get<int>());
+    EXPECT_EQ(r["errors"], 0);
+    auto s = nlohmann::json::parse(server.state_json())["vpp"]["pem"];
+    EXPECT_EQ(s["counters"]["statuses"], 30 * 2100);  // every device reported every step
+    EXPECT_EQ(s["counters"]["requests"], r["requests"]);
+    EXPECT_EQ(s["counters"]["grants"], r["grants"]);
+    expect_every_packet_accounted(s["counters"]);
+
+    // The paper's layout: one connection per device (60 devices), single messages.
+    VppServer second(server_options());
+    second.start();
+    ASSERT_EQ(emulate(second.port(),
+                      "--connections 0 --steps 20 --set vpp[0].devices[0].count=50"
+                      " --set vpp[0].devices[1].count=10",
+                      &out),
+              0);
+    r = nlohmann::json::parse(out);
+    EXPECT_EQ(r["errors"], 0);
+    s = nlohmann::json::parse(second.state_json());
+    EXPECT_EQ(s["server"]["connections_accepted"], 60);
+    EXPECT_EQ(s["vpp"]["pem"]["counters"]["statuses"], 20 * 60);
+    EXPECT_EQ(s["vpp"]["pem"]["counters"]["requests"], r["requests"]);
+}
+
+TEST(EmulateCli, AKilledEmulatorIsTakenBackWhenItRestarts) {
+    VppServer server(server_options());
+    server.start();
+    const std::string fleet = " --set vpp[0].devices[0].count=500 --set vpp[0].devices[1].count=50";
+    // Killed by timeout mid-run: its sockets vanish without a close frame.
+    const std::string cmd = "timeout -s KILL 2 " + kCli + " emulate " + kScenario + " --port " +
+                            std::to_string(server.port()) +
+                            " --device-token dev --speed 20 -q --connections 2"
+                            " --set vpp[0].burn_in_h=0.5" +
+                            fleet + " >/dev/null 2>&1";
+    std::system(cmd.c_str());
+    // The server sees the dead sockets close; wait for it (bounded) before the restart.
+    nlohmann::json s;
+    for (int i = 0; i < 250; ++i) {
+        s = nlohmann::json::parse(server.state_json())["vpp"]["pem"];
+        if (s["devices_online"] == 0) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_EQ(s["devices_online"], 0);
+    EXPECT_EQ(s["devices"], 550);
+    expect_every_packet_accounted(s["counters"]);
+    // The restarted emulator's sequence numbers start above the old ones (wall-clock
+    // microseconds), and its devices' ids are free again once the old sockets closed.
+    std::string out;
+    ASSERT_EQ(emulate(server.port(), "--connections 2 --steps 10" + fleet, &out), 0);
+    const auto r = nlohmann::json::parse(out);
+    EXPECT_EQ(r["errors"], 0);
+    EXPECT_EQ(r["reconnects"], 0);
+    s = nlohmann::json::parse(server.state_json())["vpp"]["pem"];
+    EXPECT_EQ(s["counters"]["errors"], 0);
+    expect_every_packet_accounted(s["counters"]);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
