@@ -113,21 +113,28 @@ TEST(VppServer, AnOversizeMessageClosesOnlyThatConnection) {
     VppServer server(server_options());
     server.start();
     Client big(server.port());
-    big.ws.send(std::string(8192, ' ') + "{}", kTimeout);  // 8 kB > 4 kB limit
-    EXPECT_THROW(
-        {
-            while (big.ws.receive(kTimeout)) {
-            }
-        },
-        core::IoError);
-    EXPECT_EQ(big.ws.close_code(), 1009);  // "message too big"
+    // The server refuses the frame from its header and closes, so the rest of the send may
+    // already meet a closed socket (broken pipe); either way the connection ends.
+    bool ended = false;
+    try {
+        big.ws.send(std::string(8192, ' ') + "{}", kTimeout);  // 8 kB > 4 kB limit
+        while (big.ws.receive(kTimeout)) {
+        }
+    } catch (const core::IoError&) {
+        ended = true;
+    }
+    EXPECT_TRUE(ended);
+    // When the close frame arrived before the reset, it says "message too big".
+    if (big.ws.close_code() != 0) {
+        EXPECT_EQ(big.ws.close_code(), 1009);
+    }
     expect_served(server.port(), 102);
     EXPECT_EQ(state(server)["server"]["oversize_closes"], 1);
 }
 
 TEST(VppServer, AFloodIsRateLimitedAndOthersAreStillServed) {
     auto o = server_options();
-    o.max_messages_per_s = 50.0;
+    o.max_messages_per_s = 20.0;
     VppServer server(o);
     server.start();
     Client flood(server.port());
@@ -136,8 +143,9 @@ TEST(VppServer, AFloodIsRateLimitedAndOthersAreStillServed) {
         const auto r = flood.ask({Heartbeat{}});
         if (!r.empty() && std::holds_alternative<ProtocolError>(r.front())) ++limited;
     }
-    // A burst of one second's worth (50) passes; most of the other 150, sent within well
-    // under a second, are refused.
+    // A burst of one second's worth (20) passes and the bucket refills at 20/s: the 200
+    // round trips take milliseconds here, and even at 3 s (a loaded CI machine) at most 80
+    // pass, so more than 100 are refused.
     EXPECT_GT(limited, 100);
     expect_served(server.port(), 103);
     EXPECT_EQ(state(server)["server"]["rate_limited_frames"], limited);
