@@ -173,18 +173,13 @@ void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
 }
 
 void DeviceHub::begin_period(double t_s) {
-    double p_mw = 0.0, base_mw = 0.0;
-    for (auto& [id, d] : devices_) {
+    for (auto& [id, d] : devices_)
         if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
-        if (d.online && d.reported) {
-            p_mw += d.p_kw * 1e-3;
-            base_mw += d.p_base_kw * 1e-3;
-        }
-    }
+    const HubState now = state(t_s);
     pem::DecisionInput in;
     in.step = period_++;
-    in.p_measured_mw = p_mw;
-    in.p_target_mw = base_mw + p_ref_mw_;
+    in.p_measured_mw = now.p_mw;
+    in.p_target_mw = now.p_base_mw + p_ref_mw_;
     p_target_mw_ = in.p_target_mw;
     coordinator_.begin_period(in);
     ++counters_.periods;

@@ -180,7 +180,6 @@ class Emulator {
             report_.requests += static_cast<std::int64_t>(reqs.size());
             if (!s.up) {
                 report_.requests_while_down += static_cast<std::int64_t>(reqs.size());
-                report_.denies += static_cast<std::int64_t>(reqs.size());
                 continue;
             }
             if (per_device_) {
@@ -215,7 +214,11 @@ class Emulator {
                 drop(s, reqs.size());
             }
         }
+        const std::int64_t grants_before = report_.grants;
         for (auto& s : shards_) collect(s);
+        // Denied: every request not granted (a deny, an error, no reply, a connection down).
+        report_.denies +=
+            static_cast<std::int64_t>(requests.size()) - (report_.grants - grants_before);
         fleet_.apply_grants(granted_);
     }
 
@@ -255,8 +258,6 @@ class Emulator {
                     if (it == request_index_.end()) continue;
                     granted_[it->second] = 1;
                     ++report_.grants;
-                } else if (std::holds_alternative<Deny>(x)) {
-                    ++report_.denies;
                 } else if (std::holds_alternative<ProtocolError>(x)) {
                     ++report_.errors;
                 }

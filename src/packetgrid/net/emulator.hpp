@@ -39,6 +39,7 @@ struct EmulatorOptions {
 };
 
 struct EmulatorReport {
+    /// denies: requests not granted, for any reason (a deny, an error, no reply, offline).
     std::int64_t steps = 0, requests = 0, grants = 0, denies = 0, errors = 0;
     std::int64_t reconnects = 0, requests_while_down = 0;
     std::vector<double> request_to_reply_ms;  ///< one sample per frame that carried requests

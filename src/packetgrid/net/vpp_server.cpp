@@ -77,6 +77,13 @@ struct VppServer::Impl {
             if (hubs[i]->options().vpp == vpp) return static_cast<int>(i);
         return -1;
     }
+    // False if there is no such VPP.
+    bool set_reference(const std::string& vpp, double p_ref_mw) {
+        const int k = hub_index(vpp);
+        if (k < 0) return false;
+        hubs[static_cast<std::size_t>(k)]->set_reference_mw(p_ref_mw);
+        return true;
+    }
     void accept();
     void schedule_period(std::size_t hub, int period);
     std::string state_json() const;
@@ -373,9 +380,8 @@ std::string VppServer::Impl::handle_http(const http::request<http::string_body>&
             return error(http::status::bad_request, "'p_ref_mw' must be a number in [-1e5, 1e5]");
         const auto v = j.find("vpp");
         const std::string vpp = v != j.end() && v->is_string() ? v->get<std::string>() : "";
-        const int k = hub_index(vpp);
-        if (k < 0) return error(http::status::not_found, fmt::format("no VPP '{}' here", vpp));
-        hubs[static_cast<std::size_t>(k)]->set_reference_mw(p->get<double>());
+        if (!set_reference(vpp, p->get<double>()))
+            return error(http::status::not_found, fmt::format("no VPP '{}' here", vpp));
         return nlohmann::json{{"ok", true}}.dump() + "\n";
     }
     return error(http::status::not_found,
@@ -458,12 +464,8 @@ std::string VppServer::state_json() {
 
 bool VppServer::set_reference(const std::string& vpp, double p_ref_mw) {
     auto& im = *impl_;
-    return on_network_thread(im.ioc, im.started && !im.stopped, [&im, vpp, p_ref_mw] {
-        const int k = im.hub_index(vpp);
-        if (k < 0) return false;
-        im.hubs[static_cast<std::size_t>(k)]->set_reference_mw(p_ref_mw);
-        return true;
-    });
+    return on_network_thread(im.ioc, im.started && !im.stopped,
+                             [&im, vpp, p_ref_mw] { return im.set_reference(vpp, p_ref_mw); });
 }
 
 }  // namespace packetgrid::net

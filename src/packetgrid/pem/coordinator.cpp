@@ -60,32 +60,33 @@ void Coordinator::begin_period(const DecisionInput& in) {
     slot = 0.0;
     granted_abs_mw_ = 0.0;
     period_grants_ = 0;
+    max_grants_ = options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
+    max_mw_ = options_.max_ramp_mw_per_s > 0.0 ? options_.max_ramp_mw_per_s * decision_period_s_
+                                               : INFINITY;
 }
+
+namespace {
+// The rule of one request of power p (MW, signed) against the running estimate.
+inline bool rule_grants(CoordinatorRule rule, double estimate, double p, double target) {
+    switch (rule) {
+        case CoordinatorRule::kThreshold:
+            return p > 0 ? estimate + p <= target : estimate + p >= target;
+        case CoordinatorRule::kClosestToReference:
+        case CoordinatorRule::kPredictive:
+            return std::abs(estimate + p - target) < std::abs(estimate - target);
+        case CoordinatorRule::kGrantAll:
+            return true;
+    }
+    return false;
+}
+}  // namespace
 
 bool Coordinator::decide_one(const PacketRequest& request) {
     const double p = request.power_kw * 1e-3;
-    const double target = period_.p_target_mw;
-    const std::int64_t max_grants =
-        options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
-    const double max_mw = options_.max_ramp_mw_per_s > 0.0
-                              ? options_.max_ramp_mw_per_s * decision_period_s_
-                              : INFINITY;
-    bool grant = false;
-    if (period_.grant_all ||
-        (period_grants_ < max_grants && granted_abs_mw_ + std::abs(p) <= max_mw + 1e-9)) {
-        switch (period_.grant_all ? CoordinatorRule::kGrantAll : options_.rule) {
-            case CoordinatorRule::kThreshold:
-                grant = p > 0 ? estimate_mw_ + p <= target : estimate_mw_ + p >= target;
-                break;
-            case CoordinatorRule::kClosestToReference:
-            case CoordinatorRule::kPredictive:
-                grant = std::abs(estimate_mw_ + p - target) < std::abs(estimate_mw_ - target);
-                break;
-            case CoordinatorRule::kGrantAll:
-                grant = true;
-                break;
-        }
-    }
+    const bool grant =
+        period_.grant_all ||
+        (period_grants_ < max_grants_ && granted_abs_mw_ + std::abs(p) <= max_mw_ + 1e-9 &&
+         rule_grants(options_.rule, estimate_mw_, p, period_.p_target_mw));
     if (grant) {
         estimate_mw_ += p;
         granted_abs_mw_ += std::abs(p);
@@ -123,13 +124,29 @@ DecisionResult Coordinator::decide(const DecisionInput& in,
     core::RandomStream rng(seed_, 0, in.step, core::RngPurpose::kCoordinator);
     for (std::uint32_t i = n; i > 1; --i) std::swap(order_[i - 1], order_[rng.below(i)]);
 
+    // decide_one's steps on locals: this loop is the hot path (docs/benchmarks.md).
+    const CoordinatorRule rule = in.grant_all ? CoordinatorRule::kGrantAll : options_.rule;
+    double estimate = estimate_mw_, granted_mw = 0.0, granted_abs_mw = 0.0;
+    std::int64_t grants = 0;
     for (std::uint32_t k : order_) {
-        const bool grant = decide_one(requests[k]);
+        const double p = requests[k].power_kw * 1e-3;
+        const bool grant = in.grant_all || (grants < max_grants_ &&
+                                            granted_abs_mw + std::abs(p) <= max_mw_ + 1e-9 &&
+                                            rule_grants(rule, estimate, p, in.p_target_mw));
         granted[k] = grant ? 1 : 0;
-        const bool charge = requests[k].power_kw > 0;
-        (charge ? r.charge_requests : r.discharge_requests)++;
-        if (grant) (charge ? r.charge_grants : r.discharge_grants)++;
+        (p > 0 ? r.charge_requests : r.discharge_requests)++;
+        if (grant) {
+            estimate += p;
+            granted_mw += p;
+            granted_abs_mw += std::abs(p);
+            ++grants;
+            (p > 0 ? r.charge_grants : r.discharge_grants)++;
+        }
     }
+    estimate_mw_ = estimate;
+    granted_abs_mw_ = granted_abs_mw;
+    period_grants_ = grants;
+    ledger_mw_[in.step % ledger_mw_.size()] = granted_mw;
     r.requests = n;
     r.grants = period_grants_;
     r.p_estimate_mw = estimate_mw_;

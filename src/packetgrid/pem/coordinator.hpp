@@ -105,6 +105,8 @@ class Coordinator {
     double estimate_mw_ = 0.0;
     double granted_abs_mw_ = 0.0;
     std::int64_t period_grants_ = 0;
+    std::int64_t max_grants_ = 0;  // the caps, per period
+    double max_mw_ = 0.0;
 };
 
 }  // namespace packetgrid::pem

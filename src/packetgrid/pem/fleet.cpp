@@ -22,6 +22,18 @@ bool is_on(Mode m) {
     return m == Mode::kCharge || m == Mode::kOptOutOn;
 }
 
+// A tank's forecast uncoordinated mean power, W: standby loss plus the expected draws of the
+// coming step (draw-profile factor f_next). The fleet's p_base_mw sums it; Fleet::device()
+// reports it per device.
+inline double tank_baseline_w(double ua_w_per_k,
+                              double temp_c,
+                              double ambient_c,
+                              double f_next,
+                              double mean_draw_w_per_k,
+                              double inlet_c) {
+    return ua_w_per_k * (temp_c - ambient_c) + f_next * mean_draw_w_per_k * (temp_c - inlet_c);
+}
+
 // Block-local sums; reduced in block order after every step.
 struct BlockSums {
     double p_w = 0, p_base_w = 0, e_j = 0, p_on_w = 0, p_max_w = 0, p_min_w = 0;
@@ -425,8 +437,8 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
             ++s.opted_out;
         }
         s.e_j += w_capacity_j_per_k[u] * (t1 - w_t_min_c[u]);
-        s.p_base_w += w_ua_w_per_k[u] * (t1 - w_ambient_c[u]) +
-                      f_next * w_mean_draw_w_per_k[u] * (t1 - w_inlet_c[u]);
+        s.p_base_w += tank_baseline_w(w_ua_w_per_k[u], t1, w_ambient_c[u], f_next,
+                                      w_mean_draw_w_per_k[u], w_inlet_c[u]);
     }
 }
 
@@ -720,9 +732,8 @@ DeviceReading Fleet::device(std::int64_t d) const {
         r.p_kw = is_on(m) ? r.rating_kw : 0.0;
         r.e_kwh = im.wh.capacity_j_per_k[u] * (t - im.wh.t_min_c[u]) / 3.6e6;
         r.e_cap_kwh = im.wh.capacity_j_per_k[u] * im.wh.band_k[u] / 3.6e6;
-        // The same forecast the fleet sums into p_base_mw.
-        r.p_base_kw = (im.wh.ua_w_per_k[u] * (t - im.wh.ambient_c[u]) +
-                       im.last_f_next * im.wh.mean_draw_w_per_k[u] * (t - im.wh.inlet_c[u])) *
+        r.p_base_kw = tank_baseline_w(im.wh.ua_w_per_k[u], t, im.wh.ambient_c[u], im.last_f_next,
+                                      im.wh.mean_draw_w_per_k[u], im.wh.inlet_c[u]) *
                       1e-3;
         return r;
     }
