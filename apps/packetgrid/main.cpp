@@ -31,6 +31,7 @@ struct RunArgs {
     std::vector<std::string> overrides;
     unsigned threads = 0;
     bool quiet = false;
+    GridSideArgs grid_side;
 };
 
 int run_command(const RunArgs& a) {
@@ -39,6 +40,8 @@ int run_command(const RunArgs& a) {
     pg::sim::RunOptions opts;
     opts.threads = a.threads;
     opts.progress = !a.quiet;
+    // The HIL grid process: fleet VPPs over the network, optional real-time pacing.
+    GridSide grid_side(a.grid_side, sc, opts);
     const auto result = pg::sim::run_scenario(sc, out, opts);
     if (pg::report::gnuplot_available()) {
         bool has_battery = false, has_fleet = false;
@@ -314,6 +317,7 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--threads", run.threads,
                         "Worker threads (0 = all cores); results do not depend on it");
     run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
+    add_grid_side_options(*run_cmd, run.grid_side);
 
     PfArgs pf;
     auto* pf_cmd = app.add_subcommand("pf", "Solve a power flow of a MATPOWER case");

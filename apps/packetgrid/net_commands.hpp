@@ -4,8 +4,11 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "packetgrid/sim/engine.hpp"
 
 struct NetArgs {
     CLI::App* server_cmd = nullptr;
@@ -20,6 +23,29 @@ struct NetArgs {
     std::int64_t steps = 0;
     std::vector<std::string> overrides;
     bool quiet = false;
+    bool lockstep = false;
+};
+
+/// `packetgrid run` as the grid process of the HIL layout.
+struct GridSideArgs {
+    std::string vpp_server;  ///< host:port of /ws/grid (the server, or the bridge); "" = none
+    std::string operator_token;
+    double speed = 0.0;  ///< pace the grid at this multiple of real time; 0 = as fast as it goes
+};
+void add_grid_side_options(CLI::App& run, GridSideArgs& args);
+
+/// Wires RunOptions for the grid process: RemoteVpp for the fleet VPPs over one GridLink,
+/// pacing, and the realtime section of summary.json. Keeps the link alive for the run.
+class GridSide {
+  public:
+    GridSide(const GridSideArgs& args,
+             const packetgrid::sim::Scenario& scenario,
+             packetgrid::sim::RunOptions& options);
+    ~GridSide();
+
+  private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
 };
 
 void add_net_commands(CLI::App& app, NetArgs& args);

@@ -21,6 +21,25 @@ const T& last(const std::vector<ServerMessage>& r) {
     return std::get<T>(r.back());
 }
 
+// A status report in the protocol's units (W, J) from kW and kWh.
+Status status(std::uint32_t device,
+              std::uint64_t seq,
+              DeviceMode mode,
+              double p_kw,
+              double z,
+              double e_kwh = 0.0,
+              double e_cap_kwh = 0.0) {
+    Status s;
+    s.device = device;
+    s.seq = seq;
+    s.mode = mode;
+    s.p_w = p_kw * 1e3;
+    s.z = z;
+    s.e_j = e_kwh * 3.6e6;
+    s.e_cap_j = e_cap_kwh * 3.6e6;
+    return s;
+}
+
 ErrorCode last_error(const std::vector<ServerMessage>& r) {
     return last<ProtocolError>(r).code;
 }
@@ -46,7 +65,7 @@ TEST(DeviceHub, RefusesReplayedAndOutOfOrderSequenceNumbers) {
     DeviceHub hub(options());
     std::vector<ServerMessage> r;
     hub.handle(1, Hello{5, DeviceKind::kWaterHeater, 4.5, "", "t0k"}, 0.0, r);
-    hub.handle(1, Status{5, 10, DeviceMode::kIdle, 0.0, 0.5}, 0.0, r);
+    hub.handle(1, status(5, 10, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
     hub.handle(1, Request{5, 10, PacketMode::kCharge, 0.5}, 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kReplayedSequence);
     hub.handle(1, Request{5, 9, PacketMode::kCharge, 0.5}, 0.0, r);
@@ -68,7 +87,7 @@ TEST(DeviceHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
     // grants while |estimate + p - target| shrinks, i.e. 4 packets (18 kW; a 5th gives 22.5).
     for (std::uint32_t d = 0; d < 10; ++d) {
         hub.handle(1, Hello{d, DeviceKind::kWaterHeater, 4.5, "", "t0k"}, 0.0, r);
-        hub.handle(1, Status{d, 1, DeviceMode::kIdle, 0.0, 0.5}, 0.0, r);
+        hub.handle(1, status(d, 1, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
     }
     hub.set_reference_mw(0.020);
     hub.begin_period(2.0);
@@ -82,7 +101,7 @@ TEST(DeviceHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
     EXPECT_EQ(hub.counters().packets_active, 4);
     // Device 0 opts out mid-packet; then the connection all of them share closes, and
     // every packet still running is lost.
-    hub.handle(1, Status{0, 3, DeviceMode::kOptedOut, 4.5, -0.01}, 3.0, r);
+    hub.handle(1, status(0, 3, DeviceMode::kOptedOut, 4.5, -0.01), 3.0, r);
     EXPECT_EQ(hub.counters().packets_opted_out, 1);
     hub.connection_closed(1, 4.0);
     const auto& c = hub.counters();
@@ -96,12 +115,12 @@ TEST(DeviceHub, PacketsCompleteAtTheirEndAndStatusesMakeTheState) {
     DeviceHub hub(options());
     std::vector<ServerMessage> r;
     hub.handle(1, Hello{1, DeviceKind::kBattery, 5.0, "", "t0k"}, 0.0, r);
-    hub.handle(1, Status{1, 1, DeviceMode::kIdle, 0.0, 0.5, 6.5, 13.0, 0.0}, 0.0, r);
+    hub.handle(1, status(1, 1, DeviceMode::kIdle, 0.0, 0.5, 6.5, 13.0), 0.0, r);
     hub.set_reference_mw(-0.005);
     hub.begin_period(2.0);
     hub.handle(1, Request{1, 2, PacketMode::kDischarge, 0.5}, 2.0, r);
     ASSERT_TRUE(std::holds_alternative<Grant>(r.back()));
-    hub.handle(1, Status{1, 3, DeviceMode::kDischarging, -5.0, 0.49, 6.4, 13.0, 0.0}, 4.0, r);
+    hub.handle(1, status(1, 3, DeviceMode::kDischarging, -5.0, 0.49, 6.4, 13.0), 4.0, r);
     const HubState s = hub.state(4.0);
     EXPECT_DOUBLE_EQ(s.p_mw, -0.005);
     EXPECT_DOUBLE_EQ(s.e_mwh, 0.0064);

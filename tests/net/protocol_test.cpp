@@ -15,11 +15,26 @@ ProtocolError only_error(const std::string& text) {
     return e ? *e : ProtocolError{};
 }
 
+Status status_for_test() {
+    Status s;
+    s.device = 7;
+    s.seq = 13;
+    s.step = 42;
+    s.mode = DeviceMode::kCharging;
+    s.on = true;
+    s.z = 0.3125;
+    s.p_w = 4500.0;
+    s.p_base_w = 0.1 + 0.2;  // 0.30000000000000004: not a short decimal
+    s.e_cap_j = 2.5 * 3.6e6;
+    s.p_min_w = -1.0 / 3.0;
+    s.optout_events = 1;
+    return s;
+}
+
 TEST(Protocol, DeviceMessagesRoundTrip) {
-    const std::vector<DeviceMessage> sent = {
-        Hello{7, DeviceKind::kBattery, 5.0, "pem", "secret"},
-        Request{7, 12, PacketMode::kDischarge, 0.625},
-        Status{7, 13, DeviceMode::kCharging, 4.5, 0.3125, 1.25, 2.5, 0.75}, Heartbeat{}};
+    const std::vector<DeviceMessage> sent = {Hello{7, DeviceKind::kBattery, 5.0, "pem", "secret"},
+                                             Request{7, 12, PacketMode::kDischarge, 0.625},
+                                             status_for_test(), Heartbeat{}};
     for (bool batch : {false, true}) {
         std::vector<DeviceMessage> in = batch ? sent : std::vector<DeviceMessage>{sent[1]};
         const auto f = parse_device_frame(encode_device_frame(in, batch), 100);
@@ -38,9 +53,14 @@ TEST(Protocol, DeviceMessagesRoundTrip) {
     EXPECT_EQ(q.z, 0.625);
     const auto& s = std::get<Status>(std::get<DeviceMessage>(f.items[2]));
     // Doubles travel in their shortest exact form: the server sums what the device sent.
-    EXPECT_EQ(s.p_kw, 4.5);
-    EXPECT_EQ(s.p_base_kw, 0.75);
-    EXPECT_EQ(s.e_cap_kwh, 2.5);
+    const Status want = status_for_test();
+    EXPECT_EQ(s.step, want.step);
+    EXPECT_TRUE(s.on);
+    EXPECT_EQ(s.p_w, want.p_w);
+    EXPECT_EQ(s.p_base_w, want.p_base_w);
+    EXPECT_EQ(s.e_cap_j, want.e_cap_j);
+    EXPECT_EQ(s.p_min_w, want.p_min_w);
+    EXPECT_EQ(s.optout_events, 1);
 }
 
 TEST(Protocol, ServerMessagesRoundTrip) {
@@ -75,11 +95,10 @@ TEST(Protocol, MalformedFramesAreErrorsNamingTheField) {
     EXPECT_NE(only_error(R"({"v":1,"type":"request","device":1,"seq":2,"mode":"sideways","z":0.5})")
                   .message.find("'mode'"),
               std::string::npos);
-    EXPECT_NE(
-        only_error(
-            R"({"v":1,"type":"status","device":1,"seq":2,"mode":"idle","p_kw":1e300,"z":0.5})")
-            .message.find("'p_kw'"),
-        std::string::npos);
+    EXPECT_NE(only_error(
+                  R"({"v":1,"type":"status","device":1,"seq":2,"mode":"idle","p_w":1e300,"z":0.5})")
+                  .message.find("'p_w'"),
+              std::string::npos);
     EXPECT_NE(
         only_error(R"({"v":1,"type":"hello","device":4294967296,"kind":"battery","rating_kw":5})")
             .message.find("'device'"),

@@ -3,10 +3,13 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
+#include "packetgrid/pem/fleet.hpp"
+#include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::net {
 
@@ -15,6 +18,7 @@ bool DeviceHubOptions::is_valid(std::string* why) const {
     PG_CHECK_OPTION(why, step_s, step_s > 0.0 && step_s <= 3600.0);
     PG_CHECK_OPTION(why, packet_s, packet_s >= step_s && packet_s <= 86400.0);
     PG_CHECK_OPTION(why, max_devices, max_devices > 0);
+    PG_CHECK_OPTION(why, offer_mw, offer_mw >= 0.0 && offer_mw < 1e6);
     return coordinator.is_valid(why);
 }
 
@@ -64,6 +68,26 @@ void DeviceHub::end_packet(Device& d, std::int64_t HubCounters::*outcome) {
     ++(counters_.*outcome);
 }
 
+void DeviceHub::note_latency(double ms) {
+    // A bounded sample: the first 100k, then every k-th so the sample spans the run.
+    constexpr std::size_t kMax = 100000;
+    const std::uint64_t n = ++latency_seen_;
+    if (latency_ms_.size() < kMax)
+        latency_ms_.push_back(ms);
+    else if (n % (n / kMax + 1) == 0)
+        latency_ms_[n % kMax] = ms;
+}
+
+void DeviceHub::grant(
+    Device& d, std::uint64_t seq, PacketMode mode, double t_s, ServerMessage* reply) {
+    ++counters_.grants;
+    ++period_grants_;
+    ++counters_.packets_active;
+    d.packet = true;
+    d.packet_end_s = t_s + options_.packet_s;
+    *reply = Grant{d.id, seq, mode, options_.packet_s};
+}
+
 void DeviceHub::handle(ConnectionId c,
                        const DeviceMessage& m,
                        double t_s,
@@ -79,14 +103,15 @@ void DeviceHub::handle(ConnectionId c,
                    replies);
             return;
         }
-        auto it = devices_.find(h->device);
-        if (it != devices_.end() && it->second.online && it->second.connection != c) {
+        auto it = slot_of_.find(h->device);
+        if (it != slot_of_.end() && devices_[it->second].online &&
+            devices_[it->second].connection != c) {
             refuse({ErrorCode::kDuplicateDevice,
                     fmt::format("device {} is live on another connection", h->device), h->device},
                    replies);
             return;
         }
-        if (it == devices_.end()) {
+        if (it == slot_of_.end()) {
             if (devices_.size() >= options_.max_devices) {
                 refuse({ErrorCode::kTooLarge,
                         fmt::format("the VPP takes at most {} devices", options_.max_devices),
@@ -94,10 +119,14 @@ void DeviceHub::handle(ConnectionId c,
                        replies);
                 return;
             }
-            it = devices_.emplace(h->device, Device{}).first;
+            it = slot_of_.emplace(h->device, static_cast<std::uint32_t>(devices_.size())).first;
+            devices_.emplace_back();
+            devices_.back().id = h->device;
         }
         // A device that comes back keeps its sequence history: replays stay refused.
-        Device& d = it->second;
+        Device& d = devices_[it->second];
+        order_dirty_ |= !d.online || d.kind != h->kind;
+        if (!d.online) ++online_;
         d.kind = h->kind;
         d.rating_kw = h->rating_kw;
         d.connection = c;
@@ -109,15 +138,16 @@ void DeviceHub::handle(ConnectionId c,
                                                                 : std::get<Status>(m).device;
     const std::uint64_t seq =
         std::holds_alternative<Request>(m) ? std::get<Request>(m).seq : std::get<Status>(m).seq;
-    const auto it = devices_.find(id);
-    if (it == devices_.end() || !it->second.online || it->second.connection != c) {
+    const auto it = slot_of_.find(id);
+    if (it == slot_of_.end() || !devices_[it->second].online ||
+        devices_[it->second].connection != c) {
         refuse({ErrorCode::kNotRegistered,
                 fmt::format("device {} has not said hello on this connection", id), id,
                 static_cast<std::int64_t>(seq)},
                replies);
         return;
     }
-    Device& d = it->second;
+    Device& d = devices_[it->second];
     if (!check_sequence(d, id, seq, replies)) return;
     if (const auto* q = std::get_if<Request>(&m)) {
         ++counters_.requests;
@@ -127,30 +157,42 @@ void DeviceHub::handle(ConnectionId c,
                    replies);
             return;
         }
+        if (options_.lockstep) {
+            // Decided with the rest of its step when the grid's reference comes.
+            pending_.push_back({it->second, seq, q->mode, t_s});
+            return;
+        }
+        ++period_requests_;
         const float p_kw =
             static_cast<float>(q->mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw);
         // A device already running a packet has nothing to ask for.
-        const bool grant = !d.packet && coordinator_.decide_one({id, p_kw});
-        if (grant) {
-            ++counters_.grants;
-            ++counters_.packets_active;
-            d.packet = true;
-            d.packet_end_s = t_s + options_.packet_s;
-            replies.emplace_back(Grant{id, seq, q->mode, options_.packet_s});
+        if (!d.packet && coordinator_.decide_one({id, p_kw})) {
+            replies.emplace_back();
+            grant(d, seq, q->mode, t_s, &replies.back());
         } else {
             ++counters_.denies;
             replies.emplace_back(Deny{id, seq});
         }
+        note_latency(0.0);
         return;
     }
-    const auto& s = std::get<Status>(m);
+    store_status(d, std::get<Status>(m), t_s);
+}
+
+void DeviceHub::store_status(Device& d, const Status& s, double t_s) {
     ++counters_.statuses;
-    d.reported = true;
-    d.mode = s.mode;
-    d.p_kw = s.p_kw;
-    d.e_kwh = s.e_kwh;
-    d.e_cap_kwh = s.e_cap_kwh;
-    d.p_base_kw = s.p_base_kw;
+    const bool counts =
+        options_.lockstep && s.step == collecting_ && (!d.reported || d.status.step != collecting_);
+    if (options_.lockstep && d.reported && d.status.step == collecting_ &&
+        s.step == collecting_ + 1) {
+        // A report of the next step before this one is complete (the devices' first two
+        // come together): it waits its turn.
+        d.ahead = s;
+        d.has_ahead = true;
+    } else {
+        d.reported = true;
+        d.status = s;
+    }
     if (d.packet) {
         if (s.mode == DeviceMode::kOptedOut)
             end_packet(d, &HubCounters::packets_opted_out);
@@ -161,26 +203,192 @@ void DeviceHub::handle(ConnectionId c,
                               ? &HubCounters::packets_completed
                               : &HubCounters::packets_opted_out);
     }
-}
-
-void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
-    for (auto& [id, d] : devices_) {
-        if (d.connection != c || !d.online) continue;
-        d.online = false;
-        d.reported = false;
-        end_packet(d, &HubCounters::packets_lost);
+    if (counts) {
+        ++reported_;
+        check_step_complete();
     }
 }
 
-void DeviceHub::begin_period(double t_s) {
-    for (auto& [id, d] : devices_)
-        if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
-    const HubState now = state(t_s);
+void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
+    for (auto& d : devices_) {
+        if (d.connection != c || !d.online) continue;
+        d.online = false;
+        --online_;
+        order_dirty_ = true;
+        if (d.reported && d.status.step == collecting_ && options_.lockstep) --reported_;
+        d.reported = false;
+        d.has_ahead = false;
+        end_packet(d, &HubCounters::packets_lost);
+    }
+    // Its pending requests go with it.
+    std::erase_if(pending_, [&](const PendingRequest& p) { return !devices_[p.slot].online; });
+    if (options_.lockstep) check_step_complete();
+}
+
+pem::FleetStepStats DeviceHub::aggregate() {
+    if (order_dirty_) {
+        order_.clear();
+        for (std::uint32_t i = 0; i < devices_.size(); ++i)
+            if (devices_[i].online) order_.push_back(i);
+        std::sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
+            const Device& x = devices_[a];
+            const Device& y = devices_[b];
+            return std::pair(x.kind, x.id) < std::pair(y.kind, y.id);
+        });
+        order_dirty_ = false;
+    }
+    // The fleet's order: blocks of kFleetBlockDevices per kind, in id order; device terms
+    // into their block, blocks into the total (pem::Fleet::advance).
+    pem::StepSums total, block;
+    double e_cap_j = 0.0;
+    std::int64_t in_block = 0;
+    DeviceKind kind = DeviceKind::kWaterHeater;
+    for (const std::uint32_t slot : order_) {
+        const Device& d = devices_[slot];
+        if (!d.reported) continue;
+        if (in_block > 0 && (d.kind != kind || in_block == pem::kFleetBlockDevices)) {
+            total.add(block);
+            block = {};
+            in_block = 0;
+        }
+        kind = d.kind;
+        const Status& s = d.status;
+        pem::StepSums t;
+        t.p_w = s.p_w;
+        t.p_base_w = s.p_base_w;
+        t.e_j = s.e_j;
+        t.p_max_w = s.p_max_w;
+        t.p_min_w = s.p_min_w;
+        t.ramp_up_w_per_s = s.ramp_up_w_per_s;
+        t.ramp_down_w_per_s = s.ramp_down_w_per_s;
+        t.devices_on = s.on;
+        t.opted_out = s.mode == DeviceMode::kOptedOut;
+        t.optout_events = s.optout_events;
+        t.qos_violations = s.qos_violations;
+        t.draw_excursions = s.draw_excursions;
+        block.add(t);
+        ++in_block;
+        e_cap_j += s.e_cap_j;
+    }
+    if (in_block > 0) total.add(block);
+    pem::FleetStepStats stats;
+    pem::set_stats_from_sums(total, &stats);
+    stats.e_capacity_mwh = e_cap_j / 3.6e9;
+    return stats;
+}
+
+void DeviceHub::check_step_complete() {
+    while (online_ > 0 && reported_ == online_) {
+        const pem::FleetStepStats stats = aggregate();
+        if (has_before_) {
+            published_.push_back(
+                {collecting_, pem::fleet_report(before_, stats, period_ref_mw_, options_.offer_mw,
+                                                period_requests_, period_grants_)});
+            ++counters_.steps_published;
+        }
+        before_ = stats;
+        has_before_ = true;
+        ++collecting_;
+        reported_ = 0;
+        for (auto& d : devices_) {
+            if (d.has_ahead) {
+                d.status = d.ahead;
+                d.has_ahead = false;
+            }
+            reported_ += d.online && d.reported && d.status.step == collecting_;
+        }
+    }
+}
+
+bool DeviceHub::lockstep_reference(std::int64_t step,
+                                   double p_ref_mw,
+                                   double t_s,
+                                   AddressedReplies& replies) {
+    if (!options_.lockstep || step <= decided_) return false;
+    if (step == collecting_) {  // its reports are still coming
+        waiting_reference_ = std::pair(step, p_ref_mw);
+        return true;
+    }
+    if (step != collecting_ - 1) return false;
+    p_ref_mw_ = p_ref_mw;
+    // The step's requests in (device, sequence) order, decided together as in-process.
+    std::sort(
+        pending_.begin(), pending_.end(), [&](const PendingRequest& a, const PendingRequest& b) {
+            return std::pair(devices_[a.slot].id, a.seq) < std::pair(devices_[b.slot].id, b.seq);
+        });
+    batch_.clear();
+    for (const auto& p : pending_) {
+        const Device& d = devices_[p.slot];
+        batch_.push_back(
+            {d.id, static_cast<float>(p.mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw)});
+    }
+    granted_.assign(batch_.size(), 0);
     pem::DecisionInput in;
-    in.step = period_++;
-    in.p_measured_mw = now.p_mw;
-    in.p_target_mw = now.p_base_mw + p_ref_mw_;
+    in.step = options_.step_offset + static_cast<std::uint64_t>(step);
+    in.p_measured_mw = before_.p_mw;
+    in.p_target_mw = before_.p_base_mw + p_ref_mw;
     p_target_mw_ = in.p_target_mw;
+    const pem::DecisionResult r = coordinator_.decide(in, batch_, granted_);
+    period_requests_ = r.requests;
+    period_grants_ = 0;
+    for (std::size_t i = 0; i < pending_.size(); ++i) {
+        Device& d = devices_[pending_[i].slot];
+        ServerMessage reply;
+        if (granted_[i] != 0) {
+            grant(d, pending_[i].seq, pending_[i].mode, t_s, &reply);
+        } else {
+            ++counters_.denies;
+            reply = Deny{d.id, pending_[i].seq};
+        }
+        note_latency(1e3 * (t_s - pending_[i].t_s));
+        replies.emplace_back(d.connection, reply);
+    }
+    pending_.clear();
+    std::vector<ConnectionId> connections;
+    for (const auto& d : devices_)
+        if (d.online) connections.push_back(d.connection);
+    std::sort(connections.begin(), connections.end());
+    connections.erase(std::unique(connections.begin(), connections.end()), connections.end());
+    for (const ConnectionId c : connections) replies.emplace_back(c, StepGo{step + 1});
+    period_ref_mw_ = p_ref_mw;
+    decided_ = step;
+    ++counters_.periods;
+    return true;
+}
+
+void DeviceHub::flush_waiting_reference(double t_s, AddressedReplies& replies) {
+    if (!waiting_reference_ || waiting_reference_->first != collecting_ - 1) return;
+    const auto [step, p_ref] = *waiting_reference_;
+    waiting_reference_.reset();
+    lockstep_reference(step, p_ref, t_s, replies);
+}
+
+std::vector<PublishedState> DeviceHub::take_published() {
+    std::vector<PublishedState> out;
+    out.swap(published_);
+    return out;
+}
+
+void DeviceHub::begin_period(double t_s) {
+    for (auto& d : devices_)
+        if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
+    if (options_.lockstep) return;
+    const pem::FleetStepStats stats = aggregate();
+    if (has_before_) {
+        published_.push_back({static_cast<std::int64_t>(period_),
+                              pem::fleet_report(before_, stats, period_ref_mw_, options_.offer_mw,
+                                                period_requests_, period_grants_)});
+        ++counters_.steps_published;
+    }
+    before_ = stats;
+    has_before_ = true;
+    pem::DecisionInput in;
+    in.step = options_.step_offset + period_++;
+    in.p_measured_mw = stats.p_mw;
+    in.p_target_mw = stats.p_base_mw + p_ref_mw_;
+    p_target_mw_ = in.p_target_mw;
+    period_ref_mw_ = p_ref_mw_;
+    period_requests_ = period_grants_ = 0;
     coordinator_.begin_period(in);
     ++counters_.periods;
 }
@@ -191,18 +399,18 @@ HubState DeviceHub::state(double t_s) const {
     s.p_ref_mw = p_ref_mw_;
     s.p_target_mw = p_target_mw_;
     s.devices = static_cast<std::int64_t>(devices_.size());
-    for (const auto& [id, d] : devices_) {
+    for (const auto& d : devices_) {
         if (!d.online) continue;
         ++s.devices_online;
         if (!d.reported) continue;
         ++s.reporting;
-        s.p_mw += d.p_kw * 1e-3;
-        s.p_base_mw += d.p_base_kw * 1e-3;
-        s.e_mwh += d.e_kwh * 1e-3;
-        s.e_capacity_mwh += d.e_cap_kwh * 1e-3;
-        s.charging += d.mode == DeviceMode::kCharging;
-        s.discharging += d.mode == DeviceMode::kDischarging;
-        s.opted_out += d.mode == DeviceMode::kOptedOut;
+        s.p_mw += d.status.p_w * 1e-6;
+        s.p_base_mw += d.status.p_base_w * 1e-6;
+        s.e_mwh += d.status.e_j / 3.6e9;
+        s.e_capacity_mwh += d.status.e_cap_j / 3.6e9;
+        s.charging += d.status.mode == DeviceMode::kCharging;
+        s.discharging += d.status.mode == DeviceMode::kDischarging;
+        s.opted_out += d.status.mode == DeviceMode::kOptedOut;
     }
     return s;
 }

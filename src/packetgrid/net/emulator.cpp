@@ -61,8 +61,9 @@ struct Shard {
 
 class Emulator {
   public:
-    Emulator(pem::Fleet& fleet, const EmulatorOptions& o) : fleet_(fleet), o_(o) {
-        const auto n = static_cast<std::uint32_t>(fleet.size());
+    Emulator(pem::FleetVpp& vpp, const EmulatorOptions& o)
+        : vpp_(vpp), fleet_(vpp.fleet_for_emulation()), o_(o) {
+        const auto n = static_cast<std::uint32_t>(fleet_.size());
         const std::uint32_t k =
             o.connections == 0
                 ? n
@@ -83,17 +84,31 @@ class Emulator {
     }
 
     EmulatorReport run(const std::function<void(const EmulatorReport&)>& on_step) {
+        fleet_.record_devices(true);
+        // Lockstep: the server sums two consecutive steps into the first report (its
+        // baseline is the one before), so the devices report the burn-in's last two.
+        std::vector<Status> first_statuses;
+        if (o_.lockstep) {
+            vpp_.burn_in_until(fleet_.burn_in_steps() - 1);
+            for (std::uint32_t d = 0; d < fleet_.size(); ++d)
+                first_statuses.push_back(status_of(d, 0));
+        }
+        vpp_.burn_in();
         const auto start = clock::now();
         for (auto& s : shards_) connect(s, /*first=*/true);
-        for (std::int64_t k = 0; k < o_.steps; ++k) {
-            step();
-            ++report_.steps;
-            if (on_step) on_step(report_);
-            if (o_.speed > 0.0)
-                std::this_thread::sleep_until(
-                    start +
-                    std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(
-                        static_cast<double>(k + 1) * fleet_.device_step_s() / o_.speed)));
+        if (o_.lockstep) {
+            run_lockstep(first_statuses, on_step);
+        } else {
+            for (std::int64_t k = 0; k < o_.steps; ++k) {
+                step();
+                ++report_.steps;
+                if (on_step) on_step(report_);
+                if (o_.speed > 0.0)
+                    std::this_thread::sleep_until(
+                        start +
+                        std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(
+                            static_cast<double>(k + 1) * fleet_.device_step_s() / o_.speed)));
+            }
         }
         for (auto& s : shards_) s.ws.close();
         report_.wall_s = std::chrono::duration<double>(clock::now() - start).count();
@@ -146,11 +161,140 @@ class Emulator {
         for (const auto& x : m) report_.errors += std::holds_alternative<ProtocolError>(x);
     }
 
-    Status status_of(std::uint32_t d) {
-        const pem::DeviceReading r = fleet_.device(d);
-        return Status{d,           seq_++,      device_mode(fleet_.mode(d)),
-                      r.p_kw,      fleet_.z(d), r.e_kwh,
-                      r.e_cap_kwh, r.p_base_kw};
+    // The device's own terms of the step just run (pem::Fleet::device_records).
+    Status status_of(std::uint32_t d, std::int64_t step) {
+        const pem::StepSums& r = fleet_.device_records()[d];
+        Status s;
+        s.device = d;
+        s.seq = seq_++;
+        s.step = step;
+        s.mode = device_mode(fleet_.mode(d));
+        s.on = r.devices_on != 0;
+        s.z = fleet_.z(d);
+        s.p_w = r.p_w;
+        s.p_base_w = r.p_base_w;
+        s.e_j = r.e_j;
+        s.e_cap_j = fleet_.e_capacity_j(d);
+        s.p_max_w = r.p_max_w;
+        s.p_min_w = r.p_min_w;
+        s.ramp_up_w_per_s = r.ramp_up_w_per_s;
+        s.ramp_down_w_per_s = r.ramp_down_w_per_s;
+        s.optout_events = r.optout_events;
+        s.qos_violations = r.qos_violations;
+        s.draw_excursions = r.draw_excursions;
+        return s;
+    }
+
+    // Lockstep: report, wait for the server's decisions and its go, run the step; repeat.
+    void run_lockstep(const std::vector<Status>& first,
+                      const std::function<void(const EmulatorReport&)>& on_step) {
+        for (auto& s : shards_) {
+            if (!s.up) throw core::IoError("emulator: a shard could not connect (lockstep)");
+            std::vector<DeviceMessage> items(first.begin() + s.first, first.begin() + s.end);
+            send_items(s, items);
+        }
+        std::int64_t step = 1;
+        report_lockstep(step);
+        for (std::int64_t k = 0; k < o_.steps; ++k) {
+            const std::int64_t grants_before = report_.grants;
+            for (auto& s : shards_) await_go(s, step + 1);
+            report_.denies += static_cast<std::int64_t>(fleet_.requests().size()) -
+                              (report_.grants - grants_before);
+            fleet_.apply_grants(granted_);
+            fleet_.advance();
+            ++step;
+            ++report_.steps;
+            report_lockstep(step);
+            if (on_step) on_step(report_);
+        }
+        // Every shard's last reports must be read before any shard closes (a closed
+        // connection's devices leave the step): a heartbeat each, and its answer.
+        for (auto& s : shards_) s.ws.send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
+        for (auto& s : shards_) {
+            for (;;) {
+                const auto reply = s.ws.receive(o_.timeout_s);
+                if (!reply) throw core::IoError("emulator: no answer to the last heartbeat");
+                std::vector<ServerMessage> m;
+                std::string why;
+                if (parse_server_frame(*reply, m, &why) &&
+                    std::any_of(m.begin(), m.end(), [](const ServerMessage& x) {
+                        return std::holds_alternative<HeartbeatAck>(x);
+                    }))
+                    break;
+            }
+        }
+    }
+
+    // Every device's status of `step` and the requests it emitted, shard by shard.
+    void report_lockstep(std::int64_t step) {
+        const auto requests = fleet_.requests();
+        granted_.assign(requests.size(), 0);
+        request_index_.clear();
+        std::size_t q = 0;
+        for (auto& s : shards_) {
+            std::vector<DeviceMessage> items;
+            for (std::uint32_t d = s.first; d < s.end; ++d) items.push_back(status_of(d, step));
+            for (; q < requests.size() && requests[q].device < s.end; ++q)
+                items.push_back(request_of(requests[q], q));
+            s.sent_at.assign(1, clock::now());
+            send_items(s, items);
+        }
+    }
+
+    Request request_of(const pem::PacketRequest& r, std::size_t index) {
+        const std::uint64_t seq = seq_++;
+        request_index_[{r.device, seq}] = index;
+        ++report_.requests;
+        return Request{r.device, seq, r.power_kw > 0 ? PacketMode::kCharge : PacketMode::kDischarge,
+                       fleet_.z(r.device)};
+    }
+
+    void send_items(Shard& s, const std::vector<DeviceMessage>& items) {
+        for (std::size_t i = 0; i < items.size(); i += kItemsPerFrame) {
+            std::vector<DeviceMessage> chunk(
+                items.begin() + static_cast<std::ptrdiff_t>(i),
+                items.begin() +
+                    static_cast<std::ptrdiff_t>(std::min(items.size(), i + kItemsPerFrame)));
+            s.ws.send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
+        }
+    }
+
+    // Reads the shard's replies up to the go for `step`: grants and denies of its requests.
+    void await_go(Shard& s, std::int64_t step) {
+        for (;;) {
+            const auto reply = s.ws.receive(o_.timeout_s);
+            if (!reply)
+                throw core::IoError(fmt::format(
+                    "emulator: no word from the server for {} s in lockstep", o_.timeout_s));
+            std::vector<ServerMessage> m;
+            std::string why;
+            if (!parse_server_frame(*reply, m, &why)) {
+                ++report_.errors;
+                continue;
+            }
+            bool go = false;
+            for (const auto& x : m) {
+                if (const auto* g = std::get_if<Grant>(&x)) {
+                    const auto it = request_index_.find({g->device, g->seq});
+                    if (it == request_index_.end()) continue;
+                    granted_[it->second] = 1;
+                    ++report_.grants;
+                    report_.request_to_reply_ms.push_back(
+                        std::chrono::duration<double, std::milli>(clock::now() - s.sent_at[0])
+                            .count());
+                } else if (const auto* d = std::get_if<Deny>(&x)) {
+                    if (request_index_.count({d->device, d->seq}))
+                        report_.request_to_reply_ms.push_back(
+                            std::chrono::duration<double, std::milli>(clock::now() - s.sent_at[0])
+                                .count());
+                } else if (std::holds_alternative<ProtocolError>(x)) {
+                    ++report_.errors;
+                } else if (const auto* g2 = std::get_if<StepGo>(&x)) {
+                    go |= g2->step == step;
+                }
+            }
+            if (go) return;
+        }
     }
 
     void step() {
@@ -168,16 +312,9 @@ class Emulator {
             if (!s.up && clock::now() >= s.next_try) connect(s, false);
             std::vector<DeviceMessage> items;
             std::vector<DeviceMessage> reqs;
-            for (std::uint32_t d = s.first; d < s.end; ++d) items.push_back(status_of(d));
-            for (; q < requests.size() && requests[q].device < s.end; ++q) {
-                const auto& r = requests[q];
-                const std::uint64_t seq = seq_++;
-                request_index_[{r.device, seq}] = q;
-                reqs.push_back(Request{
-                    r.device, seq, r.power_kw > 0 ? PacketMode::kCharge : PacketMode::kDischarge,
-                    fleet_.z(r.device)});
-            }
-            report_.requests += static_cast<std::int64_t>(reqs.size());
+            for (std::uint32_t d = s.first; d < s.end; ++d) items.push_back(status_of(d, -1));
+            for (; q < requests.size() && requests[q].device < s.end; ++q)
+                reqs.push_back(request_of(requests[q], q));
             if (!s.up) {
                 report_.requests_while_down += static_cast<std::int64_t>(reqs.size());
                 continue;
@@ -276,6 +413,7 @@ class Emulator {
         }
     };
 
+    pem::FleetVpp& vpp_;
     pem::Fleet& fleet_;
     EmulatorOptions o_;
     bool per_device_ = false;
@@ -288,12 +426,12 @@ class Emulator {
 
 }  // namespace
 
-EmulatorReport run_emulator(pem::Fleet& fleet,
+EmulatorReport run_emulator(pem::FleetVpp& vpp,
                             const EmulatorOptions& options,
                             const std::function<void(const EmulatorReport&)>& on_step) {
     std::string why;
     if (!options.is_valid(&why)) throw core::ConfigError("emulate: " + why);
-    return Emulator(fleet, options).run(on_step);
+    return Emulator(vpp, options).run(on_step);
 }
 
 }  // namespace packetgrid::net

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "packetgrid/pem/fleet.hpp"
+#include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::net {
 
@@ -29,6 +29,10 @@ struct EmulatorOptions {
     std::int64_t steps = 0;
     /// Pace: 1 = real time, 10 = ten times faster; 0 = as fast as the replies come.
     double speed = 1.0;
+    /// Lockstep (packetgrid hil --lockstep): the devices report their last two burn-in
+    /// steps, then run each step only when the server says so (StepGo), after its
+    /// decisions; `steps` is then the number of grid periods, and speed is ignored.
+    bool lockstep = false;
     /// Every send and receive; a connection silent this long is reopened.
     double timeout_s = 5.0;
     double backoff_initial_s = 0.05, backoff_max_s = 5.0;
@@ -46,9 +50,11 @@ struct EmulatorReport {
     double wall_s = 0.0;
 };
 
-/// Runs the fleet against the server. `on_step` (may be empty) is called after each step.
-/// Throws core::IoError if the server cannot be reached at the start.
-EmulatorReport run_emulator(pem::Fleet& fleet,
+/// Burns the fleet in (its own coordinator standing in for the VPP before t = 0, as
+/// in-process) and runs it against the server. `on_step` (may be empty) is called after
+/// each step. Throws core::IoError if the server cannot be reached at the start or, in
+/// lockstep, stops answering.
+EmulatorReport run_emulator(pem::FleetVpp& vpp,
                             const EmulatorOptions& options,
                             const std::function<void(const EmulatorReport&)>& on_step = {});
 

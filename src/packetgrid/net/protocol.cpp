@@ -200,17 +200,37 @@ ParsedItem parse_item(const json& j, bool in_batch) {
         if (!r.uint("device", kMaxDevice, &device) || !r.uint("seq", kMaxSeq, &seq)) return err;
         s.device = static_cast<std::uint32_t>(device);
         s.seq = seq;
+        double step = -1.0, on = 0.0, optouts = 0.0, qos = 0.0, excursions = 0.0;
+        // Bounds: a device of at most 10 MW and 10 GJ (a large battery), well above any kind.
+        constexpr double kW = 1e7, kJ = 1e10;
         if (!r.choice(
                 "mode",
                 {std::pair{"idle", DeviceMode::kIdle}, std::pair{"charging", DeviceMode::kCharging},
                  std::pair{"discharging", DeviceMode::kDischarging},
                  std::pair{"opted_out", DeviceMode::kOptedOut}},
                 &s.mode) ||
-            !r.number("p_kw", -1e4, 1e4, &s.p_kw) || !r.number("z", -1.0, 2.0, &s.z) ||
-            !r.number("e_kwh", -1e6, 1e6, &s.e_kwh, false) ||
-            !r.number("e_cap_kwh", 0.0, 1e6, &s.e_cap_kwh, false) ||
-            !r.number("p_base_kw", -1e4, 1e4, &s.p_base_kw, false))
+            !r.number("step", -1.0, 1e15, &step, false) || !r.number("on", 0.0, 1.0, &on, false) ||
+            !r.number("z", -1.0, 2.0, &s.z) || !r.number("p_w", -kW, kW, &s.p_w) ||
+            !r.number("p_base_w", -kW, kW, &s.p_base_w, false) ||
+            !r.number("e_j", -kJ, kJ, &s.e_j, false) ||
+            !r.number("e_cap_j", 0.0, kJ, &s.e_cap_j, false) ||
+            !r.number("p_max_w", -kW, kW, &s.p_max_w, false) ||
+            !r.number("p_min_w", -kW, kW, &s.p_min_w, false) ||
+            !r.number("ramp_up_w_per_s", 0.0, kW, &s.ramp_up_w_per_s, false) ||
+            !r.number("ramp_down_w_per_s", 0.0, kW, &s.ramp_down_w_per_s, false) ||
+            !r.number("optout_events", 0.0, 1.0, &optouts, false) ||
+            !r.number("qos_violations", 0.0, 1.0, &qos, false) ||
+            !r.number("draw_excursions", 0.0, 1.0, &excursions, false))
             return err;
+        if (step != std::floor(step)) {
+            r.fail("'step' must be an integer");
+            return err;
+        }
+        s.step = static_cast<std::int64_t>(step);
+        s.on = on != 0.0;
+        s.optout_events = static_cast<std::int64_t>(optouts);
+        s.qos_violations = static_cast<std::int64_t>(qos);
+        s.draw_excursions = static_cast<std::int64_t>(excursions);
         return DeviceMessage{s};
     }
     err.message = fmt::format("unknown message type '{}'", type);
@@ -284,6 +304,8 @@ void append_json(const ServerMessage& m, std::string& out) {
                 out += fmt::format(R"({{"type":"deny","device":{},"seq":{}}})", x.device, x.seq);
             } else if constexpr (std::is_same_v<T, HeartbeatAck>) {
                 out += fmt::format(R"({{"type":"heartbeat","server_time_s":{}}})", x.server_time_s);
+            } else if constexpr (std::is_same_v<T, StepGo>) {
+                out += fmt::format(R"({{"type":"step","step":{}}})", x.step);
             } else {
                 append_error(x, out);
             }
@@ -330,10 +352,18 @@ void append_json(const DeviceMessage& m, std::string& out) {
                     fmt::format(R"({{"type":"request","device":{},"seq":{},"mode":"{}","z":{}}})",
                                 x.device, x.seq, to_string(x.mode), x.z);
             } else if constexpr (std::is_same_v<T, Status>) {
+                // {} prints the shortest text that reads back to the same double.
                 out += fmt::format(
-                    R"({{"type":"status","device":{},"seq":{},"mode":"{}","p_kw":{},"z":{},"e_kwh":{},"e_cap_kwh":{},"p_base_kw":{}}})",
-                    x.device, x.seq, to_string(x.mode), x.p_kw, x.z, x.e_kwh, x.e_cap_kwh,
-                    x.p_base_kw);
+                    R"({{"type":"status","device":{},"seq":{},"mode":"{}","on":{:d},"z":{},"p_w":{},"p_base_w":{},"e_j":{},"e_cap_j":{},"p_max_w":{},"p_min_w":{},"ramp_up_w_per_s":{},"ramp_down_w_per_s":{})",
+                    x.device, x.seq, to_string(x.mode), x.on ? 1 : 0, x.z, x.p_w, x.p_base_w, x.e_j,
+                    x.e_cap_j, x.p_max_w, x.p_min_w, x.ramp_up_w_per_s, x.ramp_down_w_per_s);
+                if (x.step >= 0) out += fmt::format(R"(,"step":{})", x.step);
+                if (x.optout_events) out += fmt::format(R"(,"optout_events":{})", x.optout_events);
+                if (x.qos_violations)
+                    out += fmt::format(R"(,"qos_violations":{})", x.qos_violations);
+                if (x.draw_excursions)
+                    out += fmt::format(R"(,"draw_excursions":{})", x.draw_excursions);
+                out += '}';
             } else {
                 out += R"({"type":"heartbeat"})";
             }
@@ -370,6 +400,8 @@ bool parse_server_frame(std::string_view text,
                                   m.value("step_s", 0.0)});
         } else if (type == "heartbeat") {
             out.push_back(HeartbeatAck{m.value("server_time_s", 0.0)});
+        } else if (type == "step") {
+            out.push_back(StepGo{m.value("step", std::int64_t{0})});
         } else if (type == "error") {
             ProtocolError e;
             const std::string code = m.value("code", "");

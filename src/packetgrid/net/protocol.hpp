@@ -57,19 +57,30 @@ struct Request {
     PacketMode mode = PacketMode::kCharge;
     double z = 0.0;  ///< normalized state in [0, 1] (0 at the band floor)
 };
-/// A device's own report of its state: the server aggregates these (not its grant ledger)
-/// into the VPP's power and energy.
+/// A device's own report of the step it just ran: the server sums these (not its grant
+/// ledger) into the VPP's power, energy and flexibility. The terms are the device's own
+/// terms of the fleet's step sums (pem::StepSums), in W and J and sent with round-trip
+/// precision, so a server that adds them in the fleet's order gets the in-process numbers
+/// bit for bit (docs/protocol.md).
 struct Status {
     std::uint32_t device = 0;
     std::uint64_t seq = 0;
+    /// The step reported, counted from t = 0 (the last burn-in step is 0); -1 when the
+    /// device keeps no step count (a free-running device).
+    std::int64_t step = -1;
     DeviceMode mode = DeviceMode::kIdle;
-    double p_kw = 0.0;       ///< power now, consumption-positive
-    double z = 0.0;          ///< normalized state
-    double e_kwh = 0.0;      ///< stored energy above the band floor
-    double e_cap_kwh = 0.0;  ///< stored energy at the band ceiling
-    /// The device's own forecast of its uncoordinated mean power over the next period (a
-    /// tank's standby loss and expected draws); the VPP's baseline is their sum.
-    double p_base_kw = 0.0;
+    bool on = false;   ///< drawing power at the step's end (charging or a forced opt-out)
+    double z = 0.0;    ///< normalized state at the step's end
+    double p_w = 0.0;  ///< mean power over the step, consumption-positive
+    /// The device's forecast of its uncoordinated mean power over the next step (a tank's
+    /// standby loss and expected draws); the VPP's baseline is their sum.
+    double p_base_w = 0.0;
+    double e_j = 0.0;      ///< stored energy above the band floor
+    double e_cap_j = 0.0;  ///< stored energy at the band ceiling
+    double p_max_w = 0.0;  ///< charge power it can sustain (its term of the VPP's limit)
+    double p_min_w = 0.0;  ///< the same downward (negative for a battery that can discharge)
+    double ramp_up_w_per_s = 0.0, ramp_down_w_per_s = 0.0;
+    std::int64_t optout_events = 0, qos_violations = 0, draw_excursions = 0;
 };
 struct Heartbeat {};
 
@@ -115,7 +126,12 @@ struct Deny {
 struct HeartbeatAck {
     double server_time_s = 0.0;
 };
-using ServerMessage = std::variant<Welcome, Grant, Deny, HeartbeatAck, ProtocolError>;
+/// Lockstep: every decision of step `step` on this connection has been sent; the devices
+/// may run the step.
+struct StepGo {
+    std::int64_t step = 0;
+};
+using ServerMessage = std::variant<Welcome, Grant, Deny, HeartbeatAck, StepGo, ProtocolError>;
 
 /// Appends one message's JSON object to `out` (no framing).
 void append_json(const ServerMessage& m, std::string& out);

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <deque>
 #include <future>
@@ -13,6 +14,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/asio.hpp"
+#include "packetgrid/net/grid_protocol.hpp"
 
 namespace packetgrid::net {
 
@@ -84,8 +86,17 @@ struct VppServer::Impl {
         hubs[static_cast<std::size_t>(k)]->set_reference_mw(p_ref_mw);
         return true;
     }
+    std::unordered_map<ConnectionId, std::weak_ptr<WsSession>> grid_sessions;
+    std::vector<std::string> latest_state;  // per hub, for a grid side that connects late
     void accept();
     void schedule_period(std::size_t hub, int period);
+    // Sends what the hubs have for other connections: lockstep decisions, and VPP states
+    // for the grid side.
+    void dispatch(AddressedReplies& replies);
+    void publish();
+    void send_to_grid(const std::string& frame);
+    // One frame from the grid side; returns the reply frame ("" for none).
+    std::string on_grid_frame(ConnectionId c, std::string_view text, bool* welcomed);
     std::string state_json() const;
     std::string handle_http(const http::request<http::string_body>& req, http::status* status);
 };
@@ -93,8 +104,8 @@ struct VppServer::Impl {
 // One device or emulator connection.
 class VppServer::Impl::WsSession : public std::enable_shared_from_this<WsSession> {
   public:
-    WsSession(Impl& server, tcp::socket socket, ConnectionId id)
-        : server_(server), ws_(std::move(socket)), id_(id) {
+    WsSession(Impl& server, tcp::socket socket, ConnectionId id, bool grid)
+        : server_(server), ws_(std::move(socket)), id_(id), grid_(grid) {
         tokens_ = server.options.max_messages_per_s;
         last_refill_ = std::chrono::steady_clock::now();
     }
@@ -113,6 +124,12 @@ class VppServer::Impl::WsSession : public std::enable_shared_from_this<WsSession
     void close() {
         beast::error_code ec;
         beast::get_lowest_layer(ws_).socket().close(ec);
+    }
+    void send(std::string frame) {
+        if (closed_) return;
+        queued_bytes_ += frame.size();
+        queue_.push_back(std::move(frame));
+        if (!writing_) write();
     }
 
   private:
@@ -139,6 +156,20 @@ class VppServer::Impl::WsSession : public std::enable_shared_from_this<WsSession
         const std::string_view text(static_cast<const char*>(buffer_.data().data()),
                                     buffer_.size());
         ++server_.counters.frames;
+        if (grid_) {
+            bool welcomed = false;
+            std::string reply = server_.on_grid_frame(id_, text, &welcomed);
+            buffer_.consume(buffer_.size());
+            if (!reply.empty()) send(std::move(reply));
+            if (welcomed) {
+                server_.grid_sessions[id_] = weak_from_this();
+                for (const auto& state : server_.latest_state)
+                    if (!state.empty()) send(state);
+            }
+            server_.publish();
+            if (queued_bytes_ <= kMaxQueuedBytes) read();
+            return;
+        }
         replies_.clear();
         const ParsedFrame frame = parse_device_frame(text, server_.options.max_batch_items);
         server_.counters.items += static_cast<std::int64_t>(frame.items.size());
@@ -176,12 +207,8 @@ class VppServer::Impl::WsSession : public std::enable_shared_from_this<WsSession
         }
         buffer_.consume(buffer_.size());
         if (!replies_.empty()) send(encode_frame(replies_, frame.batch));
+        server_.publish();
         if (queued_bytes_ <= kMaxQueuedBytes) read();
-    }
-    void send(std::string frame) {
-        queued_bytes_ += frame.size();
-        queue_.push_back(std::move(frame));
-        if (!writing_) write();
     }
     void write() {
         writing_ = true;
@@ -205,11 +232,14 @@ class VppServer::Impl::WsSession : public std::enable_shared_from_this<WsSession
         for (auto& h : server_.hubs) h->connection_closed(id_, server_.now_s());
         --server_.counters.connections_open;
         server_.sessions.erase(id_);
+        server_.grid_sessions.erase(id_);
+        server_.publish();
     }
 
     Impl& server_;
     websocket::stream<beast::tcp_stream> ws_;
     ConnectionId id_;
+    bool grid_ = false;  // the grid side (/ws/grid), not devices
     int hub_ = -1;
     beast::flat_buffer buffer_;
     std::vector<ServerMessage> replies_;
@@ -243,13 +273,14 @@ class VppServer::Impl::HttpSession : public std::enable_shared_from_this<HttpSes
         }
         auto req = parser_->release();
         if (websocket::is_upgrade(req)) {
-            if (req.target() != "/ws/device") {
+            if (req.target() != "/ws/device" && req.target() != "/ws/grid") {
                 ++server_.counters.http_errors;
                 return finish();
             }
             stream_.expires_never();
             const ConnectionId id = server_.next_id++;
-            auto ws = std::make_shared<WsSession>(server_, stream_.release_socket(), id);
+            auto ws = std::make_shared<WsSession>(server_, stream_.release_socket(), id,
+                                                  req.target() == "/ws/grid");
             server_.sessions[id] = ws;
             ++server_.counters.connections_open;
             ws->run(std::move(req));
@@ -304,8 +335,73 @@ void VppServer::Impl::schedule_period(std::size_t hub, int period) {
     timer.async_wait([this, hub, period](beast::error_code ec) {
         if (ec) return;
         hubs[hub]->begin_period(now_s());
+        publish();
         schedule_period(hub, period + 1);
     });
+}
+
+void VppServer::Impl::dispatch(AddressedReplies& replies) {
+    if (replies.empty()) return;
+    // Grouped by connection, in the order given (stable: a connection's grants precede its
+    // StepGo).
+    std::stable_sort(replies.begin(), replies.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<ServerMessage> batch;
+    for (std::size_t i = 0; i < replies.size();) {
+        const ConnectionId c = replies[i].first;
+        batch.clear();
+        for (; i < replies.size() && replies[i].first == c; ++i)
+            batch.push_back(std::move(replies[i].second));
+        const auto it = sessions.find(c);
+        if (it == sessions.end()) continue;
+        if (auto session = it->second.lock()) session->send(encode_frame(batch, true));
+    }
+    replies.clear();
+}
+
+void VppServer::Impl::send_to_grid(const std::string& frame) {
+    for (auto& [id, weak] : grid_sessions)
+        if (auto session = weak.lock()) session->send(frame);
+}
+
+void VppServer::Impl::publish() {
+    AddressedReplies replies;
+    for (auto& h : hubs) {
+        if (h->options().lockstep) h->flush_waiting_reference(now_s(), replies);
+        for (const auto& p : h->take_published()) {
+            latest_state[static_cast<std::size_t>(&h - hubs.data())] =
+                encode_vpp_state(h->options().vpp, p.step, p.report);
+            send_to_grid(latest_state[static_cast<std::size_t>(&h - hubs.data())]);
+        }
+    }
+    dispatch(replies);
+}
+
+std::string VppServer::Impl::on_grid_frame(ConnectionId c, std::string_view text, bool* welcomed) {
+    GridMessage m;
+    std::string why;
+    if (!parse_grid_message(text, &m, &why)) return encode_grid_error(why);
+    if (m.type == GridMessage::Type::kHello) {
+        if (!options.operator_token.empty() && m.token != options.operator_token)
+            return encode_grid_error("grid_hello without the operator token");
+        *welcomed = true;
+        std::vector<std::string> names;
+        for (const auto& h : hubs) names.push_back(h->options().vpp);
+        return encode_grid_welcome(names, hubs.front()->options().lockstep);
+    }
+    if (!grid_sessions.count(c)) return encode_grid_error("say grid_hello first");
+    const int k = hub_index(m.vpp);
+    if (k < 0) return encode_grid_error(fmt::format("no VPP '{}' here", m.vpp));
+    DeviceHub& hub = *hubs[static_cast<std::size_t>(k)];
+    if (!hub.options().lockstep) {
+        hub.set_reference_mw(m.p_ref_mw);
+        return "";
+    }
+    AddressedReplies replies;
+    if (!hub.lockstep_reference(m.step, m.p_ref_mw, now_s(), replies))
+        return encode_grid_error(fmt::format("reference for step {} out of turn", m.step));
+    dispatch(replies);
+    return "";
 }
 
 std::string VppServer::Impl::state_json() const {
@@ -347,6 +443,16 @@ std::string VppServer::Impl::state_json() const {
         k["denies"] = c.denies;
         k["statuses"] = c.statuses;
         k["periods"] = c.periods;
+        k["steps_published"] = c.steps_published;
+        auto lat = h->decision_latency_ms();
+        std::sort(lat.begin(), lat.end());
+        auto pct = [&](double q) {
+            return lat.empty()
+                       ? 0.0
+                       : lat[static_cast<std::size_t>(q * static_cast<double>(lat.size() - 1))];
+        };
+        k["request_to_decision_p50_ms"] = pct(0.5);
+        k["request_to_decision_p99_ms"] = pct(0.99);
         k["errors"] = c.errors;
         for (int e = 0; e <= static_cast<int>(ErrorCode::kUnknownVpp); ++e)
             k["errors_by_code"][to_string(static_cast<ErrorCode>(e))] = c.errors_by_code[e];
@@ -388,13 +494,18 @@ std::string VppServer::Impl::handle_http(const http::request<http::string_body>&
                  fmt::format("no route {} {}", std::string(req.method_string()), target));
 }
 
-VppServer::VppServer(const VppServerOptions& options) : impl_(std::make_unique<Impl>()) {
+VppServer::VppServer(const VppServerOptions& options,
+                     const std::vector<const pem::Coordinator*>& warm)
+    : impl_(std::make_unique<Impl>()) {
     std::string why;
     if (!options.is_valid(&why)) throw core::ConfigError("vpp server: " + why);
     impl_->options = options;
-    for (const auto& v : options.vpps) {
+    for (std::size_t i = 0; i < options.vpps.size(); ++i) {
+        const auto& v = options.vpps[i];
         impl_->hubs.push_back(std::make_unique<DeviceHub>(v));
+        if (i < warm.size() && warm[i] != nullptr) impl_->hubs.back()->warm_start(*warm[i]);
         impl_->period_timers.push_back(std::make_unique<asio::steady_timer>(impl_->ioc));
+        impl_->latest_state.emplace_back();
     }
 }
 
@@ -420,7 +531,8 @@ void VppServer::start() {
     im.bound_port = im.acceptor.local_endpoint().port();
     im.t0 = std::chrono::steady_clock::now();
     im.accept();
-    for (std::size_t h = 0; h < im.hubs.size(); ++h) im.schedule_period(h, 1);
+    for (std::size_t h = 0; h < im.hubs.size(); ++h)
+        if (!im.hubs[h]->options().lockstep) im.schedule_period(h, 1);
     im.started = true;
     im.thread = std::thread([&im] { im.ioc.run(); });
 }

@@ -4,6 +4,8 @@
 //
 // Devices connect over WebSocket at /ws/device and speak the protocol of protocol.hpp; each
 // VPP's DeviceHub decides their requests with the same pem::Coordinator as in-process. The
+// grid side (the grid process, through the bridge) connects at /ws/grid
+// (grid_protocol.hpp): it gets each VPP's state every period and sends references. The
 // operator reads the live state at GET /api/state and sets a reference with
 // POST /api/reference. One network thread runs every session and the hubs, so the hubs need
 // no locks and a message is decided in the order it was read. Asio and Beast stay inside
@@ -55,8 +57,10 @@ struct ServerCounters {
 
 class VppServer {
   public:
-    /// Throws core::ConfigError for invalid options.
-    explicit VppServer(const VppServerOptions& options);
+    /// Throws core::ConfigError for invalid options. `warm` (optional, per VPP, may hold
+    /// nulls) starts a hub's coordinator from a copy (DeviceHub::warm_start).
+    explicit VppServer(const VppServerOptions& options,
+                       const std::vector<const pem::Coordinator*>& warm = {});
     ~VppServer();  ///< stops the server
     VppServer(const VppServer&) = delete;
     VppServer& operator=(const VppServer&) = delete;

@@ -16,7 +16,7 @@ namespace {
 
 // Devices per parallel task. Fixed, so block boundaries (and the order of floating-point
 // sums) never depend on the thread count.
-constexpr std::int64_t kBlock = 4096;
+constexpr std::int64_t kBlock = kFleetBlockDevices;
 
 bool is_on(Mode m) {
     return m == Mode::kCharge || m == Mode::kOptOutOn;
@@ -33,15 +33,6 @@ inline double tank_baseline_w(double ua_w_per_k,
                               double inlet_c) {
     return ua_w_per_k * (temp_c - ambient_c) + f_next * mean_draw_w_per_k * (temp_c - inlet_c);
 }
-
-// Block-local sums; reduced in block order after every step.
-struct BlockSums {
-    double p_w = 0, p_base_w = 0, e_j = 0, p_on_w = 0, p_max_w = 0, p_min_w = 0;
-    double ramp_up_w_per_s = 0, ramp_down_w_per_s = 0;
-    double grid_in_j = 0, standby_j = 0, draw_j = 0, conversion_j = 0;
-    std::int64_t devices_on = 0, opted_out = 0, optout_events = 0, expiries = 0;
-    std::int64_t qos_violations = 0, draw_excursions = 0;
-};
 
 struct WaterHeaterArrays {
     // State in double (a step changes a tank by ~1e-4 K, below float resolution at 50 C);
@@ -105,7 +96,9 @@ struct Fleet::Impl {
     WaterHeaterArrays wh;
     BatteryArrays bat;
     std::vector<DrawModel> draw_models;
-    std::vector<BlockSums> block_sums;
+    std::vector<StepSums> block_sums;
+    bool record = false;
+    std::vector<StepSums> records;  // per device, when recording
     std::vector<std::vector<PacketRequest>> block_requests;
     std::vector<PacketRequest> requests;
     FleetStepStats stats;
@@ -130,15 +123,17 @@ struct Fleet::Impl {
     void init_water_heaters();
     void init_batteries();
     void run_block(std::int64_t b, double f_end, double f_next);
+    template <bool kRecord>
     void step_water_heaters(std::int64_t lo,
                             std::int64_t hi,
-                            BlockSums& s,
+                            StepSums& block,
                             std::vector<PacketRequest>& out,
                             double f_end,
                             double f_next);
+    template <bool kRecord>
     void step_batteries(std::int64_t lo,
                         std::int64_t hi,
-                        BlockSums& s,
+                        StepSums& block,
                         std::vector<PacketRequest>& out);
     void start_draw(std::int64_t i, core::RandomStream& rng);
     double draw_duration_s(std::int64_t i, core::RandomStream& rng) const;
@@ -303,9 +298,10 @@ void Fleet::Impl::start_draw(std::int64_t i, core::RandomStream& rng) {
     wh.draw_steps_left[u] += n;  // an event during a draw queues behind it at the same flow
 }
 
+template <bool kRecord>
 void Fleet::Impl::step_water_heaters(std::int64_t lo,
                                      std::int64_t hi,
-                                     BlockSums& s,
+                                     StepSums& block,
                                      std::vector<PacketRequest>& out,
                                      double f_end,
                                      double f_next) {
@@ -337,6 +333,10 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
+        // Recording, a device sums into its own record first (each field gets at most one
+        // term per device, so 0 + x = x and the block's sums are bit-identical).
+        StepSums device_sums;
+        StepSums& s = kRecord ? device_sums : block;
         // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
         // advanced by comparing the profile's integral with the device's next threshold).
         if (w_draw_next[u] < f_end) {
@@ -439,15 +439,24 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         s.e_j += w_capacity_j_per_k[u] * (t1 - w_t_min_c[u]);
         s.p_base_w += tank_baseline_w(w_ua_w_per_k[u], t1, w_ambient_c[u], f_next,
                                       w_mean_draw_w_per_k[u], w_inlet_c[u]);
+        if constexpr (kRecord) {
+            block.add(device_sums);
+            records[static_cast<std::size_t>(i)] = device_sums;
+        }
     }
 }
 
+template <bool kRecord>
 void Fleet::Impl::step_batteries(std::int64_t lo,
                                  std::int64_t hi,
-                                 BlockSums& s,
+                                 StepSums& block,
                                  std::vector<PacketRequest>& out) {
     for (std::int64_t j = lo; j < hi; ++j) {
         const auto u = static_cast<std::size_t>(j);
+        // Recording, a device sums into its own record first (each field gets at most one
+        // term per device, so 0 + x = x and the block's sums are bit-identical).
+        StepSums device_sums;
+        StepSums& s = kRecord ? device_sums : block;
         Mode m = bat.mode[u];
         const double p_kw =
             is_on(m) ? bat.power_kw[u] : (m == Mode::kDischarge ? -bat.power_kw[u] : 0.0);
@@ -531,20 +540,30 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
             s.ramp_up_w_per_s += pw / (packet_steps * dt_s);
         }
         s.e_j += (e1 - bat.e_min_kwh[u]) * 3.6e6;
+        if constexpr (kRecord) {
+            block.add(device_sums);
+            records[static_cast<std::size_t>(nw + j)] = device_sums;
+        }
     }
 }
 
 void Fleet::Impl::run_block(std::int64_t b, double f_end, double f_next) {
-    BlockSums& s = block_sums[static_cast<std::size_t>(b)];
-    s = BlockSums{};
+    StepSums& s = block_sums[static_cast<std::size_t>(b)];
+    s = StepSums{};
     auto& out = block_requests[static_cast<std::size_t>(b)];
     out.clear();
     if (b < wh_blocks()) {
         const std::int64_t lo = b * kBlock;
-        step_water_heaters(lo, std::min(nw, lo + kBlock), s, out, f_end, f_next);
+        if (record)
+            step_water_heaters<true>(lo, std::min(nw, lo + kBlock), s, out, f_end, f_next);
+        else
+            step_water_heaters<false>(lo, std::min(nw, lo + kBlock), s, out, f_end, f_next);
     } else {
         const std::int64_t lo = (b - wh_blocks()) * kBlock;
-        step_batteries(lo, std::min(nb, lo + kBlock), s, out);
+        if (record)
+            step_batteries<true>(lo, std::min(nb, lo + kBlock), s, out);
+        else
+            step_batteries<false>(lo, std::min(nb, lo + kBlock), s, out);
     }
 }
 
@@ -561,51 +580,58 @@ const FleetStepStats& Fleet::Impl::advance() {
     } else {
         for (std::size_t b = 0; b < nblocks; ++b) task(b);
     }
-    BlockSums t;
+    StepSums t;
     requests.clear();
     for (std::size_t b = 0; b < nblocks; ++b) {
-        const BlockSums& s = block_sums[b];
-        t.p_w += s.p_w;
-        t.p_base_w += s.p_base_w;
-        t.e_j += s.e_j;
-        t.p_on_w += s.p_on_w;
-        t.p_max_w += s.p_max_w;
-        t.p_min_w += s.p_min_w;
-        t.ramp_up_w_per_s += s.ramp_up_w_per_s;
-        t.ramp_down_w_per_s += s.ramp_down_w_per_s;
-        t.grid_in_j += s.grid_in_j;
-        t.standby_j += s.standby_j;
-        t.draw_j += s.draw_j;
-        t.conversion_j += s.conversion_j;
-        t.devices_on += s.devices_on;
-        t.opted_out += s.opted_out;
-        t.optout_events += s.optout_events;
-        t.expiries += s.expiries;
-        t.qos_violations += s.qos_violations;
-        t.draw_excursions += s.draw_excursions;
+        t.add(block_sums[b]);
         requests.insert(requests.end(), block_requests[b].begin(), block_requests[b].end());
     }
     ++step;
-    stats.p_mw = t.p_w * 1e-6;
-    stats.p_base_mw = t.p_base_w * 1e-6;
-    stats.e_mwh = t.e_j / 3.6e9;
-    stats.p_on_mw = t.p_on_w * 1e-6;
-    stats.p_max_mw = t.p_max_w * 1e-6;
-    stats.p_min_mw = t.p_min_w * 1e-6;
-    stats.ramp_up_mw_per_s = t.ramp_up_w_per_s * 1e-6;
-    stats.ramp_down_mw_per_s = t.ramp_down_w_per_s * 1e-6;
+    set_stats_from_sums(t, &stats);
     stats.requests = static_cast<std::int64_t>(requests.size());
-    stats.devices_on = t.devices_on;
-    stats.opted_out = t.opted_out;
-    stats.optout_events = t.optout_events;
-    stats.expiries = t.expiries;
-    stats.qos_violations = t.qos_violations;
-    stats.draw_excursions = t.draw_excursions;
     ledger.grid_in_mwh += t.grid_in_j / 3.6e9;
     ledger.standby_loss_mwh += t.standby_j / 3.6e9;
     ledger.draw_mwh += t.draw_j / 3.6e9;
     ledger.conversion_loss_mwh += t.conversion_j / 3.6e9;
     return stats;
+}
+
+void StepSums::add(const StepSums& o) {
+    p_w += o.p_w;
+    p_base_w += o.p_base_w;
+    e_j += o.e_j;
+    p_on_w += o.p_on_w;
+    p_max_w += o.p_max_w;
+    p_min_w += o.p_min_w;
+    ramp_up_w_per_s += o.ramp_up_w_per_s;
+    ramp_down_w_per_s += o.ramp_down_w_per_s;
+    grid_in_j += o.grid_in_j;
+    standby_j += o.standby_j;
+    draw_j += o.draw_j;
+    conversion_j += o.conversion_j;
+    devices_on += o.devices_on;
+    opted_out += o.opted_out;
+    optout_events += o.optout_events;
+    expiries += o.expiries;
+    qos_violations += o.qos_violations;
+    draw_excursions += o.draw_excursions;
+}
+
+void set_stats_from_sums(const StepSums& t, FleetStepStats* stats) {
+    stats->p_mw = t.p_w * 1e-6;
+    stats->p_base_mw = t.p_base_w * 1e-6;
+    stats->e_mwh = t.e_j / 3.6e9;
+    stats->p_on_mw = t.p_on_w * 1e-6;
+    stats->p_max_mw = t.p_max_w * 1e-6;
+    stats->p_min_mw = t.p_min_w * 1e-6;
+    stats->ramp_up_mw_per_s = t.ramp_up_w_per_s * 1e-6;
+    stats->ramp_down_mw_per_s = t.ramp_down_w_per_s * 1e-6;
+    stats->devices_on = t.devices_on;
+    stats->opted_out = t.opted_out;
+    stats->optout_events = t.optout_events;
+    stats->expiries = t.expiries;
+    stats->qos_violations = t.qos_violations;
+    stats->draw_excursions = t.draw_excursions;
 }
 
 Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* pool) {
@@ -619,12 +645,7 @@ Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* 
     impl_->block_sums.resize(static_cast<std::size_t>(impl_->blocks()));
     impl_->block_requests.resize(static_cast<std::size_t>(impl_->blocks()));
     double e_cap_j = 0.0;
-    for (std::int64_t i = 0; i < impl_->nw; ++i) {
-        const auto u = static_cast<std::size_t>(i);
-        e_cap_j += impl_->wh.capacity_j_per_k[u] * impl_->wh.band_k[u];
-    }
-    for (std::int64_t j = 0; j < impl_->nb; ++j)
-        e_cap_j += 3.6e6 / impl_->bat.inv_band_per_kwh[static_cast<std::size_t>(j)];
+    for (std::int64_t d = 0; d < size(); ++d) e_cap_j += e_capacity_j(d);
     impl_->stats.e_capacity_mwh = e_cap_j / 3.6e9;
     double e_j = 0.0;
     for (std::int64_t i = 0; i < impl_->nw; ++i) {
@@ -644,6 +665,24 @@ Fleet& Fleet::operator=(Fleet&&) noexcept = default;
 
 const FleetStepStats& Fleet::advance() {
     return impl_->advance();
+}
+
+void Fleet::record_devices(bool on) {
+    impl_->record = on;
+    impl_->records.assign(on ? static_cast<std::size_t>(size()) : 0, StepSums{});
+}
+
+std::span<const StepSums> Fleet::device_records() const {
+    return impl_->records;
+}
+
+double Fleet::e_capacity_j(std::int64_t d) const {
+    const auto& im = *impl_;
+    if (d < im.nw) {
+        const auto u = static_cast<std::size_t>(d);
+        return im.wh.capacity_j_per_k[u] * im.wh.band_k[u];
+    }
+    return 3.6e6 / im.bat.inv_band_per_kwh[static_cast<std::size_t>(d - im.nw)];
 }
 
 std::span<const PacketRequest> Fleet::requests() const {

@@ -73,6 +73,25 @@ struct FleetStepStats {
     std::int64_t draw_excursions = 0;
 };
 
+/// One step's sums, in W and J: of one device (its record, Fleet::record_devices), of a
+/// block of devices, or of the fleet. The fleet adds devices into 4096-device blocks in
+/// device order (water heaters first) and the blocks in order; whoever repeats that order
+/// with the same records (the VPP server, from the devices' status reports) gets the same
+/// bits.
+struct StepSums {
+    double p_w = 0, p_base_w = 0, e_j = 0, p_on_w = 0, p_max_w = 0, p_min_w = 0;
+    double ramp_up_w_per_s = 0, ramp_down_w_per_s = 0;
+    double grid_in_j = 0, standby_j = 0, draw_j = 0, conversion_j = 0;
+    std::int64_t devices_on = 0, opted_out = 0, optout_events = 0, expiries = 0;
+    std::int64_t qos_violations = 0, draw_excursions = 0;
+    void add(const StepSums& other);
+};
+/// Devices per block of the fleet's sums (fixed: the order never depends on threads).
+inline constexpr std::int64_t kFleetBlockDevices = 4096;
+/// The fleet's step statistics from its summed records (every field but requests and
+/// e_capacity_mwh, which are not sums of the step).
+void set_stats_from_sums(const StepSums& total, FleetStepStats* stats);
+
 /// Cumulative energy flows, MWh, for the energy-balance check:
 /// grid_in = delta S + standby_loss + draws + conversion_loss.
 struct EnergyLedger {
@@ -128,6 +147,15 @@ class Fleet {
     int packet_steps() const;
     const FleetStepStats& last_stats() const;
     const EnergyLedger& energy() const;
+
+    /// Keeps each device's own terms of the step sums (its StepSums record) from the next
+    /// advance() on, for the network emulator's status reports; the fleet's results do not
+    /// change.
+    void record_devices(bool on);
+    /// Per device, the terms of the last advance() (empty unless recording).
+    std::span<const StepSums> device_records() const;
+    /// A device's stored energy at its band ceiling, J (the fleet's capacity sums it).
+    double e_capacity_j(std::int64_t device) const;
 
     Mode mode(std::int64_t device) const;
     /// Normalized state z (0 at the band floor, 1 at the ceiling) of one device.

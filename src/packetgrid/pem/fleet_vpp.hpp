@@ -28,6 +28,16 @@ struct FleetVppOptions {
     bool is_valid(std::string* why) const;
 };
 
+/// The virtual-battery report of one period from the fleet's statistics before and after
+/// it: the target was built on the baseline `before.p_base_mw`; limits are capped at the
+/// offer (0: none). The in-process VPP and the VPP server both report through it.
+VirtualBatteryReport fleet_report(const FleetStepStats& before,
+                                  const FleetStepStats& after,
+                                  double p_ref_mw,
+                                  double offer_mw,
+                                  std::int64_t requests,
+                                  std::int64_t grants);
+
 /// A PEM fleet behind its coordinator, in one process: the VPP tracks
 /// P_target = P_base + P_ref and reports its virtual battery.
 class FleetVpp final : public Vpp {
@@ -35,7 +45,10 @@ class FleetVpp final : public Vpp {
     FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool);
 
     /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, burn_in_coordinated).
-    void burn_in() override;
+    void burn_in() override { burn_in_until(fleet_.burn_in_steps()); }
+    /// The burn-in up to `steps_done` device steps (at most the burn-in's length): the
+    /// emulator stops one step short to record the devices' last two steps.
+    void burn_in_until(std::int64_t steps_done);
     /// One device step under reference p_ref_mw: decide on pending requests against the
     /// target, start the granted packets, simulate the step. Returns the report of that step.
     const VirtualBatteryReport& step(double p_ref_mw) override;
@@ -48,6 +61,9 @@ class FleetVpp final : public Vpp {
     /// a server's coordinator instead of this one).
     Fleet& fleet_for_emulation() { return fleet_; }
     const FleetVppOptions& options() const { return options_; }
+    /// The coordinator, with its memory of past grants (a lockstep server starts from a copy
+    /// taken after the same burn-in).
+    const Coordinator& coordinator() const { return coordinator_; }
 
   private:
     void decide_and_advance(double p_ref_mw, bool grant_all);

@@ -176,7 +176,9 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         if (spec.kind == "battery")
             slot.vpp = std::make_unique<pem::GridBatteryVpp>(spec.battery);
         else
-            slot.vpp = std::make_unique<pem::FleetVpp>(spec.vpp, seed, &pool);
+            slot.vpp = options.make_fleet_vpp
+                           ? options.make_fleet_vpp(i, spec)
+                           : std::make_unique<pem::FleetVpp>(spec.vpp, seed, &pool);
         const double period_s = slot.vpp->period_s();
         slot.period_ticks = core::steps_per(core::SimTime::from_seconds(period_s), tick);
         if (slot.period_ticks <= 0)
@@ -367,6 +369,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     for (std::int64_t k = 0; k < steps; ++k) {
         const core::SimTime t = k * tick;
         const double t_s = t.seconds();
+        if (options.before_grid_step) options.before_grid_step(k, t_s);
         // 0. The MPC, on what is measured at this instant (before its events): it learns of
         // a disturbance from the meters, never from the event list.
         if (mpc && k % mpc_every == 0) {
@@ -639,6 +642,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             mpc->solve_ms.empty() ? 0.0
                                   : *std::max_element(mpc->solve_ms.begin(), mpc->solve_ms.end());
     }
+    if (options.finish_summary) options.finish_summary(s);
     out.write_text("summary.json", s.dump(2) + "\n");
     out.write_text("scenario.resolved.toml", resolved_toml(sc));
     return result;

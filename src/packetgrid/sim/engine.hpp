@@ -1,9 +1,13 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 
+#include "packetgrid/pem/vpp.hpp"
 #include "packetgrid/sim/output_dir.hpp"
 #include "packetgrid/sim/scenario.hpp"
 
@@ -15,6 +19,13 @@ struct RunOptions {
     unsigned threads = 0;
     /// Progress lines on stderr (about every 10 % of simulated time).
     bool progress = true;
+    /// Makes the scenario's fleet VPP number `index` (the scenario's VPP list) instead of the
+    /// in-process pem::FleetVpp: the HIL grid process puts net::RemoteVpp here.
+    std::function<std::unique_ptr<pem::Vpp>(std::size_t index, const VppSpec& spec)> make_fleet_vpp;
+    /// Called at the start of every grid step (real-time pacing, operator commands).
+    std::function<void(std::int64_t step, double t_s)> before_grid_step;
+    /// Adds sections to summary.json before it is written (the HIL figures).
+    std::function<void(nlohmann::ordered_json& summary)> finish_summary;
 };
 
 struct RunResult {

@@ -1,0 +1,244 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/grid_link.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <future>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/options.hpp"
+#include "packetgrid/net/asio.hpp"
+
+namespace packetgrid::net {
+
+bool GridLinkOptions::is_valid(std::string* why) const {
+    PG_CHECK_OPTION(why, port, port > 0);
+    PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 3600.0);
+    return true;
+}
+
+struct GridLink::Impl {
+    GridLinkOptions options;
+    std::string where;
+    asio::io_context ioc{1};
+    // Keeps the network thread running between operations.
+    asio::executor_work_guard<asio::io_context::executor_type> work{ioc.get_executor()};
+    websocket::stream<tcp::socket> ws{ioc};
+    beast::flat_buffer buffer;
+    std::deque<std::string> out;  // network thread only
+    bool writing = false;
+    std::thread thread;
+    // Shared with the grid thread.
+    std::mutex mutex;
+    std::condition_variable changed;
+    bool welcomed = false, lockstep = false;
+    std::vector<std::string> vpps;
+    std::map<std::string, GridServerMessage> latest;
+    std::vector<std::string> commands;
+    std::string failure;  // why the link is down, empty while up
+
+    void fail(const std::string& why) {
+        std::lock_guard lock(mutex);
+        if (failure.empty()) failure = why;
+        changed.notify_all();
+    }
+    void read() {
+        ws.async_read(buffer, [this](beast::error_code ec, std::size_t) {
+            if (ec) return fail(fmt::format("{}: {}", where, ec.message()));
+            const std::string text = beast::buffers_to_string(buffer.data());
+            buffer.consume(buffer.size());
+            GridServerMessage m;
+            std::string why;
+            if (!parse_grid_server_message(text, &m, &why)) {
+                return fail(fmt::format("{}: bad message from the server: {}", where, why));
+            }
+            {
+                std::lock_guard lock(mutex);
+                switch (m.type) {
+                    case GridServerMessage::Type::kWelcome:
+                        welcomed = true;
+                        lockstep = m.lockstep;
+                        vpps = m.vpps;
+                        break;
+                    case GridServerMessage::Type::kVppState:
+                        latest[m.vpp] = m;
+                        break;
+                    case GridServerMessage::Type::kControl:
+                        commands.push_back(m.text);
+                        break;
+                    case GridServerMessage::Type::kError:
+                        if (failure.empty()) failure = where + ": the server says: " + m.text;
+                        break;
+                }
+                changed.notify_all();
+            }
+            read();
+        });
+    }
+    void send(std::string text) {
+        asio::post(ioc, [this, text = std::move(text)]() mutable {
+            out.push_back(std::move(text));
+            if (!writing) write();
+        });
+    }
+    void write() {
+        writing = true;
+        ws.async_write(asio::buffer(out.front()), [this](beast::error_code ec, std::size_t) {
+            writing = false;
+            if (ec) return fail(fmt::format("{}: send failed: {}", where, ec.message()));
+            out.pop_front();
+            if (!out.empty()) write();
+        });
+    }
+    // Waits on `ready` (under the lock) up to the timeout.
+    template <typename P>
+    void wait(std::unique_lock<std::mutex>& lock, const char* what, P ready) {
+        const auto deadline = std::chrono::steady_clock::now() +
+                              std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                  std::chrono::duration<double>(options.timeout_s));
+        if (!changed.wait_until(lock, deadline, [&] { return ready() || !failure.empty(); }))
+            throw core::IoError(
+                fmt::format("{}: no {} within {} s", where, what, options.timeout_s));
+        if (!ready()) throw core::IoError(failure);
+    }
+};
+
+GridLink::GridLink(const GridLinkOptions& options) : impl_(std::make_unique<Impl>()) {
+    std::string why;
+    if (!options.is_valid(&why)) throw core::ConfigError("grid link: " + why);
+    auto& im = *impl_;
+    im.options = options;
+    im.where = fmt::format("ws://{}:{}/ws/grid", options.host, options.port);
+    beast::error_code ec;
+    const auto address = asio::ip::make_address(options.host, ec);
+    if (ec) throw core::IoError(fmt::format("{}: bad address", im.where));
+    // Connect and handshake on the network thread, bounded by the timeout.
+    std::promise<std::string> connected;
+    auto ready = connected.get_future();
+    im.ws.next_layer().async_connect(
+        tcp::endpoint(address, options.port), [&](beast::error_code e) {
+            if (e) return connected.set_value("cannot connect: " + e.message());
+            im.ws.next_layer().set_option(tcp::no_delay(true));
+            im.ws.async_handshake(
+                fmt::format("{}:{}", options.host, options.port), "/ws/grid",
+                [&](beast::error_code h) {
+                    connected.set_value(h ? "handshake failed: " + h.message() : "");
+                });
+        });
+    im.thread = std::thread([&im] { im.ioc.run(); });
+    if (ready.wait_for(std::chrono::duration<double>(options.timeout_s)) !=
+        std::future_status::ready) {
+        asio::post(im.ioc, [&im] { im.ioc.stop(); });
+        im.thread.join();
+        throw core::IoError(fmt::format("{}: connect timed out", im.where));
+    }
+    const std::string failure = ready.get();
+    if (!failure.empty()) {
+        asio::post(im.ioc, [&im] { im.ioc.stop(); });
+        im.thread.join();
+        throw core::IoError(fmt::format("{}: {}", im.where, failure));
+    }
+    im.ws.text(true);
+    asio::post(im.ioc, [&im] { im.read(); });
+    GridMessage hello;
+    hello.token = options.token;
+    im.send(encode_grid_message(hello));
+    std::unique_lock lock(im.mutex);
+    try {
+        im.wait(lock, "welcome", [&] { return im.welcomed; });
+    } catch (...) {
+        lock.unlock();
+        asio::post(im.ioc, [&im] { im.ioc.stop(); });
+        im.thread.join();
+        throw;
+    }
+}
+
+GridLink::~GridLink() {
+    auto& im = *impl_;
+    asio::post(im.ioc, [&im] {
+        beast::error_code ec;
+        im.ws.next_layer().close(ec);
+        im.ioc.stop();
+    });
+    if (im.thread.joinable()) im.thread.join();
+}
+
+bool GridLink::lockstep() const {
+    return impl_->lockstep;
+}
+const std::vector<std::string>& GridLink::vpps() const {
+    return impl_->vpps;
+}
+
+void GridLink::send_reference(const std::string& vpp, std::int64_t step, double p_ref_mw) {
+    GridMessage m;
+    m.type = GridMessage::Type::kReference;
+    m.vpp = vpp;
+    m.step = step;
+    m.p_ref_mw = p_ref_mw;
+    impl_->send(encode_grid_message(m));
+}
+
+GridServerMessage GridLink::wait_state(const std::string& vpp, std::int64_t step) {
+    auto& im = *impl_;
+    std::unique_lock lock(im.mutex);
+    im.wait(lock, "VPP state", [&] {
+        const auto it = im.latest.find(vpp);
+        return it != im.latest.end() && it->second.step >= step;
+    });
+    return im.latest[vpp];
+}
+
+bool GridLink::latest_state(const std::string& vpp, GridServerMessage* out) {
+    auto& im = *impl_;
+    std::lock_guard lock(im.mutex);
+    if (!im.failure.empty()) throw core::IoError(im.failure);
+    const auto it = im.latest.find(vpp);
+    if (it == im.latest.end()) return false;
+    *out = it->second;
+    return true;
+}
+
+std::vector<std::string> GridLink::take_commands() {
+    auto& im = *impl_;
+    std::lock_guard lock(im.mutex);
+    std::vector<std::string> c;
+    c.swap(im.commands);
+    return c;
+}
+
+RemoteVpp::RemoteVpp(GridLink& link, std::string name, double period_s, std::int64_t devices)
+    : link_(link), name_(std::move(name)), period_s_(period_s), devices_(devices) {}
+
+void RemoteVpp::burn_in() {
+    const GridServerMessage m = link_.wait_state(name_, 0);
+    step_ = m.step;
+    report_ = m.report;
+}
+
+const pem::VirtualBatteryReport& RemoteVpp::step(double p_ref_mw) {
+    if (link_.lockstep()) {
+        // The reference answers the state we have; the next state is the period it asked for.
+        link_.send_reference(name_, step_, p_ref_mw);
+        const GridServerMessage m = link_.wait_state(name_, step_ + 1);
+        step_ = m.step;
+        report_ = m.report;
+        return report_;
+    }
+    link_.send_reference(name_, -1, p_ref_mw);
+    GridServerMessage m;
+    if (link_.latest_state(name_, &m)) {
+        step_ = m.step;
+        report_ = m.report;
+    }
+    return report_;
+}
+
+}  // namespace packetgrid::net

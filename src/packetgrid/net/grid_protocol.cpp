@@ -1,0 +1,176 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/grid_protocol.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "packetgrid/net/protocol.hpp"
+
+namespace packetgrid::net {
+
+using nlohmann::json;
+
+namespace {
+
+// The report's fields by name, once, for both directions.
+template <typename Report, typename F>
+void for_each_field(Report& r, F f) {
+    f("p_mw", r.p_mw);
+    f("p_ref_mw", r.p_ref_mw);
+    f("p_total_mw", r.p_total_mw);
+    f("p_base_mw", r.p_base_mw);
+    f("e_mwh", r.e_mwh);
+    f("e_capacity_mwh", r.e_capacity_mwh);
+    f("soc", r.soc);
+    f("p_ch_max_mw", r.p_ch_max_mw);
+    f("p_dis_max_mw", r.p_dis_max_mw);
+    f("ramp_ch_mw_per_s", r.ramp_ch_mw_per_s);
+    f("ramp_dis_mw_per_s", r.ramp_dis_mw_per_s);
+    f("requests", r.requests);
+    f("grants", r.grants);
+    f("devices_on", r.devices_on);
+    f("opted_out", r.opted_out);
+    f("optout_events", r.optout_events);
+    f("qos_violations", r.qos_violations);
+    f("draw_excursions", r.draw_excursions);
+}
+
+bool versioned(const json& j, std::string* why) {
+    if (!j.is_object()) {
+        *why = "a message must be a JSON object";
+        return false;
+    }
+    const auto v = j.find("v");
+    if (v == j.end() || !v->is_number_integer() || v->get<int>() != kProtocolVersion) {
+        *why = "'v' must be 1";
+        return false;
+    }
+    if (!j.contains("type") || !j["type"].is_string()) {
+        *why = "'type' is missing";
+        return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+bool parse_grid_message(std::string_view text, GridMessage* out, std::string* why) {
+    const json j = json::parse(text, nullptr, false);
+    if (j.is_discarded()) {
+        *why = "not valid JSON";
+        return false;
+    }
+    if (!versioned(j, why)) return false;
+    const std::string type = j["type"];
+    if (type == "grid_hello") {
+        out->type = GridMessage::Type::kHello;
+        const auto t = j.find("token");
+        out->token = t != j.end() && t->is_string() ? t->get<std::string>() : "";
+        return true;
+    }
+    if (type != "reference") {
+        *why = "unknown message type '" + type + "'";
+        return false;
+    }
+    out->type = GridMessage::Type::kReference;
+    const auto vpp = j.find("vpp");
+    const auto step = j.find("step");
+    const auto p = j.find("p_ref_mw");
+    if (vpp == j.end() || !vpp->is_string() || vpp->get_ref<const std::string&>().size() > 64) {
+        *why = "'vpp' must be a string of at most 64 bytes";
+        return false;
+    }
+    if (step != j.end() && !step->is_number_integer()) {
+        *why = "'step' must be an integer";
+        return false;
+    }
+    if (p == j.end() || !p->is_number() || !std::isfinite(p->get<double>()) ||
+        std::abs(p->get<double>()) > 1e5) {
+        *why = "'p_ref_mw' must be a number in [-1e5, 1e5]";
+        return false;
+    }
+    out->vpp = vpp->get<std::string>();
+    out->step = step != j.end() ? step->get<std::int64_t>() : -1;
+    out->p_ref_mw = p->get<double>();
+    return true;
+}
+
+std::string encode_grid_message(const GridMessage& m) {
+    json j{{"v", kProtocolVersion}};
+    if (m.type == GridMessage::Type::kHello) {
+        j["type"] = "grid_hello";
+        if (!m.token.empty()) j["token"] = m.token;
+    } else {
+        j["type"] = "reference";
+        j["vpp"] = m.vpp;
+        if (m.step >= 0) j["step"] = m.step;
+        j["p_ref_mw"] = m.p_ref_mw;
+    }
+    return j.dump();
+}
+
+bool parse_grid_server_message(std::string_view text, GridServerMessage* out, std::string* why) {
+    const json j = json::parse(text, nullptr, false);
+    if (j.is_discarded()) {
+        *why = "not valid JSON";
+        return false;
+    }
+    if (!versioned(j, why)) return false;
+    const std::string type = j["type"];
+    try {
+        if (type == "grid_welcome") {
+            out->type = GridServerMessage::Type::kWelcome;
+            out->vpps = j.at("vpps").get<std::vector<std::string>>();
+            out->lockstep = j.at("lockstep").get<bool>();
+        } else if (type == "vpp_state") {
+            out->type = GridServerMessage::Type::kVppState;
+            out->vpp = j.at("vpp").get<std::string>();
+            out->step = j.at("step").get<std::int64_t>();
+            const json& r = j.at("report");
+            for_each_field(out->report, [&](const char* key, auto& field) {
+                field = r.at(key).get<std::decay_t<decltype(field)>>();
+            });
+        } else if (type == "control") {
+            out->type = GridServerMessage::Type::kControl;
+            out->text = j.at("command").dump();
+        } else if (type == "error") {
+            out->type = GridServerMessage::Type::kError;
+            out->text = j.value("message", "");
+        } else {
+            *why = "unknown message type '" + type + "'";
+            return false;
+        }
+    } catch (const json::exception& e) {
+        *why = std::string("a field is missing or of the wrong type: ") + e.what();
+        return false;
+    }
+    return true;
+}
+
+std::string encode_grid_welcome(const std::vector<std::string>& vpps, bool lockstep) {
+    return json{
+        {"v", kProtocolVersion}, {"type", "grid_welcome"}, {"vpps", vpps}, {"lockstep", lockstep}}
+        .dump();
+}
+
+std::string encode_vpp_state(const std::string& vpp,
+                             std::int64_t step,
+                             const pem::VirtualBatteryReport& report) {
+    json r = json::object();
+    for_each_field(report, [&](const char* key, const auto& field) { r[key] = field; });
+    return json{
+        {"v", kProtocolVersion}, {"type", "vpp_state"}, {"vpp", vpp}, {"step", step}, {"report", r}}
+        .dump();
+}
+
+std::string encode_grid_control(const std::string& command_json) {
+    return json{
+        {"v", kProtocolVersion}, {"type", "control"}, {"command", json::parse(command_json)}}
+        .dump();
+}
+
+std::string encode_grid_error(const std::string& why) {
+    return json{{"v", kProtocolVersion}, {"type", "error"}, {"message", why}}.dump();
+}
+
+}  // namespace packetgrid::net

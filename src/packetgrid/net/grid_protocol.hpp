@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The grid side of the VPP protocol, version 1 (docs/protocol.md): what travels at /ws/grid
+// between the VPP server and the grid process (through the bridge). Low rate (one state and
+// one reference per VPP period), so plain nlohmann::json; numbers print with round-trip
+// precision, which the lockstep equality with in-process runs relies on.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "packetgrid/pem/virtual_battery.hpp"
+
+namespace packetgrid::net {
+
+/// grid -> server.
+struct GridMessage {
+    enum class Type { kHello, kReference };
+    Type type = Type::kHello;
+    std::string token;  ///< hello: the operator token
+    std::string vpp;    ///< reference: the VPP it is for
+    /// reference: the step whose state it answers (lockstep; the period starting there).
+    std::int64_t step = -1;
+    double p_ref_mw = 0.0;
+};
+/// server -> grid.
+struct GridServerMessage {
+    enum class Type { kWelcome, kVppState, kControl, kError };
+    Type type = Type::kError;
+    std::vector<std::string> vpps;  ///< welcome
+    bool lockstep = false;          ///< welcome
+    std::string vpp;                ///< vpp_state
+    std::int64_t step = 0;          ///< vpp_state: the step the period ended at
+    pem::VirtualBatteryReport report;
+    std::string text;  ///< control: the operator's command (JSON); error: why
+};
+
+bool parse_grid_message(std::string_view text, GridMessage* out, std::string* why);
+std::string encode_grid_message(const GridMessage& m);
+
+bool parse_grid_server_message(std::string_view text, GridServerMessage* out, std::string* why);
+std::string encode_grid_welcome(const std::vector<std::string>& vpps, bool lockstep);
+std::string encode_vpp_state(const std::string& vpp,
+                             std::int64_t step,
+                             const pem::VirtualBatteryReport& report);
+std::string encode_grid_control(const std::string& command_json);
+std::string encode_grid_error(const std::string& why);
+
+}  // namespace packetgrid::net
