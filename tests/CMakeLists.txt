@@ -31,6 +31,6 @@ packetgrid_test(control LABEL unit
     LIBS packetgrid::control)
 packetgrid_test(net LABEL integration
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/vpp_server_test.cpp
-            net/emulate_cli_test.cpp
+            net/emulate_cli_test.cpp net/hil_cli_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 add_dependencies(net_tests packetgrid)

@@ -349,6 +349,8 @@ int main(int argc, char** argv) {
 
     NetArgs net;
     add_net_commands(app, net);
+    HilArgs hil;
+    add_hil_commands(app, hil);
 
     try {
         app.parse(argc, argv);
@@ -362,6 +364,8 @@ int main(int argc, char** argv) {
         if (*demo_cmd) return demo_command(demo);
         if (*net.server_cmd) return run_vpp_server(net);
         if (*net.emulate_cmd) return run_emulate(net);
+        if (*hil.hil_cmd) return run_hil(hil);
+        if (*hil.bridge_cmd) return run_bridge_command(hil);
         if (*opf_cmd) return opf_command(opf);
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());

@@ -49,5 +49,20 @@ class GridSide {
 };
 
 void add_net_commands(CLI::App& app, NetArgs& args);
+
+struct HilArgs {
+    CLI::App* hil_cmd = nullptr;
+    CLI::App* bridge_cmd = nullptr;
+    std::string scenario, out;
+    bool lockstep = false, quiet = false;
+    double speed = 1.0;
+    int connections = 2;
+    double latency_ms = 0.0, quantum_mw = 0.0;
+    std::uint16_t listen_port = 8751, server_port = 8750;
+    std::vector<std::string> overrides;
+};
+void add_hil_commands(CLI::App& app, HilArgs& args);
+int run_hil(const HilArgs& args);
+int run_bridge_command(const HilArgs& args);
 int run_vpp_server(const NetArgs& args);
 int run_emulate(const NetArgs& args);

@@ -170,6 +170,53 @@ TEST(Fleet, ResultsAreIdenticalForAnyThreadCount) {
     }
 }
 
+// The emulator's status reports are the devices' records: recording must not change the
+// fleet, and the records summed in the fleet's order (4096-device blocks, water heaters
+// first) must give its statistics bit for bit, which is what the VPP server does.
+TEST(Fleet, DeviceRecordsSumToTheFleetsStatisticsBitForBit) {
+    FleetVppOptions o;
+    o.fleet = small_fleet(5000, 300);  // two water-heater blocks, one battery block
+    o.fleet.burn_in_h = 0.5;
+    core::ThreadPool pool(2);
+    FleetVpp plain(o, 5, &pool), recorded(o, 5, &pool);
+    recorded.fleet_for_emulation().record_devices(true);
+    plain.burn_in();
+    recorded.burn_in();
+    const Fleet& f = recorded.fleet();
+    for (int k = 0; k < 300; ++k) {
+        const double p_ref = 0.5 * std::sin(k / 40.0);
+        const auto a = plain.step(p_ref), b = recorded.step(p_ref);
+        ASSERT_EQ(a.p_total_mw, b.p_total_mw) << k;
+        ASSERT_EQ(a.p_ch_max_mw, b.p_ch_max_mw) << k;
+        StepSums total, block;
+        for (std::int64_t d = 0; d < f.size(); ++d) {
+            const bool block_start = d == f.water_heater_count() ||
+                                     (d < f.water_heater_count() ? d : d - f.water_heater_count()) %
+                                             kFleetBlockDevices ==
+                                         0;
+            if (d > 0 && block_start) {
+                total.add(block);
+                block = {};
+            }
+            block.add(f.device_records()[static_cast<std::size_t>(d)]);
+        }
+        total.add(block);
+        FleetStepStats s;
+        set_stats_from_sums(total, &s);
+        const FleetStepStats& want = f.last_stats();
+        ASSERT_EQ(s.p_mw, want.p_mw) << k;
+        ASSERT_EQ(s.p_base_mw, want.p_base_mw) << k;
+        ASSERT_EQ(s.e_mwh, want.e_mwh) << k;
+        ASSERT_EQ(s.p_max_mw, want.p_max_mw) << k;
+        ASSERT_EQ(s.p_min_mw, want.p_min_mw) << k;
+        ASSERT_EQ(s.ramp_up_mw_per_s, want.ramp_up_mw_per_s) << k;
+        ASSERT_EQ(s.ramp_down_mw_per_s, want.ramp_down_mw_per_s) << k;
+        ASSERT_EQ(s.devices_on, want.devices_on) << k;
+        ASSERT_EQ(s.opted_out, want.opted_out) << k;
+        ASSERT_EQ(s.optout_events, want.optout_events) << k;
+    }
+}
+
 TEST(Fleet, RefusesAnEmptyFleetAndAPacketNotAMultipleOfTheStep) {
     FleetOptions o;
     EXPECT_THROW(Fleet(o, 1, nullptr), core::ConfigError);

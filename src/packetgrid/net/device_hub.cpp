@@ -163,6 +163,7 @@ void DeviceHub::handle(ConnectionId c,
             return;
         }
         ++period_requests_;
+        ++counters_.requests_decided;
         const float p_kw =
             static_cast<float>(q->mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw);
         // A device already running a packet has nothing to ask for.
@@ -330,6 +331,7 @@ bool DeviceHub::lockstep_reference(std::int64_t step,
     p_target_mw_ = in.p_target_mw;
     const pem::DecisionResult r = coordinator_.decide(in, batch_, granted_);
     period_requests_ = r.requests;
+    counters_.requests_decided += r.requests;
     period_grants_ = 0;
     for (std::size_t i = 0; i < pending_.size(); ++i) {
         Device& d = devices_[pending_[i].slot];

@@ -62,6 +62,9 @@ struct HubState {
 /// of active, completed, opted_out, lost.
 struct HubCounters {
     std::int64_t requests = 0, grants = 0, denies = 0, statuses = 0, hellos = 0;
+    /// Requests the coordinator decided (lockstep: a step's requests wait for its
+    /// reference, and those of the run's last step are never decided).
+    std::int64_t requests_decided = 0;
     std::int64_t errors = 0;
     std::int64_t errors_by_code[static_cast<int>(ErrorCode::kUnknownVpp) + 1] = {};
     std::int64_t packets_active = 0, packets_completed = 0, packets_opted_out = 0, packets_lost = 0;

@@ -439,6 +439,7 @@ std::string VppServer::Impl::state_json() const {
         auto& k = v["counters"];
         k["hellos"] = c.hellos;
         k["requests"] = c.requests;
+        k["requests_decided"] = c.requests_decided;
         k["grants"] = c.grants;
         k["denies"] = c.denies;
         k["statuses"] = c.statuses;

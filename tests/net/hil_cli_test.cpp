@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: MIT
+// `packetgrid hil` end to end: the VPP server, the emulator, the bridge and the grid process
+// as real processes on loopback. In lockstep the outputs equal the in-process run's byte
+// for byte with every request crossing the network; a child that dies, or a Ctrl-C, stops
+// them all.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace packetgrid::net {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kCli = PACKETGRID_CLI;
+const std::string kScenarios = std::string(PACKETGRID_SOURCE_DIR) + "/scenarios/";
+// paper-mpc with a fleet of 1,600 (a tenth) over 5 minutes: the load step at 3 min and two
+// MPC solves are inside, and the three processes' 12 h burn-ins take a second each.
+const std::string kSmall =
+    " --set duration_s=300 --set vpp[1].devices[0].count=1500 --set vpp[1].devices[1].count=100";
+
+int shell(const std::string& cmd) {
+    const int status = std::system((cmd + " >/dev/null 2>&1").c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+fs::path temp_dir(const std::string& name) {
+    const fs::path d = fs::temp_directory_path() / (name + "-" + std::to_string(getpid()));
+    fs::remove_all(d);
+    return d;
+}
+
+TEST(HilCli, LockstepGivesTheInProcessRunsOutputsWithEveryRequestOverTheNetwork) {
+    const fs::path dir = temp_dir("pg-hil-lockstep");
+    const std::string scenario = kScenarios + "paper-mpc.toml";
+    ASSERT_EQ(
+        shell(kCli + " run " + scenario + " --out " + (dir / "run").string() + " -q" + kSmall), 0);
+    ASSERT_EQ(shell(kCli + " hil " + scenario + " --lockstep --connections 3 --out " +
+                    (dir / "hil").string() + " -q" + kSmall),
+              0);
+    // Byte for byte: the server sums the devices' reports in the fleet's order and decides
+    // each step's requests together, as in-process.
+    const std::string a = slurp(dir / "run" / "timeseries.csv");
+    ASSERT_FALSE(a.empty());
+    EXPECT_TRUE(a == slurp(dir / "hil" / "timeseries.csv"));
+    const auto run = nlohmann::json::parse(slurp(dir / "run" / "summary.json"));
+    const auto hil = nlohmann::json::parse(slurp(dir / "hil" / "summary.json"));
+    EXPECT_EQ(hil["net"]["requests"], run["vpp"]["pem"]["requests"]);
+    EXPECT_EQ(hil["net"]["errors"], 0);
+    EXPECT_GT(hil["net"]["request_to_grant_p99_ms"].get<double>(), 0.0);
+    fs::remove_all(dir);
+}
+
+// Starts hil in the background; returns its pid.
+pid_t start_hil(const fs::path& out) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const std::string scenario = kScenarios + "paper-agc.toml";
+        execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "20", "--out",
+              out.c_str(), "-q", "--set", "vpp[1].devices[0].count=500", "--set",
+              "vpp[1].devices[1].count=50", static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    return pid;
+}
+
+std::vector<pid_t> children_of(pid_t pid) {
+    std::vector<pid_t> kids;
+    FILE* p = popen(("pgrep -P " + std::to_string(pid)).c_str(), "r");
+    int k = 0;
+    while (p && fscanf(p, "%d", &k) == 1) kids.push_back(k);
+    if (p) pclose(p);
+    return kids;
+}
+
+// Waits for hil to have its four children (server, emulator, bridge, grid) up to 60 s.
+std::vector<pid_t> await_children(pid_t hil) {
+    for (int i = 0; i < 600; ++i) {
+        auto kids = children_of(hil);
+        if (kids.size() == 4) return kids;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return {};
+}
+
+int wait_exit(pid_t pid) {
+    int status = 0;
+    for (int i = 0; i < 300; ++i) {
+        if (waitpid(pid, &status, WNOHANG) == pid)
+            return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    return -1;
+}
+
+bool all_gone(const std::vector<pid_t>& pids) {
+    for (int i = 0; i < 50; ++i) {
+        bool any = false;
+        for (pid_t p : pids) any |= kill(p, 0) == 0;
+        if (!any) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+}
+
+TEST(HilCli, AChildsCrashStopsEveryChild) {
+    const fs::path out = temp_dir("pg-hil-crash");
+    const pid_t hil = start_hil(out);
+    const auto kids = await_children(hil);
+    ASSERT_EQ(kids.size(), 4u);
+    kill(kids[1], SIGKILL);  // the emulator (started second)
+    EXPECT_NE(wait_exit(hil), 0);
+    EXPECT_TRUE(all_gone(kids));
+    EXPECT_FALSE(fs::exists(out / "summary.json"));  // no half-written result
+    fs::remove_all(out);
+}
+
+TEST(HilCli, CtrlCStopsEveryChild) {
+    const fs::path out = temp_dir("pg-hil-sigint");
+    const pid_t hil = start_hil(out);
+    const auto kids = await_children(hil);
+    ASSERT_EQ(kids.size(), 4u);
+    kill(hil, SIGINT);
+    EXPECT_EQ(wait_exit(hil), 130);
+    EXPECT_TRUE(all_gone(kids));
+    fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
