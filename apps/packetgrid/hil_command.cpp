@@ -346,7 +346,7 @@ int run_hil(const HilArgs& a) {
     if (summary.is_discarded() || !state.is_object())
         throw pg::core::IoError("hil: the run's summary.json or the server's state is unreadable");
     const auto& k = state["vpp"][fleet->name]["counters"];
-    auto& net = summary["net"];
+    nlohmann::ordered_json net;
     net["mode"] = a.lockstep ? "lockstep" : "speed";
     if (!a.lockstep) net["speed"] = a.speed;
     net["devices"] = devices;
@@ -362,6 +362,7 @@ int run_hil(const HilArgs& a) {
     net["request_to_grant_p50_ms"] = k["request_to_decision_p50_ms"];
     net["request_to_grant_p99_ms"] = k["request_to_decision_p99_ms"];
     net["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    summary["net"] = net;
     if (a.lockstep) summary["realtime"] = {{"mode", "lockstep (not paced)"}};
     const fs::path tmp = summary_path.string() + ".hil-tmp";
     {

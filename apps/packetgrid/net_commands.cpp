@@ -151,6 +151,20 @@ GridSide::GridSide(const GridSideArgs& a, const pg::sim::Scenario& sc, pg::sim::
                 std::find(link->vpps().begin(), link->vpps().end(), v.name) == link->vpps().end())
                 throw pg::core::ConfigError(
                     fmt::format("the VPP server does not run the scenario's VPP '{}'", v.name));
+        opts.poll_commands = [link] {
+            std::vector<pg::sim::RunOptions::ReceivedCommand> out;
+            for (auto& text : link->take_commands()) {
+                pg::sim::RunOptions::ReceivedCommand c;
+                std::string why;
+                if (!pg::sim::parse_operator_command(text, &c.command, &why)) {
+                    fmt::print(stderr, "warning: operator command {} ignored: {}\n", text, why);
+                    continue;
+                }
+                c.text = std::move(text);
+                out.push_back(std::move(c));
+            }
+            return out;
+        };
         opts.make_fleet_vpp = [link](std::size_t, const pg::sim::VppSpec& spec) {
             return std::make_unique<pg::net::RemoteVpp>(
                 *link, spec.name, spec.vpp.fleet.device_step_s, spec.vpp.fleet.device_count());
@@ -182,6 +196,8 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
     s->add_option("--speed", a.speed, "Clock speed of the decision periods (default 1)");
     s->add_option("--duration-s", a.duration_s, "Stop after this many seconds (default: Ctrl-C)");
     s->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
+    s->add_option("--max-rate", a.max_rate,
+                  "Messages per second one connection may send (default 200000)");
     s->add_flag("--lockstep", a.lockstep,
                 "Decide each step's requests together when the grid's reference comes");
 
@@ -208,6 +224,7 @@ int run_vpp_server(const NetArgs& a) {
     o.port = a.port;
     o.operator_token = a.operator_token;
     o.speed = a.speed > 0.0 ? a.speed : 1.0;
+    o.max_messages_per_s = a.max_rate;
     // Lockstep: each coordinator starts with the memory the in-process burn-in leaves it
     // (the predictive rule's ledger), from the same burn-in run here.
     std::vector<std::unique_ptr<pg::pem::FleetVpp>> burned;
@@ -228,6 +245,10 @@ int run_vpp_server(const NetArgs& a) {
         if (a.lockstep) throw pg::core::ConfigError("vpp-server: --lockstep needs a scenario");
         o.vpps.front().device_token = a.device_token;
     }
+    o.check_command = [](const std::string& text, std::string* why) {
+        pg::sim::OperatorCommand c;
+        return pg::sim::parse_operator_command(text, &c, why);
+    };
     pg::net::VppServer server(o, warm);
     server.start();
     std::signal(SIGINT, on_signal);

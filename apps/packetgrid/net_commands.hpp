@@ -24,6 +24,7 @@ struct NetArgs {
     std::vector<std::string> overrides;
     bool quiet = false;
     bool lockstep = false;
+    double max_rate = 200000.0;
 };
 
 /// `packetgrid run` as the grid process of the HIL layout.

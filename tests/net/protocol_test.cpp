@@ -123,3 +123,67 @@ TEST(Protocol, ABadItemInABatchSparesTheOthers) {
 
 }  // namespace
 }  // namespace packetgrid::net
+
+namespace packetgrid::net {
+namespace {
+
+std::string describe(const ParsedItem& item) {
+    if (const auto* e = std::get_if<ProtocolError>(&item))
+        return std::string("error ") + to_string(e->code) + ": " + e->message + " device " +
+               std::to_string(e->device) + " seq " + std::to_string(e->seq);
+    std::string out;
+    append_json(std::get<DeviceMessage>(item), out);
+    return out;
+}
+
+// The flat scanner (compact frames, as our encoders write them) and the full parser (any
+// other spelling of the same JSON) must read every item alike, good or bad.
+TEST(Protocol, FastAndFullParsersReadEveryItemAlike) {
+    const std::vector<std::string> items = {
+        R"({"type":"hello","device":3,"kind":"battery","rating_kw":5,"token":"t"})",
+        R"({"type":"request","device":3,"seq":9,"mode":"charge","z":0.30000000000000004})",
+        R"({"type":"status","device":3,"seq":10,"mode":"idle","on":0,"z":-3.5,"p_w":-5000,)"
+        R"("p_base_w":1e-7,"e_j":123456.78901234567,"e_cap_j":9e6,"p_max_w":4500,)"
+        R"("p_min_w":-4500,"ramp_up_w_per_s":2.5E-1,"ramp_down_w_per_s":0,"step":41})",
+        R"({"type":"heartbeat"})",
+        R"({"type":"request","device":-3,"seq":9,"mode":"charge","z":0.5})",
+        R"({"type":"request","device":3.0,"seq":9,"mode":"charge","z":0.5})",
+        R"({"type":"request","device":3,"seq":18446744073709551615,"mode":"charge","z":0.5})",
+        R"({"type":"request","device":3,"seq":9,"mode":"sideways","z":0.5})",
+        R"({"type":"request","device":3,"seq":9,"mode":"charge","z":true})",
+        R"({"type":"request","device":3,"seq":9,"mode":"charge"})",
+        R"({"type":"status","device":3,"seq":11,"mode":"idle","z":0.5,"p_w":1e300})",
+        R"({"type":"status","device":3,"seq":11,"mode":"idle","z":0.5,"p_w":1,"step":2.5})",
+        R"({"type":"teleport","device":3})",
+        R"({"device":3})",
+        R"({"type":null})",
+        R"({})",
+        R"({"type":"hello","device":4,"kind":"water_heater","rating_kw":4.5,"vpp":"pem",)"
+        R"("type":"heartbeat"})",
+    };
+    std::string compact = R"({"v":1,"type":"batch","items":[)";
+    std::string spaced = R"({"v":1,"type":"batch","items": [)";
+    for (std::size_t i = 0; i < items.size(); ++i) {
+        compact += (i ? "," : "") + items[i];
+        spaced += (i ? ", " : "") + items[i];
+    }
+    compact += "]}";
+    spaced += "]}";
+    const auto fast = parse_device_frame(compact, 100);
+    const auto full = parse_device_frame(spaced, 100);
+    ASSERT_EQ(fast.items.size(), items.size());
+    ASSERT_EQ(full.items.size(), items.size());
+    for (std::size_t i = 0; i < items.size(); ++i)
+        EXPECT_EQ(describe(fast.items[i]), describe(full.items[i])) << items[i];
+    // Single messages too.
+    for (const auto& item : items) {
+        const std::string one = "{\"v\":1," + item.substr(1);
+        if (item == "{}") continue;
+        EXPECT_EQ(describe(parse_device_frame(one, 100).items.at(0)),
+                  describe(parse_device_frame(" " + one, 100).items.at(0)))
+            << item;
+    }
+}
+
+}  // namespace
+}  // namespace packetgrid::net

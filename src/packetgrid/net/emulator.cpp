@@ -287,8 +287,11 @@ class Emulator {
                         report_.request_to_reply_ms.push_back(
                             std::chrono::duration<double, std::milli>(clock::now() - s.sent_at[0])
                                 .count());
-                } else if (std::holds_alternative<ProtocolError>(x)) {
-                    ++report_.errors;
+                } else if (const auto* e = std::get_if<ProtocolError>(&x)) {
+                    // A refused report leaves its step incomplete for ever: say so now.
+                    throw core::IoError(
+                        fmt::format("emulator: the server refused a lockstep report ({}: {})",
+                                    to_string(e->code), e->message));
                 } else if (const auto* g2 = std::get_if<StepGo>(&x)) {
                     go |= g2->step == step;
                 }

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "packetgrid/net/flat_json.hpp"
+
 namespace packetgrid::net {
 
 using nlohmann::json;
@@ -85,49 +87,54 @@ bool nesting_within(std::string_view text, int max_depth) {
     return true;
 }
 
-// Field readers: each names the field it refuses.
+// Field readers over an item's fields (from either parser): each names the field it refuses.
 struct Reader {
-    const json& j;
+    const detail::Fields& f;
     ProtocolError* error;
+    using Kind = detail::Value::Kind;
 
     bool fail(const std::string& why) {
         error->code = ErrorCode::kBadMessage;
         error->message = why;
         return false;
     }
-    const json* find(const char* key) {
-        const auto it = j.find(key);
-        return it == j.end() ? nullptr : &*it;
-    }
     bool uint(const char* key, std::uint64_t max, std::uint64_t* out) {
-        const json* v = find(key);
-        if (!v) return fail(fmt::format("'{}' is missing", key));
-        if (!v->is_number_unsigned() || v->get<std::uint64_t>() > max)
+        const detail::Value v = f.get(key);
+        if (v.kind == Kind::kMissing) return fail(fmt::format("'{}' is missing", key));
+        if (v.kind != Kind::kUnsigned || v.u > max)
             return fail(fmt::format("'{}' must be an integer in [0, {}]", key, max));
-        *out = v->get<std::uint64_t>();
+        *out = v.u;
         return true;
     }
     bool number(const char* key, double lo, double hi, double* out, bool required = true) {
-        const json* v = find(key);
-        if (!v) return required ? fail(fmt::format("'{}' is missing", key)) : true;
-        if (!v->is_number() || !std::isfinite(v->get<double>()) || v->get<double>() < lo ||
-            v->get<double>() > hi)
+        const detail::Value v = f.get(key);
+        if (v.kind == Kind::kMissing)
+            return required ? fail(fmt::format("'{}' is missing", key)) : true;
+        const double x = v.number();
+        if (!v.is_number() || !std::isfinite(x) || x < lo || x > hi)
             return fail(fmt::format("'{}' must be a number in [{}, {}]", key, lo, hi));
-        *out = v->get<double>();
+        *out = x;
+        return true;
+    }
+    bool view(const char* key, std::size_t max_len, std::string_view* out, bool required) {
+        const detail::Value v = f.get(key);
+        if (v.kind == Kind::kMissing)
+            return required ? fail(fmt::format("'{}' is missing", key)) : true;
+        if (v.kind != Kind::kString || v.s.size() > max_len)
+            return fail(fmt::format("'{}' must be a string of at most {} bytes", key, max_len));
+        *out = v.s;
         return true;
     }
     bool text(const char* key, std::size_t max_len, std::string* out, bool required) {
-        const json* v = find(key);
-        if (!v) return required ? fail(fmt::format("'{}' is missing", key)) : true;
-        if (!v->is_string() || v->get_ref<const std::string&>().size() > max_len)
-            return fail(fmt::format("'{}' must be a string of at most {} bytes", key, max_len));
-        *out = v->get<std::string>();
+        std::string_view v;
+        if (!view(key, max_len, &v, required)) return false;
+        out->assign(v);
         return true;
     }
     template <typename E, std::size_t N>
     bool choice(const char* key, const std::pair<const char*, E> (&options)[N], E* out) {
-        std::string s;
-        if (!text(key, 32, &s, true)) return false;
+        std::string_view s;
+        if (!view(key, 32, &s, true)) return false;
         for (const auto& [name, value] : options)
             if (s == name) {
                 *out = value;
@@ -143,30 +150,26 @@ struct Reader {
 constexpr std::uint64_t kMaxDevice = 0xFFFFFFFFull;
 constexpr std::uint64_t kMaxSeq = (1ull << 53);  // exact in a JSON double everywhere
 
-ParsedItem parse_item(const json& j, bool in_batch) {
+ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
     ProtocolError err;
-    if (!j.is_object()) {
-        err.message = "a message must be a JSON object";
-        return err;
-    }
-    Reader r{j, &err};
+    Reader r{fields, &err};
+    using Kind = detail::Value::Kind;
     // The device and sequence number, when readable, go into any error about the item.
-    if (const json* d = r.find("device");
-        d && d->is_number_unsigned() && d->get<std::uint64_t>() <= kMaxDevice)
-        err.device = static_cast<std::int64_t>(d->get<std::uint64_t>());
-    if (const json* s = r.find("seq");
-        s && s->is_number_unsigned() && s->get<std::uint64_t>() <= kMaxSeq)
-        err.seq = static_cast<std::int64_t>(s->get<std::uint64_t>());
+    if (const auto d = fields.get("device"); d.kind == Kind::kUnsigned && d.u <= kMaxDevice)
+        err.device = static_cast<std::int64_t>(d.u);
+    if (const auto q = fields.get("seq"); q.kind == Kind::kUnsigned && q.u <= kMaxSeq)
+        err.seq = static_cast<std::int64_t>(q.u);
     if (!in_batch) {
-        const json* v = r.find("v");
-        if (!v || !v->is_number_integer() || v->get<std::int64_t>() != kProtocolVersion) {
+        const auto v = fields.get("v");
+        if ((v.kind != Kind::kUnsigned && v.kind != Kind::kInteger) ||
+            v.number() != kProtocolVersion) {
             err.code = ErrorCode::kUnsupportedVersion;
             err.message = fmt::format("'v' must be {}", kProtocolVersion);
             return err;
         }
     }
-    std::string type;
-    if (!r.text("type", 32, &type, true)) return err;
+    std::string_view type;
+    if (!r.view("type", 32, &type, true)) return err;
     std::uint64_t device = 0, seq = 0;
     if (type == "heartbeat") return DeviceMessage{Heartbeat{}};
     if (type == "hello") {
@@ -191,7 +194,7 @@ ParsedItem parse_item(const json& j, bool in_batch) {
                       {std::pair{"charge", PacketMode::kCharge},
                        std::pair{"discharge", PacketMode::kDischarge}},
                       &q.mode) ||
-            !r.number("z", -1.0, 2.0, &q.z))
+            !r.number("z", -100.0, 100.0, &q.z))
             return err;
         return DeviceMessage{q};
     }
@@ -210,7 +213,7 @@ ParsedItem parse_item(const json& j, bool in_batch) {
                  std::pair{"opted_out", DeviceMode::kOptedOut}},
                 &s.mode) ||
             !r.number("step", -1.0, 1e15, &step, false) || !r.number("on", 0.0, 1.0, &on, false) ||
-            !r.number("z", -1.0, 2.0, &s.z) || !r.number("p_w", -kW, kW, &s.p_w) ||
+            !r.number("z", -100.0, 100.0, &s.z) || !r.number("p_w", -kW, kW, &s.p_w) ||
             !r.number("p_base_w", -kW, kW, &s.p_base_w, false) ||
             !r.number("e_j", -kJ, kJ, &s.e_j, false) ||
             !r.number("e_cap_j", 0.0, kJ, &s.e_cap_j, false) ||
@@ -247,8 +250,63 @@ void append_error(const ProtocolError& e, std::string& out) {
 
 }  // namespace
 
+namespace {
+
+ParsedItem parse_item(const json& j, bool in_batch) {
+    detail::Fields fields;
+    if (!detail::fields_from_json(j, &fields)) {
+        ProtocolError err;
+        err.message =
+            j.is_object() ? "a message has too many fields" : "a message must be a JSON object";
+        return err;
+    }
+    return parse_item(fields, in_batch);
+}
+
+// The hot path: a frame exactly as our encoders write it, a single flat message or
+// {"v":1,"type":"batch","items":[flat, ...]}, read without a DOM. False if the frame is
+// anything else (then the full parser reads it and reports what is wrong).
+bool parse_flat_frame(std::string_view text, std::size_t max_batch_items, ParsedFrame* f) {
+    constexpr std::string_view kBatch = R"({"v":1,"type":"batch","items":[)";
+    detail::Fields fields;
+    std::size_t p = 0;
+    if (text.substr(0, kBatch.size()) != kBatch) {
+        if (!detail::scan_flat_object(text, &p, &fields) || p != text.size()) return false;
+        // A single message that calls itself a batch without being one: the full parser.
+        const auto type = fields.get("type");
+        if (type.kind == detail::Value::Kind::kString && type.s == "batch") return false;
+        f->batch = false;
+        f->items.push_back(parse_item(fields, false));
+        return true;
+    }
+    f->batch = true;
+    p = kBatch.size();
+    if (p < text.size() && text[p] == ']') {
+        ++p;
+    } else {
+        for (;;) {
+            if (f->items.size() == max_batch_items ||
+                !detail::scan_flat_object(text, &p, &fields) || p >= text.size())
+                return false;
+            f->items.push_back(parse_item(fields, true));
+            if (text[p] == ',') {
+                ++p;
+                continue;
+            }
+            if (text[p] != ']') return false;
+            ++p;
+            break;
+        }
+    }
+    return p + 1 == text.size() && text[p] == '}';
+}
+
+}  // namespace
+
 ParsedFrame parse_device_frame(std::string_view text, std::size_t max_batch_items) {
     ParsedFrame f;
+    if (parse_flat_frame(text, max_batch_items, &f)) return f;
+    f = ParsedFrame{};
     ProtocolError err;
     err.code = ErrorCode::kBadJson;
     if (!nesting_within(text, kMaxDepth)) {

@@ -474,6 +474,21 @@ std::string VppServer::Impl::handle_http(const http::request<http::string_body>&
     const std::string target(req.target());
     if (req.method() == http::verb::get && target == "/healthz") return "{\"ok\":true}\n";
     if (req.method() == http::verb::get && target == "/api/state") return state_json();
+    if (req.method() == http::verb::post && target == "/api/control") {
+        // An operator's command for the grid process: checked here, applied there.
+        if (!options.operator_token.empty() &&
+            req[http::field::authorization] != "Bearer " + options.operator_token)
+            return error(http::status::unauthorized, "operator token required");
+        std::string why;
+        if (nlohmann::json::parse(req.body(), nullptr, false).is_discarded())
+            return error(http::status::bad_request, "the body must be JSON");
+        if (options.check_command && !options.check_command(req.body(), &why))
+            return error(http::status::bad_request, why);
+        if (grid_sessions.empty())
+            return error(http::status::conflict, "no grid process is connected");
+        send_to_grid(encode_grid_control(req.body()));
+        return nlohmann::json{{"ok", true}, {"forwarded_to", grid_sessions.size()}}.dump() + "\n";
+    }
     if (req.method() == http::verb::post && target == "/api/reference") {
         if (!options.operator_token.empty() &&
             req[http::field::authorization] != "Bearer " + options.operator_token)

@@ -6,12 +6,14 @@
 // VPP's DeviceHub decides their requests with the same pem::Coordinator as in-process. The
 // grid side (the grid process, through the bridge) connects at /ws/grid
 // (grid_protocol.hpp): it gets each VPP's state every period and sends references. The
-// operator reads the live state at GET /api/state and sets a reference with
-// POST /api/reference. One network thread runs every session and the hubs, so the hubs need
+// operator reads the live state at GET /api/state, sets a reference with
+// POST /api/reference and adjusts the grid's controllers with POST /api/control (forwarded
+// to the grid process). One network thread runs every session and the hubs, so the hubs need
 // no locks and a message is decided in the order it was read. Asio and Beast stay inside
 // vpp_server.cpp and ws_client.cpp.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,6 +46,9 @@ struct VppServerOptions {
     double io_timeout_s = 30.0;
     /// Decision periods run on the server's clock at this speed (2: twice real time).
     double speed = 1.0;
+    /// Checks an operator command (POST /api/control, JSON text) before it is forwarded to
+    /// the grid process; false with `why` refuses it (400). Empty: forwarded unchecked.
+    std::function<bool(const std::string& command, std::string* why)> check_command;
     bool is_valid(std::string* why) const;
 };
 

@@ -52,6 +52,13 @@ struct AreaControl {
 struct MpcControl {
     std::unique_ptr<control::MpcController> mpc;
     int area = 0;
+    int area_number = 0;
+    bool active = true;  // an operator may hand the area back to its AGC and take it again
+    bool solve_now = false;
+    // The area's AGC as the scenario gives it (all its units), for AGC mode; and as it runs
+    // between MPC solves (machines only).
+    std::vector<Participant> agc_participants, residual_participants;
+    control::AreaAgcOptions agc_options, residual_options;
     std::vector<int> machines;        // dispatched machines, in the controller's order
     std::vector<int> vpps;            // dispatched VPPs
     std::vector<double> schedule_mw;  // P_G^r per dispatched machine
@@ -227,6 +234,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             throw core::ConfigError(fmt::format("{}: mpc.area = '{}' is not an area of the grid",
                                                 sc.source.string(), sc.mpc.area));
         mpc->area = grid->area_index(number);
+        mpc->area_number = number;
         const auto& gc = grid->grid_case();
         std::vector<control::MpcGenerator> gens;
         std::vector<std::size_t> opf_generator;  // case generator row of each dispatched machine
@@ -294,6 +302,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             if (a.area != mpc->area) continue;
             std::vector<Participant> kept;
             control::AreaAgcOptions o = a.agc->options();
+            mpc->agc_participants = a.participants;
+            mpc->agc_options = o;
             o.participants.clear();
             for (std::size_t j = 0; j < a.participants.size(); ++j)
                 if (a.participants[j].machine >= 0) {
@@ -301,6 +311,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
                     o.participants.push_back(a.agc->options().participants[j]);
                 }
             a.participants = kept;
+            mpc->residual_participants = kept;
+            mpc->residual_options = o;
             a.agc = std::make_unique<control::AreaAgc>(o, sc.agc.period_s);
         }
     }
@@ -366,13 +378,103 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     std::vector<control::ParticipantState> states;
     std::vector<double> shares;
     std::vector<control::AgcLimitEvent> limit_events;
+    auto load_rows = [&](const std::string& area, const std::vector<int>& buses) {
+        std::vector<int> rows;
+        const auto& gc = grid->grid_case();
+        for (std::size_t b = 0; b < gc.buses.size(); ++b) {
+            const bool in_area = !area.empty() && area_name(sc, gc.buses[b].area) == area;
+            bool listed = false;
+            for (int n : buses) listed |= n == gc.buses[b].number;
+            if (in_area || listed) rows.push_back(static_cast<int>(b));
+        }
+        return rows;
+    };
+    std::int64_t operator_commands = 0;
+    // An operator's command (HIL, docs/protocol.md), applied at this instant before the
+    // controllers; returns why it was refused, or "" when applied.
+    auto apply_command = [&](const OperatorCommand& c) -> std::string {
+        using Kind = OperatorCommand::Kind;
+        if (!grid) return "the scenario has no grid";
+        if (c.kind == Kind::kLoadStep) {
+            const std::vector<int> rows = load_rows(c.area, {});
+            if (rows.empty()) return fmt::format("no area '{}'", c.area);
+            grid->step_load(rows, c.delta_mw);
+            return "";
+        }
+        if (c.kind == Kind::kAgcGain) {
+            for (auto& a : areas) {
+                if (area_name(sc, grid->area_numbers()[static_cast<std::size_t>(a.area)]) != c.area)
+                    continue;
+                control::AreaAgcOptions o = a.agc->options();
+                o.ki_per_s = c.ki_per_s;
+                const double z_mw = a.agc->integrator_mw();
+                a.agc = std::make_unique<control::AreaAgc>(o, sc.agc.period_s);
+                a.agc->reset_integrator(z_mw);
+                if (mpc && a.area == mpc->area) {
+                    mpc->agc_options.ki_per_s = c.ki_per_s;
+                    mpc->residual_options.ki_per_s = c.ki_per_s;
+                }
+                return "";
+            }
+            return fmt::format("no AGC area '{}'", c.area);
+        }
+        if (!mpc) return "the scenario has no MPC ([mpc] with controller = \"mpc\")";
+        if (c.kind == Kind::kMpcTuning) {
+            control::MpcOptions o = mpc->mpc->options();
+            if (c.horizon_steps) o.horizon_steps = *c.horizon_steps;
+            if (c.throughput_cost_per_mw) o.throughput_cost_per_mw = *c.throughput_cost_per_mw;
+            if (c.vpp_regularization) o.vpp_regularization = *c.vpp_regularization;
+            if (c.balance_penalty_per_mw) o.balance_penalty_per_mw = *c.balance_penalty_per_mw;
+            if (c.soc_penalty_per_mwh) o.soc_penalty_per_mwh = *c.soc_penalty_per_mwh;
+            std::string why;
+            if (!o.is_valid(&why)) return why;
+            mpc->mpc = std::make_unique<control::MpcController>(
+                control::make_mpc_network(grid->grid_case(), mpc->area_number),
+                mpc->mpc->generators(), mpc->mpc->vpps(), o);
+            mpc->solve_now = mpc->active;
+            return "";
+        }
+        const bool want_mpc = c.controller == "mpc";
+        if (want_mpc == mpc->active) return "";
+        mpc->active = want_mpc;
+        for (auto& a : areas) {
+            if (a.area != mpc->area) continue;
+            a.participants = want_mpc ? mpc->residual_participants : mpc->agc_participants;
+            for (auto& p : a.participants) p.share_mw = 0.0;
+            a.agc = std::make_unique<control::AreaAgc>(
+                want_mpc ? mpc->residual_options : mpc->agc_options, sc.agc.period_s);
+        }
+        // Under AGC the dispatched machines return to the schedule plus their AGC share and
+        // the VPPs follow the AGC (or nothing); under MPC a plan is made at once.
+        std::fill(agc_share_mw.begin(), agc_share_mw.end(), 0.0);
+        if (!want_mpc) {
+            mpc->target_mw = mpc->schedule_mw;
+            for (int v : mpc->vpps) vpps[static_cast<std::size_t>(v)].p_ref_mw = 0.0;
+        }
+        mpc->solve_now = want_mpc;
+        return "";
+    };
     for (std::int64_t k = 0; k < steps; ++k) {
         const core::SimTime t = k * tick;
         const double t_s = t.seconds();
         if (options.before_grid_step) options.before_grid_step(k, t_s);
+        if (options.poll_commands)
+            for (const auto& c : options.poll_commands()) {
+                const std::string why = apply_command(c.command);
+                ++operator_commands;
+                auto entry = nlohmann::ordered_json{{"t_s", t_s}, {"kind", "operator"}};
+                entry["command"] = nlohmann::ordered_json::parse(c.text, nullptr, false);
+                entry["applied"] = why.empty();
+                if (!why.empty()) entry["why"] = why;
+                event_log.push_back(entry);
+                if (options.progress)
+                    fmt::print(stderr, "[{}] t = {:.2f} s: operator {} {}{}\n", sc.name, t_s,
+                               c.text, why.empty() ? "applied" : "refused: ", why);
+            }
         // 0. The MPC, on what is measured at this instant (before its events): it learns of
         // a disturbance from the meters, never from the event list.
-        if (mpc && k % mpc_every == 0) {
+        if (mpc && mpc->active && (k % mpc_every == 0 || mpc->solve_now)) {
+            mpc->solve_now = false;
             control::MpcInput in;
             for (std::size_t g = 0; g < mpc->machines.size(); ++g)
                 in.gen_p_mw.push_back(grid->machine_p_ref_mw(mpc->machines[g]));
@@ -447,15 +549,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         for (const auto& e : sc.events) {
             if (core::SimTime::from_seconds(e.t_s).us != t.us) continue;
             if (e.kind == "load_step") {
-                std::vector<int> rows;
-                const auto& gc = grid->grid_case();
-                for (std::size_t b = 0; b < gc.buses.size(); ++b) {
-                    const bool in_area =
-                        !e.area.empty() && area_name(sc, gc.buses[b].area) == e.area;
-                    bool listed = false;
-                    for (int n : e.buses) listed |= n == gc.buses[b].number;
-                    if (in_area || listed) rows.push_back(static_cast<int>(b));
-                }
+                const std::vector<int> rows = load_rows(e.area, e.buses);
                 if (rows.empty())
                     throw core::ConfigError(fmt::format("{}: load_step at t = {} s has no buses",
                                                         sc.source.string(), e.t_s));
@@ -605,6 +699,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         grid_metrics.to_json(
             *grid, [&](int number) { return area_name(sc, number); }, s);
         s["events"] = event_log;
+        if (options.poll_commands) s["operator_commands"] = operator_commands;
     }
     if (mpc) {
         auto& m = s["mpc"];

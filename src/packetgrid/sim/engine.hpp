@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "packetgrid/pem/vpp.hpp"
+#include "packetgrid/sim/operator_command.hpp"
 #include "packetgrid/sim/output_dir.hpp"
 #include "packetgrid/sim/scenario.hpp"
 
@@ -22,8 +23,16 @@ struct RunOptions {
     /// Makes the scenario's fleet VPP number `index` (the scenario's VPP list) instead of the
     /// in-process pem::FleetVpp: the HIL grid process puts net::RemoteVpp here.
     std::function<std::unique_ptr<pem::Vpp>(std::size_t index, const VppSpec& spec)> make_fleet_vpp;
-    /// Called at the start of every grid step (real-time pacing, operator commands).
+    /// Called at the start of every grid step (real-time pacing).
     std::function<void(std::int64_t step, double t_s)> before_grid_step;
+    /// An operator's command as received (its JSON text) and parsed.
+    struct ReceivedCommand {
+        std::string text;
+        OperatorCommand command;
+    };
+    /// Polled at the start of every grid step: operator commands to apply now (recorded in
+    /// the event log with whether they were applied).
+    std::function<std::vector<ReceivedCommand>()> poll_commands;
     /// Adds sections to summary.json before it is written (the HIL figures).
     std::function<void(nlohmann::ordered_json& summary)> finish_summary;
 };
