@@ -20,7 +20,7 @@ packetgrid_test(pem LABEL unit
     LIBS packetgrid::pem)
 packetgrid_test(sim LABEL integration
     SOURCES sim/scenario_test.cpp sim/reference_signal_test.cpp sim/run_cli_test.cpp
-            sim/paper_agc_test.cpp sim/paper_mpc_test.cpp
+            sim/paper_agc_test.cpp sim/paper_mpc_test.cpp sim/operator_command_test.cpp
     LIBS packetgrid::sim packetgrid::report)
 add_dependencies(sim_tests packetgrid)
 packetgrid_test(grid LABEL unit

@@ -191,6 +191,10 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
     h->add_option("--connections", a.connections, "Emulator connections (batched shards)");
     h->add_option("--latency-ms", a.latency_ms, "Bridge latency each way, ms");
     h->add_option("--quantum-mw", a.quantum_mw, "Bridge quantization of MW and MWh values");
+    h->add_option("--server-port", a.server_port,
+                  "The VPP server's port, for the operator API (default: a free one)");
+    h->add_option("--operator-token", a.operator_token,
+                  "The operator API's bearer token (default: a random one)");
     h->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
     h->add_flag("--quiet,-q", a.quiet, "No progress output");
 
@@ -198,7 +202,7 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
         "bridge", "Relay the grid process's /ws/grid to the VPP server (latency, quantization)");
     auto* b = a.bridge_cmd;
     b->add_option("--listen-port", a.listen_port, "Port the grid process connects to");
-    b->add_option("--server-port", a.server_port, "The VPP server's port");
+    b->add_option("--server-port", a.bridge_server_port, "The VPP server's port");
     b->add_option("--latency-ms", a.latency_ms, "Added latency each way, ms");
     b->add_option("--quantum-mw", a.quantum_mw, "Quantum of MW and MWh values, 0 for none");
 }
@@ -206,7 +210,7 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
 int run_bridge_command(const HilArgs& a) {
     pg::net::BridgeOptions o;
     o.listen_port = a.listen_port;
-    o.server_port = a.server_port;
+    o.server_port = a.bridge_server_port;
     o.latency_ms = a.latency_ms;
     o.quantum_mw = a.quantum_mw;
     std::signal(SIGINT, on_signal);
@@ -235,10 +239,12 @@ int run_hil(const HilArgs& a) {
     const std::string self = fs::read_symlink("/proc/self/exe").string();
     const fs::path logs = fs::temp_directory_path() / fmt::format("packetgrid-hil-{}", getpid());
     fs::create_directories(logs);
-    const std::uint16_t server_port = free_port();
+    const std::uint16_t server_port = a.server_port > 0 ? a.server_port : free_port();
     const std::uint16_t bridge_port = free_port();
     const std::string token =
-        fmt::format("{:016x}", std::random_device{}() * 0x9e3779b97f4a7c15ull);
+        !a.operator_token.empty()
+            ? a.operator_token
+            : fmt::format("{:016x}", std::random_device{}() * 0x9e3779b97f4a7c15ull);
     std::vector<std::string> sets;
     for (const auto& s : a.overrides) sets.insert(sets.end(), {"--set", s});
     auto with_sets = [&](std::vector<std::string> v) {
@@ -253,9 +259,10 @@ int run_hil(const HilArgs& a) {
 
     Supervisor sup(logs);
     const auto wall0 = std::chrono::steady_clock::now();
+    // Our own emulator's shards carry whole fleets: no per-connection rate limit to speak of.
     std::vector<std::string> server_args = {
-        self, "vpp-server", a.scenario, "--port", std::to_string(server_port), "--operator-token",
-        token};
+        self,  "vpp-server", a.scenario, "--port", std::to_string(server_port), "--operator-token",
+        token, "--max-rate", "1e9"};
     if (a.lockstep)
         server_args.push_back("--lockstep");
     else

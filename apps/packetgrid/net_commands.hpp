@@ -59,7 +59,9 @@ struct HilArgs {
     double speed = 1.0;
     int connections = 2;
     double latency_ms = 0.0, quantum_mw = 0.0;
-    std::uint16_t listen_port = 8751, server_port = 8750;
+    std::uint16_t listen_port = 8751, bridge_server_port = 8750;
+    std::uint16_t server_port = 0;  ///< hil: 0 picks a free one
+    std::string operator_token;
     std::vector<std::string> overrides;
 };
 void add_hil_commands(CLI::App& app, HilArgs& args);
