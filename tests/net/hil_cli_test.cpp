@@ -18,6 +18,8 @@
 #include <thread>
 #include <vector>
 
+#include "packetgrid/net/ws_client.hpp"
+
 namespace packetgrid::net {
 namespace {
 
@@ -142,6 +144,55 @@ TEST(HilCli, CtrlCStopsEveryChild) {
     kill(hil, SIGINT);
     EXPECT_EQ(wait_exit(hil), 130);
     EXPECT_TRUE(all_gone(kids));
+    fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
+
+namespace packetgrid::net {
+namespace {
+
+// The operator's API end to end: POST /api/control on the server, through the bridge, into
+// the grid process's engine, which applies the command and logs it.
+TEST(HilCli, OperatorCommandsReachTheGridProcess) {
+    const fs::path out = temp_dir("pg-hil-operator");
+    const std::uint16_t port = static_cast<std::uint16_t>(20000 + getpid() % 20000);
+    const pid_t hil = fork();
+    if (hil == 0) {
+        const std::string scenario = kScenarios + "paper-mpc.toml";
+        execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "20", "--out",
+              out.c_str(), "-q", "--server-port", std::to_string(port).c_str(), "--operator-token",
+              "op", "--set", "duration_s=300", "--set", "vpp[1].devices[0].count=500", "--set",
+              "vpp[1].devices[1].count=50", static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    const std::string step = R"({"command":"load_step","area":"int","delta_mw":-10})";
+    std::string body;
+    int status = 0;
+    // Until the grid process is connected the server answers 409 (or is not up yet).
+    for (int i = 0; i < 600 && status != 200; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        try {
+            status = http_request("127.0.0.1", port, "POST", "/api/control", step, "op", &body);
+        } catch (const std::exception&) {
+            status = 0;
+        }
+    }
+    ASSERT_EQ(status, 200) << body;
+    EXPECT_EQ(http_request("127.0.0.1", port, "POST", "/api/control", step, "", &body), 401);
+    EXPECT_EQ(http_request("127.0.0.1", port, "POST", "/api/control",
+                           R"({"command":"agc_gain","area":"int","ki_per_s":-1})", "op", &body),
+              400);
+    EXPECT_NE(body.find("ki_per_s"), std::string::npos);
+    ASSERT_EQ(wait_exit(hil), 0);
+    const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+    int applied = 0;
+    for (const auto& e : summary["events"])
+        applied += e["kind"] == "operator" && e["applied"].get<bool>() &&
+                   e["command"]["command"] == "load_step";
+    EXPECT_EQ(applied, 1);
+    EXPECT_EQ(summary["realtime"]["speed"].get<double>(), 20.0);
     fs::remove_all(out);
 }
 
