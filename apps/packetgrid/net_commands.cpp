@@ -174,6 +174,7 @@ GridSide::GridSide(const GridSideArgs& a, const pg::sim::Scenario& sc, pg::sim::
         impl_->pacer.speed = a.speed;
         impl_->pacer.frame_s = sc.grid.enabled ? sc.grid.options.step_s : sc.device_step_s;
         auto* pacer = &impl_->pacer;
+        opts.mpc_off_thread = true;  // the grid loop never waits for a solve
         opts.before_grid_step = [pacer](std::int64_t, double t_s) { pacer->before_step(t_s); };
         opts.finish_summary = [pacer](nlohmann::ordered_json& s) {
             s["realtime"] = pacer->summary();

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <memory>
 
 #include "packetgrid/control/dc_opf.hpp"
@@ -378,6 +379,8 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
     std::vector<control::ParticipantState> states;
     std::vector<double> shares;
     std::vector<control::AgcLimitEvent> limit_events;
+    std::future<control::MpcPlan> mpc_solve;  // the solve in flight (mpc_off_thread)
+    std::int64_t mpc_samples_skipped = 0;
     auto load_rows = [&](const std::string& area, const std::vector<int>& buses) {
         std::vector<int> rows;
         const auto& gc = grid->grid_case();
@@ -420,6 +423,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         }
         if (!mpc) return "the scenario has no MPC ([mpc] with controller = \"mpc\")";
         if (c.kind == Kind::kMpcTuning) {
+            if (mpc_solve.valid()) mpc_solve.wait();  // the worker's controller is replaced
             control::MpcOptions o = mpc->mpc->options();
             if (c.horizon_steps) o.horizon_steps = *c.horizon_steps;
             if (c.throughput_cost_per_mw) o.throughput_cost_per_mw = *c.throughput_cost_per_mw;
@@ -453,6 +457,49 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         }
         mpc->solve_now = want_mpc;
         return "";
+    };
+    // A new plan from the MPC: its first step becomes the machines' targets and the VPPs'
+    // references; the residual AGC restarts under it.
+    auto apply_plan = [&](control::MpcPlan plan, double t_s) {
+        mpc->solve_ms.push_back(plan.solve_ms);
+        if (!mpc->active) return;  // the operator handed the area to AGC meanwhile
+        mpc->retried += plan.retried;
+        mpc->max_rounds = std::max(mpc->max_rounds, plan.lazy_rounds);
+        mpc->max_line_rows = std::max(mpc->max_line_rows, plan.line_rows);
+        for (const auto& why : plan.dropped) {
+            event_log.push_back({{"t_s", t_s}, {"kind", "mpc_vpp_dropped"}, {"why", why}});
+            if (options.progress)
+                fmt::print(stderr, "[{}] t = {:.0f} s: MPC dropped VPP {}\n", sc.name, t_s, why);
+        }
+        if (plan.ok()) {
+            mpc->plan = std::move(plan);
+            mpc->has_plan = true;
+            mpc->plan_age = 0;
+            mpc->max_balance_slack_mw =
+                std::max(mpc->max_balance_slack_mw, mpc->plan.balance_slack_mw);
+        } else {
+            // The previous plan, shifted one step (held at its last step when used up).
+            ++mpc->fallbacks;
+            ++mpc->plan_age;
+            event_log.push_back({{"t_s", t_s},
+                                 {"kind", "mpc_fallback"},
+                                 {"status", control::to_string(plan.status)}});
+        }
+        if (mpc->has_plan) {
+            const auto step = static_cast<std::size_t>(
+                std::min<int>(mpc->plan_age, static_cast<int>(mpc->plan.gen_p_mw.size()) - 1));
+            mpc->target_mw = mpc->plan.gen_p_mw[step];
+            for (std::size_t j = 0; j < mpc->vpps.size(); ++j)
+                vpps[static_cast<std::size_t>(mpc->vpps[j])].p_ref_mw =
+                    mpc->plan.vpp_active[j] ? mpc->plan.vpp_p_mw[step][j] : 0.0;
+        }
+        // The residual AGC starts from zero under each new plan.
+        for (auto& a : areas)
+            if (a.area == mpc->area) {
+                a.agc->reset_integrator(0.0);
+                for (auto& p : a.participants) p.share_mw = 0.0;
+            }
+        std::fill(agc_share_mw.begin(), agc_share_mw.end(), 0.0);
     };
     for (std::int64_t k = 0; k < steps; ++k) {
         const core::SimTime t = k * tick;
@@ -504,47 +551,24 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
             // Persistence: the forecast is flat at what is metered now.
             in.bus_injection_mw.push_back(std::move(inj));
             in.area_export_mw = grid->p_tie_scheduled_mw(mpc->area);
-            auto plan = mpc->mpc->solve(in);
-            mpc->solve_ms.push_back(plan.solve_ms);
-            mpc->retried += plan.retried;
-            mpc->max_rounds = std::max(mpc->max_rounds, plan.lazy_rounds);
-            mpc->max_line_rows = std::max(mpc->max_line_rows, plan.line_rows);
-            for (const auto& why : plan.dropped) {
-                event_log.push_back({{"t_s", t_s}, {"kind", "mpc_vpp_dropped"}, {"why", why}});
-                if (options.progress)
-                    fmt::print(stderr, "[{}] t = {:.0f} s: MPC dropped VPP {}\n", sc.name, t_s,
-                               why);
-            }
-            if (plan.ok()) {
-                mpc->plan = std::move(plan);
-                mpc->has_plan = true;
-                mpc->plan_age = 0;
-                mpc->max_balance_slack_mw =
-                    std::max(mpc->max_balance_slack_mw, mpc->plan.balance_slack_mw);
-            } else {
-                // The previous plan, shifted one step (held at its last step when used up).
-                ++mpc->fallbacks;
-                ++mpc->plan_age;
-                event_log.push_back({{"t_s", t_s},
-                                     {"kind", "mpc_fallback"},
-                                     {"status", control::to_string(plan.status)}});
-            }
-            if (mpc->has_plan) {
-                const auto step = static_cast<std::size_t>(
-                    std::min<int>(mpc->plan_age, static_cast<int>(mpc->plan.gen_p_mw.size()) - 1));
-                mpc->target_mw = mpc->plan.gen_p_mw[step];
-                for (std::size_t j = 0; j < mpc->vpps.size(); ++j)
-                    vpps[static_cast<std::size_t>(mpc->vpps[j])].p_ref_mw =
-                        mpc->plan.vpp_active[j] ? mpc->plan.vpp_p_mw[step][j] : 0.0;
-            }
-            // The residual AGC starts from zero under each new plan.
-            for (auto& a : areas)
-                if (a.area == mpc->area) {
-                    a.agc->reset_integrator(0.0);
-                    for (auto& p : a.participants) p.share_mw = 0.0;
+            if (options.mpc_off_thread) {
+                // Real time: the solve runs on a worker; its plan applies at the first grid
+                // step after it is done. A sample that finds the last solve still running
+                // is skipped (counted).
+                if (mpc_solve.valid()) {
+                    ++mpc_samples_skipped;
+                } else {
+                    mpc_solve = std::async(
+                        std::launch::async,
+                        [ctl = mpc->mpc.get(), in = std::move(in)] { return ctl->solve(in); });
                 }
-            std::fill(agc_share_mw.begin(), agc_share_mw.end(), 0.0);
+            } else {
+                apply_plan(mpc->mpc->solve(in), t_s);
+            }
         }
+        if (mpc_solve.valid() &&
+            mpc_solve.wait_for(std::chrono::seconds(0)) == std::future_status::ready)
+            apply_plan(mpc_solve.get(), t_s);
         // 1. Events at exactly this instant.
         for (const auto& e : sc.events) {
             if (core::SimTime::from_seconds(e.t_s).us != t.us) continue;
@@ -712,6 +736,7 @@ RunResult run_scenario(const Scenario& sc, OutputDir& out, const RunOptions& opt
         for (std::size_t g = 0; g < mpc->machines.size(); ++g)
             m["schedule_mw"][grid->machine_name(mpc->machines[g])] = mpc->schedule_mw[g];
         m["solves"] = mpc->solve_ms.size();
+        if (options.mpc_off_thread) m["samples_skipped"] = mpc_samples_skipped;
         m["fallbacks"] = mpc->fallbacks;
         m["ipopt_retries"] = mpc->retried;
         m["lazy_rounds_max"] = mpc->max_rounds;

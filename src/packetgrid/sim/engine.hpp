@@ -33,6 +33,10 @@ struct RunOptions {
     /// Polled at the start of every grid step: operator commands to apply now (recorded in
     /// the event log with whether they were applied).
     std::function<std::vector<ReceivedCommand>()> poll_commands;
+    /// Solve the MPC on a worker thread and apply each plan at the first grid step after it
+    /// is ready (real-time runs: the grid loop never waits for a solve). Off: the plan
+    /// applies at its sample instant, deterministically.
+    bool mpc_off_thread = false;
     /// Adds sections to summary.json before it is written (the HIL figures).
     std::function<void(nlohmann::ordered_json& summary)> finish_summary;
 };
