@@ -3,6 +3,7 @@
 #include "net_commands.hpp"
 
 #include <fmt/format.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <atomic>
@@ -220,6 +221,12 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
 }
 
 int run_vpp_server(const NetArgs& a) {
+    // A socket per device connection: lift the soft open-file limit to the hard one.
+    rlimit files{};
+    if (getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
+        files.rlim_cur = files.rlim_max;
+        setrlimit(RLIMIT_NOFILE, &files);
+    }
     pg::net::VppServerOptions o;
     o.address = a.address;
     o.port = a.port;
