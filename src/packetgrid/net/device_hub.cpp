@@ -376,14 +376,21 @@ void DeviceHub::begin_period(double t_s) {
         if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
     if (options_.lockstep) return;
     const pem::FleetStepStats stats = aggregate();
-    if (has_before_) {
+    // A state is published only once every online device has reported: a partial sum (the
+    // devices' first reports still on their way) would look like a fleet that lost its load.
+    std::int64_t reporting = 0;
+    for (const auto& d : devices_) reporting += d.online && d.reported;
+    const bool complete = online_ > 0 && reporting == online_;
+    if (has_before_ && complete) {
         published_.push_back({static_cast<std::int64_t>(period_),
                               pem::fleet_report(before_, stats, period_ref_mw_, options_.offer_mw,
                                                 period_requests_, period_grants_)});
         ++counters_.steps_published;
     }
-    before_ = stats;
-    has_before_ = true;
+    if (complete) {
+        before_ = stats;
+        has_before_ = true;
+    }
     pem::DecisionInput in;
     in.step = options_.step_offset + period_++;
     in.p_measured_mw = stats.p_mw;
