@@ -343,6 +343,15 @@ int run_hil(const HilArgs& a) {
             fmt::format("hil: {}:\n{}\n(logs in {})", describe(grid), log, logs.string()));
     }
     const auto state = server_state(server_port);
+    sup.stop(emulator);  // a free-running emulator reports on SIGTERM; lockstep's has ended
+    // The emulator's last line: request-to-grant as the devices see it.
+    nlohmann::json emu;
+    {
+        std::ifstream log(logs / "emulate.log");
+        for (std::string line; std::getline(log, line);)
+            if (!line.empty() && line.front() == '{')
+                emu = nlohmann::json::parse(line, nullptr, false);
+    }
     sup.stop_all();
 
     // The network figures, from the server's counters, into the run's summary.json.
@@ -366,8 +375,15 @@ int run_hil(const HilArgs& a) {
     net["grants"] = k["grants"];
     net["statuses"] = k["statuses"];
     net["errors"] = k["errors"];
-    net["request_to_grant_p50_ms"] = k["request_to_decision_p50_ms"];
-    net["request_to_grant_p99_ms"] = k["request_to_decision_p99_ms"];
+    // Round trips as the devices see them: from sending the frame that carries a request
+    // to reading its grant or deny (lockstep: the wait for the grid's step included).
+    if (emu.is_object() && emu.contains("request_to_reply_p50_ms")) {
+        net["request_to_grant_p50_ms"] = emu["request_to_reply_p50_ms"];
+        net["request_to_grant_p99_ms"] = emu["request_to_reply_p99_ms"];
+    }
+    // At the server: from a request's arrival to its decision.
+    net["server_decision_p50_ms"] = k["request_to_decision_p50_ms"];
+    net["server_decision_p99_ms"] = k["request_to_decision_p99_ms"];
     net["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     summary["net"] = net;
     if (a.lockstep) summary["realtime"] = {{"mode", "lockstep (not paced)"}};

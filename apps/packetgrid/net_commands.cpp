@@ -287,6 +287,10 @@ int run_emulate(const NetArgs& a) {
                    vpp.devices(), spec.vpp.fleet.burn_in_h);
     pg::net::EmulatorOptions o;
     o.lockstep = a.lockstep;
+    // SIGTERM (packetgrid hil stopping a free-running emulator) ends the run with its report.
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    o.stop = &g_stop;
     if (a.lockstep) o.timeout_s = 120.0;  // the first go waits for the grid process to start
     o.host = a.address;
     o.port = a.port;

@@ -99,7 +99,7 @@ class Emulator {
         if (o_.lockstep) {
             run_lockstep(first_statuses, on_step);
         } else {
-            for (std::int64_t k = 0; k < o_.steps; ++k) {
+            for (std::int64_t k = 0; k < o_.steps && !stopped(); ++k) {
                 step();
                 ++report_.steps;
                 if (on_step) on_step(report_);
@@ -116,6 +116,7 @@ class Emulator {
     }
 
   private:
+    bool stopped() const { return o_.stop != nullptr && o_.stop->load(); }
     void connect(Shard& s, bool first) {
         try {
             s.ws = WsClient();

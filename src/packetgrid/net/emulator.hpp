@@ -9,6 +9,7 @@
 // connection is reopened with exponential backoff; while it is down its devices' requests
 // count as denied.
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -33,6 +34,9 @@ struct EmulatorOptions {
     /// steps, then run each step only when the server says so (StepGo), after its
     /// decisions; `steps` is then the number of grid periods, and speed is ignored.
     bool lockstep = false;
+    /// Checked before every step: when set, the emulator closes its connections and
+    /// returns its report (SIGTERM from packetgrid hil). May be null.
+    const std::atomic<bool>* stop = nullptr;
     /// Every send and receive; a connection silent this long is reopened.
     double timeout_s = 5.0;
     double backoff_initial_s = 0.05, backoff_max_s = 5.0;
