@@ -74,7 +74,12 @@ class Session : public std::enable_shared_from_this<Session> {
           devices_(devices),
           interval_s_(interval_s),
           start_(start),
-          end_(end) {}
+          end_(end) {
+        // Above any number a server kept from an earlier run (as the emulator does).
+        seq_ = static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                              std::chrono::system_clock::now().time_since_epoch())
+                                              .count());
+    }
 
     void run() {
         pn::beast::error_code ec;

@@ -187,3 +187,48 @@ TEST(Protocol, FastAndFullParsersReadEveryItemAlike) {
 
 }  // namespace
 }  // namespace packetgrid::net
+
+#include "packetgrid/net/bridge.hpp"
+#include "packetgrid/net/grid_protocol.hpp"
+
+namespace packetgrid::net {
+namespace {
+
+TEST(GridProtocol, VppStateRoundTripsExactlyAndTheBridgeQuantizesIt) {
+    pem::VirtualBatteryReport r;
+    r.p_mw = 0.1 + 0.2;  // not a short decimal: must come back bit for bit
+    r.p_total_mw = 4.123456789012345;
+    r.e_mwh = 2.0 / 3.0;
+    r.requests = 17;
+    const std::string text = encode_vpp_state("pem", 42, r);
+    GridServerMessage m;
+    std::string why;
+    ASSERT_TRUE(parse_grid_server_message(text, &m, &why)) << why;
+    EXPECT_EQ(m.step, 42);
+    EXPECT_EQ(m.report.p_mw, r.p_mw);
+    EXPECT_EQ(m.report.p_total_mw, r.p_total_mw);
+    EXPECT_EQ(m.report.e_mwh, r.e_mwh);
+    EXPECT_EQ(m.report.requests, 17);
+    // A 0.01 MW quantum: each MW and MWh value becomes a multiple of it (to within the
+    // double rounding of k * 0.01); counts are left alone.
+    ASSERT_TRUE(parse_grid_server_message(quantize_grid_message(text, 0.01), &m, &why));
+    EXPECT_NEAR(m.report.p_total_mw, 4.12, 1e-12);
+    EXPECT_NEAR(m.report.e_mwh, 0.67, 1e-12);
+    EXPECT_EQ(m.report.requests, 17);
+    EXPECT_EQ(quantize_grid_message(text, 0.0), text);
+    // References travel up quantized too; other messages pass unchanged.
+    GridMessage ref;
+    ref.type = GridMessage::Type::kReference;
+    ref.vpp = "pem";
+    ref.p_ref_mw = 1.23456;
+    GridMessage back;
+    ASSERT_TRUE(
+        parse_grid_message(quantize_grid_message(encode_grid_message(ref), 0.1), &back, &why));
+    EXPECT_NEAR(back.p_ref_mw, 1.2, 1e-12);
+    EXPECT_FALSE(parse_grid_message(R"({"v":1,"type":"reference","vpp":"pem","p_ref_mw":1e9})",
+                                    &back, &why));
+    EXPECT_NE(why.find("p_ref_mw"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
