@@ -67,6 +67,11 @@ TEST(HilCli, LockstepGivesTheInProcessRunsOutputsWithEveryRequestOverTheNetwork)
     EXPECT_EQ(hil["net"]["requests"], run["vpp"]["pem"]["requests"]);
     EXPECT_EQ(hil["net"]["errors"], 0);
     EXPECT_GT(hil["net"]["request_to_grant_p99_ms"].get<double>(), 0.0);
+    // Bridge latency delays every state and reference but, in lockstep, changes nothing.
+    ASSERT_EQ(shell(kCli + " hil " + scenario + " --lockstep --latency-ms 2 --out " +
+                    (dir / "late").string() + " -q" + kSmall),
+              0);
+    EXPECT_TRUE(a == slurp(dir / "late" / "timeseries.csv"));
     fs::remove_all(dir);
 }
 
