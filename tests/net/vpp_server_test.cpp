@@ -233,3 +233,71 @@ TEST(VppServer, RefusesBadOptions) {
 
 }  // namespace
 }  // namespace packetgrid::net
+
+#include "packetgrid/net/grid_protocol.hpp"
+
+namespace packetgrid::net {
+namespace {
+
+// Lockstep over real sockets: the state is published once every device has reported, a
+// reference releases the step (decisions, then the go), and a refused report is reported to
+// the grid side at once rather than left to its timeout.
+TEST(VppServer, LockstepPublishesCompleteStepsAndTellsTheGridWhenOneCannotComplete) {
+    VppServerOptions o = server_options();
+    o.vpps.front().lockstep = true;
+    VppServer server(o);
+    server.start();
+    WsClient grid;
+    grid.connect("127.0.0.1", server.port(), "/ws/grid", kTimeout);
+    GridMessage hello_msg;
+    hello_msg.token = "op";
+    grid.send(encode_grid_message(hello_msg), kTimeout);
+    GridServerMessage m;
+    std::string why;
+    ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
+    ASSERT_EQ(m.type, GridServerMessage::Type::kWelcome);
+    EXPECT_TRUE(m.lockstep);
+
+    Client dev(server.port());
+    dev.ask({hello(1), hello(2)}, true);
+    auto status = [](std::uint32_t d, std::uint64_t seq, std::int64_t step, double p_w) {
+        Status s;
+        s.device = d;
+        s.seq = seq;
+        s.step = step;
+        s.p_w = p_w;
+        s.e_cap_j = 1e6;
+        return s;
+    };
+    // Steps 0 and 1 from both devices (step 1 with a request from device 2): state 1 is
+    // published, its power the sum of the reports.
+    dev.ws.send(encode_device_frame({status(1, 1, 0, 0), status(2, 2, 0, 0), status(1, 3, 1, 5000),
+                                     status(2, 4, 1, 0), Request{2, 5, PacketMode::kCharge, 0.5}},
+                                    true),
+                kTimeout);
+    ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
+    ASSERT_EQ(m.type, GridServerMessage::Type::kVppState);
+    EXPECT_EQ(m.step, 1);
+    EXPECT_DOUBLE_EQ(m.report.p_total_mw, 0.005);
+    // The reference for step 1 releases it: the decision (grant_all) and the go for step 2.
+    GridMessage ref;
+    ref.type = GridMessage::Type::kReference;
+    ref.vpp = "pem";
+    ref.step = 1;
+    grid.send(encode_grid_message(ref), kTimeout);
+    std::vector<ServerMessage> got;
+    ASSERT_TRUE(parse_server_frame(*dev.ws.receive(kTimeout), got, &why)) << why;
+    ASSERT_EQ(got.size(), 2u);
+    EXPECT_TRUE(std::holds_alternative<Grant>(got[0]));
+    EXPECT_EQ(std::get<StepGo>(got[1]).step, 2);
+    // A report out of range: refused, and the grid hears why.
+    dev.ws.send(encode_device_frame({status(1, 6, 2, 1e300)}, true), kTimeout);
+    ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
+    EXPECT_EQ(m.type, GridServerMessage::Type::kError);
+    EXPECT_NE(m.text.find("lockstep cannot go on"), std::string::npos);
+    EXPECT_NE(m.text.find("p_w"), std::string::npos);
+    server.stop();
+}
+
+}  // namespace
+}  // namespace packetgrid::net

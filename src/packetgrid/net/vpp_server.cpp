@@ -207,6 +207,16 @@ class VppServer::Impl::WsSession : public std::enable_shared_from_this<WsSession
         }
         buffer_.consume(buffer_.size());
         if (!replies_.empty()) send(encode_frame(replies_, frame.batch));
+        // In lockstep a refused report or request leaves its step incomplete for ever: the
+        // grid side is told why instead of waiting out its timeout.
+        if (hub->options().lockstep && hub_ >= 0)
+            for (const auto& r : replies_)
+                if (const auto* e = std::get_if<ProtocolError>(&r)) {
+                    server_.send_to_grid(encode_grid_error(fmt::format(
+                        "lockstep cannot go on: the server refused a device message ({}: {})",
+                        to_string(e->code), e->message)));
+                    break;
+                }
         server_.publish();
         if (queued_bytes_ <= kMaxQueuedBytes) read();
     }
