@@ -23,8 +23,7 @@ bool is_on(Mode m) {
 }
 
 // A tank's forecast uncoordinated mean power, W: standby loss plus the expected draws of the
-// coming step (draw-profile factor f_next). The fleet's p_base_mw sums it; Fleet::device()
-// reports it per device.
+// coming step (draw-profile factor f_next). The fleet's p_base_mw sums it.
 inline double tank_baseline_w(double ua_w_per_k,
                               double temp_c,
                               double ambient_c,
@@ -90,8 +89,7 @@ struct Fleet::Impl {
     double mttr_s;
     double margin;
     std::int64_t burn_in_steps;
-    std::uint64_t step = 0;    // steps simulated since the start of the burn-in
-    double last_f_next = 1.0;  // draw-profile factor of the coming step (for device())
+    std::uint64_t step = 0;  // steps simulated since the start of the burn-in
     std::int64_t nw = 0, nb = 0;
     WaterHeaterArrays wh;
     BatteryArrays bat;
@@ -572,7 +570,6 @@ const FleetStepStats& Fleet::Impl::advance() {
     const double f_end = profile.cumulative(t_start + dt_s);
     // Mean profile multiplier over the next step, for the baseline forecast.
     const double f_next = (profile.cumulative(t_start + 2.0 * dt_s) - f_end) / dt_s;
-    last_f_next = f_next;
     const auto nblocks = static_cast<std::size_t>(blocks());
     auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_end, f_next); };
     if (pool != nullptr) {
@@ -763,25 +760,10 @@ double Fleet::temperature_f(std::int64_t d) const {
 DeviceReading Fleet::device(std::int64_t d) const {
     const auto& im = *impl_;
     DeviceReading r;
-    const Mode m = mode(d);
-    if (d < im.nw) {
-        const auto u = static_cast<std::size_t>(d);
-        const double t = im.wh.temp_c[u];
-        r.rating_kw = im.wh.power_w[u] * 1e-3;
-        r.p_kw = is_on(m) ? r.rating_kw : 0.0;
-        r.e_kwh = im.wh.capacity_j_per_k[u] * (t - im.wh.t_min_c[u]) / 3.6e6;
-        r.e_cap_kwh = im.wh.capacity_j_per_k[u] * im.wh.band_k[u] / 3.6e6;
-        r.p_base_kw = tank_baseline_w(im.wh.ua_w_per_k[u], t, im.wh.ambient_c[u], im.last_f_next,
-                                      im.wh.mean_draw_w_per_k[u], im.wh.inlet_c[u]) *
-                      1e-3;
-        return r;
-    }
-    const auto u = static_cast<std::size_t>(d - im.nw);
-    r.battery = true;
-    r.rating_kw = im.bat.power_kw[u];
-    r.p_kw = is_on(m) ? r.rating_kw : (m == Mode::kDischarge ? -r.rating_kw : 0.0);
-    r.e_kwh = im.bat.e_kwh[u] - im.bat.e_min_kwh[u];
-    r.e_cap_kwh = 1.0 / im.bat.inv_band_per_kwh[u];
+    r.battery = d >= im.nw;
+    // The same expressions as the packet requests' powers (PacketRequest::power_kw).
+    r.rating_kw = r.battery ? im.bat.power_kw[static_cast<std::size_t>(d - im.nw)]
+                            : im.wh.power_w[static_cast<std::size_t>(d)] * 1e-3;
     return r;
 }
 

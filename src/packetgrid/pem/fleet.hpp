@@ -101,14 +101,11 @@ struct EnergyLedger {
     double conversion_loss_mwh = 0.0;
 };
 
-/// One device as it would report itself (the network emulator's status messages).
+/// What a device says of itself when it registers (the network emulator's hello); its
+/// reports of each step are its StepSums record.
 struct DeviceReading {
     bool battery = false;
     double rating_kw = 0.0;  ///< packet power
-    double p_kw = 0.0;       ///< power in its present mode, consumption-positive
-    double e_kwh = 0.0;      ///< stored energy above the band floor
-    double e_cap_kwh = 0.0;  ///< stored energy at the band ceiling
-    double p_base_kw = 0.0;  ///< forecast uncoordinated mean power over the next step
 };
 
 /// A fleet of packetized water heaters and batteries as a structure of arrays.
