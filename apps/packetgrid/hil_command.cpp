@@ -188,7 +188,8 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
                 "The grid advances a VPP period only when every device has answered it "
                 "(outputs equal to `run`)");
     h->add_option("--speed", a.speed, "Without --lockstep: multiple of real time (default 1)");
-    h->add_option("--connections", a.connections, "Emulator connections (batched shards)");
+    h->add_option("--connections", a.connections,
+                  "Emulator connections: K batched shards, or 0 for one per device");
     h->add_option("--latency-ms", a.latency_ms, "Bridge latency each way, ms");
     h->add_option("--quantum-mw", a.quantum_mw, "Bridge quantization of MW and MWh values");
     h->add_option("--server-port", a.server_port,
@@ -232,7 +233,8 @@ int run_hil(const HilArgs& a) {
         throw pg::core::ConfigError(fmt::format("{}: hil needs a fleet VPP", sc.source.string()));
     if (!a.lockstep && !(a.speed > 0.0 && a.speed <= 1e3))
         throw pg::core::ConfigError(fmt::format("--speed {} must be in (0, 1000]", a.speed));
-    if (a.connections < 1) throw pg::core::ConfigError("--connections must be at least 1");
+    if (a.connections < 0)
+        throw pg::core::ConfigError("--connections must be 0 (one per device) or more");
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
 
@@ -291,7 +293,9 @@ int run_hil(const HilArgs& a) {
     }
     Child& emulator = sup.start("emulate", with_sets(emu_args));
     const auto devices = fleet->vpp.fleet.device_count();
-    say(fmt::format("emulator: {} devices over {} connections", devices, a.connections));
+    say(a.connections == 0
+            ? fmt::format("emulator: {} devices, one connection each", devices)
+            : fmt::format("emulator: {} devices over {} connections", devices, a.connections));
     wait_ready(sup, "the devices", 600.0, [&] {
         const auto j = server_state(server_port);
         return j.is_object() &&

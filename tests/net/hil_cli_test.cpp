@@ -75,6 +75,23 @@ TEST(HilCli, LockstepGivesTheInProcessRunsOutputsWithEveryRequestOverTheNetwork)
     fs::remove_all(dir);
 }
 
+// The paper's own layout, one WebSocket per device, in lockstep: the same outputs again.
+TEST(HilCli, LockstepWithOneConnectionPerDeviceGivesTheSameOutputs) {
+    const fs::path dir = temp_dir("pg-hil-per-device");
+    const std::string scenario = kScenarios + "paper-mpc.toml";
+    const std::string small =
+        " --set duration_s=300 --set vpp[1].devices[0].count=300 --set vpp[1].devices[1].count=20";
+    ASSERT_EQ(shell(kCli + " run " + scenario + " --out " + (dir / "run").string() + " -q" + small),
+              0);
+    ASSERT_EQ(shell(kCli + " hil " + scenario + " --lockstep --connections 0 --out " +
+                    (dir / "hil").string() + " -q" + small),
+              0);
+    const std::string a = slurp(dir / "run" / "timeseries.csv");
+    ASSERT_FALSE(a.empty());
+    EXPECT_TRUE(a == slurp(dir / "hil" / "timeseries.csv"));
+    fs::remove_all(dir);
+}
+
 // Starts hil in the background; returns its pid.
 pid_t start_hil(const fs::path& out) {
     const pid_t pid = fork();
