@@ -220,3 +220,40 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
 
 }  // namespace
 }  // namespace packetgrid::net
+
+namespace packetgrid::net {
+namespace {
+
+std::string run_capture(const std::string& cmd, int* status) {
+    FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+    std::string out;
+    char buf[512];
+    while (p && fgets(buf, sizeof buf, p)) out += buf;
+    const int s = p ? pclose(p) : -1;
+    *status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+    return out;
+}
+
+// Bad arguments are refused before any child starts, with the reason and a non-zero status
+// (2 for a configuration error).
+TEST(HilCli, RefusesBadArgumentsBeforeStartingAnything) {
+    const fs::path out = temp_dir("pg-hil-bad");
+    int status = 0;
+    std::string text = run_capture(
+        kCli + " hil " + kScenarios + "paper-agc.toml --speed 0 --out " + out.string(), &status);
+    EXPECT_EQ(status, 2);
+    EXPECT_NE(text.find("--speed"), std::string::npos) << text;
+    text =
+        run_capture(kCli + " hil " + kScenarios +
+                        "paper-agc.toml --lockstep --set vpp[1].kind=battery --out " + out.string(),
+                    &status);
+    EXPECT_EQ(status, 2) << text;
+    text = run_capture(
+        kCli + " hil " + kScenarios + "nowhere.toml --lockstep --out " + out.string(), &status);
+    EXPECT_EQ(status, 2) << text;
+    EXPECT_FALSE(fs::exists(out / "summary.json"));
+    fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
