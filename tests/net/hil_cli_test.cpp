@@ -250,7 +250,8 @@ TEST(HilCli, RefusesBadArgumentsBeforeStartingAnything) {
     EXPECT_EQ(status, 2) << text;
     text = run_capture(
         kCli + " hil " + kScenarios + "nowhere.toml --lockstep --out " + out.string(), &status);
-    EXPECT_EQ(status, 2) << text;
+    EXPECT_EQ(status, 1) << text;  // a missing file is an I/O error, as for run
+    EXPECT_NE(text.find("nowhere.toml"), std::string::npos) << text;
     EXPECT_FALSE(fs::exists(out / "summary.json"));
     fs::remove_all(out);
 }
