@@ -385,9 +385,12 @@ int run_hil(const HilArgs& a) {
         net["request_to_grant_p50_ms"] = emu["request_to_reply_p50_ms"];
         net["request_to_grant_p99_ms"] = emu["request_to_reply_p99_ms"];
     }
-    // At the server: from a request's arrival to its decision.
-    net["server_decision_p50_ms"] = k["request_to_decision_p50_ms"];
-    net["server_decision_p99_ms"] = k["request_to_decision_p99_ms"];
+    // At the server, in lockstep: from a request's arrival to its step's decision (online,
+    // a request is decided as it is read).
+    if (a.lockstep) {
+        net["server_decision_p50_ms"] = k["request_to_decision_p50_ms"];
+        net["server_decision_p99_ms"] = k["request_to_decision_p99_ms"];
+    }
     net["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     summary["net"] = net;
     if (a.lockstep) summary["realtime"] = {{"mode", "lockstep (not paced)"}};

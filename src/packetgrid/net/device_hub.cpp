@@ -174,7 +174,6 @@ void DeviceHub::handle(ConnectionId c,
             ++counters_.denies;
             replies.emplace_back(Deny{id, seq});
         }
-        note_latency(0.0);
         return;
     }
     store_status(d, std::get<Status>(m), t_s);

@@ -121,8 +121,8 @@ class DeviceHub {
     std::vector<PublishedState> take_published();
 
     HubState state(double t_s) const;
-    /// Request-to-decision times at the server, ms (lockstep: the wait for the grid's
-    /// reference included), a bounded sample.
+    /// Lockstep: request-to-decision times at the server, ms (the wait for the grid's
+    /// reference included), a bounded sample. Online, a request is decided as it is read.
     const std::vector<double>& decision_latency_ms() const { return latency_ms_; }
     /// Starts the coordinator from another's memory (a copy taken after the in-process
     /// burn-in: the predictive rule's ledger of the last packet length's grants).
