@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/percentile.hpp"
 #include "packetgrid/net/asio.hpp"
 #include "packetgrid/net/protocol.hpp"
 
@@ -235,12 +236,6 @@ class Session : public std::enable_shared_from_this<Session> {
     clock_type::time_point start_, end_, next_;
 };
 
-double percentile(std::vector<double>& v, double q) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -284,7 +279,6 @@ int main(int argc, char** argv) {
     }
     ioc.run_until(end + std::chrono::milliseconds(500));
     const double measured_s = c.seconds;
-    auto lat = t.latency_ms;
     fmt::print(
         "{{\"mode\": \"{}\", \"connections\": {}, \"devices\": {}, \"target_rate\": {}, "
         "\"seconds\": {}, \"sent\": {}, \"decided\": {}, \"decided_per_s\": {:.0f}, "
@@ -292,6 +286,8 @@ int main(int argc, char** argv) {
         "\"latency_p99_ms\": {:.3f}, \"latency_p999_ms\": {:.3f}}}\n",
         c.mode, c.connections, devices, batched ? 0.0 : c.rate, c.seconds, t.sent, t.decided,
         static_cast<double>(t.decided) / measured_s, t.errors, t.failed_connections,
-        percentile(lat, 0.5), percentile(lat, 0.99), percentile(lat, 0.999));
+        packetgrid::core::percentile(t.latency_ms, 0.5),
+        packetgrid::core::percentile(t.latency_ms, 0.99),
+        packetgrid::core::percentile(t.latency_ms, 0.999));
     return t.failed_connections > 0 ? 1 : 0;
 }

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/percentile.hpp"
 #include "packetgrid/core/thread_pool.hpp"
 #include "packetgrid/net/emulator.hpp"
 #include "packetgrid/net/grid_link.hpp"
@@ -106,19 +107,13 @@ struct Pacer {
         if (late_ms > 1e3 * frame_s / speed) ++overruns;
     }
     nlohmann::ordered_json summary() const {
-        auto v = lateness_ms;
-        std::sort(v.begin(), v.end());
-        auto pct = [&](double q) {
-            return v.empty() ? 0.0
-                             : v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-        };
         return {{"speed", speed},
                 {"frame_ms", 1e3 * frame_s},
-                {"frames", v.size()},
+                {"frames", lateness_ms.size()},
                 {"overruns", overruns},
-                {"lateness_p50_ms", pct(0.5)},
-                {"lateness_p99_ms", pct(0.99)},
-                {"lateness_max_ms", v.empty() ? 0.0 : v.back()}};
+                {"lateness_p50_ms", pg::core::percentile(lateness_ms, 0.5)},
+                {"lateness_p99_ms", pg::core::percentile(lateness_ms, 0.99)},
+                {"lateness_max_ms", pg::core::percentile(lateness_ms, 1.0)}};
     }
 };
 
@@ -308,13 +303,7 @@ int run_emulate(const NetArgs& a) {
                    "emulate: step {}/{}: {} requests, {} grants, {} errors, {} reconnects\n",
                    r.steps, o.steps, r.requests, r.grants, r.errors, r.reconnects);
     });
-    auto samples = report.request_to_reply_ms;
-    std::sort(samples.begin(), samples.end());
-    auto pct = [&](double q) {
-        return samples.empty()
-                   ? 0.0
-                   : samples[static_cast<std::size_t>(q * static_cast<double>(samples.size() - 1))];
-    };
+    auto pct = [&](double q) { return pg::core::percentile(report.request_to_reply_ms, q); };
     fmt::print(
         "{{\"steps\": {}, \"requests\": {}, \"grants\": {}, \"denies\": {}, \"errors\": {}, "
         "\"reconnects\": {}, \"requests_while_down\": {}, \"request_to_reply_p50_ms\": {:.3f}, "

@@ -225,7 +225,7 @@ void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
     if (options_.lockstep) check_step_complete();
 }
 
-pem::FleetStepStats DeviceHub::aggregate() {
+pem::FleetStepStats DeviceHub::aggregate(std::int64_t* summed) {
     if (order_dirty_) {
         order_.clear();
         for (std::uint32_t i = 0; i < devices_.size(); ++i)
@@ -241,7 +241,7 @@ pem::FleetStepStats DeviceHub::aggregate() {
     // into their block, blocks into the total (pem::Fleet::advance).
     pem::StepSums total, block;
     double e_cap_j = 0.0;
-    std::int64_t in_block = 0;
+    std::int64_t in_block = 0, reported = 0;
     DeviceKind kind = DeviceKind::kWaterHeater;
     for (const std::uint32_t slot : order_) {
         const Device& d = devices_[slot];
@@ -252,25 +252,13 @@ pem::FleetStepStats DeviceHub::aggregate() {
             in_block = 0;
         }
         kind = d.kind;
-        const Status& s = d.status;
-        pem::StepSums t;
-        t.p_w = s.p_w;
-        t.p_base_w = s.p_base_w;
-        t.e_j = s.e_j;
-        t.p_max_w = s.p_max_w;
-        t.p_min_w = s.p_min_w;
-        t.ramp_up_w_per_s = s.ramp_up_w_per_s;
-        t.ramp_down_w_per_s = s.ramp_down_w_per_s;
-        t.devices_on = s.on;
-        t.opted_out = s.mode == DeviceMode::kOptedOut;
-        t.optout_events = s.optout_events;
-        t.qos_violations = s.qos_violations;
-        t.draw_excursions = s.draw_excursions;
-        block.add(t);
+        block.add(step_terms(d.status));
         ++in_block;
-        e_cap_j += s.e_cap_j;
+        ++reported;
+        e_cap_j += d.status.e_cap_j;
     }
     if (in_block > 0) total.add(block);
+    if (summed) *summed = reported;
     pem::FleetStepStats stats;
     pem::set_stats_from_sums(total, &stats);
     stats.e_capacity_mwh = e_cap_j / 3.6e9;
@@ -374,11 +362,10 @@ void DeviceHub::begin_period(double t_s) {
     for (auto& d : devices_)
         if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
     if (options_.lockstep) return;
-    const pem::FleetStepStats stats = aggregate();
     // A state is published only once every online device has reported: a partial sum (the
     // devices' first reports still on their way) would look like a fleet that lost its load.
     std::int64_t reporting = 0;
-    for (const auto& d : devices_) reporting += d.online && d.reported;
+    const pem::FleetStepStats stats = aggregate(&reporting);
     const bool complete = online_ > 0 && reporting == online_;
     if (has_before_ && complete) {
         published_.push_back({static_cast<std::int64_t>(period_),

@@ -162,7 +162,8 @@ class DeviceHub {
     void store_status(Device& d, const Status& s, double t_s);
     /// The fleet's statistics from the online devices' last reports, summed in the fleet's
     /// order (by kind, water heaters first, then id; 4096-device blocks).
-    pem::FleetStepStats aggregate();
+    /// `summed` (may be null) gets the number of devices in the sums.
+    pem::FleetStepStats aggregate(std::int64_t* summed = nullptr);
     void check_step_complete();
     void grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s, ServerMessage* reply);
     void note_latency(double ms);

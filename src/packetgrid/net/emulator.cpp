@@ -164,25 +164,14 @@ class Emulator {
 
     // The device's own terms of the step just run (pem::Fleet::device_records).
     Status status_of(std::uint32_t d, std::int64_t step) {
-        const pem::StepSums& r = fleet_.device_records()[d];
         Status s;
         s.device = d;
         s.seq = seq_++;
         s.step = step;
         s.mode = device_mode(fleet_.mode(d));
-        s.on = r.devices_on != 0;
         s.z = fleet_.z(d);
-        s.p_w = r.p_w;
-        s.p_base_w = r.p_base_w;
-        s.e_j = r.e_j;
         s.e_cap_j = fleet_.e_capacity_j(d);
-        s.p_max_w = r.p_max_w;
-        s.p_min_w = r.p_min_w;
-        s.ramp_up_w_per_s = r.ramp_up_w_per_s;
-        s.ramp_down_w_per_s = r.ramp_down_w_per_s;
-        s.optout_events = r.optout_events;
-        s.qos_violations = r.qos_violations;
-        s.draw_excursions = r.draw_excursions;
+        set_step_terms(fleet_.device_records()[d], &s);
         return s;
     }
 

@@ -40,6 +40,37 @@ const char* to_string(ErrorCode code) {
     return "?";
 }
 
+void set_step_terms(const pem::StepSums& r, Status* s) {
+    s->on = r.devices_on != 0;
+    s->p_w = r.p_w;
+    s->p_base_w = r.p_base_w;
+    s->e_j = r.e_j;
+    s->p_max_w = r.p_max_w;
+    s->p_min_w = r.p_min_w;
+    s->ramp_up_w_per_s = r.ramp_up_w_per_s;
+    s->ramp_down_w_per_s = r.ramp_down_w_per_s;
+    s->optout_events = r.optout_events;
+    s->qos_violations = r.qos_violations;
+    s->draw_excursions = r.draw_excursions;
+}
+
+pem::StepSums step_terms(const Status& s) {
+    pem::StepSums t;
+    t.p_w = s.p_w;
+    t.p_base_w = s.p_base_w;
+    t.e_j = s.e_j;
+    t.p_max_w = s.p_max_w;
+    t.p_min_w = s.p_min_w;
+    t.ramp_up_w_per_s = s.ramp_up_w_per_s;
+    t.ramp_down_w_per_s = s.ramp_down_w_per_s;
+    t.devices_on = s.on;
+    t.opted_out = s.mode == DeviceMode::kOptedOut;
+    t.optout_events = s.optout_events;
+    t.qos_violations = s.qos_violations;
+    t.draw_excursions = s.draw_excursions;
+    return t;
+}
+
 const char* to_string(DeviceKind kind) {
     return kind == DeviceKind::kBattery ? "battery" : "water_heater";
 }

@@ -14,6 +14,8 @@
 #include <variant>
 #include <vector>
 
+#include "packetgrid/pem/fleet.hpp"
+
 namespace packetgrid::net {
 
 inline constexpr int kProtocolVersion = 1;
@@ -82,6 +84,12 @@ struct Status {
     double ramp_up_w_per_s = 0.0, ramp_down_w_per_s = 0.0;
     std::int64_t optout_events = 0, qos_violations = 0, draw_excursions = 0;
 };
+/// A device's terms of the step's sums (its pem::StepSums record) into its status, and back
+/// at the server: the one place that lists which travel. `mode` is the caller's; the
+/// record's opt-out count follows it.
+void set_step_terms(const pem::StepSums& record, Status* status);
+pem::StepSums step_terms(const Status& status);
+
 struct Heartbeat {};
 
 using DeviceMessage = std::variant<Hello, Request, Status, Heartbeat>;

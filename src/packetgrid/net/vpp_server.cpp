@@ -13,6 +13,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
+#include "packetgrid/core/percentile.hpp"
 #include "packetgrid/net/asio.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
 
@@ -455,15 +456,8 @@ std::string VppServer::Impl::state_json() const {
         k["statuses"] = c.statuses;
         k["periods"] = c.periods;
         k["steps_published"] = c.steps_published;
-        auto lat = h->decision_latency_ms();
-        std::sort(lat.begin(), lat.end());
-        auto pct = [&](double q) {
-            return lat.empty()
-                       ? 0.0
-                       : lat[static_cast<std::size_t>(q * static_cast<double>(lat.size() - 1))];
-        };
-        k["request_to_decision_p50_ms"] = pct(0.5);
-        k["request_to_decision_p99_ms"] = pct(0.99);
+        k["request_to_decision_p50_ms"] = core::percentile(h->decision_latency_ms(), 0.5);
+        k["request_to_decision_p99_ms"] = core::percentile(h->decision_latency_ms(), 0.99);
         k["errors"] = c.errors;
         for (int e = 0; e <= static_cast<int>(ErrorCode::kUnknownVpp); ++e)
             k["errors_by_code"][to_string(static_cast<ErrorCode>(e))] = c.errors_by_code[e];
