@@ -20,6 +20,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(PacketgridWarnings)
 include(PacketgridDependencies)
+include(PacketgridModule)
 
 add_subdirectory(src/packetgrid)
 add_subdirectory(apps/packetgrid)

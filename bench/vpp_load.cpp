@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
-// vpp_load: a load generator for `packetgrid vpp-server` on loopback (DESIGN.md section 9,
-// docs/benchmarks.md). Bounded in connections and time.
+// vpp_load: a load generator for `packetgrid vpp-server` on loopback (docs/benchmarks.md). Bounded
+// in connections and time.
 //
 //   vpp_load --port P --mode batched --connections 2 --devices 20000 --seconds 10
 //     K connections, each registering its share of the devices and keeping `--window`
@@ -24,8 +24,17 @@
 #include <string>
 #include <vector>
 
+// A client of the server's public protocol, so Beast directly (the net module keeps its own
+// Asio header private). <utility> first: Boost 1.74's Asio uses std::exchange without
+// including it, which fails under C++20.
+// clang-format off
+#include <utility>
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+// clang-format on
+
 #include "packetgrid/core/percentile.hpp"
-#include "packetgrid/net/asio.hpp"
 #include "packetgrid/net/protocol.hpp"
 
 // GCC 12 reports Hello::kind "maybe uninitialized" inside std::variant's copy when vectors
@@ -34,7 +43,11 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 namespace pn = packetgrid::net;
-using pn::asio::steady_timer;
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = boost::beast::websocket;
+using tcp = boost::asio::ip::tcp;
+using asio::steady_timer;
 using clock_type = std::chrono::steady_clock;
 
 namespace {
@@ -58,7 +71,7 @@ struct Totals {
 
 class Session : public std::enable_shared_from_this<Session> {
   public:
-    Session(pn::asio::io_context& ioc,
+    Session(asio::io_context& ioc,
             const Config& c,
             Totals& t,
             std::uint32_t first_device,
@@ -83,12 +96,12 @@ class Session : public std::enable_shared_from_this<Session> {
     }
 
     void run() {
-        pn::beast::error_code ec;
-        const auto address = pn::asio::ip::make_address(c_.host, ec);
+        beast::error_code ec;
+        const auto address = asio::ip::make_address(c_.host, ec);
         ws_.next_layer().async_connect(
-            pn::tcp::endpoint(address, c_.port), [self = shared_from_this()](auto e) {
+            tcp::endpoint(address, c_.port), [self = shared_from_this()](auto e) {
                 if (e) return self->fail();
-                self->ws_.next_layer().set_option(pn::tcp::no_delay(true));
+                self->ws_.next_layer().set_option(tcp::no_delay(true));
                 self->ws_.async_handshake(self->c_.host, "/ws/device", [self](auto h) {
                     if (h) return self->fail();
                     self->ws_.text(true);
@@ -170,7 +183,7 @@ class Session : public std::enable_shared_from_this<Session> {
         });
     }
     void on_reply() {
-        const std::string text = pn::beast::buffers_to_string(buffer_.data());
+        const std::string text = beast::buffers_to_string(buffer_.data());
         buffer_.consume(buffer_.size());
         if (hello_frames_ > 0) {
             if (--hello_frames_ == 0) start_load();
@@ -206,7 +219,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     void write() {
         writing_ = true;
-        ws_.async_write(pn::asio::buffer(queue_.front()),
+        ws_.async_write(asio::buffer(queue_.front()),
                         [self = shared_from_this()](auto e, std::size_t) {
                             self->writing_ = false;
                             if (e) return self->fail();
@@ -220,12 +233,12 @@ class Session : public std::enable_shared_from_this<Session> {
         ++t_.failed_connections;
     }
 
-    pn::asio::io_context& ioc_;
+    asio::io_context& ioc_;
     const Config& c_;
     Totals& t_;
-    pn::websocket::stream<pn::tcp::socket> ws_;
+    websocket::stream<tcp::socket> ws_;
     steady_timer timer_;
-    pn::beast::flat_buffer buffer_;
+    beast::flat_buffer buffer_;
     std::deque<std::string> queue_;
     std::deque<clock_type::time_point> sent_at_;
     bool writing_ = false, failed_ = false;
@@ -261,7 +274,7 @@ int main(int argc, char** argv) {
         lim.rlim_cur = lim.rlim_max;
         setrlimit(RLIMIT_NOFILE, &lim);
     }
-    pn::asio::io_context ioc{1};
+    asio::io_context ioc{1};
     Totals t;
     const bool batched = c.mode == "batched";
     const int devices = batched ? c.devices : c.connections;

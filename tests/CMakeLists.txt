@@ -1,36 +1,66 @@
-# One GoogleTest executable per module (HELICS layout); CTest labels unit / integration.
+# GoogleTest suites, one executable per module and kind (HELICS layout). CTest labels:
+# `unit` (no subprocess, no socket; `ctest -L unit` runs in seconds) and `integration`
+# (the real binary, real sockets, whole scenarios).
 include(GoogleTest)
 
-function(packetgrid_test module)
+# Shared helpers: the source tree, the CLI, scratch folders, the shared test cases.
+add_library(packetgrid_test_support STATIC support/test_support.cpp)
+target_include_directories(packetgrid_test_support PUBLIC support)
+target_link_libraries(packetgrid_test_support PUBLIC GTest::gtest PRIVATE packetgrid_warnings)
+target_compile_definitions(packetgrid_test_support PRIVATE
+    PACKETGRID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PACKETGRID_CLI="$<TARGET_FILE:packetgrid>")
+
+function(packetgrid_test name)
     cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS" ${ARGN})
-    add_executable(${module}_tests ${T_SOURCES})
-    target_link_libraries(${module}_tests PRIVATE ${T_LIBS} GTest::gtest_main packetgrid_warnings)
-    target_compile_definitions(${module}_tests PRIVATE
-        PACKETGRID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-        PACKETGRID_CLI="$<TARGET_FILE:packetgrid>")
-    gtest_discover_tests(${module}_tests PROPERTIES LABELS ${T_LABEL} DISCOVERY_TIMEOUT 60)
+    add_executable(${name} ${T_SOURCES})
+    target_link_libraries(${name} PRIVATE ${T_LIBS} packetgrid_test_support GTest::gtest_main
+                                          packetgrid_warnings)
+    target_compile_definitions(${name} PRIVATE PACKETGRID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} DISCOVERY_TIMEOUT 60)
+    if(T_LABEL STREQUAL "integration")
+        add_dependencies(${name} packetgrid)
+    endif()
 endfunction()
 
-packetgrid_test(core LABEL unit
-    SOURCES core/rng_test.cpp core/sim_time_test.cpp core/thread_pool_test.cpp core/options_test.cpp
+packetgrid_test(core_tests LABEL unit
+    SOURCES core/rng_test.cpp core/sim_time_test.cpp core/thread_pool_test.cpp
+            core/options_test.cpp core/fields_test.cpp
     LIBS packetgrid::core)
-packetgrid_test(pem LABEL unit
+packetgrid_test(pem_tests LABEL unit
     SOURCES pem/hazard_test.cpp pem/water_heater_test.cpp pem/battery_test.cpp
             pem/draw_profile_test.cpp pem/fleet_test.cpp pem/coordinator_test.cpp
+            pem/grid_battery_test.cpp pem/fleet_report_test.cpp pem/step_sums_test.cpp
     LIBS packetgrid::pem)
-packetgrid_test(sim LABEL integration
-    SOURCES sim/scenario_test.cpp sim/reference_signal_test.cpp sim/run_cli_test.cpp
-            sim/paper_agc_test.cpp sim/paper_mpc_test.cpp sim/operator_command_test.cpp
-    LIBS packetgrid::sim packetgrid::report)
-add_dependencies(sim_tests packetgrid)
-packetgrid_test(grid LABEL unit
+packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)
-packetgrid_test(control LABEL unit
+packetgrid_test(control_tests LABEL unit
     SOURCES control/agc_test.cpp control/qp_test.cpp control/mpc_test.cpp control/dc_opf_test.cpp
     LIBS packetgrid::control)
-packetgrid_test(net LABEL integration
-    SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/vpp_server_test.cpp
-            net/emulate_cli_test.cpp net/hil_cli_test.cpp
+packetgrid_test(sim_tests LABEL unit
+    SOURCES sim/scenario_test.cpp sim/scenario_keys_test.cpp sim/reference_signal_test.cpp
+            sim/operator_command_test.cpp sim/vpp_metrics_test.cpp sim/csv_writer_test.cpp
+            sim/vpp_port_test.cpp sim/engine_build_test.cpp
+    LIBS packetgrid::sim)
+packetgrid_test(sim_integration_tests LABEL integration
+    SOURCES sim/run_cli_test.cpp sim/paper_agc_test.cpp sim/paper_mpc_test.cpp
+            sim/operator_run_test.cpp
+    LIBS packetgrid::sim packetgrid::report)
+packetgrid_test(net_tests LABEL unit
+    SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
-add_dependencies(net_tests packetgrid)
+packetgrid_test(net_integration_tests LABEL integration
+    SOURCES net/vpp_server_test.cpp net/emulate_cli_test.cpp net/hil_cli_test.cpp
+    LIBS packetgrid::net nlohmann_json::nlohmann_json)
+
+# The install tree: `cmake --install` into a scratch prefix, then a tiny project outside the
+# build uses find_package(packetgrid) and runs a fleet through the installed libraries.
+add_test(NAME Install.FindPackageFromTheInstallTree
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+            -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test
+            -DGENERATOR=${CMAKE_GENERATOR}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+set_tests_properties(Install.FindPackageFromTheInstallTree PROPERTIES LABELS integration
+    TIMEOUT 600)

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// `packetgrid hil` and `packetgrid bridge`: the HIL layout on loopback (DESIGN.md section 8).
+// `packetgrid hil` and `packetgrid bridge`: the HIL layout on loopback (docs/protocol.md).
 //
 // hil starts the VPP server, the device emulator, the bridge and the grid process
 // (`packetgrid run --vpp-server`) as child processes of this same executable, waits for
@@ -25,9 +25,11 @@
 #include <random>
 #include <thread>
 
+#include "cli_options.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/bridge.hpp"
+#include "packetgrid/net/layout.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "packetgrid/sim/scenario.hpp"
 
@@ -166,14 +168,15 @@ void wait_ready(Supervisor& sup, const char* what, double timeout_s, F ready) {
 }
 
 nlohmann::json server_state(std::uint16_t port) {
-    std::string body;
+    pg::net::HttpRequest r;
+    r.port = port;
     try {
-        if (pg::net::http_request("127.0.0.1", port, "GET", "/api/state", "", "", &body) != 200)
-            return {};
+        const auto res = pg::net::http_request(r);
+        if (res.status != 200) return {};
+        return nlohmann::json::parse(res.body, nullptr, false);
     } catch (const pg::core::IoError&) {
         return {};
     }
-    return nlohmann::json::parse(body, nullptr, false);
 }
 
 }  // namespace
@@ -187,7 +190,7 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
     h->add_flag("--lockstep", a.lockstep,
                 "The grid advances a VPP period only when every device has answered it "
                 "(outputs equal to `run`)");
-    h->add_option("--speed", a.speed, "Without --lockstep: multiple of real time (default 1)");
+    add_speed_option(*h, a.speed, "Without --lockstep: a multiple of real time (default 1)");
     h->add_option("--connections", a.connections,
                   "Emulator connections: K batched shards, or 0 for one per device");
     h->add_option("--latency-ms", a.latency_ms, "Bridge latency each way, ms");
@@ -224,155 +227,185 @@ int run_bridge_command(const HilArgs& a) {
     return 0;
 }
 
-int run_hil(const HilArgs& a) {
-    const auto sc = pg::sim::load_scenario(a.scenario, a.overrides);
-    const pg::sim::VppSpec* fleet = nullptr;
-    for (const auto& v : sc.vpps)
-        if (v.kind == "fleet" && !fleet) fleet = &v;
-    if (!fleet)
-        throw pg::core::ConfigError(fmt::format("{}: hil needs a fleet VPP", sc.source.string()));
-    if (!a.lockstep && !(a.speed > 0.0 && a.speed <= 1e3))
-        throw pg::core::ConfigError(fmt::format("--speed {} must be in (0, 1000]", a.speed));
-    if (a.connections < 0)
-        throw pg::core::ConfigError("--connections must be 0 (one per device) or more");
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+namespace {
 
-    const std::string self = fs::read_symlink("/proc/self/exe").string();
-    const fs::path logs = fs::temp_directory_path() / fmt::format("packetgrid-hil-{}", getpid());
-    fs::create_directories(logs);
-    const std::uint16_t server_port = a.server_port > 0 ? a.server_port : free_port();
-    const std::uint16_t bridge_port = free_port();
-    const std::string token =
-        !a.operator_token.empty()
-            ? a.operator_token
-            : fmt::format("{:016x}", std::random_device{}() * 0x9e3779b97f4a7c15ull);
-    std::vector<std::string> sets;
-    for (const auto& s : a.overrides) sets.insert(sets.end(), {"--set", s});
-    auto with_sets = [&](std::vector<std::string> v) {
-        v.insert(v.end(), sets.begin(), sets.end());
+// One HIL run: the four processes, started in order, each once the one before is ready.
+class HilRun {
+  public:
+    explicit HilRun(const HilArgs& a)
+        : a_(a),
+          sc_(pg::sim::load_scenario(a.scenario, a.overrides)),
+          fleet_(sc_.vpps[pg::net::fleet_vpp_index(sc_, "")]),
+          self_(fs::read_symlink("/proc/self/exe").string()),
+          logs_(fs::temp_directory_path() / fmt::format("packetgrid-hil-{}", getpid())),
+          sup_(logs_) {
+        if (a.connections < 0)
+            throw pg::core::ConfigError("--connections must be 0 (one per device) or more");
+        fs::create_directories(logs_);
+        server_port_ = a.server_port > 0 ? a.server_port : free_port();
+        bridge_port_ = free_port();
+        token_ = !a.operator_token.empty()
+                     ? a.operator_token
+                     : fmt::format("{:016x}", std::random_device{}() * 0x9e3779b97f4a7c15ull);
+        periods_ = std::llround(sc_.duration_s / fleet_.vpp.fleet.device_step_s);
+        devices_ = fleet_.vpp.fleet.device_count();
+    }
+
+    void start_server();
+    void start_emulator();
+    void start_bridge();
+    /// Runs the grid process to its end; 130 if interrupted, 0 when it succeeded.
+    int run_grid();
+    /// The network figures, from the server's counters, into the run's summary.json.
+    void add_network_figures();
+
+  private:
+    void say(const std::string& s) const {
+        if (!a_.quiet) fmt::print(stderr, "[hil] {}\n", s);
+    }
+    std::vector<std::string> with_sets(std::vector<std::string> v) const {
+        for (const auto& s : a_.overrides) v.insert(v.end(), {"--set", s});
         return v;
-    };
-    const auto periods =
-        static_cast<std::int64_t>(std::llround(sc.duration_s / fleet->vpp.fleet.device_step_s));
-    auto say = [&](const std::string& s) {
-        if (!a.quiet) fmt::print(stderr, "[hil] {}\n", s);
-    };
+    }
+    [[noreturn]] void fail(const std::string& why, const Child& c) {
+        const std::string log = sup_.log_of(c);
+        sup_.stop_all();
+        throw pg::core::IoError(
+            fmt::format("hil: {}:\n{}\n(logs in {})", why, log, logs_.string()));
+    }
 
-    Supervisor sup(logs);
-    const auto wall0 = std::chrono::steady_clock::now();
+    const HilArgs& a_;
+    pg::sim::Scenario sc_;
+    const pg::sim::VppSpec& fleet_;
+    std::string self_;
+    fs::path logs_;
+    Supervisor sup_;
+    std::uint16_t server_port_ = 0, bridge_port_ = 0;
+    std::string token_;
+    std::int64_t periods_ = 0, devices_ = 0;
+    Child* emulator_ = nullptr;
+    std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
+};
+
+void HilRun::start_server() {
     // Our own emulator's shards carry whole fleets: no per-connection rate limit to speak of.
-    std::vector<std::string> server_args = {
-        self,  "vpp-server", a.scenario, "--port", std::to_string(server_port), "--operator-token",
-        token, "--max-rate", "1e9"};
-    if (a.lockstep)
-        server_args.push_back("--lockstep");
+    std::vector<std::string> args = {self_,
+                                     "vpp-server",
+                                     a_.scenario,
+                                     "--port",
+                                     std::to_string(server_port_),
+                                     "--operator-token",
+                                     token_,
+                                     "--max-rate",
+                                     "1e9"};
+    if (a_.lockstep)
+        args.push_back("--lockstep");
     else
-        server_args.insert(server_args.end(), {"--speed", fmt::format("{}", a.speed)});
-    sup.start("vpp-server", with_sets(server_args));
-    say(fmt::format("vpp-server on 127.0.0.1:{} ({})", server_port,
-                    a.lockstep ? "lockstep" : fmt::format("speed {}", a.speed)));
-    wait_ready(sup, "the VPP server", 300.0, [&] { return !server_state(server_port).is_null(); });
+        args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
+    sup_.start("vpp-server", with_sets(args));
+    say(fmt::format("vpp-server on 127.0.0.1:{} ({})", server_port_,
+                    a_.lockstep ? "lockstep" : fmt::format("speed {}", a_.speed)));
+    wait_ready(sup_, "the VPP server", 300.0,
+               [&] { return !server_state(server_port_).is_null(); });
+}
 
-    std::vector<std::string> emu_args = {self,
-                                         "emulate",
-                                         a.scenario,
-                                         "--port",
-                                         std::to_string(server_port),
-                                         "--vpp",
-                                         fleet->name,
-                                         "--connections",
-                                         std::to_string(a.connections),
-                                         "-q"};
-    if (a.lockstep) {
-        emu_args.insert(emu_args.end(), {"--lockstep", "--steps", std::to_string(periods)});
+void HilRun::start_emulator() {
+    std::vector<std::string> args = {self_,
+                                     "emulate",
+                                     a_.scenario,
+                                     "--port",
+                                     std::to_string(server_port_),
+                                     "--vpp",
+                                     fleet_.name,
+                                     "--connections",
+                                     std::to_string(a_.connections),
+                                     "-q"};
+    if (a_.lockstep) {
+        args.insert(args.end(), {"--lockstep", "--steps", std::to_string(periods_)});
     } else {
         // It runs past the grid's end and is stopped with the rest.
-        emu_args.insert(emu_args.end(), {"--speed", fmt::format("{}", a.speed), "--steps",
-                                         std::to_string(periods + periods / 10 + 60)});
+        args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed), "--steps",
+                                 std::to_string(periods_ + periods_ / 10 + 60)});
     }
-    Child& emulator = sup.start("emulate", with_sets(emu_args));
-    const auto devices = fleet->vpp.fleet.device_count();
-    say(a.connections == 0
-            ? fmt::format("emulator: {} devices, one connection each", devices)
-            : fmt::format("emulator: {} devices over {} connections", devices, a.connections));
-    wait_ready(sup, "the devices", 600.0, [&] {
-        const auto j = server_state(server_port);
+    emulator_ = &sup_.start("emulate", with_sets(args));
+    say(a_.connections == 0
+            ? fmt::format("emulator: {} devices, one connection each", devices_)
+            : fmt::format("emulator: {} devices over {} connections", devices_, a_.connections));
+    wait_ready(sup_, "the devices", 600.0, [&] {
+        const auto j = server_state(server_port_);
         return j.is_object() &&
-               j["vpp"][fleet->name]["devices_online"].get<std::int64_t>() == devices;
+               j["vpp"][fleet_.name]["devices_online"].get<std::int64_t>() == devices_;
     });
+}
 
-    sup.start("bridge",
-              {self, "bridge", "--listen-port", std::to_string(bridge_port), "--server-port",
-               std::to_string(server_port), "--latency-ms", fmt::format("{}", a.latency_ms),
-               "--quantum-mw", fmt::format("{}", a.quantum_mw)});
-    wait_ready(sup, "the bridge", 30.0, [&] { return port_open(bridge_port); });
-    say(fmt::format("bridge on 127.0.0.1:{} (latency {} ms, quantum {} MW)", bridge_port,
-                    a.latency_ms, a.quantum_mw));
+void HilRun::start_bridge() {
+    sup_.start("bridge",
+               {self_, "bridge", "--listen-port", std::to_string(bridge_port_), "--server-port",
+                std::to_string(server_port_), "--latency-ms", fmt::format("{}", a_.latency_ms),
+                "--quantum-mw", fmt::format("{}", a_.quantum_mw)});
+    wait_ready(sup_, "the bridge", 30.0, [&] { return port_open(bridge_port_); });
+    say(fmt::format("bridge on 127.0.0.1:{} (latency {} ms, quantum {} MW)", bridge_port_,
+                    a_.latency_ms, a_.quantum_mw));
+}
 
-    std::vector<std::string> grid_args = {self,
-                                          "run",
-                                          a.scenario,
-                                          "--out",
-                                          a.out,
-                                          "--vpp-server",
-                                          fmt::format("127.0.0.1:{}", bridge_port),
-                                          "--operator-token",
-                                          token,
-                                          "-q"};
-    if (!a.lockstep) grid_args.insert(grid_args.end(), {"--speed", fmt::format("{}", a.speed)});
-    Child& grid = sup.start("grid", with_sets(grid_args));
+int HilRun::run_grid() {
+    std::vector<std::string> args = {self_,
+                                     "run",
+                                     a_.scenario,
+                                     "--out",
+                                     a_.out,
+                                     "--vpp-server",
+                                     fmt::format("127.0.0.1:{}", bridge_port_),
+                                     "--operator-token",
+                                     token_,
+                                     "-q"};
+    if (!a_.lockstep) args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
+    Child& grid = sup_.start("grid", with_sets(args));
     say("grid process running");
     while (grid.running) {
         if (g_stop) {
-            sup.stop_all();
+            sup_.stop_all();
             fmt::print(stderr, "hil: interrupted; every child stopped (logs in {})\n",
-                       logs.string());
+                       logs_.string());
             return 130;
         }
-        Child* c = sup.poll();
-        if (c && c != &grid && !(c == &emulator && c->status == 0 && a.lockstep)) {
-            const std::string why = describe(*c);
-            const std::string log = sup.log_of(*c);
-            sup.stop_all();
-            throw pg::core::IoError(
-                fmt::format("hil: {} during the run:\n{}\n(logs in {})", why, log, logs.string()));
-        }
+        Child* c = sup_.poll();
+        if (c && c != &grid && !(c == emulator_ && c->status == 0 && a_.lockstep))
+            fail(describe(*c) + " during the run", *c);
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    if (!WIFEXITED(grid.status) || WEXITSTATUS(grid.status) != 0) {
-        const std::string log = sup.log_of(grid);
-        sup.stop_all();
-        throw pg::core::IoError(
-            fmt::format("hil: {}:\n{}\n(logs in {})", describe(grid), log, logs.string()));
-    }
-    const auto state = server_state(server_port);
-    sup.stop(emulator);  // a free-running emulator reports on SIGTERM; lockstep's has ended
-    // The emulator's last line: request-to-grant as the devices see it.
-    nlohmann::json emu;
-    {
-        std::ifstream log(logs / "emulate.log");
-        for (std::string line; std::getline(log, line);)
-            if (!line.empty() && line.front() == '{')
-                emu = nlohmann::json::parse(line, nullptr, false);
-    }
-    sup.stop_all();
+    if (!WIFEXITED(grid.status) || WEXITSTATUS(grid.status) != 0) fail(describe(grid), grid);
+    return 0;
+}
 
-    // The network figures, from the server's counters, into the run's summary.json.
-    const fs::path summary_path = fs::path(a.out) / "summary.json";
+// The emulator's last line: request-to-grant as the devices see it.
+nlohmann::json last_json_line(const fs::path& log_file) {
+    nlohmann::json j;
+    std::ifstream log(log_file);
+    for (std::string line; std::getline(log, line);)
+        if (!line.empty() && line.front() == '{') j = nlohmann::json::parse(line, nullptr, false);
+    return j;
+}
+
+void HilRun::add_network_figures() {
+    const auto state = server_state(server_port_);
+    sup_.stop(*emulator_);  // a free-running emulator reports on SIGTERM; lockstep's has ended
+    const nlohmann::json emu = last_json_line(logs_ / "emulate.log");
+    sup_.stop_all();
+    const fs::path summary_path = fs::path(a_.out) / "summary.json";
     std::ifstream in(summary_path);
     auto summary = nlohmann::ordered_json::parse(in, nullptr, false);
     in.close();
     if (summary.is_discarded() || !state.is_object())
         throw pg::core::IoError("hil: the run's summary.json or the server's state is unreadable");
-    const auto& k = state["vpp"][fleet->name]["counters"];
+    const auto& k = state["vpp"][fleet_.name]["counters"];
     nlohmann::ordered_json net;
-    net["mode"] = a.lockstep ? "lockstep" : "speed";
-    if (!a.lockstep) net["speed"] = a.speed;
-    net["devices"] = devices;
-    net["connections"] = a.connections;
-    net["bridge_latency_ms"] = a.latency_ms;
-    net["bridge_quantum_mw"] = a.quantum_mw;
+    net["mode"] = a_.lockstep ? "lockstep" : "speed";
+    if (!a_.lockstep) net["speed"] = a_.speed;
+    net["devices"] = devices_;
+    net["connections"] = a_.connections;
+    net["bridge_latency_ms"] = a_.latency_ms;
+    net["bridge_quantum_mw"] = a_.quantum_mw;
     // Requests decided over the network (in lockstep, the in-process run's count).
     net["requests"] = k["requests_decided"];
     net["requests_received"] = k["requests"];
@@ -387,13 +420,14 @@ int run_hil(const HilArgs& a) {
     }
     // At the server, in lockstep: from a request's arrival to its step's decision (online,
     // a request is decided as it is read).
-    if (a.lockstep) {
+    if (a_.lockstep) {
         net["server_decision_p50_ms"] = k["request_to_decision_p50_ms"];
         net["server_decision_p99_ms"] = k["request_to_decision_p99_ms"];
     }
-    net["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    net["wall_s"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
     summary["net"] = net;
-    if (a.lockstep) summary["realtime"] = {{"mode", "lockstep (not paced)"}};
+    if (a_.lockstep) summary["realtime"] = {{"mode", "lockstep (not paced)"}};
     const fs::path tmp = summary_path.string() + ".hil-tmp";
     {
         std::ofstream out(tmp);
@@ -401,8 +435,21 @@ int run_hil(const HilArgs& a) {
         if (!out) throw pg::core::IoError("hil: cannot write " + tmp.string());
     }
     fs::rename(tmp, summary_path);
-    fs::remove_all(logs);
+    fs::remove_all(logs_);
     say(fmt::format("done in {:.1f} s: {} requests over the network; outputs in {}",
-                    net["wall_s"].get<double>(), net["requests"].get<std::int64_t>(), a.out));
+                    net["wall_s"].get<double>(), net["requests"].get<std::int64_t>(), a_.out));
+}
+
+}  // namespace
+
+int run_hil(const HilArgs& a) {
+    HilRun run(a);
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    run.start_server();
+    run.start_emulator();
+    run.start_bridge();
+    if (const int rc = run.run_grid(); rc != 0) return rc;
+    run.add_network_figures();
     return 0;
 }

@@ -10,12 +10,15 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "cli_options.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/version.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 #include "packetgrid/grid/synthetic_case.hpp"
+#include "packetgrid/net/layout.hpp"
 #include "packetgrid/report/figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
@@ -31,7 +34,7 @@ struct RunArgs {
     std::vector<std::string> overrides;
     unsigned threads = 0;
     bool quiet = false;
-    GridSideArgs grid_side;
+    packetgrid::net::GridSideOptions grid_side;
 };
 
 int run_command(const RunArgs& a) {
@@ -41,18 +44,19 @@ int run_command(const RunArgs& a) {
     opts.threads = a.threads;
     opts.progress = !a.quiet;
     // The HIL grid process: fleet VPPs over the network, optional real-time pacing.
-    GridSide grid_side(a.grid_side, sc, opts);
+    pg::net::GridSide grid_side(a.grid_side, sc, opts);
     const auto result = pg::sim::run_scenario(sc, out, opts);
     if (pg::report::gnuplot_available()) {
         bool has_battery = false, has_fleet = false;
-        for (const auto& v : sc.vpps) (v.kind == "battery" ? has_battery : has_fleet) = true;
+        for (const auto& v : sc.vpps)
+            (v.kind == pg::sim::VppKind::kBattery ? has_battery : has_fleet) = true;
         // The paper's four panels need a grid, a battery and a PEM fleet.
         const bool has = sc.grid.enabled && has_battery && has_fleet;
         if (has) {
             pg::report::PaperPanels panels;
-            panels.title = sc.name + " (" + sc.controller + ")";
+            panels.title = sc.name + " (" + pg::sim::to_string(sc.controller) + ")";
             for (const auto& v : sc.vpps)
-                (v.kind == "battery" ? panels.battery : panels.pem) = v.name;
+                (v.kind == pg::sim::VppKind::kBattery ? panels.battery : panels.pem) = v.name;
             for (const auto& [name, g] : result.summary["generators"].items()) {
                 panels.machines.push_back(name);
                 panels.initial_mw.push_back(g["p_initial_mw"].get<double>());
@@ -231,7 +235,7 @@ struct DemoArgs {
     bool quiet = false;
 };
 
-// The paper's two experiments side by side (DESIGN.md section 7).
+// The paper's two experiments side by side (docs/design.md, "Outputs").
 int demo_command(const DemoArgs& a) {
     namespace fs = std::filesystem;
     fs::path dir = a.scenarios;
@@ -287,7 +291,8 @@ int demo_command(const DemoArgs& a) {
         const pg::sim::Scenario sc = pg::sim::load_scenario(dir / "paper-mpc.toml");
         pg::report::ComparisonPanels panels;
         panels.title = "paper-agc against paper-mpc (same system, fleet, seed and load drop)";
-        for (const auto& v : sc.vpps) (v.kind == "battery" ? panels.battery : panels.pem) = v.name;
+        for (const auto& v : sc.vpps)
+            (v.kind == pg::sim::VppKind::kBattery ? panels.battery : panels.pem) = v.name;
         std::string err;
         if (!pg::report::write_comparison_figure(
                 {{"AGC", fs::path(a.out) / "paper-agc" / "timeseries.csv"},
@@ -307,7 +312,7 @@ int demo_command(const DemoArgs& a) {
 int main(int argc, char** argv) {
     CLI::App app{"packetgrid: packetized energy management, VPPs and grid frequency control"};
     app.require_subcommand(1);
-    app.set_version_flag("--version", "packetgrid 0.1.0");
+    app.set_version_flag("--version", std::string("packetgrid ") + pg::core::kVersion);
 
     RunArgs run;
     auto* run_cmd = app.add_subcommand("run", "Run a scenario and write its outputs");
@@ -317,7 +322,13 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--threads", run.threads,
                         "Worker threads (0 = all cores); results do not depend on it");
     run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
-    add_grid_side_options(*run_cmd, run.grid_side);
+    run_cmd->add_option(
+        "--vpp-server", run.grid_side.vpp_server,
+        "HIL: the fleet VPPs are run by the VPP server at host:port (its /ws/grid)");
+    run_cmd->add_option("--operator-token", run.grid_side.operator_token,
+                        "HIL: the server's operator token");
+    add_speed_option(*run_cmd, run.grid_side.speed,
+                     "Pace the grid at this multiple of real time (default: as fast as it runs)");
 
     PfArgs pf;
     auto* pf_cmd = app.add_subcommand("pf", "Solve a power flow of a MATPOWER case");
@@ -347,6 +358,9 @@ int main(int argc, char** argv) {
     demo_cmd->add_option("--threads", demo.threads, "Worker threads (0 = all cores)");
     demo_cmd->add_flag("--quiet,-q", demo.quiet, "No progress output");
 
+    auto* keys_cmd = app.add_subcommand(
+        "scenario-keys", "Print the key tables of docs/scenario.md (from the field lists)");
+
     NetArgs net;
     add_net_commands(app, net);
     HilArgs hil;
@@ -355,7 +369,8 @@ int main(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        return app.exit(e);
+        // Bad arguments exit 2, like a bad scenario; --help and --version exit 0.
+        return app.exit(e) == 0 ? 0 : 2;
     }
     try {
         if (*run_cmd) return run_command(run);
@@ -367,6 +382,10 @@ int main(int argc, char** argv) {
         if (*hil.hil_cmd) return run_hil(hil);
         if (*hil.bridge_cmd) return run_bridge_command(hil);
         if (*opf_cmd) return opf_command(opf);
+        if (*keys_cmd) {
+            fmt::print("{}", pg::sim::scenario_key_tables());
+            return 0;
+        }
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 2;

@@ -1,14 +1,11 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// The networked layout's subcommands: vpp-server and emulate.
+// The networked layout's subcommands: vpp-server, emulate, hil and bridge.
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
-#include <memory>
 #include <string>
 #include <vector>
-
-#include "packetgrid/sim/engine.hpp"
 
 struct NetArgs {
     CLI::App* server_cmd = nullptr;
@@ -18,6 +15,7 @@ struct NetArgs {
     std::uint16_t port = 8750;
     std::string device_token, operator_token;
     double speed = 1.0;
+    bool unpaced = false;
     double duration_s = 0.0;
     int connections = 1;
     std::int64_t steps = 0;
@@ -26,30 +24,9 @@ struct NetArgs {
     bool lockstep = false;
     double max_rate = 200000.0;
 };
-
-/// `packetgrid run` as the grid process of the HIL layout.
-struct GridSideArgs {
-    std::string vpp_server;  ///< host:port of /ws/grid (the server, or the bridge); "" = none
-    std::string operator_token;
-    double speed = 0.0;  ///< pace the grid at this multiple of real time; 0 = as fast as it goes
-};
-void add_grid_side_options(CLI::App& run, GridSideArgs& args);
-
-/// Wires RunOptions for the grid process: RemoteVpp for the fleet VPPs over one GridLink,
-/// pacing, and the realtime section of summary.json. Keeps the link alive for the run.
-class GridSide {
-  public:
-    GridSide(const GridSideArgs& args,
-             const packetgrid::sim::Scenario& scenario,
-             packetgrid::sim::RunOptions& options);
-    ~GridSide();
-
-  private:
-    struct Impl;
-    std::unique_ptr<Impl> impl_;
-};
-
 void add_net_commands(CLI::App& app, NetArgs& args);
+int run_vpp_server(const NetArgs& args);
+int run_emulate(const NetArgs& args);
 
 struct HilArgs {
     CLI::App* hil_cmd = nullptr;
@@ -67,5 +44,3 @@ struct HilArgs {
 void add_hil_commands(CLI::App& app, HilArgs& args);
 int run_hil(const HilArgs& args);
 int run_bridge_command(const HilArgs& args);
-int run_vpp_server(const NetArgs& args);
-int run_emulate(const NetArgs& args);

@@ -6,9 +6,9 @@
 
 #include <fstream>
 
-#include "../grid/shared_cases.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
+#include "test_support.hpp"
 
 namespace packetgrid::control {
 namespace {

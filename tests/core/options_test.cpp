@@ -10,7 +10,7 @@ namespace {
 
 struct Demo {
     double rate = 1.0;
-    bool is_valid(std::string* why) const {
+    bool is_valid(Refusal* why) const {
         PG_CHECK_OPTION(why, rate, rate > 0.0);
         return true;
     }
@@ -18,11 +18,13 @@ struct Demo {
 
 TEST(Options, RefusalNamesFieldValueAndRule) {
     Demo d;
-    std::string why;
+    Refusal why;
     EXPECT_TRUE(d.is_valid(&why));
     d.rate = -2;
     EXPECT_FALSE(d.is_valid(&why));
-    EXPECT_EQ(why, "rate = -2 violates rate > 0.0");
+    EXPECT_EQ(why.message(), "rate = -2 violates rate > 0.0");
+    EXPECT_EQ(why.key, "rate");
+    EXPECT_EQ(why.value, "-2");
     d.rate = std::nan("");
     EXPECT_FALSE(d.is_valid(nullptr));  // NaN fails every check
 }

@@ -8,7 +8,7 @@
 #include <cmath>
 
 #include "packetgrid/grid/matpower_reader.hpp"
-#include "shared_cases.hpp"
+#include "test_support.hpp"
 
 namespace pg = packetgrid;
 

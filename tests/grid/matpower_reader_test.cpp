@@ -5,7 +5,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/power_flow.hpp"
-#include "shared_cases.hpp"
+#include "test_support.hpp"
 
 namespace pg = packetgrid;
 

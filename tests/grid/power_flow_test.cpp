@@ -9,7 +9,7 @@
 #include <cmath>
 
 #include "packetgrid/grid/matpower_reader.hpp"
-#include "shared_cases.hpp"
+#include "test_support.hpp"
 
 namespace pg = packetgrid;
 using pg::testing::read_numeric_csv;

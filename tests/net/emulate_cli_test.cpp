@@ -12,12 +12,13 @@
 #include <thread>
 
 #include "packetgrid/net/vpp_server.hpp"
+#include "test_support.hpp"
 
 namespace packetgrid::net {
 namespace {
 
-const std::string kCli = PACKETGRID_CLI;
-const std::string kScenario = std::string(PACKETGRID_SOURCE_DIR) + "/scenarios/fleet-tracking.toml";
+const std::string kCli = testing::cli();
+const std::string kScenario = testing::scenario("fleet-tracking.toml");
 
 VppServerOptions server_options() {
     VppServerOptions o;
@@ -30,7 +31,7 @@ VppServerOptions server_options() {
 // Runs the CLI, returns its exit status and its standard output.
 int emulate(std::uint16_t port, const std::string& args, std::string* out) {
     const std::string cmd = kCli + " emulate " + kScenario + " --port " + std::to_string(port) +
-                            " --device-token dev --speed 0 -q" + " --set vpp[0].burn_in_h=0.5 " +
+                            " --device-token dev --unpaced -q" + " --set vpp[0].burn_in_h=0.5 " +
                             args + " 2>/dev/null";
     FILE* p = popen(cmd.c_str(), "r");
     char buf[4096];

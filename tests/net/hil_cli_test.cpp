@@ -19,35 +19,22 @@
 #include <vector>
 
 #include "packetgrid/net/ws_client.hpp"
+#include "test_support.hpp"
 
 namespace packetgrid::net {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kCli = PACKETGRID_CLI;
-const std::string kScenarios = std::string(PACKETGRID_SOURCE_DIR) + "/scenarios/";
+const std::string kCli = testing::cli();
+const std::string kScenarios = (testing::source_dir() / "scenarios").string() + "/";
 // paper-mpc with a fleet of 1,600 (a tenth) over 5 minutes: the load step at 3 min and two
 // MPC solves are inside, and the three processes' 12 h burn-ins take a second each.
 const std::string kSmall =
     " --set duration_s=300 --set vpp[1].devices[0].count=1500 --set vpp[1].devices[1].count=100";
 
-int shell(const std::string& cmd) {
-    const int status = std::system((cmd + " >/dev/null 2>&1").c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-fs::path temp_dir(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() / (name + "-" + std::to_string(getpid()));
-    fs::remove_all(d);
-    return d;
-}
+using testing::shell;
+using testing::slurp;
+using testing::temp_dir;
 
 TEST(HilCli, LockstepGivesTheInProcessRunsOutputsWithEveryRequestOverTheNetwork) {
     const fs::path dir = temp_dir("pg-hil-lockstep");
@@ -190,23 +177,31 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
         _exit(127);
     }
     const std::string step = R"({"command":"load_step","area":"int","delta_mw":-10})";
-    std::string body;
-    int status = 0;
+    HttpRequest post;
+    post.port = port;
+    post.method = "POST";
+    post.target = "/api/control";
+    post.body = step;
+    post.bearer_token = "op";
+    HttpResponse res;
     // Until the grid process is connected the server answers 409 (or is not up yet).
-    for (int i = 0; i < 600 && status != 200; ++i) {
+    for (int i = 0; i < 600 && res.status != 200; ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
         try {
-            status = http_request("127.0.0.1", port, "POST", "/api/control", step, "op", &body);
+            res = http_request(post);
         } catch (const std::exception&) {
-            status = 0;
+            res.status = 0;
         }
     }
-    ASSERT_EQ(status, 200) << body;
-    EXPECT_EQ(http_request("127.0.0.1", port, "POST", "/api/control", step, "", &body), 401);
-    EXPECT_EQ(http_request("127.0.0.1", port, "POST", "/api/control",
-                           R"({"command":"agc_gain","area":"int","ki_per_s":-1})", "op", &body),
-              400);
-    EXPECT_NE(body.find("ki_per_s"), std::string::npos);
+    ASSERT_EQ(res.status, 200) << res.body;
+    HttpRequest anonymous = post;
+    anonymous.bearer_token.clear();
+    EXPECT_EQ(http_request(anonymous).status, 401);
+    HttpRequest bad = post;
+    bad.body = R"({"command":"agc_gain","area":"int","ki_per_s":-1})";
+    res = http_request(bad);
+    EXPECT_EQ(res.status, 400);
+    EXPECT_NE(res.body.find("ki_per_s"), std::string::npos);
     ASSERT_EQ(wait_exit(hil), 0);
     const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
     int applied = 0;
@@ -224,15 +219,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
 namespace packetgrid::net {
 namespace {
 
-std::string run_capture(const std::string& cmd, int* status) {
-    FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-    std::string out;
-    char buf[512];
-    while (p && fgets(buf, sizeof buf, p)) out += buf;
-    const int s = p ? pclose(p) : -1;
-    *status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
-    return out;
-}
+using testing::run_capture;
 
 // Bad arguments are refused before any child starts, with the reason and a non-zero status
 // (2 for a configuration error).

@@ -204,21 +204,28 @@ TEST(VppServer, ARestartedServerTakesItsDevicesBack) {
 TEST(VppServer, OperatorApiReadsStateAndSetsTheReference) {
     VppServer server(server_options());
     server.start();
+    // One request to the operator API: its status, its body in `body`.
     std::string body;
-    EXPECT_EQ(http_request("127.0.0.1", server.port(), "GET", "/api/state", "", "", &body), 200);
+    auto call = [&](const char* method, const char* target, std::string payload,
+                    std::string token) {
+        HttpRequest r;
+        r.port = server.port();
+        r.method = method;
+        r.target = target;
+        r.body = std::move(payload);
+        r.bearer_token = std::move(token);
+        const HttpResponse res = http_request(r);
+        body = res.body;
+        return res.status;
+    };
+    EXPECT_EQ(call("GET", "/api/state", "", ""), 200);
     EXPECT_EQ(nlohmann::json::parse(body)["protocol"], kProtocolVersion);
-    EXPECT_EQ(http_request("127.0.0.1", server.port(), "POST", "/api/reference",
-                           R"({"vpp":"pem","p_ref_mw":1.5})", "", &body),
-              401);
-    EXPECT_EQ(http_request("127.0.0.1", server.port(), "POST", "/api/reference",
-                           R"({"vpp":"pem","p_ref_mw":"lots"})", "op", &body),
-              400);
+    EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":1.5})", ""), 401);
+    EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":"lots"})", "op"), 400);
     EXPECT_NE(body.find("p_ref_mw"), std::string::npos);
-    EXPECT_EQ(http_request("127.0.0.1", server.port(), "POST", "/api/reference",
-                           R"({"vpp":"pem","p_ref_mw":1.5})", "op", &body),
-              200);
+    EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":1.5})", "op"), 200);
     EXPECT_EQ(state(server)["vpp"]["pem"]["p_ref_mw"], 1.5);
-    EXPECT_EQ(http_request("127.0.0.1", server.port(), "GET", "/nowhere", "", "", &body), 404);
+    EXPECT_EQ(call("GET", "/nowhere", "", ""), 404);
 }
 
 TEST(VppServer, RefusesBadOptions) {

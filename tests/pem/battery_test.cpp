@@ -14,12 +14,12 @@ TEST(Battery, EfficienciesApplyInTheRightDirection) {
 
 TEST(BatteryOptions, RefusesABandWithMinAboveMax) {
     BatteryOptions o;
-    std::string why;
+    core::Refusal why;
     EXPECT_TRUE(o.is_valid(&why));
     o.soc_min = 0.8;
     o.soc_max = 0.3;
     EXPECT_FALSE(o.is_valid(&why));
-    EXPECT_NE(why.find("soc_max"), std::string::npos);
+    EXPECT_NE(why.message().find("soc_max"), std::string::npos);
     o = BatteryOptions{};
     o.eta_ch = 1.2;
     EXPECT_FALSE(o.is_valid(&why));

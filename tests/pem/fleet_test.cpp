@@ -188,19 +188,13 @@ TEST(Fleet, DeviceRecordsSumToTheFleetsStatisticsBitForBit) {
         const auto a = plain.step(p_ref), b = recorded.step(p_ref);
         ASSERT_EQ(a.p_total_mw, b.p_total_mw) << k;
         ASSERT_EQ(a.p_ch_max_mw, b.p_ch_max_mw) << k;
-        StepSums total, block;
-        for (std::int64_t d = 0; d < f.size(); ++d) {
-            const bool block_start = d == f.water_heater_count() ||
-                                     (d < f.water_heater_count() ? d : d - f.water_heater_count()) %
-                                             kFleetBlockDevices ==
-                                         0;
-            if (d > 0 && block_start) {
-                total.add(block);
-                block = {};
-            }
-            block.add(f.device_records()[static_cast<std::size_t>(d)]);
-        }
-        total.add(block);
+        // The devices' records added in the fleet's order (the VPP server's sum) give the
+        // fleet's own statistics bit for bit.
+        OrderedFleetSum sum;
+        for (std::int64_t d = 0; d < f.size(); ++d)
+            sum.add_device(d >= f.water_heater_count(),
+                           f.device_records()[static_cast<std::size_t>(d)]);
+        const StepSums total = sum.total();
         FleetStepStats s;
         set_stats_from_sums(total, &s);
         const FleetStepStats& want = f.last_stats();

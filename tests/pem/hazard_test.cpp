@@ -39,11 +39,11 @@ TEST(Hazard, StepProbability) {
 
 TEST(PemOptions, RefusesBadValues) {
     PemOptions o;
-    std::string why;
+    core::Refusal why;
     EXPECT_TRUE(o.is_valid(&why));
     o.packet_s = -180;
     EXPECT_FALSE(o.is_valid(&why));
-    EXPECT_NE(why.find("packet_s"), std::string::npos);
+    EXPECT_NE(why.message().find("packet_s"), std::string::npos);
     o = PemOptions{};
     o.reentry_margin = 0.5;
     EXPECT_FALSE(o.is_valid(&why));

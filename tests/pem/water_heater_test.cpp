@@ -67,14 +67,14 @@ TEST(WaterHeater, DefaultTankMatchesGridLabDNumbers) {
 
 TEST(WaterHeaterOptions, RefusesBadValues) {
     WaterHeaterOptions o;
-    std::string why;
-    EXPECT_TRUE(o.is_valid(&why)) << why;
+    core::Refusal why;
+    EXPECT_TRUE(o.is_valid(&why)) << why.message();
     o.count = 0;
     EXPECT_FALSE(o.is_valid(&why));
     o = WaterHeaterOptions{};
     o.setpoint_mean_f = 70;  // band below the inlet and ambient
     EXPECT_FALSE(o.is_valid(&why));
-    EXPECT_NE(why.find("setpoint_mean_f"), std::string::npos);
+    EXPECT_NE(why.message().find("setpoint_mean_f"), std::string::npos);
 }
 
 }  // namespace

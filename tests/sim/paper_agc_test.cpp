@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "packetgrid/sim/csv_reader.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -34,7 +35,7 @@ class PaperAgc : public ::testing::Test {
     static void SetUpTestSuite() {
         out_ = fs::temp_directory_path() / ("packetgrid-paper-agc-" + std::to_string(::getpid()));
         fs::remove_all(out_);
-        const std::string cmd = std::string(PACKETGRID_CLI) + " run " + PACKETGRID_SOURCE_DIR +
+        const std::string cmd = packetgrid::testing::cli() + " run " + PACKETGRID_SOURCE_DIR +
                                 "/scenarios/paper-agc.toml --out " + out_.string() +
                                 " -q >/dev/null 2>&1";
         const int status = std::system(cmd.c_str());

@@ -16,6 +16,7 @@
 
 #include "packetgrid/report/figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -26,7 +27,7 @@ class PaperMpc : public ::testing::Test {
     static void SetUpTestSuite() {
         out_ = fs::temp_directory_path() / ("packetgrid-demo-" + std::to_string(::getpid()));
         fs::remove_all(out_);
-        const std::string cmd = std::string(PACKETGRID_CLI) + " demo --scenarios " +
+        const std::string cmd = packetgrid::testing::cli() + " demo --scenarios " +
                                 PACKETGRID_SOURCE_DIR + "/scenarios --out " + out_.string() +
                                 " -q >/dev/null 2>&1";
         const int status = std::system(cmd.c_str());

@@ -40,9 +40,9 @@ TEST(ReferenceSignal, RegulationStaysWithinItsAmplitudeAndRamp) {
 TEST(ReferenceSignal, RefusesPointsOutOfOrder) {
     ReferenceOptions o;
     o.points = {{10, 0}, {5, 1}};
-    std::string why;
+    core::Refusal why;
     EXPECT_FALSE(o.is_valid(&why));
-    EXPECT_NE(why.find("non-decreasing"), std::string::npos);
+    EXPECT_NE(why.message().find("non-decreasing"), std::string::npos);
 }
 
 }  // namespace

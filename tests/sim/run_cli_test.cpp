@@ -10,12 +10,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_support.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kSource = PACKETGRID_SOURCE_DIR;
-const std::string kCli = PACKETGRID_CLI;
+const fs::path kSource = packetgrid::testing::source_dir();
+using packetgrid::testing::slurp;
 
 fs::path scratch(const std::string& name) {
     const fs::path p =
@@ -25,15 +27,7 @@ fs::path scratch(const std::string& name) {
 }
 
 int run(const std::string& args) {
-    const int status = std::system((kCli + " " + args + " >/dev/null 2>&1").c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream os;
-    os << in.rdbuf();
-    return os.str();
+    return packetgrid::testing::shell(packetgrid::testing::cli() + " " + args);
 }
 
 // A shortened fleet-tracking run (smaller fleet, 1 h burn-in, 20 min) keeps the test quick

@@ -109,7 +109,8 @@ TEST(Scenario, AppliesOverridesAsIfWrittenInTheFile) {
     expect_refused(kBase, {"--set vpp[0].pem.packet_s=-1", "packet_s > 0"},
                    {"vpp[0].pem.packet_s=-1"});
     expect_refused(kBase, {"index 3 is past the end"}, {"vpp[3].name=x"});
-    expect_refused(kBase, {"rule is one of"}, {"vpp[0].coordinator.rule=fastest"});
+    expect_refused(kBase, {"rule = 'fastest'", "one of threshold"},
+                   {"vpp[0].coordinator.rule=fastest"});
 }
 
 }  // namespace
@@ -122,7 +123,7 @@ namespace {
 TEST(ScenarioMpc, RefusesBadMpcInputsBeforeTheRun) {
     const std::string file = PACKETGRID_SOURCE_DIR "/scenarios/paper-mpc.toml";
     const auto sc = load_scenario(file);
-    EXPECT_EQ(sc.controller, "mpc");
+    EXPECT_EQ(sc.controller, Controller::kMpc);
     EXPECT_EQ(sc.mpc.options.horizon_steps, 25);
     for (const auto& [set, key] : std::vector<std::pair<std::string, std::string>>{
              {"mpc.horizon_steps=0", "horizon_steps"},
@@ -141,7 +142,7 @@ TEST(ScenarioMpc, RefusesBadMpcInputsBeforeTheRun) {
     // What the run used is written back and reads the same.
     const auto again = parse_scenario(resolved_toml(sc), "resolved");
     EXPECT_EQ(again.mpc.options.horizon_steps, 25);
-    EXPECT_EQ(again.mpc.backend, "ipm");
+    EXPECT_EQ(again.mpc.options.backend, control::QpBackend::kInteriorPoint);
 }
 
 }  // namespace

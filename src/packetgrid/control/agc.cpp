@@ -10,19 +10,8 @@
 
 namespace packetgrid::control {
 
-bool AgcParticipant::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, unit, !unit.empty());
-    PG_CHECK_OPTION(why, tier, tier >= 1 && tier <= 9);
-    PG_CHECK_OPTION(why, factor, factor > 0.0 && std::isfinite(factor));
-    PG_CHECK_OPTION(why, ramp_mw_per_s, ramp_mw_per_s >= 0.0 && std::isfinite(ramp_mw_per_s));
-    return true;
-}
-
-bool AreaAgcOptions::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, area, !area.empty());
-    PG_CHECK_OPTION(why, ki_per_s, ki_per_s >= 0.0 && ki_per_s <= 1.0);
-    PG_CHECK_OPTION(why, kp, kp >= 0.0 && kp <= 10.0);
-    PG_CHECK_OPTION(why, bias_mw_per_hz, bias_mw_per_hz >= 0.0 && std::isfinite(bias_mw_per_hz));
+bool AreaAgcOptions::is_valid(core::Refusal* why) const {
+    if (!core::check_rules(*this, why)) return false;
     const std::size_t participant_count = participants.size();
     PG_CHECK_OPTION(why, participant_count, participant_count > 0);
     for (const auto& p : participants)
@@ -70,8 +59,7 @@ std::vector<double> water_fill(double demand,
 
 AreaAgc::AreaAgc(AreaAgcOptions options, double period_s)
     : options_(std::move(options)), period_s_(period_s) {
-    std::string why;
-    if (!options_.is_valid(&why)) throw core::ConfigError("agc: " + why);
+    core::require_valid(options_, "agc");
     limited_.assign(options_.participants.size(), false);
 }
 

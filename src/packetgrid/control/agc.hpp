@@ -8,8 +8,11 @@
 // P_ref = -share (consumption-positive), so after a load drop (ACE > 0, command < 0) the
 // VPPs charge.
 
+#include <cmath>
 #include <string>
 #include <vector>
+
+#include "packetgrid/core/fields.hpp"
 
 namespace packetgrid::control {
 
@@ -24,7 +27,18 @@ struct AgcParticipant {
     /// for a machine, the reported ramp limits for a VPP).
     double ramp_mw_per_s = 0.0;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("unit", unit, {"", "a machine or VPP name"});
+        v("tier", tier, {"", "priority tier, 1 first"});
+        v("factor", factor, {"", "participation factor within its tier"});
+        v("ramp_mw_per_s", ramp_mw_per_s, {"MW/s", "set-point ramp limit (0: the unit's own)"});
+        PG_RULE(v, unit, !unit.empty());
+        PG_RULE(v, tier, tier >= 1 && tier <= 9);
+        PG_RULE(v, factor, factor > 0.0 && std::isfinite(factor));
+        PG_RULE(v, ramp_mw_per_s, ramp_mw_per_s >= 0.0 && std::isfinite(ramp_mw_per_s));
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 struct AreaAgcOptions {
@@ -38,7 +52,19 @@ struct AreaAgcOptions {
     double bias_mw_per_hz = 0.0;
     std::vector<AgcParticipant> participants;
 
-    bool is_valid(std::string* why) const;
+    /// The keys of an [[agc.area]] table (its participants are tables of their own).
+    template <class V>
+    void visit(V& v) {
+        v("name", area, {"", "the area's name"});
+        v("ki_per_s", ki_per_s, {"1/s", "integral gain on ACE"});
+        v("kp", kp, {"", "proportional gain on ACE"});
+        v("bias_mw_per_hz", bias_mw_per_hz, {"MW/Hz", "frequency bias B (0: natural beta)"});
+        v.rule("name", area, !area.empty(), "!area.empty()");
+        PG_RULE(v, ki_per_s, ki_per_s >= 0.0 && ki_per_s <= 1.0);
+        PG_RULE(v, kp, kp >= 0.0 && kp <= 10.0);
+        PG_RULE(v, bias_mw_per_hz, bias_mw_per_hz >= 0.0 && std::isfinite(bias_mw_per_hz));
+    }
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 /// What the AGC needs to know of a participant each cycle (generation-positive MW,

@@ -42,20 +42,7 @@ bool finite_state(const MpcVppState& s) {
 
 }  // namespace
 
-bool MpcOptions::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, sample_s, sample_s > 0.0 && std::isfinite(sample_s));
-    PG_CHECK_OPTION(why, horizon_steps, horizon_steps >= 1 && horizon_steps <= 10000);
-    PG_CHECK_OPTION(why, balance_penalty_per_mw, balance_penalty_per_mw > 0.0);
-    PG_CHECK_OPTION(why, line_penalty_per_mw, line_penalty_per_mw > 0.0);
-    PG_CHECK_OPTION(why, soc_penalty_per_mwh, soc_penalty_per_mwh > 0.0);
-    PG_CHECK_OPTION(why, vpp_regularization, vpp_regularization > 0.0);
-    PG_CHECK_OPTION(why, throughput_cost_per_mw, throughput_cost_per_mw >= 0.0);
-    PG_CHECK_OPTION(why, lazy_margin, lazy_margin >= 0.0 && lazy_margin < 1.0);
-    PG_CHECK_OPTION(why, max_lazy_rounds, max_lazy_rounds >= 1);
-    return qp.is_valid(why);
-}
-
-bool MpcGenerator::is_valid(std::string* why) const {
+bool MpcGenerator::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, p_min_mw, std::isfinite(p_min_mw) && p_min_mw <= p_max_mw);
     PG_CHECK_OPTION(why, p_max_mw, std::isfinite(p_max_mw));
     PG_CHECK_OPTION(why, ramp_mw_per_min, ramp_mw_per_min >= 0.0 && std::isfinite(ramp_mw_per_min));
@@ -63,7 +50,7 @@ bool MpcGenerator::is_valid(std::string* why) const {
     return true;
 }
 
-bool MpcVpp::is_valid(std::string* why) const {
+bool MpcVpp::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, eta_ch, eta_ch > 0.0 && eta_ch <= 1.0);
     PG_CHECK_OPTION(why, eta_dis, eta_dis > 0.0 && eta_dis <= 1.0);
     PG_CHECK_OPTION(why, rating_mw, rating_mw > 0.0 && std::isfinite(rating_mw));
@@ -384,14 +371,10 @@ MpcController::MpcController(MpcNetwork network,
                              std::vector<MpcVpp> vpps,
                              MpcOptions options)
     : impl_(std::make_unique<Impl>()) {
-    std::string why;
-    if (!options.is_valid(&why)) throw core::ConfigError("mpc." + why);
+    core::require_valid(options, "mpc");
     for (const auto& g : generators)
-        if (!g.is_valid(&why))
-            throw core::ConfigError(fmt::format("mpc generator '{}': {}", g.name, why));
-    for (const auto& v : vpps)
-        if (!v.is_valid(&why))
-            throw core::ConfigError(fmt::format("mpc vpp '{}': {}", v.name, why));
+        core::require_valid(g, fmt::format("mpc generator '{}'", g.name).c_str());
+    for (const auto& v : vpps) core::require_valid(v, fmt::format("mpc vpp '{}'", v.name).c_str());
     auto& im = *impl_;
     im.net = std::move(network);
     im.gens = std::move(generators);

@@ -21,11 +21,13 @@
 //
 // Units inside the QP: per unit on 100 MVA and pu h, so that the KKT matrix is well scaled.
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "packetgrid/control/qp.hpp"
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/case.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 
@@ -62,7 +64,34 @@ struct MpcOptions {
     bool retry_with_ipopt = true;
     QpSettings qp;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("sample_s", sample_s, {"s", "T_s, a whole number of grid steps"});
+        v("horizon_steps", horizon_steps, {"", "M, steps in the horizon"});
+        v("backend", backend, {"", "QP solver"}, core::EnumNames<QpBackend>(kQpBackendNames));
+        v("balance_penalty_per_mw", balance_penalty_per_mw, {"$/h per MW", "balance slack price"});
+        v("line_penalty_per_mw", line_penalty_per_mw, {"$/h per MW", "line slack price"});
+        v("soc_penalty_per_mwh", soc_penalty_per_mwh, {"$/h per MWh", "SoC slack price"});
+        v("vpp_regularization", vpp_regularization,
+          {"$/h per MW^2 x MW", "eps of eps / rating (P_ch^2 + P_dis^2)"});
+        v("throughput_cost_per_mw", throughput_cost_per_mw,
+          {"$/h per MW", "linear cost on P_ch + P_dis"});
+        v("lazy_margin", lazy_margin, {"", "line screening margin, fraction of the rating"});
+        v("max_lazy_rounds", max_lazy_rounds, {"", "line screening rounds at most"});
+        v("lazy_lines", lazy_lines, {"", "add line rows lazily (false: every row)"});
+        v("retry_with_ipopt", retry_with_ipopt, {"", "solve a QP ours fails again with Ipopt"});
+        qp.visit(v);
+        PG_RULE(v, sample_s, sample_s > 0.0 && std::isfinite(sample_s));
+        PG_RULE(v, horizon_steps, horizon_steps >= 1 && horizon_steps <= 10000);
+        PG_RULE(v, balance_penalty_per_mw, balance_penalty_per_mw > 0.0);
+        PG_RULE(v, line_penalty_per_mw, line_penalty_per_mw > 0.0);
+        PG_RULE(v, soc_penalty_per_mwh, soc_penalty_per_mwh > 0.0);
+        PG_RULE(v, vpp_regularization, vpp_regularization > 0.0);
+        PG_RULE(v, throughput_cost_per_mw, throughput_cost_per_mw >= 0.0);
+        PG_RULE(v, lazy_margin, lazy_margin >= 0.0 && lazy_margin < 1.0);
+        PG_RULE(v, max_lazy_rounds, max_lazy_rounds >= 1);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 /// A generator the MPC dispatches.
@@ -75,7 +104,7 @@ struct MpcGenerator {
     /// c_G of Eq. (1a), $/h per MW^2.
     double cost_per_mw2 = 0.0;
 
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 /// A VPP the MPC dispatches: its static data (the rest it reports every period).
@@ -86,7 +115,7 @@ struct MpcVpp {
     /// Registered power, MW (battery rating, fleet offer): scales the regularization.
     double rating_mw = 1.0;
 
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 /// The network as the MPC sees it: PTDF and ratings of the whole case, and the area it

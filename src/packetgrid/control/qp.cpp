@@ -79,27 +79,8 @@ const char* to_string(QpStatus status) {
     return "unknown";
 }
 
-bool QpSettings::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, tolerance, tolerance > 0.0 && tolerance < 1.0);
-    PG_CHECK_OPTION(why, max_iterations, max_iterations >= 1);
-    PG_CHECK_OPTION(why, time_limit_ms, time_limit_ms >= 0.0);
-    return true;
-}
-
-QpBackend parse_qp_backend(const std::string& text) {
-    if (text == "ipm") return QpBackend::kInteriorPoint;
-    if (text == "ipopt") return QpBackend::kIpopt;
-    throw core::ConfigError(
-        fmt::format("QP backend '{}' violates backend in {{\"ipm\", \"ipopt\"}}", text));
-}
-
-const char* to_string(QpBackend backend) {
-    return backend == QpBackend::kIpopt ? "ipopt" : "ipm";
-}
-
 std::unique_ptr<QpSolver> make_qp_solver(QpBackend backend, const QpSettings& settings) {
-    std::string why;
-    if (!settings.is_valid(&why)) throw core::ConfigError("QP settings: " + why);
+    core::require_valid(settings, "QP settings");
     if (backend == QpBackend::kIpopt) return std::make_unique<IpoptQpSolver>(settings);
     return std::make_unique<InteriorPointSolver>(settings);
 }

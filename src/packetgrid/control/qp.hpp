@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/fields.hpp"
+
 namespace packetgrid::control {
 
 struct QpProblem {
@@ -61,7 +63,16 @@ struct QpSettings {
     /// Wall-time cap per solve, milliseconds; 0 = none.
     double time_limit_ms = 0.0;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("tolerance", tolerance, {"", "QP relative tolerance"});
+        v("max_iterations", max_iterations, {"", "QP iteration cap"});
+        v("time_limit_ms", time_limit_ms, {"ms", "QP wall-time cap (0: none)"});
+        PG_RULE(v, tolerance, tolerance > 0.0 && tolerance < 1.0);
+        PG_RULE(v, max_iterations, max_iterations >= 1);
+        PG_RULE(v, time_limit_ms, time_limit_ms >= 0.0);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 struct QpResult {
@@ -88,9 +99,13 @@ class QpSolver {
 };
 
 enum class QpBackend { kInteriorPoint, kIpopt };
-/// "ipm" or "ipopt".
-QpBackend parse_qp_backend(const std::string& text);
-const char* to_string(QpBackend backend);
+inline constexpr std::pair<QpBackend, const char*> kQpBackendNames[] = {
+    {QpBackend::kInteriorPoint, "ipm"},
+    {QpBackend::kIpopt, "ipopt"},
+};
+inline const char* to_string(QpBackend backend) {
+    return core::enum_name<QpBackend>(kQpBackendNames, backend);
+}
 std::unique_ptr<QpSolver> make_qp_solver(QpBackend backend, const QpSettings& settings);
 
 }  // namespace packetgrid::control

@@ -13,29 +13,9 @@
 
 namespace packetgrid::grid {
 
-bool MachineParams::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, h_s, h_s > 0.0 && std::isfinite(h_s));
-    PG_CHECK_OPTION(why, d_pu, d_pu >= 0.0 && std::isfinite(d_pu));
-    PG_CHECK_OPTION(why, xd_pu, xd_pu > 0.0 && std::isfinite(xd_pu));
-    PG_CHECK_OPTION(why, r_pu, r_pu > 0.0 && std::isfinite(r_pu));
-    PG_CHECK_OPTION(why, t1_s, t1_s > 0.0 && std::isfinite(t1_s));
-    PG_CHECK_OPTION(why, t3_s, t3_s > 0.0 && std::isfinite(t3_s));
-    PG_CHECK_OPTION(why, t2_s, t2_s >= 0.0 && t2_s <= t3_s);
-    PG_CHECK_OPTION(why, dt_pu, dt_pu >= 0.0 && std::isfinite(dt_pu));
-    return true;
-}
-
-bool GridOptions::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, step_s, step_s > 0.0 && step_s <= 0.1 && core::is_whole_us(step_s));
-    PG_CHECK_OPTION(why, frequency_hz, frequency_hz == 50.0 || frequency_hz == 60.0);
-    PG_CHECK_OPTION(why, load_damping, load_damping >= 0.0 && load_damping <= 10.0);
-    return true;
-}
-
 GridDynamics::GridDynamics(Case c, std::vector<MachineSpec> machines, const GridOptions& options)
     : case_(std::move(c)), specs_(std::move(machines)), options_(options) {
-    std::string why;
-    if (!options_.is_valid(&why)) throw core::ConfigError("grid: " + why);
+    core::require_valid(options_, "grid");
     nm_ = static_cast<int>(specs_.size());
     const double base = case_.base_mva;
     std::vector<bool> covered(case_.generators.size(), false);
@@ -44,8 +24,7 @@ GridDynamics::GridDynamics(Case c, std::vector<MachineSpec> machines, const Grid
             throw core::ConfigError(fmt::format("grid: machine row {} is not a generator of {}",
                                                 s.generator + 1, case_.source.string()));
         const Generator& g = case_.generators[static_cast<std::size_t>(s.generator)];
-        if (!s.params.is_valid(&why))
-            throw core::ConfigError(fmt::format("grid: machine '{}': {}", g.name, why));
+        core::require_valid(s.params, fmt::format("grid: machine '{}'", g.name).c_str());
         covered[static_cast<std::size_t>(s.generator)] = true;
         const double ratio = g.mbase_mva / base;
         machine_bus_.push_back(case_.bus_index(g.bus));

@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/fields.hpp"
+#include "packetgrid/core/sim_time.hpp"
 #include "packetgrid/grid/case.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 
@@ -43,7 +45,26 @@ struct MachineParams {
     /// TGOV1 turbine damping Dt, pu.
     double dt_pu = 0.0;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("h_s", h_s, {"s", "inertia constant H"});
+        v("d_pu", d_pu, {"pu", "damping D"});
+        v("xd_pu", xd_pu, {"pu", "transient reactance x'd"});
+        v("r_pu", r_pu, {"pu", "droop R"});
+        v("t1_s", t1_s, {"s", "TGOV1 valve time constant T1"});
+        v("t2_s", t2_s, {"s", "TGOV1 turbine lead T2"});
+        v("t3_s", t3_s, {"s", "TGOV1 turbine lag T3"});
+        v("dt_pu", dt_pu, {"pu", "TGOV1 turbine damping Dt"});
+        PG_RULE(v, h_s, h_s > 0.0 && std::isfinite(h_s));
+        PG_RULE(v, d_pu, d_pu >= 0.0 && std::isfinite(d_pu));
+        PG_RULE(v, xd_pu, xd_pu > 0.0 && std::isfinite(xd_pu));
+        PG_RULE(v, r_pu, r_pu > 0.0 && std::isfinite(r_pu));
+        PG_RULE(v, t1_s, t1_s > 0.0 && std::isfinite(t1_s));
+        PG_RULE(v, t3_s, t3_s > 0.0 && std::isfinite(t3_s));
+        PG_RULE(v, t2_s, t2_s >= 0.0 && t2_s <= t3_s);
+        PG_RULE(v, dt_pu, dt_pu >= 0.0 && std::isfinite(dt_pu));
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 struct GridOptions {
@@ -53,7 +74,17 @@ struct GridOptions {
     /// Load frequency sensitivity D_L, % load per % frequency (Kundur: 1-2).
     double load_damping = 1.0;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("step_s", step_s, {"s", "integration step (RK4), whole microseconds"});
+        v("frequency_hz", frequency_hz, {"Hz", "nominal frequency"});
+        v("load_damping", load_damping, {"", "load frequency sensitivity D_L, % per %"});
+        v.rule("step_s", step_s, step_s > 0.0 && step_s <= 0.1 && core::is_whole_us(step_s),
+               "0 < step_s <= 0.1, whole microseconds");
+        PG_RULE(v, frequency_hz, frequency_hz == 50.0 || frequency_hz == 60.0);
+        PG_RULE(v, load_damping, load_damping >= 0.0 && load_damping <= 10.0);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 /// A named machine: the case generator row it stands for and its parameters.

@@ -70,7 +70,7 @@ double ceil_to(double v, double step) {
 
 }  // namespace
 
-bool SyntheticCaseOptions::is_valid(std::string* why) const {
+bool SyntheticCaseOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, internal_buses, internal_buses >= 20 && internal_buses < buses);
     PG_CHECK_OPTION(why, buses, buses - internal_buses >= 2 && buses <= 5000);
     PG_CHECK_OPTION(why, tie_lines, tie_lines >= 1 && tie_lines <= 10);
@@ -84,8 +84,7 @@ bool SyntheticCaseOptions::is_valid(std::string* why) const {
 }
 
 SyntheticCase make_synthetic_case(const SyntheticCaseOptions& o) {
-    std::string why;
-    if (!o.is_valid(&why)) throw core::ConfigError("case synth: " + why);
+    core::require_valid(o, "case synth");
     core::RandomStream rng(o.seed, 0, 0, core::RngPurpose::kSyntheticCase);
     const int n = o.buses, ni = o.internal_buses, ne = n - ni;
     std::vector<Point> pos(static_cast<std::size_t>(n));

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <string>
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/case.hpp"
 
 namespace packetgrid::grid {
@@ -20,7 +21,7 @@ struct SyntheticCaseOptions {
     double renewable_fraction = 0.5;
     int renewable_units = 20;
 
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 struct SyntheticCase {

@@ -11,11 +11,11 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
-#include "packetgrid/net/asio.hpp"
+#include "packetgrid/net/detail/asio.hpp"
 
 namespace packetgrid::net {
 
-bool BridgeOptions::is_valid(std::string* why) const {
+bool BridgeOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, server_port, server_port > 0);
     PG_CHECK_OPTION(why, latency_ms, latency_ms >= 0.0 && latency_ms <= 60000.0);
     PG_CHECK_OPTION(why, quantum_mw, quantum_mw >= 0.0 && quantum_mw <= 100.0);
@@ -169,8 +169,7 @@ void accept(asio::io_context& ioc,
 BridgeCounters run_bridge(const BridgeOptions& o,
                           const std::atomic<bool>& stop,
                           void (*on_listening)(std::uint16_t port)) {
-    std::string why;
-    if (!o.is_valid(&why)) throw core::ConfigError("bridge: " + why);
+    core::require_valid(o, "bridge");
     asio::io_context ioc{1};
     tcp::acceptor acceptor(ioc);
     beast::error_code ec;

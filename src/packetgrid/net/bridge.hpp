@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <string>
 
+#include "packetgrid/core/errors.hpp"
+
 namespace packetgrid::net {
 
 struct BridgeOptions {
@@ -24,7 +26,7 @@ struct BridgeOptions {
     double quantum_mw = 0.0;
     /// Connect and handshake timeout, seconds.
     double timeout_s = 10.0;
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 struct BridgeCounters {

@@ -5,6 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <unordered_map>
+#include <variant>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
@@ -13,7 +16,7 @@
 
 namespace packetgrid::net {
 
-bool DeviceHubOptions::is_valid(std::string* why) const {
+bool DeviceHubOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, vpp, !vpp.empty() && vpp.size() <= 64);
     PG_CHECK_OPTION(why, step_s, step_s > 0.0 && step_s <= 3600.0);
     PG_CHECK_OPTION(why, packet_s, packet_s >= step_s && packet_s <= 86400.0);
@@ -23,262 +26,260 @@ bool DeviceHubOptions::is_valid(std::string* why) const {
 }
 
 namespace {
-DeviceHubOptions checked(const DeviceHubOptions& o) {
-    std::string why;
-    if (!o.is_valid(&why)) throw core::ConfigError("vpp server: " + why);
-    return o;
-}
+
 int packet_steps(const DeviceHubOptions& o) {
     return static_cast<int>(std::lround(o.packet_s / o.step_s));
 }
-}  // namespace
 
-DeviceHub::DeviceHub(const DeviceHubOptions& options)
-    : options_(checked(options)),
-      coordinator_(options.coordinator, options.seed, packet_steps(options), options.step_s) {
-    begin_period(0.0);
-}
+struct Device {
+    std::uint32_t id = 0;
+    DeviceKind kind = DeviceKind::kWaterHeater;
+    double rating_kw = 0.0;
+    ConnectionId connection = 0;
+    bool online = false;
+    std::uint64_t last_seq = 0;
+    bool has_seq = false;
+    // Last status report.
+    bool reported = false;
+    Status status;
+    bool has_ahead = false;  // lockstep: a report of the step after the one collected
+    Status ahead;
+    // The packet the server granted, if running: ends at packet_end_s.
+    bool packet = false;
+    double packet_end_s = 0.0;
+};
 
-void DeviceHub::refuse(const ProtocolError& e, std::vector<ServerMessage>& replies) {
-    ++counters_.errors;
-    ++counters_.errors_by_code[static_cast<int>(e.code)];
-    replies.emplace_back(e);
-}
+// A decision period: the reference it follows (the one its report carries), the target the
+// coordinator aims at, and its decisions.
+struct Period {
+    double p_ref_mw = 0.0;
+    double p_target_mw = 0.0;
+    std::int64_t requests = 0, grants = 0;
+};
 
-bool DeviceHub::check_sequence(Device& d,
-                               std::uint32_t id,
-                               std::uint64_t seq,
-                               std::vector<ServerMessage>& replies) {
-    if (d.has_seq && seq <= d.last_seq) {
-        refuse({ErrorCode::kReplayedSequence,
-                fmt::format("sequence {} is not above the device's last, {}", seq, d.last_seq), id,
-                static_cast<std::int64_t>(seq)},
-               replies);
-        return false;
+// What both policies share: the devices, their packets, the coordinator, the counters and
+// the reports of finished periods.
+struct Registry {
+    DeviceHubOptions options;
+    pem::Coordinator coordinator;
+    std::vector<Device> devices;  // in registration order; never removed
+    std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
+    std::vector<std::uint32_t> order;  // online slots in the fleet's summation order
+    bool order_dirty = false;
+    std::int64_t online = 0;
+    HubCounters counters;
+    std::vector<PublishedState> published;
+    // The statistics the period in progress was built on (its report's "before").
+    pem::FleetStepStats before;
+    bool has_before = false;
+
+    explicit Registry(const DeviceHubOptions& o)
+        : options(core::require_valid(o, "vpp server")),
+          coordinator(o.coordinator, o.seed, packet_steps(o), o.step_s) {}
+
+    void refuse(const ProtocolError& e, std::vector<ServerMessage>& replies) {
+        ++counters.errors;
+        ++counters.errors_by_code[static_cast<int>(e.code)];
+        replies.emplace_back(e);
     }
-    d.last_seq = seq;
-    d.has_seq = true;
-    return true;
-}
-
-void DeviceHub::end_packet(Device& d, std::int64_t HubCounters::*outcome) {
-    if (!d.packet) return;
-    d.packet = false;
-    --counters_.packets_active;
-    ++(counters_.*outcome);
-}
-
-void DeviceHub::note_latency(double ms) {
-    // A bounded sample: the first 100k, then every k-th so the sample spans the run.
-    constexpr std::size_t kMax = 100000;
-    const std::uint64_t n = ++latency_seen_;
-    if (latency_ms_.size() < kMax)
-        latency_ms_.push_back(ms);
-    else if (n % (n / kMax + 1) == 0)
-        latency_ms_[n % kMax] = ms;
-}
-
-void DeviceHub::grant(
-    Device& d, std::uint64_t seq, PacketMode mode, double t_s, ServerMessage* reply) {
-    ++counters_.grants;
-    ++period_grants_;
-    ++counters_.packets_active;
-    d.packet = true;
-    d.packet_end_s = t_s + options_.packet_s;
-    *reply = Grant{d.id, seq, mode, options_.packet_s};
-}
-
-void DeviceHub::handle(ConnectionId c,
-                       const DeviceMessage& m,
-                       double t_s,
-                       std::vector<ServerMessage>& replies) {
-    if (std::holds_alternative<Heartbeat>(m)) {
-        replies.emplace_back(HeartbeatAck{t_s});
-        return;
+    void end_packet(Device& d, std::int64_t HubCounters::*outcome) {
+        if (!d.packet) return;
+        d.packet = false;
+        --counters.packets_active;
+        ++(counters.*outcome);
     }
-    if (const auto* h = std::get_if<Hello>(&m)) {
-        ++counters_.hellos;
-        if (!options_.device_token.empty() && h->token != options_.device_token) {
-            refuse({ErrorCode::kUnauthorized, "hello without the right device token", h->device},
-                   replies);
-            return;
-        }
-        auto it = slot_of_.find(h->device);
-        if (it != slot_of_.end() && devices_[it->second].online &&
-            devices_[it->second].connection != c) {
-            refuse({ErrorCode::kDuplicateDevice,
-                    fmt::format("device {} is live on another connection", h->device), h->device},
-                   replies);
-            return;
-        }
-        if (it == slot_of_.end()) {
-            if (devices_.size() >= options_.max_devices) {
-                refuse({ErrorCode::kTooLarge,
-                        fmt::format("the VPP takes at most {} devices", options_.max_devices),
-                        h->device},
-                       replies);
-                return;
-            }
-            it = slot_of_.emplace(h->device, static_cast<std::uint32_t>(devices_.size())).first;
-            devices_.emplace_back();
-            devices_.back().id = h->device;
-        }
-        // A device that comes back keeps its sequence history: replays stay refused.
-        Device& d = devices_[it->second];
-        order_dirty_ |= !d.online || d.kind != h->kind;
-        if (!d.online) ++online_;
-        d.kind = h->kind;
-        d.rating_kw = h->rating_kw;
-        d.connection = c;
-        d.online = true;
-        replies.emplace_back(Welcome{h->device, options_.vpp, options_.packet_s, options_.step_s});
-        return;
+    Grant grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s) {
+        ++counters.grants;
+        ++counters.packets_active;
+        d.packet = true;
+        d.packet_end_s = t_s + options.packet_s;
+        return Grant{d.id, seq, mode, options.packet_s};
     }
-    const std::uint32_t id = std::holds_alternative<Request>(m) ? std::get<Request>(m).device
-                                                                : std::get<Status>(m).device;
-    const std::uint64_t seq =
-        std::holds_alternative<Request>(m) ? std::get<Request>(m).seq : std::get<Status>(m).seq;
-    const auto it = slot_of_.find(id);
-    if (it == slot_of_.end() || !devices_[it->second].online ||
-        devices_[it->second].connection != c) {
-        refuse({ErrorCode::kNotRegistered,
-                fmt::format("device {} has not said hello on this connection", id), id,
-                static_cast<std::int64_t>(seq)},
-               replies);
-        return;
+    void expire_packets(double t_s) {
+        for (auto& d : devices)
+            if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
     }
-    Device& d = devices_[it->second];
-    if (!check_sequence(d, id, seq, replies)) return;
-    if (const auto* q = std::get_if<Request>(&m)) {
-        ++counters_.requests;
-        if (q->mode == PacketMode::kDischarge && d.kind != DeviceKind::kBattery) {
-            refuse({ErrorCode::kWrongMode, "only a battery can ask for a discharge packet", id,
-                    static_cast<std::int64_t>(seq)},
-                   replies);
-            return;
-        }
-        if (options_.lockstep) {
-            // Decided with the rest of its step when the grid's reference comes.
-            pending_.push_back({it->second, seq, q->mode, t_s});
-            return;
-        }
-        ++period_requests_;
-        ++counters_.requests_decided;
-        const float p_kw =
-            static_cast<float>(q->mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw);
-        // A device already running a packet has nothing to ask for.
-        if (!d.packet && coordinator_.decide_one({id, p_kw})) {
-            replies.emplace_back();
-            grant(d, seq, q->mode, t_s, &replies.back());
-        } else {
-            ++counters_.denies;
-            replies.emplace_back(Deny{id, seq});
-        }
-        return;
-    }
-    store_status(d, std::get<Status>(m), t_s);
-}
-
-void DeviceHub::store_status(Device& d, const Status& s, double t_s) {
-    ++counters_.statuses;
-    const bool counts =
-        options_.lockstep && s.step == collecting_ && (!d.reported || d.status.step != collecting_);
-    if (options_.lockstep && d.reported && d.status.step == collecting_ &&
-        s.step == collecting_ + 1) {
-        // A report of the next step before this one is complete (the devices' first two
-        // come together): it waits its turn.
-        d.ahead = s;
-        d.has_ahead = true;
-    } else {
-        d.reported = true;
-        d.status = s;
-    }
-    if (d.packet) {
+    // The packet a status report ends (an opt-out, or idle before its end).
+    void settle_packet(Device& d, const Status& s, double t_s) {
+        if (!d.packet) return;
         if (s.mode == DeviceMode::kOptedOut)
             end_packet(d, &HubCounters::packets_opted_out);
         else if (s.mode == DeviceMode::kIdle)
             // Idle before its end (a tank that left its band, a lost packet on the device's
             // side) counts as cut short, like an opt-out.
-            end_packet(d, t_s >= d.packet_end_s - 0.5 * options_.step_s
+            end_packet(d, t_s >= d.packet_end_s - 0.5 * options.step_s
                               ? &HubCounters::packets_completed
                               : &HubCounters::packets_opted_out);
     }
-    if (counts) {
+    // The fleet's statistics from the online devices' last reports, summed in the fleet's
+    // order (pem::OrderedFleetSum). `summed` (may be null) gets the devices in the sums.
+    pem::FleetStepStats aggregate(std::int64_t* summed = nullptr) {
+        if (order_dirty) {
+            order.clear();
+            for (std::uint32_t i = 0; i < devices.size(); ++i)
+                if (devices[i].online) order.push_back(i);
+            std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+                return std::pair(devices[a].kind, devices[a].id) <
+                       std::pair(devices[b].kind, devices[b].id);
+            });
+            order_dirty = false;
+        }
+        pem::OrderedFleetSum sum;
+        double e_cap_j = 0.0;
+        std::int64_t reported = 0;
+        for (const std::uint32_t slot : order) {
+            const Device& d = devices[slot];
+            if (!d.reported) continue;
+            sum.add_device(d.kind == DeviceKind::kBattery, step_terms(d.status));
+            ++reported;
+            e_cap_j += d.status.e_cap_j;
+        }
+        if (summed) *summed = reported;
+        pem::FleetStepStats stats;
+        pem::set_stats_from_sums(sum.total(), &stats);
+        stats.e_capacity_mwh = e_cap_j / 3.6e9;
+        return stats;
+    }
+    // Publishes the report of `period`, which ended at `step` with the statistics `after`.
+    void publish(std::int64_t step, const Period& period, const pem::FleetStepStats& after) {
+        published.push_back(
+            {step, pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw,
+                                     period.requests, period.grants)});
+        ++counters.steps_published;
+    }
+};
+
+// Online: the server's clock starts each period; a request is decided as it is read,
+// against the coordinator's running estimate of the period.
+class OnlinePolicy {
+  public:
+    void request(Registry& reg,
+                 Device& d,
+                 std::uint64_t seq,
+                 PacketMode mode,
+                 double t_s,
+                 std::vector<ServerMessage>& replies) {
+        ++period_.requests;
+        ++reg.counters.requests_decided;
+        const float p_kw =
+            static_cast<float>(mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw);
+        // A device already running a packet has nothing to ask for.
+        if (!d.packet && reg.coordinator.decide_one({d.id, p_kw})) {
+            replies.emplace_back(reg.grant(d, seq, mode, t_s));
+            ++period_.grants;
+        } else {
+            ++reg.counters.denies;
+            replies.emplace_back(Deny{d.id, seq});
+        }
+    }
+    void status(Device& d, const Status& s) {
+        d.reported = true;
+        d.status = s;
+    }
+    // A state is published only once every online device has reported: a partial sum (the
+    // devices' first reports still on their way) would look like a fleet that lost its load.
+    void begin_period(Registry& reg) {
+        std::int64_t reporting = 0;
+        const pem::FleetStepStats stats = reg.aggregate(&reporting);
+        const bool complete = reg.online > 0 && reporting == reg.online;
+        if (reg.has_before && complete)
+            reg.publish(static_cast<std::int64_t>(index_), period_, stats);
+        if (complete) {
+            reg.before = stats;
+            reg.has_before = true;
+        }
+        const pem::DecisionInput in =
+            pem::period_input(reg.options.step_offset + index_++, stats, p_ref_mw_);
+        period_ = Period{p_ref_mw_, in.p_target_mw, 0, 0};
+        reg.coordinator.begin_period(in);
+        ++reg.counters.periods;
+    }
+    void set_reference(double p_ref_mw) { p_ref_mw_ = p_ref_mw; }
+    double reference_mw() const { return p_ref_mw_; }
+    double target_mw() const { return period_.p_target_mw; }
+
+  private:
+    double p_ref_mw_ = 0.0;    // as last set: the next period follows it
+    Period period_;            // the period in progress
+    std::uint64_t index_ = 0;  // periods begun
+};
+
+// Lockstep: requests wait for the grid's reference of their step and are decided together;
+// a step's state is published once every online device has reported it.
+class LockstepPolicy {
+  public:
+    void request(std::uint32_t slot, std::uint64_t seq, PacketMode mode, double t_s) {
+        pending_.push_back({slot, seq, mode, t_s});
+    }
+    // Stores a report; `counts` says whether it completes a device's report of the step
+    // being collected.
+    void status(Device& d, const Status& s, bool* counts) {
+        *counts = s.step == collecting_ && (!d.reported || d.status.step != collecting_);
+        if (d.reported && d.status.step == collecting_ && s.step == collecting_ + 1) {
+            // A report of the next step before this one is complete (the devices' first two
+            // come together): it waits its turn.
+            d.ahead = s;
+            d.has_ahead = true;
+        } else {
+            d.reported = true;
+            d.status = s;
+        }
+    }
+    void counted(Registry& reg) {
         ++reported_;
-        check_step_complete();
+        complete_steps(reg);
     }
-}
+    void device_offline(const Device& d) {
+        if (d.reported && d.status.step == collecting_) --reported_;
+    }
+    void connections_closed(Registry& reg) {
+        // The pending requests of devices gone offline go with them.
+        std::erase_if(pending_, [&](const Pending& p) { return !reg.devices[p.slot].online; });
+        complete_steps(reg);
+    }
+    bool reference(
+        Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies);
+    void flush(Registry& reg, double t_s, AddressedReplies& replies) {
+        if (!waiting_ || waiting_->first != collecting_ - 1) return;
+        const auto [step, p_ref] = *waiting_;
+        waiting_.reset();
+        reference(reg, step, p_ref, t_s, replies);
+    }
+    double reference_mw() const { return period_.p_ref_mw; }
+    double target_mw() const { return period_.p_target_mw; }
+    const std::vector<double>& latency_ms() const { return latency_ms_; }
 
-void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
-    for (auto& d : devices_) {
-        if (d.connection != c || !d.online) continue;
-        d.online = false;
-        --online_;
-        order_dirty_ = true;
-        if (d.reported && d.status.step == collecting_ && options_.lockstep) --reported_;
-        d.reported = false;
-        d.has_ahead = false;
-        end_packet(d, &HubCounters::packets_lost);
-    }
-    // Its pending requests go with it.
-    std::erase_if(pending_, [&](const PendingRequest& p) { return !devices_[p.slot].online; });
-    if (options_.lockstep) check_step_complete();
-}
+  private:
+    struct Pending {
+        std::uint32_t slot;
+        std::uint64_t seq;
+        PacketMode mode;
+        double t_s;
+    };
+    void complete_steps(Registry& reg);
+    void note_latency(double ms);
 
-pem::FleetStepStats DeviceHub::aggregate(std::int64_t* summed) {
-    if (order_dirty_) {
-        order_.clear();
-        for (std::uint32_t i = 0; i < devices_.size(); ++i)
-            if (devices_[i].online) order_.push_back(i);
-        std::sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
-            const Device& x = devices_[a];
-            const Device& y = devices_[b];
-            return std::pair(x.kind, x.id) < std::pair(y.kind, y.id);
-        });
-        order_dirty_ = false;
-    }
-    // The fleet's order: blocks of kFleetBlockDevices per kind, in id order; device terms
-    // into their block, blocks into the total (pem::Fleet::advance).
-    pem::StepSums total, block;
-    double e_cap_j = 0.0;
-    std::int64_t in_block = 0, reported = 0;
-    DeviceKind kind = DeviceKind::kWaterHeater;
-    for (const std::uint32_t slot : order_) {
-        const Device& d = devices_[slot];
-        if (!d.reported) continue;
-        if (in_block > 0 && (d.kind != kind || in_block == pem::kFleetBlockDevices)) {
-            total.add(block);
-            block = {};
-            in_block = 0;
-        }
-        kind = d.kind;
-        block.add(step_terms(d.status));
-        ++in_block;
-        ++reported;
-        e_cap_j += d.status.e_cap_j;
-    }
-    if (in_block > 0) total.add(block);
-    if (summed) *summed = reported;
-    pem::FleetStepStats stats;
-    pem::set_stats_from_sums(total, &stats);
-    stats.e_capacity_mwh = e_cap_j / 3.6e9;
-    return stats;
-}
+    Period period_;                                           // the step decided last
+    std::int64_t collecting_ = 0;                             // the step whose reports are awaited
+    std::int64_t reported_ = 0;                               // online devices that reported it
+    std::int64_t decided_ = -1;                               // the last step decided
+    std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
+    std::vector<Pending> pending_;
+    std::vector<pem::PacketRequest> batch_;
+    std::vector<std::uint8_t> granted_;
+    std::vector<double> latency_ms_;
+    std::uint64_t latency_seen_ = 0;
+};
 
-void DeviceHub::check_step_complete() {
-    while (online_ > 0 && reported_ == online_) {
-        const pem::FleetStepStats stats = aggregate();
-        if (has_before_) {
-            published_.push_back(
-                {collecting_, pem::fleet_report(before_, stats, period_ref_mw_, options_.offer_mw,
-                                                period_requests_, period_grants_)});
-            ++counters_.steps_published;
-        }
-        before_ = stats;
-        has_before_ = true;
+void LockstepPolicy::complete_steps(Registry& reg) {
+    while (reg.online > 0 && reported_ == reg.online) {
+        const pem::FleetStepStats stats = reg.aggregate();
+        if (reg.has_before) reg.publish(collecting_, period_, stats);
+        reg.before = stats;
+        reg.has_before = true;
         ++collecting_;
         reported_ = 0;
-        for (auto& d : devices_) {
+        for (auto& d : reg.devices) {
             if (d.has_ahead) {
                 d.status = d.ahead;
                 d.has_ahead = false;
@@ -288,45 +289,48 @@ void DeviceHub::check_step_complete() {
     }
 }
 
-bool DeviceHub::lockstep_reference(std::int64_t step,
-                                   double p_ref_mw,
-                                   double t_s,
-                                   AddressedReplies& replies) {
-    if (!options_.lockstep || step <= decided_) return false;
+void LockstepPolicy::note_latency(double ms) {
+    // A bounded sample: the first 100k, then every k-th so the sample spans the run.
+    constexpr std::size_t kMax = 100000;
+    const std::uint64_t n = ++latency_seen_;
+    if (latency_ms_.size() < kMax)
+        latency_ms_.push_back(ms);
+    else if (n % (n / kMax + 1) == 0)
+        latency_ms_[n % kMax] = ms;
+}
+
+bool LockstepPolicy::reference(
+    Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies) {
+    if (step <= decided_) return false;
     if (step == collecting_) {  // its reports are still coming
-        waiting_reference_ = std::pair(step, p_ref_mw);
+        waiting_ = std::pair(step, p_ref_mw);
         return true;
     }
     if (step != collecting_ - 1) return false;
-    p_ref_mw_ = p_ref_mw;
     // The step's requests in (device, sequence) order, decided together as in-process.
-    std::sort(
-        pending_.begin(), pending_.end(), [&](const PendingRequest& a, const PendingRequest& b) {
-            return std::pair(devices_[a.slot].id, a.seq) < std::pair(devices_[b.slot].id, b.seq);
-        });
+    std::sort(pending_.begin(), pending_.end(), [&](const Pending& a, const Pending& b) {
+        return std::pair(reg.devices[a.slot].id, a.seq) < std::pair(reg.devices[b.slot].id, b.seq);
+    });
     batch_.clear();
     for (const auto& p : pending_) {
-        const Device& d = devices_[p.slot];
+        const Device& d = reg.devices[p.slot];
         batch_.push_back(
             {d.id, static_cast<float>(p.mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw)});
     }
     granted_.assign(batch_.size(), 0);
-    pem::DecisionInput in;
-    in.step = options_.step_offset + static_cast<std::uint64_t>(step);
-    in.p_measured_mw = before_.p_mw;
-    in.p_target_mw = before_.p_base_mw + p_ref_mw;
-    p_target_mw_ = in.p_target_mw;
-    const pem::DecisionResult r = coordinator_.decide(in, batch_, granted_);
-    period_requests_ = r.requests;
-    counters_.requests_decided += r.requests;
-    period_grants_ = 0;
+    const pem::DecisionInput in = pem::period_input(
+        reg.options.step_offset + static_cast<std::uint64_t>(step), reg.before, p_ref_mw);
+    const pem::DecisionResult r = reg.coordinator.decide(in, batch_, granted_);
+    period_ = Period{p_ref_mw, in.p_target_mw, r.requests, 0};
+    reg.counters.requests_decided += r.requests;
     for (std::size_t i = 0; i < pending_.size(); ++i) {
-        Device& d = devices_[pending_[i].slot];
+        Device& d = reg.devices[pending_[i].slot];
         ServerMessage reply;
         if (granted_[i] != 0) {
-            grant(d, pending_[i].seq, pending_[i].mode, t_s, &reply);
+            reply = reg.grant(d, pending_[i].seq, pending_[i].mode, t_s);
+            ++period_.grants;
         } else {
-            ++counters_.denies;
+            ++reg.counters.denies;
             reply = Deny{d.id, pending_[i].seq};
         }
         note_latency(1e3 * (t_s - pending_[i].t_s));
@@ -334,67 +338,208 @@ bool DeviceHub::lockstep_reference(std::int64_t step,
     }
     pending_.clear();
     std::vector<ConnectionId> connections;
-    for (const auto& d : devices_)
+    for (const auto& d : reg.devices)
         if (d.online) connections.push_back(d.connection);
     std::sort(connections.begin(), connections.end());
     connections.erase(std::unique(connections.begin(), connections.end()), connections.end());
     for (const ConnectionId c : connections) replies.emplace_back(c, StepGo{step + 1});
-    period_ref_mw_ = p_ref_mw;
     decided_ = step;
-    ++counters_.periods;
+    ++reg.counters.periods;
     return true;
 }
 
+}  // namespace
+
+struct DeviceHub::Impl {
+    Registry reg;
+    std::variant<OnlinePolicy, LockstepPolicy> policy;
+
+    explicit Impl(const DeviceHubOptions& o) : reg(o) {
+        if (o.lockstep) policy.emplace<LockstepPolicy>();
+    }
+    LockstepPolicy* lockstep() { return std::get_if<LockstepPolicy>(&policy); }
+    OnlinePolicy* online() { return std::get_if<OnlinePolicy>(&policy); }
+
+    bool check_sequence(Device& d,
+                        std::uint32_t id,
+                        std::uint64_t seq,
+                        std::vector<ServerMessage>& replies);
+    void hello(ConnectionId c, const Hello& h, std::vector<ServerMessage>& replies);
+    void status(Device& d, const Status& s, double t_s);
+};
+
+bool DeviceHub::Impl::check_sequence(Device& d,
+                                     std::uint32_t id,
+                                     std::uint64_t seq,
+                                     std::vector<ServerMessage>& replies) {
+    if (d.has_seq && seq <= d.last_seq) {
+        reg.refuse({ErrorCode::kReplayedSequence,
+                    fmt::format("sequence {} is not above the device's last, {}", seq, d.last_seq),
+                    id, static_cast<std::int64_t>(seq)},
+                   replies);
+        return false;
+    }
+    d.last_seq = seq;
+    d.has_seq = true;
+    return true;
+}
+
+void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMessage>& replies) {
+    ++reg.counters.hellos;
+    if (!reg.options.device_token.empty() && h.token != reg.options.device_token) {
+        reg.refuse({ErrorCode::kUnauthorized, "hello without the right device token", h.device},
+                   replies);
+        return;
+    }
+    auto it = reg.slot_of.find(h.device);
+    if (it != reg.slot_of.end() && reg.devices[it->second].online &&
+        reg.devices[it->second].connection != c) {
+        reg.refuse({ErrorCode::kDuplicateDevice,
+                    fmt::format("device {} is live on another connection", h.device), h.device},
+                   replies);
+        return;
+    }
+    if (it == reg.slot_of.end()) {
+        if (reg.devices.size() >= reg.options.max_devices) {
+            reg.refuse({ErrorCode::kTooLarge,
+                        fmt::format("the VPP takes at most {} devices", reg.options.max_devices),
+                        h.device},
+                       replies);
+            return;
+        }
+        it = reg.slot_of.emplace(h.device, static_cast<std::uint32_t>(reg.devices.size())).first;
+        reg.devices.emplace_back();
+        reg.devices.back().id = h.device;
+    }
+    // A device that comes back keeps its sequence history: replays stay refused.
+    Device& d = reg.devices[it->second];
+    reg.order_dirty |= !d.online || d.kind != h.kind;
+    if (!d.online) ++reg.online;
+    d.kind = h.kind;
+    d.rating_kw = h.rating_kw;
+    d.connection = c;
+    d.online = true;
+    replies.emplace_back(
+        Welcome{h.device, reg.options.vpp, reg.options.packet_s, reg.options.step_s});
+}
+
+void DeviceHub::Impl::status(Device& d, const Status& s, double t_s) {
+    ++reg.counters.statuses;
+    bool counts = false;
+    if (auto* l = lockstep())
+        l->status(d, s, &counts);
+    else
+        online()->status(d, s);
+    reg.settle_packet(d, s, t_s);
+    if (counts) lockstep()->counted(reg);
+}
+
+DeviceHub::DeviceHub(const DeviceHubOptions& options) : impl_(std::make_unique<Impl>(options)) {
+    begin_period(0.0);
+}
+
+DeviceHub::~DeviceHub() = default;
+DeviceHub::DeviceHub(DeviceHub&&) noexcept = default;
+DeviceHub& DeviceHub::operator=(DeviceHub&&) noexcept = default;
+
+void DeviceHub::refuse(const ProtocolError& e, std::vector<ServerMessage>& replies) {
+    impl_->reg.refuse(e, replies);
+}
+
+void DeviceHub::handle(ConnectionId c,
+                       const DeviceMessage& m,
+                       double t_s,
+                       std::vector<ServerMessage>& replies) {
+    Impl& im = *impl_;
+    Registry& reg = im.reg;
+    if (std::holds_alternative<Heartbeat>(m)) {
+        replies.emplace_back(HeartbeatAck{t_s});
+        return;
+    }
+    if (const auto* h = std::get_if<Hello>(&m)) return im.hello(c, *h, replies);
+    const auto* q = std::get_if<Request>(&m);
+    const std::uint32_t id = q ? q->device : std::get<Status>(m).device;
+    const std::uint64_t seq = q ? q->seq : std::get<Status>(m).seq;
+    const auto it = reg.slot_of.find(id);
+    if (it == reg.slot_of.end() || !reg.devices[it->second].online ||
+        reg.devices[it->second].connection != c) {
+        reg.refuse({ErrorCode::kNotRegistered,
+                    fmt::format("device {} has not said hello on this connection", id), id,
+                    static_cast<std::int64_t>(seq)},
+                   replies);
+        return;
+    }
+    Device& d = reg.devices[it->second];
+    if (!im.check_sequence(d, id, seq, replies)) return;
+    if (q == nullptr) return im.status(d, std::get<Status>(m), t_s);
+    ++reg.counters.requests;
+    if (q->mode == PacketMode::kDischarge && d.kind != DeviceKind::kBattery) {
+        reg.refuse({ErrorCode::kWrongMode, "only a battery can ask for a discharge packet", id,
+                    static_cast<std::int64_t>(seq)},
+                   replies);
+        return;
+    }
+    if (auto* l = im.lockstep())
+        l->request(it->second, seq, q->mode, t_s);  // decided with the rest of its step
+    else
+        im.online()->request(reg, d, seq, q->mode, t_s, replies);
+}
+
+void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
+    Impl& im = *impl_;
+    Registry& reg = im.reg;
+    for (auto& d : reg.devices) {
+        if (d.connection != c || !d.online) continue;
+        d.online = false;
+        --reg.online;
+        reg.order_dirty = true;
+        if (auto* l = im.lockstep()) l->device_offline(d);
+        d.reported = false;
+        d.has_ahead = false;
+        reg.end_packet(d, &HubCounters::packets_lost);
+    }
+    if (auto* l = im.lockstep()) l->connections_closed(reg);
+}
+
+void DeviceHub::begin_period(double t_s) {
+    impl_->reg.expire_packets(t_s);
+    if (auto* o = impl_->online()) o->begin_period(impl_->reg);
+}
+
+void DeviceHub::set_reference_mw(double p_ref_mw) {
+    if (auto* o = impl_->online()) o->set_reference(p_ref_mw);
+}
+
+bool DeviceHub::lockstep_reference(std::int64_t step,
+                                   double p_ref_mw,
+                                   double t_s,
+                                   AddressedReplies& replies) {
+    auto* l = impl_->lockstep();
+    return l != nullptr && l->reference(impl_->reg, step, p_ref_mw, t_s, replies);
+}
+
 void DeviceHub::flush_waiting_reference(double t_s, AddressedReplies& replies) {
-    if (!waiting_reference_ || waiting_reference_->first != collecting_ - 1) return;
-    const auto [step, p_ref] = *waiting_reference_;
-    waiting_reference_.reset();
-    lockstep_reference(step, p_ref, t_s, replies);
+    if (auto* l = impl_->lockstep()) l->flush(impl_->reg, t_s, replies);
 }
 
 std::vector<PublishedState> DeviceHub::take_published() {
     std::vector<PublishedState> out;
-    out.swap(published_);
+    out.swap(impl_->reg.published);
     return out;
 }
 
-void DeviceHub::begin_period(double t_s) {
-    for (auto& d : devices_)
-        if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
-    if (options_.lockstep) return;
-    // A state is published only once every online device has reported: a partial sum (the
-    // devices' first reports still on their way) would look like a fleet that lost its load.
-    std::int64_t reporting = 0;
-    const pem::FleetStepStats stats = aggregate(&reporting);
-    const bool complete = online_ > 0 && reporting == online_;
-    if (has_before_ && complete) {
-        published_.push_back({static_cast<std::int64_t>(period_),
-                              pem::fleet_report(before_, stats, period_ref_mw_, options_.offer_mw,
-                                                period_requests_, period_grants_)});
-        ++counters_.steps_published;
-    }
-    if (complete) {
-        before_ = stats;
-        has_before_ = true;
-    }
-    pem::DecisionInput in;
-    in.step = options_.step_offset + period_++;
-    in.p_measured_mw = stats.p_mw;
-    in.p_target_mw = stats.p_base_mw + p_ref_mw_;
-    p_target_mw_ = in.p_target_mw;
-    period_ref_mw_ = p_ref_mw_;
-    period_requests_ = period_grants_ = 0;
-    coordinator_.begin_period(in);
-    ++counters_.periods;
-}
-
 HubState DeviceHub::state(double t_s) const {
+    const Impl& im = *impl_;
     HubState s;
     s.t_s = t_s;
-    s.p_ref_mw = p_ref_mw_;
-    s.p_target_mw = p_target_mw_;
-    s.devices = static_cast<std::int64_t>(devices_.size());
-    for (const auto& d : devices_) {
+    std::visit(
+        [&](const auto& p) {
+            s.p_ref_mw = p.reference_mw();
+            s.p_target_mw = p.target_mw();
+        },
+        im.policy);
+    s.devices = static_cast<std::int64_t>(im.reg.devices.size());
+    for (const auto& d : im.reg.devices) {
         if (!d.online) continue;
         ++s.devices_online;
         if (!d.reported) continue;
@@ -408,6 +553,24 @@ HubState DeviceHub::state(double t_s) const {
         s.opted_out += d.status.mode == DeviceMode::kOptedOut;
     }
     return s;
+}
+
+const std::vector<double>& DeviceHub::decision_latency_ms() const {
+    static const std::vector<double> kNone;
+    const auto* l = std::get_if<LockstepPolicy>(&impl_->policy);
+    return l ? l->latency_ms() : kNone;
+}
+
+void DeviceHub::warm_start(const pem::Coordinator& coordinator) {
+    impl_->reg.coordinator = coordinator;
+}
+
+const HubCounters& DeviceHub::counters() const {
+    return impl_->reg.counters;
+}
+
+const DeviceHubOptions& DeviceHub::options() const {
+    return impl_->reg.options;
 }
 
 }  // namespace packetgrid::net

@@ -10,15 +10,17 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
+#include "packetgrid/net/layout.hpp"
 #include "packetgrid/net/protocol.hpp"
 #include "packetgrid/net/ws_client.hpp"
+#include "packetgrid/sim/pacer.hpp"
 
 namespace packetgrid::net {
 
-bool EmulatorOptions::is_valid(std::string* why) const {
+bool EmulatorOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, connections, connections >= 0);
     PG_CHECK_OPTION(why, steps, steps >= 0);
-    PG_CHECK_OPTION(why, speed, speed >= 0.0 && speed <= 1e6);
+    PG_CHECK_OPTION(why, speed, speed == 0.0 || sim::is_valid_speed(speed));
     PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 600.0);
     PG_CHECK_OPTION(why, backoff_initial_s, backoff_initial_s > 0.0);
     PG_CHECK_OPTION(why, backoff_max_s, backoff_max_s >= backoff_initial_s);
@@ -89,7 +91,7 @@ class Emulator {
         // baseline is the one before), so the devices report the burn-in's last two.
         std::vector<Status> first_statuses;
         if (o_.lockstep) {
-            vpp_.burn_in_until(fleet_.burn_in_steps() - 1);
+            vpp_.burn_in_until(lockstep_first_step(vpp_.options().fleet));
             for (std::uint32_t d = 0; d < fleet_.size(); ++d)
                 first_statuses.push_back(status_of(d, 0));
         }
@@ -422,8 +424,7 @@ class Emulator {
 EmulatorReport run_emulator(pem::FleetVpp& vpp,
                             const EmulatorOptions& options,
                             const std::function<void(const EmulatorReport&)>& on_step) {
-    std::string why;
-    if (!options.is_valid(&why)) throw core::ConfigError("emulate: " + why);
+    core::require_valid(options, "emulate");
     return Emulator(vpp, options).run(on_step);
 }
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::net {
@@ -28,7 +29,8 @@ struct EmulatorOptions {
     int connections = 1;
     /// Device steps to run; the fleet's step length sets the period.
     std::int64_t steps = 0;
-    /// Pace: 1 = real time, 10 = ten times faster; 0 = as fast as the replies come.
+    /// Pace: 1 = real time, 10 = ten times faster (sim::is_valid_speed); 0 = unpaced, as
+    /// fast as the replies come.
     double speed = 1.0;
     /// Lockstep (packetgrid hil --lockstep): the devices report their last two burn-in
     /// steps, then run each step only when the server says so (StepGo), after its
@@ -43,7 +45,7 @@ struct EmulatorOptions {
     /// First sequence number; 0 = microseconds since the Unix epoch, so an emulator that is
     /// restarted continues above the sequence numbers the server saw from the last one.
     std::uint64_t first_seq = 0;
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 struct EmulatorReport {

@@ -13,28 +13,118 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
-#include "packetgrid/net/asio.hpp"
+#include "packetgrid/net/detail/asio.hpp"
 
 namespace packetgrid::net {
 
-bool GridLinkOptions::is_valid(std::string* why) const {
+bool GridLinkOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, port, port > 0);
     PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 3600.0);
     return true;
 }
 
+namespace {
+
+// The WebSocket to /ws/grid, on its own network thread.
+class WebSocketTransport final : public GridTransport {
+  public:
+    explicit WebSocketTransport(const GridLinkOptions& options)
+        : where_(fmt::format("ws://{}:{}/ws/grid", options.host, options.port)) {
+        connect(options);
+    }
+    ~WebSocketTransport() override {
+        asio::post(ioc_, [this] {
+            beast::error_code ec;
+            ws_.next_layer().close(ec);
+            ioc_.stop();
+        });
+        if (thread_.joinable()) thread_.join();
+    }
+    void start(std::function<void(std::string)> on_frame,
+               std::function<void(std::string)> on_failure) override {
+        on_frame_ = std::move(on_frame);
+        on_failure_ = std::move(on_failure);
+        asio::post(ioc_, [this] { read(); });
+    }
+    void send(std::string text) override {
+        asio::post(ioc_, [this, text = std::move(text)]() mutable {
+            out_.push_back(std::move(text));
+            if (!writing_) write();
+        });
+    }
+    const std::string& where() const override { return where_; }
+
+  private:
+    // Connect and handshake on the network thread, bounded by the timeout.
+    void connect(const GridLinkOptions& options) {
+        beast::error_code ec;
+        const auto address = asio::ip::make_address(options.host, ec);
+        if (ec) throw core::IoError(fmt::format("{}: bad address", where_));
+        std::promise<std::string> connected;
+        auto ready = connected.get_future();
+        ws_.next_layer().async_connect(
+            tcp::endpoint(address, options.port), [&](beast::error_code e) {
+                if (e) return connected.set_value("cannot connect: " + e.message());
+                ws_.next_layer().set_option(tcp::no_delay(true));
+                ws_.async_handshake(
+                    fmt::format("{}:{}", options.host, options.port), "/ws/grid",
+                    [&](beast::error_code h) {
+                        connected.set_value(h ? "handshake failed: " + h.message() : "");
+                    });
+            });
+        thread_ = std::thread([this] { ioc_.run(); });
+        std::string failure = "connect timed out";
+        if (ready.wait_for(std::chrono::duration<double>(options.timeout_s)) ==
+            std::future_status::ready)
+            failure = ready.get();
+        if (!failure.empty()) {
+            asio::post(ioc_, [this] { ioc_.stop(); });
+            thread_.join();
+            throw core::IoError(fmt::format("{}: {}", where_, failure));
+        }
+        ws_.text(true);
+    }
+    void read() {
+        ws_.async_read(buffer_, [this](beast::error_code ec, std::size_t) {
+            if (ec) return on_failure_(fmt::format("{}: {}", where_, ec.message()));
+            std::string text = beast::buffers_to_string(buffer_.data());
+            buffer_.consume(buffer_.size());
+            on_frame_(std::move(text));
+            read();
+        });
+    }
+    void write() {
+        writing_ = true;
+        ws_.async_write(asio::buffer(out_.front()), [this](beast::error_code ec, std::size_t) {
+            writing_ = false;
+            if (ec) return on_failure_(fmt::format("{}: send failed: {}", where_, ec.message()));
+            out_.pop_front();
+            if (!out_.empty()) write();
+        });
+    }
+
+    std::string where_;
+    asio::io_context ioc_{1};
+    // Keeps the network thread running between operations.
+    asio::executor_work_guard<asio::io_context::executor_type> work_{ioc_.get_executor()};
+    websocket::stream<tcp::socket> ws_{ioc_};
+    beast::flat_buffer buffer_;
+    std::deque<std::string> out_;  // network thread only
+    bool writing_ = false;
+    std::function<void(std::string)> on_frame_, on_failure_;
+    std::thread thread_;
+};
+
+}  // namespace
+
+std::unique_ptr<GridTransport> connect_grid_websocket(const GridLinkOptions& options) {
+    core::require_valid(options, "grid link");
+    return std::make_unique<WebSocketTransport>(options);
+}
+
 struct GridLink::Impl {
     GridLinkOptions options;
-    std::string where;
-    asio::io_context ioc{1};
-    // Keeps the network thread running between operations.
-    asio::executor_work_guard<asio::io_context::executor_type> work{ioc.get_executor()};
-    websocket::stream<tcp::socket> ws{ioc};
-    beast::flat_buffer buffer;
-    std::deque<std::string> out;  // network thread only
-    bool writing = false;
-    std::thread thread;
-    // Shared with the grid thread.
+    // Shared with the transport's thread.
     std::mutex mutex;
     std::condition_variable changed;
     bool welcomed = false, lockstep = false;
@@ -42,59 +132,38 @@ struct GridLink::Impl {
     std::map<std::string, GridServerMessage> latest;
     std::vector<std::string> commands;
     std::string failure;  // why the link is down, empty while up
+    // Last: destroyed first, so its thread stops before the state it calls into goes.
+    std::unique_ptr<GridTransport> transport;
 
+    const std::string& where() const { return transport->where(); }
     void fail(const std::string& why) {
         std::lock_guard lock(mutex);
         if (failure.empty()) failure = why;
         changed.notify_all();
     }
-    void read() {
-        ws.async_read(buffer, [this](beast::error_code ec, std::size_t) {
-            if (ec) return fail(fmt::format("{}: {}", where, ec.message()));
-            const std::string text = beast::buffers_to_string(buffer.data());
-            buffer.consume(buffer.size());
-            GridServerMessage m;
-            std::string why;
-            if (!parse_grid_server_message(text, &m, &why)) {
-                return fail(fmt::format("{}: bad message from the server: {}", where, why));
-            }
-            {
-                std::lock_guard lock(mutex);
-                switch (m.type) {
-                    case GridServerMessage::Type::kWelcome:
-                        welcomed = true;
-                        lockstep = m.lockstep;
-                        vpps = m.vpps;
-                        break;
-                    case GridServerMessage::Type::kVppState:
-                        latest[m.vpp] = m;
-                        break;
-                    case GridServerMessage::Type::kControl:
-                        commands.push_back(m.text);
-                        break;
-                    case GridServerMessage::Type::kError:
-                        if (failure.empty()) failure = where + ": the server says: " + m.text;
-                        break;
-                }
-                changed.notify_all();
-            }
-            read();
-        });
-    }
-    void send(std::string text) {
-        asio::post(ioc, [this, text = std::move(text)]() mutable {
-            out.push_back(std::move(text));
-            if (!writing) write();
-        });
-    }
-    void write() {
-        writing = true;
-        ws.async_write(asio::buffer(out.front()), [this](beast::error_code ec, std::size_t) {
-            writing = false;
-            if (ec) return fail(fmt::format("{}: send failed: {}", where, ec.message()));
-            out.pop_front();
-            if (!out.empty()) write();
-        });
+    void on_frame(const std::string& text) {
+        GridServerMessage m;
+        std::string why;
+        if (!parse_grid_server_message(text, &m, &why))
+            return fail(fmt::format("{}: bad message from the server: {}", where(), why));
+        std::lock_guard lock(mutex);
+        switch (m.type) {
+            case GridServerMessage::Type::kWelcome:
+                welcomed = true;
+                lockstep = m.lockstep;
+                vpps = m.vpps;
+                break;
+            case GridServerMessage::Type::kVppState:
+                latest[m.vpp] = m;
+                break;
+            case GridServerMessage::Type::kControl:
+                commands.push_back(m.text);
+                break;
+            case GridServerMessage::Type::kError:
+                if (failure.empty()) failure = where() + ": the server says: " + m.text;
+                break;
+        }
+        changed.notify_all();
     }
     // Waits on `ready` (under the lock) up to the timeout.
     template <typename P>
@@ -104,70 +173,30 @@ struct GridLink::Impl {
                                   std::chrono::duration<double>(options.timeout_s));
         if (!changed.wait_until(lock, deadline, [&] { return ready() || !failure.empty(); }))
             throw core::IoError(
-                fmt::format("{}: no {} within {} s", where, what, options.timeout_s));
+                fmt::format("{}: no {} within {} s", where(), what, options.timeout_s));
         if (!ready()) throw core::IoError(failure);
     }
 };
 
-GridLink::GridLink(const GridLinkOptions& options) : impl_(std::make_unique<Impl>()) {
-    std::string why;
-    if (!options.is_valid(&why)) throw core::ConfigError("grid link: " + why);
+GridLink::GridLink(const GridLinkOptions& options)
+    : GridLink(connect_grid_websocket(options), options) {}
+
+GridLink::GridLink(std::unique_ptr<GridTransport> transport, const GridLinkOptions& options)
+    : impl_(std::make_unique<Impl>()) {
     auto& im = *impl_;
-    im.options = options;
-    im.where = fmt::format("ws://{}:{}/ws/grid", options.host, options.port);
-    beast::error_code ec;
-    const auto address = asio::ip::make_address(options.host, ec);
-    if (ec) throw core::IoError(fmt::format("{}: bad address", im.where));
-    // Connect and handshake on the network thread, bounded by the timeout.
-    std::promise<std::string> connected;
-    auto ready = connected.get_future();
-    im.ws.next_layer().async_connect(
-        tcp::endpoint(address, options.port), [&](beast::error_code e) {
-            if (e) return connected.set_value("cannot connect: " + e.message());
-            im.ws.next_layer().set_option(tcp::no_delay(true));
-            im.ws.async_handshake(
-                fmt::format("{}:{}", options.host, options.port), "/ws/grid",
-                [&](beast::error_code h) {
-                    connected.set_value(h ? "handshake failed: " + h.message() : "");
-                });
-        });
-    im.thread = std::thread([&im] { im.ioc.run(); });
-    if (ready.wait_for(std::chrono::duration<double>(options.timeout_s)) !=
-        std::future_status::ready) {
-        asio::post(im.ioc, [&im] { im.ioc.stop(); });
-        im.thread.join();
-        throw core::IoError(fmt::format("{}: connect timed out", im.where));
-    }
-    const std::string failure = ready.get();
-    if (!failure.empty()) {
-        asio::post(im.ioc, [&im] { im.ioc.stop(); });
-        im.thread.join();
-        throw core::IoError(fmt::format("{}: {}", im.where, failure));
-    }
-    im.ws.text(true);
-    asio::post(im.ioc, [&im] { im.read(); });
+    im.options = core::require_valid(options, "grid link");
+    im.transport = std::move(transport);
+    im.transport->start([&im](std::string text) { im.on_frame(text); },
+                        [&im](std::string why) { im.fail(why); });
     GridMessage hello;
     hello.token = options.token;
-    im.send(encode_grid_message(hello));
+    im.transport->send(encode_grid_message(hello));
     std::unique_lock lock(im.mutex);
-    try {
-        im.wait(lock, "welcome", [&] { return im.welcomed; });
-    } catch (...) {
-        lock.unlock();
-        asio::post(im.ioc, [&im] { im.ioc.stop(); });
-        im.thread.join();
-        throw;
-    }
+    im.wait(lock, "welcome", [&] { return im.welcomed; });
 }
 
 GridLink::~GridLink() {
-    auto& im = *impl_;
-    asio::post(im.ioc, [&im] {
-        beast::error_code ec;
-        im.ws.next_layer().close(ec);
-        im.ioc.stop();
-    });
-    if (im.thread.joinable()) im.thread.join();
+    if (impl_) impl_->transport.reset();
 }
 
 bool GridLink::lockstep() const {
@@ -183,7 +212,7 @@ void GridLink::send_reference(const std::string& vpp, std::int64_t step, double 
     m.vpp = vpp;
     m.step = step;
     m.p_ref_mw = p_ref_mw;
-    impl_->send(encode_grid_message(m));
+    impl_->transport->send(encode_grid_message(m));
 }
 
 GridServerMessage GridLink::wait_state(const std::string& vpp, std::int64_t step) {

@@ -2,17 +2,18 @@
 #pragma once
 // The grid process's end of /ws/grid (grid_protocol.hpp), and the VPPs it stands for.
 //
-// GridLink owns one WebSocket to the VPP server (or to the bridge in front of it) on its own
-// network thread: the grid loop never waits on a socket except where lockstep asks it to.
-// RemoteVpp is a pem::Vpp whose periods are run by the server and its devices: in lockstep
-// step() sends the reference and waits for the state of the period it asked for; otherwise
-// it sends the reference and returns the latest state the server published.
+// GridLink speaks the grid protocol over a GridTransport: in a run, one WebSocket to the VPP
+// server (or to the bridge in front of it) with its own network thread, so the grid loop
+// never waits on a socket except where lockstep asks it to; in tests, an in-memory peer.
+// RemoteVpp is a pem::Vpp whose periods are run by the server and its devices.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
 #include "packetgrid/pem/vpp.hpp"
 
@@ -24,14 +25,34 @@ struct GridLinkOptions {
     std::string token;  ///< the server's operator token
     /// Connect, handshake, and the longest wait for a state in lockstep, seconds.
     double timeout_s = 30.0;
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
+
+/// What carries the grid protocol's text frames for a GridLink.
+class GridTransport {
+  public:
+    virtual ~GridTransport() = default;
+    /// Starts delivery: `on_frame` for every frame received, `on_failure` once when the
+    /// transport breaks (both called on the transport's own thread).
+    virtual void start(std::function<void(std::string)> on_frame,
+                       std::function<void(std::string)> on_failure) = 0;
+    /// Queues one frame; callable from any thread.
+    virtual void send(std::string frame) = 0;
+    /// Where it leads, for messages ("ws://127.0.0.1:8750/ws/grid").
+    virtual const std::string& where() const = 0;
+};
+
+/// Connects a WebSocket to /ws/grid at options.host:port; throws core::IoError (naming the
+/// address) if the server cannot be reached or the handshake fails within the timeout.
+std::unique_ptr<GridTransport> connect_grid_websocket(const GridLinkOptions& options);
 
 class GridLink {
   public:
-    /// Connects and says hello; throws core::IoError (naming the address) if the server
-    /// cannot be reached, refuses or does not answer within the timeout.
+    /// Connects a WebSocket (connect_grid_websocket) and says hello.
     explicit GridLink(const GridLinkOptions& options);
+    /// Says hello over `transport` and waits for the welcome; throws core::IoError if the
+    /// peer refuses or does not answer within options.timeout_s.
+    GridLink(std::unique_ptr<GridTransport> transport, const GridLinkOptions& options);
     ~GridLink();
     GridLink(const GridLink&) = delete;
     GridLink& operator=(const GridLink&) = delete;
@@ -42,7 +63,8 @@ class GridLink {
     /// The state of `vpp` for step `step` or later, waiting for it up to the timeout;
     /// throws core::IoError on timeout or a broken link.
     GridServerMessage wait_state(const std::string& vpp, std::int64_t step);
-    /// The latest state of `vpp`; false if none came yet.
+    /// The latest state of `vpp`; false if none came yet. Throws core::IoError once the
+    /// link is broken.
     bool latest_state(const std::string& vpp, GridServerMessage* out);
     /// Operator commands forwarded by the server since the last call (JSON texts).
     std::vector<std::string> take_commands();
@@ -53,6 +75,16 @@ class GridLink {
 };
 
 /// A fleet VPP run by the VPP server and its devices, seen from the grid process.
+///
+/// Lockstep: step() sends the reference for the period that starts after the last state
+/// received and waits for that period's state, so the report is the one the in-process
+/// FleetVpp would give.
+///
+/// Online (paced runs): step() sends the reference and returns at once with the latest state
+/// the server has published, so the report lags. Its power is that of the server's last
+/// finished period, which ended up to one period (plus the link's latency) before now; its
+/// p_ref_mw is the reference the server latched at that period's start, the last one that
+/// reached it before then (a reference sent now shows in a report a period or more later).
 class RemoteVpp final : public pem::Vpp {
   public:
     /// `devices` is what the grid side reports (the scenario's count; the server's state

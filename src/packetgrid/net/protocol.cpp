@@ -6,7 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "packetgrid/net/flat_json.hpp"
+#include "packetgrid/net/detail/flat_json.hpp"
 
 namespace packetgrid::net {
 

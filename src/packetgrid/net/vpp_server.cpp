@@ -14,12 +14,13 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/core/percentile.hpp"
-#include "packetgrid/net/asio.hpp"
+#include "packetgrid/net/detail/asio.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
+#include "packetgrid/sim/pacer.hpp"
 
 namespace packetgrid::net {
 
-bool VppServerOptions::is_valid(std::string* why) const {
+bool VppServerOptions::is_valid(core::Refusal* why) const {
     const std::size_t vpp_count = vpps.size();
     PG_CHECK_OPTION(why, vpp_count, vpp_count > 0);
     for (const auto& v : vpps)
@@ -35,7 +36,7 @@ bool VppServerOptions::is_valid(std::string* why) const {
     PG_CHECK_OPTION(why, max_messages_per_s, max_messages_per_s > 0.0);
     PG_CHECK_OPTION(why, max_connections, max_connections >= 1);
     PG_CHECK_OPTION(why, io_timeout_s, io_timeout_s > 0.0 && io_timeout_s <= 3600.0);
-    PG_CHECK_OPTION(why, speed, speed > 0.0 && speed <= 1e4);
+    PG_CHECK_OPTION(why, speed, sim::is_valid_speed(speed));
     return true;
 }
 
@@ -517,8 +518,7 @@ std::string VppServer::Impl::handle_http(const http::request<http::string_body>&
 VppServer::VppServer(const VppServerOptions& options,
                      const std::vector<const pem::Coordinator*>& warm)
     : impl_(std::make_unique<Impl>()) {
-    std::string why;
-    if (!options.is_valid(&why)) throw core::ConfigError("vpp server: " + why);
+    core::require_valid(options, "vpp server");
     impl_->options = options;
     for (std::size_t i = 0; i < options.vpps.size(); ++i) {
         const auto& v = options.vpps[i];

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/device_hub.hpp"
 
 namespace packetgrid::net {
@@ -49,7 +50,7 @@ struct VppServerOptions {
     /// Checks an operator command (POST /api/control, JSON text) before it is forwarded to
     /// the grid process; false with `why` refuses it (400). Empty: forwarded unchecked.
     std::function<bool(const std::string& command, std::string* why)> check_command;
-    bool is_valid(std::string* why) const;
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 /// Server-wide counters (the hubs keep their own).

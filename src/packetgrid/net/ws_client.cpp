@@ -6,7 +6,7 @@
 #include <chrono>
 
 #include "packetgrid/core/errors.hpp"
-#include "packetgrid/net/asio.hpp"
+#include "packetgrid/net/detail/asio.hpp"
 
 namespace packetgrid::net {
 
@@ -140,38 +140,40 @@ int WsClient::close_code() const {
     return static_cast<int>(impl_->ws.reason().code);
 }
 
-int http_request(const std::string& host,
-                 std::uint16_t port,
-                 const std::string& method,
-                 const std::string& target,
-                 const std::string& body,
-                 const std::string& bearer_token,
-                 std::string* response_body,
-                 double timeout_s) {
+HttpResponse http_request(const HttpRequest& r) {
+    const std::string where = fmt::format("http://{}:{}{}", r.host, r.port, r.target);
+    beast::error_code ec;
+    const auto address = asio::ip::make_address(r.host, ec);
+    if (ec) throw core::IoError(where + ": bad address");
+    http::request<http::string_body> req(http::string_to_verb(r.method), r.target, 11);
+    req.set(http::field::host, r.host);
+    req.set(http::field::content_type, "application/json");
+    if (!r.bearer_token.empty()) req.set(http::field::authorization, "Bearer " + r.bearer_token);
+    req.body() = r.body;
+    req.prepare_payload();
+    // Asynchronous operations, because only those honour the stream's timeout.
     asio::io_context ioc;
     beast::tcp_stream stream(ioc);
-    beast::error_code ec;
-    const auto address = asio::ip::make_address(host, ec);
-    const std::string where = fmt::format("http://{}:{}{}", host, port, target);
-    if (ec) throw core::IoError(where + ": bad address");
-    stream.expires_after(seconds(timeout_s));
-    stream.connect(tcp::endpoint(address, port), ec);
-    if (ec) throw core::IoError(fmt::format("{}: cannot connect: {}", where, ec.message()));
-    http::request<http::string_body> req(http::string_to_verb(method), target, 11);
-    req.set(http::field::host, host);
-    req.set(http::field::content_type, "application/json");
-    if (!bearer_token.empty()) req.set(http::field::authorization, "Bearer " + bearer_token);
-    req.body() = body;
-    req.prepare_payload();
-    http::write(stream, req, ec);
-    if (ec) throw core::IoError(fmt::format("{}: send failed: {}", where, ec.message()));
     beast::flat_buffer buffer;
     http::response<http::string_body> res;
-    http::read(stream, buffer, res, ec);
-    if (ec) throw core::IoError(fmt::format("{}: no response: {}", where, ec.message()));
-    if (response_body) *response_body = res.body();
+    const char* stage = "cannot connect";
+    stream.expires_after(seconds(r.timeout_s));
+    stream.async_connect(tcp::endpoint(address, r.port), [&](beast::error_code e) {
+        if ((ec = e)) return;
+        stage = "send failed";
+        stream.expires_after(seconds(r.timeout_s));
+        http::async_write(stream, req, [&](beast::error_code we, std::size_t) {
+            if ((ec = we)) return;
+            stage = "no response";
+            stream.expires_after(seconds(r.timeout_s));
+            http::async_read(stream, buffer, res,
+                             [&](beast::error_code re, std::size_t) { ec = re; });
+        });
+    });
+    ioc.run();
+    if (ec) throw core::IoError(fmt::format("{}: {}: {}", where, stage, ec.message()));
     stream.socket().shutdown(tcp::socket::shutdown_both, ec);
-    return static_cast<int>(res.result_int());
+    return HttpResponse{static_cast<int>(res.result_int()), res.body()};
 }
 
 }  // namespace packetgrid::net

@@ -40,16 +40,24 @@ class WsClient {
     std::unique_ptr<Impl> impl_;
 };
 
-/// One HTTP/1.1 request (the operator API); returns the status code, the body in
-/// `response_body`. Blocking, for loopback tools and tests: the timeout bounds nothing but
-/// the kernel's own. Throws core::IoError if the server cannot be reached.
-int http_request(const std::string& host,
-                 std::uint16_t port,
-                 const std::string& method,
-                 const std::string& target,
-                 const std::string& body,
-                 const std::string& bearer_token,
-                 std::string* response_body,
-                 double timeout_s = 5.0);
+/// One HTTP/1.1 request to the operator API.
+struct HttpRequest {
+    std::string host = "127.0.0.1";
+    std::uint16_t port = 8750;
+    std::string method = "GET";
+    std::string target = "/api/state";
+    std::string body;          ///< sent as application/json
+    std::string bearer_token;  ///< sent as "Authorization: Bearer ..." unless empty
+    /// Connect, send and receive, each.
+    double timeout_s = 5.0;
+};
+struct HttpResponse {
+    int status = 0;
+    std::string body;
+};
+
+/// Sends `request` and reads the response. Blocking, for loopback tools and tests. Throws
+/// core::IoError if the server cannot be reached or does not answer within the timeout.
+HttpResponse http_request(const HttpRequest& request);
 
 }  // namespace packetgrid::net

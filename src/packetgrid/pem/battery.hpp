@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <string>
 
+#include "packetgrid/core/fields.hpp"
+
 namespace packetgrid::pem {
 
 /// A group of behind-the-meter batteries under PEM. Defaults (5 kW / 13.5 kWh, 0.95 each
@@ -23,7 +25,26 @@ struct BatteryOptions {
     /// Set-point inside the band where the charge and discharge hazards are both 1/M.
     double soc_set = 0.5;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("count", count, {"", "batteries in the group"});
+        v("power_kw", power_kw, {"kW", "packet power at the terminal"});
+        v("capacity_kwh", capacity_kwh, {"kWh", "usable energy capacity"});
+        v("eta_ch", eta_ch, {"", "charge efficiency"});
+        v("eta_dis", eta_dis, {"", "discharge efficiency"});
+        v("soc_min", soc_min, {"", "QoS band floor, fraction of capacity"});
+        v("soc_max", soc_max, {"", "QoS band ceiling, fraction of capacity"});
+        v("soc_set", soc_set, {"", "set-point inside the band"});
+        PG_RULE(v, count, count > 0 && count <= 100000000);
+        PG_RULE(v, power_kw, power_kw > 0.0 && power_kw <= 1000.0);
+        PG_RULE(v, capacity_kwh, capacity_kwh > 0.0 && capacity_kwh <= 10000.0);
+        PG_RULE(v, eta_ch, eta_ch > 0.0 && eta_ch <= 1.0);
+        PG_RULE(v, eta_dis, eta_dis > 0.0 && eta_dis <= 1.0);
+        PG_RULE(v, soc_min, soc_min >= 0.0 && soc_min < 1.0);
+        PG_RULE(v, soc_max, soc_max > soc_min && soc_max <= 1.0);
+        PG_RULE(v, soc_set, soc_set > soc_min && soc_set < soc_max);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 /// Cell energy after dt_s at signed terminal power p_kw (consumption-positive):

@@ -5,40 +5,16 @@
 #include <cmath>
 #include <numeric>
 
-#include "packetgrid/core/options.hpp"
 #include "packetgrid/core/rng.hpp"
 
 namespace packetgrid::pem {
 
-const char* to_string(CoordinatorRule rule) {
-    switch (rule) {
-        case CoordinatorRule::kThreshold:
-            return "threshold";
-        case CoordinatorRule::kClosestToReference:
-            return "closest";
-        case CoordinatorRule::kPredictive:
-            return "predictive";
-        case CoordinatorRule::kGrantAll:
-            return "grant_all";
-    }
-    return "?";
-}
-
-bool parse_coordinator_rule(const std::string& text, CoordinatorRule* rule) {
-    for (auto r : {CoordinatorRule::kThreshold, CoordinatorRule::kClosestToReference,
-                   CoordinatorRule::kPredictive, CoordinatorRule::kGrantAll}) {
-        if (text == to_string(r)) {
-            *rule = r;
-            return true;
-        }
-    }
-    return false;
-}
-
-bool CoordinatorOptions::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, max_grants_per_step, max_grants_per_step >= 0);
-    PG_CHECK_OPTION(why, max_ramp_mw_per_s, max_ramp_mw_per_s >= 0.0 && max_ramp_mw_per_s < 1e6);
-    return true;
+DecisionInput period_input(std::uint64_t step, const FleetStepStats& before, double p_ref_mw) {
+    DecisionInput in;
+    in.step = step;
+    in.p_measured_mw = before.p_mw;
+    in.p_target_mw = before.p_base_mw + p_ref_mw;
+    return in;
 }
 
 Coordinator::Coordinator(const CoordinatorOptions& options,

@@ -9,11 +9,13 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/fields.hpp"
 #include "packetgrid/pem/fleet.hpp"
 
 namespace packetgrid::pem {
 
-/// How the coordinator decides on the requests of one decision period (notes/pem.md 3.2).
+/// How the coordinator decides on the requests of one decision period (docs/pem.md, "Coordinator
+/// rules").
 enum class CoordinatorRule {
     /// Grant while the estimate stays at or below the target (charge) or at or above it
     /// (discharge): error in [-p, 0] at the decision, p the largest packet power.
@@ -27,9 +29,16 @@ enum class CoordinatorRule {
     kGrantAll,
 };
 
-const char* to_string(CoordinatorRule rule);
-/// Parses "threshold", "closest", "predictive" or "grant_all"; false if unknown.
-bool parse_coordinator_rule(const std::string& text, CoordinatorRule* rule);
+/// The rules by name (scenario files, summary.json).
+inline constexpr std::pair<CoordinatorRule, const char*> kCoordinatorRuleNames[] = {
+    {CoordinatorRule::kThreshold, "threshold"},
+    {CoordinatorRule::kClosestToReference, "closest"},
+    {CoordinatorRule::kPredictive, "predictive"},
+    {CoordinatorRule::kGrantAll, "grant_all"},
+};
+inline const char* to_string(CoordinatorRule rule) {
+    return core::enum_name<CoordinatorRule>(kCoordinatorRuleNames, rule);
+}
 
 struct CoordinatorOptions {
     CoordinatorRule rule = CoordinatorRule::kPredictive;
@@ -39,7 +48,17 @@ struct CoordinatorOptions {
     /// limit on the fleet's response, notes/pem.md 3.2), 0 for none.
     double max_ramp_mw_per_s = 0.0;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("rule", rule, {"", "decision rule"},
+          core::EnumNames<CoordinatorRule>(kCoordinatorRuleNames));
+        v("max_grants_per_step", max_grants_per_step, {"", "cap on grants per decision (0: none)"});
+        v("max_ramp_mw_per_s", max_ramp_mw_per_s,
+          {"MW/s", "cap on power granted per decision per second of period (0: none)"});
+        PG_RULE(v, max_grants_per_step, max_grants_per_step >= 0);
+        PG_RULE(v, max_ramp_mw_per_s, max_ramp_mw_per_s >= 0.0 && max_ramp_mw_per_s < 1e6);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 /// What the coordinator knows at one decision.
@@ -51,6 +70,12 @@ struct DecisionInput {
     /// grants still enter the expiry ledger, so the predictive rule starts informed.
     bool grant_all = false;
 };
+
+/// The coordinator's input for the period after the step whose statistics are `before`:
+/// the power metered over that step, and the target P_base + P_ref built on the baseline
+/// forecast the step reported. `step` is the decision's index from the start of the fleet's
+/// clock. The in-process VPP and both of the VPP server's hub policies build it here.
+DecisionInput period_input(std::uint64_t step, const FleetStepStats& before, double p_ref_mw);
 
 /// Result of one decision; never an exception (a hot path).
 struct DecisionResult {

@@ -14,12 +14,18 @@ std::vector<double> DrawProfile::default_hourly() {
             1.00, 0.90, 0.80, 0.80, 0.90, 1.20, 1.50, 1.70, 1.60, 1.40, 1.00, 0.50};
 }
 
-DrawProfile::DrawProfile(const std::vector<double>& hourly, double start_hour) {
-    if (hourly.size() != 24) throw core::ConfigError("draw profile needs 24 hourly values");
-    const double sum = std::accumulate(hourly.begin(), hourly.end(), 0.0);
-    if (!(sum > 0.0)) throw core::ConfigError("draw profile values must have a positive sum");
+bool DrawProfile::is_valid_hourly(const std::vector<double>& hourly) {
+    if (hourly.size() != 24) return false;
     for (double v : hourly)
-        if (!(v >= 0.0)) throw core::ConfigError("draw profile values must be >= 0");
+        if (!(v >= 0.0) || !std::isfinite(v)) return false;
+    return std::accumulate(hourly.begin(), hourly.end(), 0.0) > 0.0;
+}
+
+DrawProfile::DrawProfile(const std::vector<double>& hourly, double start_hour) {
+    if (!is_valid_hourly(hourly))
+        throw core::ConfigError(
+            "draw profile: 24 hourly values >= 0 with a positive sum are needed");
+    const double sum = std::accumulate(hourly.begin(), hourly.end(), 0.0);
     // Periodic linear interpolation through equally spaced knots integrates to the sum of
     // the knot values times the spacing, so the mean stays exactly 1 after this scaling.
     for (std::size_t k = 0; k < 25; ++k) knot_[k] = hourly[(k + 23) % 24] * 24.0 / sum;

@@ -16,6 +16,8 @@ namespace packetgrid::pem {
 class DrawProfile {
   public:
     static std::vector<double> default_hourly();
+    /// True for 24 finite values >= 0 with a positive sum: what the constructor takes.
+    static bool is_valid_hourly(const std::vector<double>& hourly);
 
     /// `hourly` has 24 non-negative entries with a positive sum; `start_hour` is the time of
     /// day at t = 0 of the profile's clock.

@@ -113,7 +113,7 @@ struct Fleet::Impl {
           lockout_steps(static_cast<int>(std::llround(o.pem.lockout_s / o.device_step_s))),
           mttr_s(o.pem.effective_mttr_s()),
           margin(o.pem.reentry_margin),
-          burn_in_steps(std::llround(o.burn_in_h * 3600.0 / o.device_step_s)) {}
+          burn_in_steps(o.burn_in_steps()) {}
 
     std::int64_t wh_blocks() const { return (nw + kBlock - 1) / kBlock; }
     std::int64_t blocks() const { return wh_blocks() + (nb + kBlock - 1) / kBlock; }
@@ -161,8 +161,12 @@ std::int64_t FleetOptions::device_count() const {
     return n;
 }
 
-bool FleetOptions::is_valid(std::string* why) const {
-    if (!pem.is_valid(why)) return false;
+std::int64_t FleetOptions::burn_in_steps() const {
+    return std::llround(burn_in_h * 3600.0 / device_step_s);
+}
+
+bool FleetOptions::is_valid(core::Refusal* why) const {
+    if (!core::check_rules(*this, why) || !pem.is_valid(why)) return false;
     PG_CHECK_OPTION(why, device_step_s,
                     core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
     const double packet_steps = pem.packet_s / device_step_s;
@@ -173,21 +177,12 @@ bool FleetOptions::is_valid(std::string* why) const {
     if (std::abs(lockout_steps - std::round(lockout_steps)) > 1e-9)
         return core::refuse(why, "lockout_s", pem.lockout_s,
                             "lockout_s a whole multiple of device_step_s");
-    PG_CHECK_OPTION(why, burn_in_h, burn_in_h >= 0.0 && burn_in_h <= 240.0);
     PG_CHECK_OPTION(why, start_hour, start_hour >= 0.0 && start_hour < 24.0);
     const auto n_devices = device_count();
     if (n_devices <= 0)
         return core::refuse(why, "devices", n_devices, "a fleet has at least one device");
     if (n_devices > std::numeric_limits<std::uint32_t>::max() / 2)
         return core::refuse(why, "devices", n_devices, "at most 2^31 devices per fleet");
-    if (draw_profile.size() != 24)
-        return core::refuse(why, "draw_profile", draw_profile.size(), "24 hourly values");
-    double sum = 0;
-    for (double v : draw_profile) {
-        if (!(v >= 0.0)) return core::refuse(why, "draw_profile", v, "every value >= 0");
-        sum += v;
-    }
-    if (!(sum > 0.0)) return core::refuse(why, "draw_profile", sum, "a positive sum");
     for (const auto& g : water_heaters)
         if (!g.is_valid(why)) return false;
     for (const auto& g : batteries)
@@ -577,12 +572,13 @@ const FleetStepStats& Fleet::Impl::advance() {
     } else {
         for (std::size_t b = 0; b < nblocks; ++b) task(b);
     }
-    StepSums t;
+    OrderedFleetSum sum;
     requests.clear();
     for (std::size_t b = 0; b < nblocks; ++b) {
-        t.add(block_sums[b]);
+        sum.add_block(block_sums[b]);
         requests.insert(requests.end(), block_requests[b].begin(), block_requests[b].end());
     }
+    const StepSums t = sum.total();
     ++step;
     set_stats_from_sums(t, &stats);
     stats.requests = static_cast<std::int64_t>(requests.size());
@@ -593,48 +589,8 @@ const FleetStepStats& Fleet::Impl::advance() {
     return stats;
 }
 
-void StepSums::add(const StepSums& o) {
-    p_w += o.p_w;
-    p_base_w += o.p_base_w;
-    e_j += o.e_j;
-    p_on_w += o.p_on_w;
-    p_max_w += o.p_max_w;
-    p_min_w += o.p_min_w;
-    ramp_up_w_per_s += o.ramp_up_w_per_s;
-    ramp_down_w_per_s += o.ramp_down_w_per_s;
-    grid_in_j += o.grid_in_j;
-    standby_j += o.standby_j;
-    draw_j += o.draw_j;
-    conversion_j += o.conversion_j;
-    devices_on += o.devices_on;
-    opted_out += o.opted_out;
-    optout_events += o.optout_events;
-    expiries += o.expiries;
-    qos_violations += o.qos_violations;
-    draw_excursions += o.draw_excursions;
-}
-
-void set_stats_from_sums(const StepSums& t, FleetStepStats* stats) {
-    stats->p_mw = t.p_w * 1e-6;
-    stats->p_base_mw = t.p_base_w * 1e-6;
-    stats->e_mwh = t.e_j / 3.6e9;
-    stats->p_on_mw = t.p_on_w * 1e-6;
-    stats->p_max_mw = t.p_max_w * 1e-6;
-    stats->p_min_mw = t.p_min_w * 1e-6;
-    stats->ramp_up_mw_per_s = t.ramp_up_w_per_s * 1e-6;
-    stats->ramp_down_mw_per_s = t.ramp_down_w_per_s * 1e-6;
-    stats->devices_on = t.devices_on;
-    stats->opted_out = t.opted_out;
-    stats->optout_events = t.optout_events;
-    stats->expiries = t.expiries;
-    stats->qos_violations = t.qos_violations;
-    stats->draw_excursions = t.draw_excursions;
-}
-
 Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* pool) {
-    std::string why;
-    if (!options.is_valid(&why)) throw core::ConfigError("fleet: " + why);
-    impl_ = std::make_unique<Impl>(options, seed, pool);
+    impl_ = std::make_unique<Impl>(core::require_valid(options, "fleet"), seed, pool);
     for (const auto& g : options.water_heaters) impl_->nw += g.count;
     for (const auto& g : options.batteries) impl_->nb += g.count;
     impl_->init_water_heaters();

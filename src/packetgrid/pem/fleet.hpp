@@ -10,10 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/fields.hpp"
 #include "packetgrid/core/thread_pool.hpp"
 #include "packetgrid/pem/battery.hpp"
 #include "packetgrid/pem/draw_profile.hpp"
 #include "packetgrid/pem/pem_policy.hpp"
+#include "packetgrid/pem/step_sums.hpp"
 #include "packetgrid/pem/water_heater.hpp"
 
 namespace packetgrid::pem {
@@ -41,7 +43,23 @@ struct FleetOptions {
     std::vector<double> draw_profile = DrawProfile::default_hourly();
 
     std::int64_t device_count() const;
-    bool is_valid(std::string* why) const;
+    /// Device steps from the start of the clock to t = 0: the burn-in's length. The VPP
+    /// server counts its decisions from it, so its random draws line up with the fleet's.
+    std::int64_t burn_in_steps() const;
+
+    /// The keys of a fleet VPP's table that belong to the fleet (the device groups and the
+    /// PEM options are tables of their own; the step and start hour are the scenario's).
+    template <class V>
+    void visit(V& v) {
+        v("burn_in_h", burn_in_h,
+          {"h", "simulated before t = 0 so the fleet starts desynchronized"});
+        v("draw_profile", draw_profile, {"", "24 hourly hot-water multipliers"});
+        PG_RULE(v, burn_in_h, burn_in_h >= 0.0 && burn_in_h <= 240.0);
+        v.rule("draw_profile", draw_profile, DrawProfile::is_valid_hourly(draw_profile),
+               "24 hourly values >= 0 with a positive sum");
+    }
+    /// The field list's rules, then those that tie the fleet to its step and devices.
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 /// What one device step produced: power over the step just simulated and the fleet's state
@@ -72,25 +90,6 @@ struct FleetStepStats {
     /// hot-water draws beyond the tank's recovery, which no controller can prevent.
     std::int64_t draw_excursions = 0;
 };
-
-/// One step's sums, in W and J: of one device (its record, Fleet::record_devices), of a
-/// block of devices, or of the fleet. The fleet adds devices into 4096-device blocks in
-/// device order (water heaters first) and the blocks in order; whoever repeats that order
-/// with the same records (the VPP server, from the devices' status reports) gets the same
-/// bits.
-struct StepSums {
-    double p_w = 0, p_base_w = 0, e_j = 0, p_on_w = 0, p_max_w = 0, p_min_w = 0;
-    double ramp_up_w_per_s = 0, ramp_down_w_per_s = 0;
-    double grid_in_j = 0, standby_j = 0, draw_j = 0, conversion_j = 0;
-    std::int64_t devices_on = 0, opted_out = 0, optout_events = 0, expiries = 0;
-    std::int64_t qos_violations = 0, draw_excursions = 0;
-    void add(const StepSums& other);
-};
-/// Devices per block of the fleet's sums (fixed: the order never depends on threads).
-inline constexpr std::int64_t kFleetBlockDevices = 4096;
-/// The fleet's step statistics from its summed records (every field but requests and
-/// e_capacity_mwh, which are not sums of the step).
-void set_stats_from_sums(const StepSums& total, FleetStepStats* stats);
 
 /// Cumulative energy flows, MWh, for the energy-balance check:
 /// grid_in = delta S + standby_loss + draws + conversion_loss.

@@ -3,33 +3,18 @@
 
 #include <algorithm>
 
-#include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 
 namespace packetgrid::pem {
 
-bool FleetVppOptions::is_valid(std::string* why) const {
-    if (!fleet.is_valid(why) || !coordinator.is_valid(why)) return false;
-    PG_CHECK_OPTION(why, offer_mw, offer_mw >= 0.0 && offer_mw < 1e6);
-    return true;
-}
-
-namespace {
-FleetVppOptions checked(const FleetVppOptions& o) {
-    std::string why;
-    if (!o.is_valid(&why)) throw core::ConfigError("vpp: " + why);
-    return o;
-}
-}  // namespace
-
 FleetVpp::FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool)
-    : options_(checked(options)),
+    : options_(core::require_valid(options, "vpp")),
       fleet_(options.fleet, seed, pool),
       coordinator_(options.coordinator, seed, fleet_.packet_steps(), fleet_.device_step_s()) {}
 
 void FleetVpp::burn_in_until(std::int64_t steps_done) {
     while (fleet_.steps_done() < std::min(steps_done, fleet_.burn_in_steps()))
-        decide_and_advance(0.0, !options_.burn_in_coordinated);
+        decide_and_advance(0.0, options_.burn_in == BurnInMode::kUncoordinated);
 }
 
 const VirtualBatteryReport& FleetVpp::step(double p_ref_mw) {
@@ -41,10 +26,8 @@ void FleetVpp::decide_and_advance(double p_ref_mw, bool grant_all) {
     const FleetStepStats before = fleet_.last_stats();
     const auto requests = fleet_.requests();
     granted_.assign(requests.size(), 0);
-    DecisionInput in;
-    in.step = static_cast<std::uint64_t>(fleet_.steps_done());
-    in.p_measured_mw = before.p_mw;
-    in.p_target_mw = before.p_base_mw + p_ref_mw;
+    DecisionInput in =
+        period_input(static_cast<std::uint64_t>(fleet_.steps_done()), before, p_ref_mw);
     in.grant_all = grant_all;
     const DecisionResult d = coordinator_.decide(in, requests, granted_);
     fleet_.apply_grants(granted_);

@@ -7,25 +7,46 @@
 #include <cstdint>
 #include <string>
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/pem/coordinator.hpp"
 #include "packetgrid/pem/fleet.hpp"
 #include "packetgrid/pem/vpp.hpp"
 
 namespace packetgrid::pem {
 
+/// How a fleet's burn-in runs (FleetVppOptions::burn_in).
+enum class BurnInMode {
+    /// The VPP's own rule tracking its baseline (P_ref = 0): the state of a fleet in service.
+    kCoordinated,
+    /// Every request granted: the uncoordinated fleet.
+    kUncoordinated,
+};
+inline constexpr std::pair<BurnInMode, const char*> kBurnInModeNames[] = {
+    {BurnInMode::kCoordinated, "coordinated"},
+    {BurnInMode::kUncoordinated, "uncoordinated"},
+};
+
 struct FleetVppOptions {
     FleetOptions fleet;
     CoordinatorOptions coordinator;
-    /// Registered regulation capacity, MW: reported limits never exceed it (DESIGN.md
-    /// section 4). 0 means no offer cap (the fleet's physical limits are reported).
+    /// Registered regulation capacity, MW: reported limits never exceed it (docs/design.md,
+    /// "The offer"). 0 means no offer cap (the fleet's physical limits are reported).
     double offer_mw = 0.0;
-    /// How the burn-in runs: coordinated (the VPP's own rule tracking its baseline,
-    /// P_ref = 0), the state of a fleet in service; or uncoordinated (every request granted).
     /// An uncoordinated PEM fleet with MTTR = packet length climbs to z ~ 0.9, where requests
     /// are rare and many devices sit opted out (docs/pem.md), so coordinated is the default.
-    bool burn_in_coordinated = true;
+    BurnInMode burn_in = BurnInMode::kCoordinated;
 
-    bool is_valid(std::string* why) const;
+    /// The keys of a fleet VPP's own table (its fleet's keys are FleetOptions').
+    template <class V>
+    void visit(V& v) {
+        v("offer_mw", offer_mw, {"MW", "registered regulation capacity (0: no cap)"});
+        v("burn_in_mode", burn_in, {"", "how the burn-in runs"},
+          core::EnumNames<BurnInMode>(kBurnInModeNames));
+        PG_RULE(v, offer_mw, offer_mw >= 0.0 && offer_mw < 1e6);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const {
+        return core::check_rules(*this, why) && fleet.is_valid(why) && coordinator.is_valid(why);
+    }
 };
 
 /// The virtual-battery report of one period from the fleet's statistics before and after
@@ -44,7 +65,7 @@ class FleetVpp final : public Vpp {
   public:
     FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool);
 
-    /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, burn_in_coordinated).
+    /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, FleetVppOptions::burn_in).
     void burn_in() override { burn_in_until(fleet_.burn_in_steps()); }
     /// The burn-in up to `steps_done` device steps (at most the burn-in's length): the
     /// emulator stops one step short to record the devices' last two steps.

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 
 namespace packetgrid::pem {
@@ -14,22 +13,14 @@ namespace {
 constexpr double kEnergyEpsMwh = 1e-9;
 }  // namespace
 
-bool GridBatteryOptions::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, power_mw, power_mw > 0.0 && std::isfinite(power_mw));
-    PG_CHECK_OPTION(why, capacity_mwh, capacity_mwh > 0.0 && std::isfinite(capacity_mwh));
-    PG_CHECK_OPTION(why, soc_min, soc_min >= 0.0 && soc_min < soc_max);
-    PG_CHECK_OPTION(why, soc_max, soc_max <= 1.0);
-    PG_CHECK_OPTION(why, soc_initial, soc_initial >= soc_min && soc_initial <= soc_max);
-    PG_CHECK_OPTION(why, eta_ch, eta_ch > 0.0 && eta_ch <= 1.0);
-    PG_CHECK_OPTION(why, eta_dis, eta_dis > 0.0 && eta_dis <= 1.0);
-    PG_CHECK_OPTION(why, ramp_mw_per_s, ramp_mw_per_s > 0.0 && std::isfinite(ramp_mw_per_s));
+bool GridBatteryOptions::is_valid(core::Refusal* why) const {
+    if (!core::check_rules(*this, why)) return false;
     PG_CHECK_OPTION(why, step_s, step_s > 0.0 && std::isfinite(step_s));
     return true;
 }
 
-GridBatteryVpp::GridBatteryVpp(const GridBatteryOptions& options) : options_(options) {
-    std::string why;
-    if (!options_.is_valid(&why)) throw core::ConfigError("battery: " + why);
+GridBatteryVpp::GridBatteryVpp(const GridBatteryOptions& options)
+    : options_(core::require_valid(options, "battery")) {
     e_mwh_ = (options_.soc_initial - options_.soc_min) * options_.capacity_mwh;
     fill_report();
 }

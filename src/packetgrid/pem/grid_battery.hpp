@@ -3,8 +3,10 @@
 
 // Sign convention: consumption-positive MW (p > 0 charges).
 
+#include <cmath>
 #include <string>
 
+#include "packetgrid/core/fields.hpp"
 #include "packetgrid/pem/vpp.hpp"
 
 namespace packetgrid::pem {
@@ -26,7 +28,26 @@ struct GridBatteryOptions {
     /// The step it is simulated with, s (the engine sets the grid step).
     double step_s = 0.01;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("power_mw", power_mw, {"MW", "charge and discharge rating"});
+        v("capacity_mwh", capacity_mwh, {"MWh", "energy capacity"});
+        v("soc_min", soc_min, {"", "SoC band floor"});
+        v("soc_max", soc_max, {"", "SoC band ceiling"});
+        v("soc_initial", soc_initial, {"", "SoC at t = 0"});
+        v("eta_ch", eta_ch, {"", "charge efficiency"});
+        v("eta_dis", eta_dis, {"", "discharge efficiency"});
+        v("ramp_mw_per_s", ramp_mw_per_s, {"MW/s", "converter ramp rate"});
+        PG_RULE(v, power_mw, power_mw > 0.0 && std::isfinite(power_mw));
+        PG_RULE(v, capacity_mwh, capacity_mwh > 0.0 && std::isfinite(capacity_mwh));
+        PG_RULE(v, soc_min, soc_min >= 0.0 && soc_min < soc_max);
+        PG_RULE(v, soc_max, soc_max <= 1.0);
+        PG_RULE(v, soc_initial, soc_initial >= soc_min && soc_initial <= soc_max);
+        PG_RULE(v, eta_ch, eta_ch > 0.0 && eta_ch <= 1.0);
+        PG_RULE(v, eta_dis, eta_dis > 0.0 && eta_dis <= 1.0);
+        PG_RULE(v, ramp_mw_per_s, ramp_mw_per_s > 0.0 && std::isfinite(ramp_mw_per_s));
+    }
+    bool is_valid(core::Refusal* why = nullptr) const;
 };
 
 /// The grid-scale battery as a VPP: ramp-limited power tracking, SoC integration with

@@ -6,6 +6,8 @@
 #include <limits>
 #include <string>
 
+#include "packetgrid/core/fields.hpp"
+
 namespace packetgrid::pem {
 
 /// The logical state of a packetized device (paper Sec. II, with the opt-out split by
@@ -35,7 +37,19 @@ struct PemOptions {
     double lockout_s = 0.0;
 
     double effective_mttr_s() const { return mttr_s > 0.0 ? mttr_s : packet_s; }
-    bool is_valid(std::string* why) const;
+
+    template <class V>
+    void visit(V& v) {
+        v("packet_s", packet_s, {"s", "packet length, a multiple of the device step"});
+        v("mttr_s", mttr_s, {"s", "mean time to request at the set-point (0: packet_s)"});
+        v("reentry_margin", reentry_margin, {"", "re-entry hysteresis, fraction of the band"});
+        v("lockout_s", lockout_s, {"s", "off time after a packet or a QoS exit"});
+        PG_RULE(v, packet_s, packet_s > 0.0 && packet_s <= 86400.0);
+        PG_RULE(v, mttr_s, mttr_s >= 0.0 && mttr_s <= 1e6);
+        PG_RULE(v, reentry_margin, reentry_margin >= 0.0 && reentry_margin < 0.5);
+        PG_RULE(v, lockout_s, lockout_s >= 0.0 && lockout_s <= 86400.0);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 /// Charge-request hazard mu_c(z) in 1/s: DESIGN.md section 4 / notes/pem.md 1.3,

@@ -3,8 +3,6 @@
 
 #include <cmath>
 
-#include "packetgrid/core/options.hpp"
-
 namespace packetgrid::pem {
 
 namespace {
@@ -47,36 +45,6 @@ TankStep advance_tank(
     // Integral of T over the step: T_inf dt + (T0 - T_inf) tau (1 - exp(-dt/tau)).
     out.mean_temp_c = t_inf + (temp_c - t_inf) * (p.capacity_j_per_k / g) * (1.0 - decay) / dt_s;
     return out;
-}
-
-bool WaterHeaterOptions::is_valid(std::string* why) const {
-    PG_CHECK_OPTION(why, count, count > 0 && count <= 100000000);
-    PG_CHECK_OPTION(why, power_kw, power_kw > 0.0 && power_kw <= 100.0);
-    PG_CHECK_OPTION(why, tank_gal, tank_gal >= 5.0 && tank_gal <= 1000.0);
-    PG_CHECK_OPTION(why, ua_btu_per_h_f, ua_btu_per_h_f > 0.0 && ua_btu_per_h_f <= 100.0);
-    PG_CHECK_OPTION(why, ua_spread, ua_spread >= 0.0 && ua_spread <= 0.3);
-    PG_CHECK_OPTION(why, inlet_f, inlet_f > 32.0 && inlet_f < 120.0);
-    PG_CHECK_OPTION(why, ambient_f, ambient_f > 0.0 && ambient_f < 120.0);
-    PG_CHECK_OPTION(why, setpoint_sd_f, setpoint_sd_f >= 0.0 && setpoint_sd_f <= 20.0);
-    PG_CHECK_OPTION(why, band_half_width_f, band_half_width_f > 0.5 && band_half_width_f <= 40.0);
-    // The whole band, three standard deviations of set-point out, must sit above the inlet
-    // and ambient temperatures and below boiling, or the tank cannot reach or hold it.
-    const double lo = setpoint_mean_f - 3.0 * setpoint_sd_f - band_half_width_f;
-    const double hi = setpoint_mean_f + 3.0 * setpoint_sd_f + band_half_width_f;
-    PG_CHECK_OPTION(why, setpoint_mean_f,
-                    setpoint_mean_f - 3.0 * setpoint_sd_f - band_half_width_f > inlet_f + 5.0 &&
-                        lo > ambient_f + 5.0 && hi < 200.0);
-    PG_CHECK_OPTION(why, draw_gal_per_day_min, draw_gal_per_day_min >= 0.0);
-    PG_CHECK_OPTION(why, draw_gal_per_day_max,
-                    draw_gal_per_day_max >= draw_gal_per_day_min && draw_gal_per_day_max <= 1000.0);
-    PG_CHECK_OPTION(why, draw_flow_gpm_min, draw_flow_gpm_min > 0.0);
-    PG_CHECK_OPTION(why, draw_flow_gpm_max,
-                    draw_flow_gpm_max >= draw_flow_gpm_min && draw_flow_gpm_max <= 20.0);
-    PG_CHECK_OPTION(why, draw_duration_median_min,
-                    draw_duration_median_min > 0.0 && draw_duration_median_min <= 60.0);
-    PG_CHECK_OPTION(why, draw_duration_sigma,
-                    draw_duration_sigma >= 0.0 && draw_duration_sigma <= 2.0);
-    return true;
 }
 
 }  // namespace packetgrid::pem

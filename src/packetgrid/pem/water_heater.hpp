@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <string>
 
+#include "packetgrid/core/fields.hpp"
+
 namespace packetgrid::pem {
 
 /// A group of electric water heaters with one-node (fully mixed) tanks, in the units their
@@ -39,7 +41,52 @@ struct WaterHeaterOptions {
     double draw_duration_median_min = 1.5;
     double draw_duration_sigma = 0.8;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("count", count, {"", "heaters in the group"});
+        v("power_kw", power_kw, {"kW", "element power"});
+        v("tank_gal", tank_gal, {"gal", "tank volume"});
+        v("ua_btu_per_h_f", ua_btu_per_h_f, {"Btu/(h F)", "standby loss coefficient, mean"});
+        v("ua_spread", ua_spread, {"", "relative standard deviation of UA"});
+        v("inlet_f", inlet_f, {"F", "cold-water inlet temperature"});
+        v("ambient_f", ambient_f, {"F", "ambient temperature"});
+        v("setpoint_mean_f", setpoint_mean_f, {"F", "set-point, mean"});
+        v("setpoint_sd_f", setpoint_sd_f, {"F", "set-point, standard deviation"});
+        v("band_half_width_f", band_half_width_f, {"F", "QoS band half width"});
+        v("draw_gal_per_day_min", draw_gal_per_day_min, {"gal/day", "hot-water use, lowest"});
+        v("draw_gal_per_day_max", draw_gal_per_day_max, {"gal/day", "hot-water use, highest"});
+        v("draw_flow_gpm_min", draw_flow_gpm_min, {"gpm", "draw flow, lowest"});
+        v("draw_flow_gpm_max", draw_flow_gpm_max, {"gpm", "draw flow, highest"});
+        v("draw_duration_median_min", draw_duration_median_min, {"min", "draw duration, median"});
+        v("draw_duration_sigma", draw_duration_sigma, {"", "draw duration, log-sd"});
+        PG_RULE(v, count, count > 0 && count <= 100000000);
+        PG_RULE(v, power_kw, power_kw > 0.0 && power_kw <= 100.0);
+        PG_RULE(v, tank_gal, tank_gal >= 5.0 && tank_gal <= 1000.0);
+        PG_RULE(v, ua_btu_per_h_f, ua_btu_per_h_f > 0.0 && ua_btu_per_h_f <= 100.0);
+        PG_RULE(v, ua_spread, ua_spread >= 0.0 && ua_spread <= 0.3);
+        PG_RULE(v, inlet_f, inlet_f > 32.0 && inlet_f < 120.0);
+        PG_RULE(v, ambient_f, ambient_f > 0.0 && ambient_f < 120.0);
+        PG_RULE(v, setpoint_sd_f, setpoint_sd_f >= 0.0 && setpoint_sd_f <= 20.0);
+        PG_RULE(v, band_half_width_f, band_half_width_f > 0.5 && band_half_width_f <= 40.0);
+        // The whole band, three standard deviations of set-point out, must sit above the
+        // inlet and ambient temperatures and below boiling, or the tank cannot reach or
+        // hold it.
+        const double lo = setpoint_mean_f - 3.0 * setpoint_sd_f - band_half_width_f;
+        const double hi = setpoint_mean_f + 3.0 * setpoint_sd_f + band_half_width_f;
+        v.rule("setpoint_mean_f", setpoint_mean_f,
+               lo > inlet_f + 5.0 && lo > ambient_f + 5.0 && hi < 200.0,
+               "the band, 3 sd of set-point out, 5 F above inlet and ambient and below 200 F");
+        PG_RULE(v, draw_gal_per_day_min, draw_gal_per_day_min >= 0.0);
+        PG_RULE(v, draw_gal_per_day_max,
+                draw_gal_per_day_max >= draw_gal_per_day_min && draw_gal_per_day_max <= 1000.0);
+        PG_RULE(v, draw_flow_gpm_min, draw_flow_gpm_min > 0.0);
+        PG_RULE(v, draw_flow_gpm_max,
+                draw_flow_gpm_max >= draw_flow_gpm_min && draw_flow_gpm_max <= 20.0);
+        PG_RULE(v, draw_duration_median_min,
+                draw_duration_median_min > 0.0 && draw_duration_median_min <= 60.0);
+        PG_RULE(v, draw_duration_sigma, draw_duration_sigma >= 0.0 && draw_duration_sigma <= 2.0);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
 /// One tank's physical constants in SI, derived from the options.

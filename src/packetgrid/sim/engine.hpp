@@ -23,14 +23,14 @@ struct RunOptions {
     /// Makes the scenario's fleet VPP number `index` (the scenario's VPP list) instead of the
     /// in-process pem::FleetVpp: the HIL grid process puts net::RemoteVpp here.
     std::function<std::unique_ptr<pem::Vpp>(std::size_t index, const VppSpec& spec)> make_fleet_vpp;
-    /// Called at the start of every grid step (real-time pacing).
+    /// Called at the start of every base step (real-time pacing).
     std::function<void(std::int64_t step, double t_s)> before_grid_step;
     /// An operator's command as received (its JSON text) and parsed.
     struct ReceivedCommand {
         std::string text;
         OperatorCommand command;
     };
-    /// Polled at the start of every grid step: operator commands to apply now (recorded in
+    /// Polled at the start of every base step: operator commands to apply now (recorded in
     /// the event log with whether they were applied).
     std::function<std::vector<ReceivedCommand>()> poll_commands;
     /// Solve the MPC on a worker thread and apply each plan at the first grid step after it
@@ -46,14 +46,44 @@ struct RunResult {
     std::filesystem::path timeseries;  ///< staged (not yet committed) timeseries.csv
 };
 
+/// A scenario's run, one base step at a time (a grid step, or a device step when there is no
+/// grid). Each step runs its phases in the order docs/design.md ("Order of operations")
+/// gives, one method each:
+///
+///   operator commands -> MPC sample -> events -> AGC cycle -> VPP periods -> plant -> record
+///
+/// At a VPP period's start the VPP takes its reference (from the AGC, the MPC or its own
+/// signal), its coordinator decides the requests pending from the end of the last period
+/// against P_base + P_ref, the granted packets start and the fleet steps over the period.
+/// A timeseries row at t_s reports the step that ends at t_s.
+class Engine {
+  public:
+    /// Builds every part of the run and checks every reference between the parts (the
+    /// machines, areas and buses the scenario names, AGC participants, event targets, the
+    /// MPC's area and costs) before anything runs: a scenario that names what is not there
+    /// throws core::ConfigError at the key, with its file:line:col.
+    Engine(const Scenario& scenario, const RunOptions& options);
+    ~Engine();
+    Engine(const Engine&) = delete;
+    Engine& operator=(const Engine&) = delete;
+
+    /// Burns the VPPs in, brings the grid to its steady state at t = 0 and stages
+    /// timeseries.csv in `out`.
+    void start(OutputDir& out);
+    /// True once the scenario's duration has been run.
+    bool done() const;
+    /// One base step.
+    void step();
+    /// Closes timeseries.csv and stages summary.json and scenario.resolved.toml in `out`.
+    RunResult finish(OutputDir& out);
+
+  private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
 /// Runs a scenario and stages timeseries.csv, summary.json and scenario.resolved.toml in
 /// `out` (the caller adds figures and commits).
-///
-/// Order at one instant (DESIGN.md section 3, written down here once): each VPP takes its
-/// reference for the coming period, its coordinator decides on the requests pending from the
-/// end of the last period against P_base + P_ref, the granted packets start, and then the
-/// plant (the fleet) is stepped over the period. A timeseries row at t_s reports the period
-/// that ends at t_s: mean power over it, the reference it was asked for, state at t_s.
 RunResult run_scenario(const Scenario& scenario, OutputDir& out, const RunOptions& options);
 
 /// The seed of the scenario's VPP number `index`: each VPP's random streams get their own,

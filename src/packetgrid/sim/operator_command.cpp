@@ -57,8 +57,10 @@ bool parse_operator_command(std::string_view json, OperatorCommand* out, std::st
     std::optional<double> v;
     if (command == "controller") {
         c.kind = OperatorCommand::Kind::kController;
-        if (!text(j, "controller", &c.controller, why)) return false;
-        if (c.controller != "agc" && c.controller != "mpc") {
+        std::string controller;
+        if (!text(j, "controller", &controller, why)) return false;
+        if (!core::parse_enum<Controller>(kControllerNames, controller, &c.controller) ||
+            (c.controller != Controller::kAgc && c.controller != Controller::kMpc)) {
             *why = "'controller' must be \"agc\" or \"mpc\"";
             return false;
         }

@@ -9,6 +9,8 @@
 #include <string_view>
 #include <vector>
 
+#include "packetgrid/sim/scenario.hpp"
+
 namespace packetgrid::sim {
 
 struct OperatorCommand {
@@ -19,10 +21,10 @@ struct OperatorCommand {
         kLoadStep,    ///< {"command":"load_step","area":"int","delta_mw":-20}
     };
     Kind kind = Kind::kLoadStep;
-    std::string controller;  ///< kController
-    std::string area;        ///< kAgcGain, kLoadStep
-    double ki_per_s = 0.0;   ///< kAgcGain
-    double delta_mw = 0.0;   ///< kLoadStep
+    Controller controller = Controller::kAgc;  ///< kController: kAgc or kMpc
+    std::string area;                          ///< kAgcGain, kLoadStep
+    double ki_per_s = 0.0;                     ///< kAgcGain
+    double delta_mw = 0.0;                     ///< kLoadStep
     // kMpcTuning: the fields given (others unchanged).
     std::optional<int> horizon_steps;
     std::optional<double> throughput_cost_per_mw, vpp_regularization;

@@ -5,8 +5,6 @@
 #include <cmath>
 #include <numbers>
 
-#include "packetgrid/core/errors.hpp"
-#include "packetgrid/core/options.hpp"
 #include "packetgrid/core/rng.hpp"
 
 namespace packetgrid::sim {
@@ -16,28 +14,18 @@ constexpr int kRegulationComponents = 6;
 constexpr double kTaperS = 60.0;
 }  // namespace
 
-bool ReferenceOptions::is_valid(std::string* why) const {
+bool ReferenceOptions::points_are_valid(const std::vector<std::vector<double>>& points) {
     double last_t = -INFINITY;
     for (const auto& row : points) {
-        if (row.size() != 2)
-            return core::refuse(why, "points", row.size(), "each row is [t_s, p_mw]");
-        if (!(row[0] >= last_t))
-            return core::refuse(why, "points", row[0], "t_s non-decreasing from row to row");
-        if (!(std::abs(row[1]) < 1e6)) return core::refuse(why, "points", row[1], "|p_mw| < 1e6");
+        if (row.size() != 2 || !(row[0] >= last_t) || !(std::abs(row[1]) < 1e6)) return false;
         last_t = row[0];
     }
-    PG_CHECK_OPTION(why, regulation_mw, regulation_mw >= 0.0 && regulation_mw < 1e6);
-    PG_CHECK_OPTION(why, regulation_end_s, regulation_end_s >= regulation_start_s);
-    PG_CHECK_OPTION(why, regulation_min_period_s, regulation_min_period_s > 0.0);
-    PG_CHECK_OPTION(why, regulation_max_period_s,
-                    regulation_max_period_s >= regulation_min_period_s);
     return true;
 }
 
 ReferenceSignal::ReferenceSignal(const ReferenceOptions& options, std::uint64_t seed)
     : options_(options) {
-    std::string why;
-    if (!options.is_valid(&why)) throw core::ConfigError("reference: " + why);
+    core::require_valid(options, "reference");
     core::RandomStream rng(seed, 0, 0, core::RngPurpose::kReference);
     double sum = 0.0;
     for (int k = 0; k < kRegulationComponents; ++k) {

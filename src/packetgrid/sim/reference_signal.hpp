@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "packetgrid/core/fields.hpp"
+
 namespace packetgrid::sim {
 
 /// A reference given in the scenario: breakpoints plus an optional regulation-like signal.
@@ -25,7 +27,23 @@ struct ReferenceOptions {
     double regulation_min_period_s = 120.0;
     double regulation_max_period_s = 900.0;
 
-    bool is_valid(std::string* why) const;
+    template <class V>
+    void visit(V& v) {
+        v("points", points, {"[s, MW]", "breakpoints [t_s, p_mw], interpolated linearly"});
+        v("regulation_mw", regulation_mw, {"MW", "amplitude bound of the regulation signal"});
+        v("regulation_start_s", regulation_start_s, {"s", "regulation signal starts"});
+        v("regulation_end_s", regulation_end_s, {"s", "regulation signal ends"});
+        v("regulation_min_period_s", regulation_min_period_s, {"s", "shortest sinusoid period"});
+        v("regulation_max_period_s", regulation_max_period_s, {"s", "longest sinusoid period"});
+        v.rule("points", points, points_are_valid(points),
+               "rows [t_s, p_mw] with t_s non-decreasing and |p_mw| < 1e6");
+        PG_RULE(v, regulation_mw, regulation_mw >= 0.0 && regulation_mw < 1e6);
+        PG_RULE(v, regulation_end_s, regulation_end_s >= regulation_start_s);
+        PG_RULE(v, regulation_min_period_s, regulation_min_period_s > 0.0);
+        PG_RULE(v, regulation_max_period_s, regulation_max_period_s >= regulation_min_period_s);
+    }
+    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
+    static bool points_are_valid(const std::vector<std::vector<double>>& points);
 };
 
 /// The reference as a function of time.

@@ -1,13 +1,20 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+// A scenario as loaded: every value typed (kinds are enums, never strings), every key's
+// position kept for messages. docs/scenario.md lists every key; its key tables are generated
+// from the field lists below and the options structs' own (core/fields.hpp).
+
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "packetgrid/control/agc.hpp"
 #include "packetgrid/control/mpc.hpp"
+#include "packetgrid/core/fields.hpp"
 #include "packetgrid/grid/dynamics.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 #include "packetgrid/pem/grid_battery.hpp"
@@ -15,27 +22,67 @@
 
 namespace packetgrid::sim {
 
-/// One VPP of a scenario: a PEM fleet behind a coordinator, or a grid-scale battery.
+/// A name of 1-32 characters from [a-z0-9_]: VPP and area names, which name CSV columns.
+bool is_identifier(const std::string& s);
+/// Every entry a bus number >= 1.
+bool are_bus_numbers(const std::vector<int>& buses);
+
+enum class VppKind {
+    kFleet,    ///< a PEM fleet behind its coordinator
+    kBattery,  ///< a grid-scale battery
+};
+inline constexpr std::pair<VppKind, const char*> kVppKindNames[] = {
+    {VppKind::kFleet, "fleet"},
+    {VppKind::kBattery, "battery"},
+};
+inline const char* to_string(VppKind k) {
+    return core::enum_name<VppKind>(kVppKindNames, k);
+}
+
+/// One VPP of a scenario.
 struct VppSpec {
     std::string name = "pem";
-    /// "fleet" (a PEM fleet behind its coordinator) or "battery" (grid-scale battery).
-    std::string kind = "fleet";
+    VppKind kind = VppKind::kFleet;
     pem::FleetVppOptions vpp;
     pem::GridBatteryOptions battery;
     /// Buses it connects to (its power is spread evenly over them); needed with a grid.
     std::vector<int> buses;
     /// The reference of a stand-alone fleet run (no grid controller).
     ReferenceOptions reference;
+
+    /// The keys every [[vpp]] has; the rest are its kind's (FleetVppOptions and FleetOptions,
+    /// or GridBatteryOptions).
+    template <class V>
+    void visit(V& v) {
+        v("name", name, {"", "names the VPP's columns and summary keys"});
+        v("kind", kind, {"", "what the VPP is"}, core::EnumNames<VppKind>(kVppKindNames));
+        v("buses", buses, {"", "bus numbers it connects to (its power spread evenly)"});
+        v.rule("name", name, is_identifier(name), "a name of 1-32 characters from [a-z0-9_]");
+        v.rule("buses", buses, are_bus_numbers(buses), "bus numbers >= 1");
+    }
 };
 
-struct MachineSpecToml {
+/// Parameters of one of the case's machines, by its name ([[grid.machine]]).
+struct NamedMachine {
     std::string name;
     grid::MachineParams params;
+    template <class V>
+    void visit(V& v) {
+        v("name", name, {"", "the case generator's name (gen_name)"});
+        params.visit(v);
+    }
 };
 
+/// The name of an area of the case ([[grid.area]]).
 struct AreaSpec {
     int number = 1;
     std::string name;
+    template <class V>
+    void visit(V& v) {
+        v("number", number, {"", "the case's area number"});
+        v("name", name, {"", "names its columns and summary keys"});
+        v.rule("name", name, is_identifier(name), "a name of 1-32 characters from [a-z0-9_]");
+    }
 };
 
 /// The transmission grid of a scenario ([grid]); absent for a stand-alone fleet run.
@@ -45,14 +92,25 @@ struct GridSpec {
     std::string case_file;
     grid::GridOptions options;
     /// Machine parameters by name; machines not listed take MachineParams' defaults.
-    std::vector<MachineSpecToml> machines;
+    std::vector<NamedMachine> machines;
     /// Area names by number; unnamed areas are "area<number>".
     std::vector<AreaSpec> areas;
+
+    template <class V>
+    void visit(V& v) {
+        v("case", case_file, {"", "MATPOWER case, relative to the scenario file"});
+        options.visit(v);
+        v.rule("case", case_file, !case_file.empty(), "[grid] names a MATPOWER case file");
+    }
 };
 
 struct AgcSpec {
     double period_s = 4.0;
     std::vector<control::AreaAgcOptions> areas;
+    template <class V>
+    void visit(V& v) {
+        v("period_s", period_s, {"s", "AGC cycle, a whole number of grid steps"});
+    }
 };
 
 /// The energy-aware MPC ([mpc], controller = "mpc"): it dispatches one area's machines and
@@ -61,8 +119,6 @@ struct AgcSpec {
 struct MpcSpec {
     std::string area;
     control::MpcOptions options;
-    /// "ipm" (ours) or "ipopt".
-    std::string backend = "ipm";
     /// c_G of Eq. (1a) per machine, $/h per MW^2; a machine not listed takes its gencost
     /// quadratic coefficient (the curvature of its cost, which is what a deviation from the
     /// economic dispatch costs to second order).
@@ -71,18 +127,81 @@ struct MpcSpec {
     /// reported sustained limit runs a few percent above what a fleet near its offer delivers
     /// for long (docs/pem.md), and a plan held at the limit for an hour would show it.
     double fleet_limit_fraction = 0.9;
+
+    template <class V>
+    void visit(V& v) {
+        v("area", area, {"", "the area the MPC controls"});
+        options.visit(v);
+        v("fleet_limit_fraction", fleet_limit_fraction,
+          {"", "share of a PEM fleet's reported limits a plan may use"});
+        v.rule("area", area, !area.empty(), "[mpc] names the area it controls");
+        PG_RULE(v, fleet_limit_fraction, fleet_limit_fraction > 0.0 && fleet_limit_fraction <= 1.0);
+    }
 };
 
+enum class EventKind { kLoadStep, kMachineTrip, kBranchTrip };
+inline constexpr std::pair<EventKind, const char*> kEventKindNames[] = {
+    {EventKind::kLoadStep, "load_step"},
+    {EventKind::kMachineTrip, "machine_trip"},
+    {EventKind::kBranchTrip, "branch_trip"},
+};
+inline const char* to_string(EventKind k) {
+    return core::enum_name<EventKind>(kEventKindNames, k);
+}
+
 /// A disturbance at an exact time: load_step (area or buses, delta_mw), machine_trip
-/// (unit) or branch_trip (branch, its 1-based row in the case).
+/// (unit) or branch_trip (branch, its 1-based row in the case). What it names is checked
+/// against the case when the engine is built.
 struct EventSpec {
     double t_s = 0.0;
-    std::string kind = "load_step";
+    EventKind kind = EventKind::kLoadStep;
     std::string area;
     std::vector<int> buses;
     double delta_mw = 0.0;
     std::string unit;
     std::int64_t branch = 0;
+
+    template <class V>
+    void visit(V& v) {
+        v("t_s", t_s, {"s", "when, on a grid step inside the run"});
+        v("kind", kind, {"", "what happens"}, core::EnumNames<EventKind>(kEventKindNames));
+        v("area", area, {"", "load_step: the area whose load steps"});
+        v("buses", buses, {"", "load_step: or the buses whose load steps"});
+        v("delta_mw", delta_mw, {"MW", "load_step: the change of load"});
+        v("unit", unit, {"", "machine_trip: the machine"});
+        v("branch", branch, {"", "branch_trip: the case's 1-based branch row"});
+        v.rule("buses", buses, are_bus_numbers(buses), "bus numbers >= 1");
+        v.rule("area", area, kind != EventKind::kLoadStep || area.empty() != buses.empty(),
+               "a load_step names either an area or buses");
+        v.rule("unit", unit, kind != EventKind::kMachineTrip || !unit.empty(),
+               "a machine_trip names its unit");
+        v.rule("branch", branch, kind != EventKind::kBranchTrip || branch >= 1,
+               "a branch_trip names a row >= 1");
+    }
+};
+
+/// How the scenario is controlled.
+enum class Controller {
+    kReference,  ///< no grid: each VPP follows its own reference signal
+    kDroop,      ///< a grid with primary control only
+    kAgc,        ///< droop and AGC
+    kMpc,        ///< droop, the energy-aware MPC of Eq. (1) and the residual AGC
+};
+inline constexpr std::pair<Controller, const char*> kControllerNames[] = {
+    {Controller::kReference, "reference"},
+    {Controller::kDroop, "droop"},
+    {Controller::kAgc, "agc"},
+    {Controller::kMpc, "mpc"},
+};
+inline const char* to_string(Controller c) {
+    return core::enum_name<Controller>(kControllerNames, c);
+}
+
+/// Where a key was written: a file position, or a --set override.
+struct SourcePosition {
+    std::string file;
+    int line = 0;
+    int column = 0;
 };
 
 /// A scenario as loaded and validated; docs/scenario.md lists every key.
@@ -98,9 +217,7 @@ struct Scenario {
     /// Period of the rows of timeseries.csv, seconds (a multiple of device_step_s).
     double record_period_s = 2.0;
     std::vector<VppSpec> vpps;
-    /// "reference" (each VPP follows its own reference signal, no grid), "droop" (grid with
-    /// primary control only), "agc" or "mpc".
-    std::string controller = "reference";
+    Controller controller = Controller::kReference;
     GridSpec grid;
     AgcSpec agc;
     MpcSpec mpc;
@@ -109,6 +226,53 @@ struct Scenario {
     /// The file it came from (for messages) and the overrides applied to it.
     std::filesystem::path source;
     std::vector<std::string> overrides;
+    /// Where each key and table was written, by its path ("event[0].unit", "vpp[1]").
+    std::map<std::string, SourcePosition> positions;
+
+    /// The top-level keys (the tables are read on their own).
+    template <class V>
+    void visit(V& v) {
+        v("name", name, {"", "names the run"});
+        v("seed", seed, {"", "seed of every random stream"});
+        v("duration_s", duration_s, {"s", "simulated time after t = 0"});
+        v("device_step_s", device_step_s,
+          {"s", "device step: the PEM request and decision period"});
+        v("start_hour", start_hour, {"h", "time of day at t = 0"});
+        v("record_period_s", record_period_s, {"s", "period of the rows of timeseries.csv"});
+        v("controller", controller, {"", "how the scenario is controlled"},
+          core::EnumNames<Controller>(kControllerNames));
+        v.rule("name", name,
+               !name.empty() && name.size() <= 64 && name.find_first_of("/\\") == std::string::npos,
+               "1-64 characters, no path separators");
+        PG_RULE(v, duration_s, duration_s > 0.0 && duration_s <= 30 * 86400.0);
+        v.rule("device_step_s", device_step_s,
+               core::is_whole_us(device_step_s) && device_step_s <= 3600.0,
+               "whole microseconds, at most 3600 s");
+        PG_RULE(v, start_hour, start_hour >= 0.0 && start_hour < 24.0);
+        v.rule("record_period_s", record_period_s,
+               core::steps_per(core::SimTime::from_seconds(record_period_s),
+                               core::SimTime::from_seconds(device_step_s)) > 0,
+               "a whole number of device steps");
+        v.rule("duration_s", duration_s,
+               core::steps_per(core::SimTime::from_seconds(duration_s),
+                               core::SimTime::from_seconds(device_step_s)) > 0,
+               "a whole number of device steps");
+    }
+
+    /// The name of area `number`: its [[grid.area]] name, else "area<number>".
+    std::string area_name(int number) const;
+
+    /// A refusal of `key` in the table at `table` ("" for the top level), placed where the
+    /// key was written (or its table, or the file).
+    core::Refusal refusal(const std::string& table,
+                          const std::string& key,
+                          std::string value,
+                          std::string rule) const;
+    /// Throws core::ConfigError with that refusal.
+    [[noreturn]] void refuse(const std::string& table,
+                             const std::string& key,
+                             std::string value,
+                             std::string rule) const;
 };
 
 /// Loads a scenario strictly: a malformed file, an unknown key, a wrong type or a value that
@@ -124,5 +288,10 @@ Scenario parse_scenario(const std::string& text,
 
 /// Every value the run uses, as TOML that load_scenario reads back to the same scenario.
 std::string resolved_toml(const Scenario& scenario);
+
+/// The key tables of docs/scenario.md (Markdown), generated from the field lists: every
+/// key of every table with its unit, default, rule and meaning. A test keeps the document
+/// equal to it; `packetgrid scenario-keys` prints it.
+std::string scenario_key_tables();
 
 }  // namespace packetgrid::sim

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "packetgrid/net/flat_json.hpp"
+#include "packetgrid/net/detail/flat_json.hpp"
 
 #include <charconv>
 

@@ -1,82 +1,52 @@
 // SPDX-License-Identifier: MIT
-#include "packetgrid/sim/toml_fields.hpp"
+#include "packetgrid/sim/detail/toml_fields.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "packetgrid/core/errors.hpp"
 
-namespace packetgrid::sim {
+namespace packetgrid::sim::detail {
 
 using core::ConfigError;
 
-std::string where(const toml::source_region& src) {
+SourcePosition position_of(const toml::source_region& src) {
+    SourcePosition p;
+    p.file = src.path ? *src.path : std::string("<input>");
+    p.line = static_cast<int>(src.begin.line);
+    p.column = static_cast<int>(src.begin.column);
+    return p;
+}
+
+std::string where(const SourcePosition& p) {
     std::ostringstream os;
-    os << (src.path ? *src.path : std::string("<input>"));
-    if (src.begin.line > 0) os << ':' << src.begin.line << ':' << src.begin.column;
+    os << p.file;
+    if (p.line > 0) os << ':' << p.line << ':' << p.column;
     return os.str();
 }
 
-TomlReader::TomlReader(const toml::table& table, std::string path)
-    : table_(table), path_(std::move(path)) {}
-
-std::string TomlReader::where_table() const {
-    return where(table_.source());
+TomlReader::TomlReader(const toml::table& table,
+                       std::string path,
+                       std::map<std::string, SourcePosition>* positions)
+    : table_(table), path_(std::move(path)), positions_(positions) {
+    if (positions_ != nullptr) (*positions_)[path_] = position_of(table_.source());
 }
 
 const toml::node* TomlReader::find(const char* key) {
     used_.insert(key);
-    return table_.get(key);
+    const toml::node* n = table_.get(key);
+    if (n != nullptr && positions_ != nullptr)
+        (*positions_)[path_.empty() ? std::string(key) : path_ + "." + key] =
+            position_of(n->source());
+    return n;
 }
 
 void TomlReader::type_error(const char* key, const toml::node& node, const char* expected) const {
     std::ostringstream os;
-    os << where(node.source()) << ": " << path_ << (path_.empty() ? "" : ".") << key << " must be "
-       << expected << ", got " << node.type();
+    os << where(position_of(node.source())) << ": " << path_ << (path_.empty() ? "" : ".") << key
+       << " must be " << expected << ", got " << node.type();
     throw ConfigError(os.str());
-}
-
-void TomlReader::operator()(const char* key, double& value) {
-    const toml::node* n = find(key);
-    if (n == nullptr) return;
-    if (auto v = n->value_exact<double>()) {
-        value = *v;
-    } else if (auto i = n->value_exact<std::int64_t>()) {
-        value = static_cast<double>(*i);
-    } else {
-        type_error(key, *n, "a number");
-    }
-    if (!std::isfinite(value)) type_error(key, *n, "a finite number");
-}
-
-void TomlReader::operator()(const char* key, std::int64_t& value) {
-    const toml::node* n = find(key);
-    if (n == nullptr) return;
-    if (auto i = n->value_exact<std::int64_t>()) {
-        value = *i;
-    } else {
-        type_error(key, *n, "an integer");
-    }
-}
-
-void TomlReader::operator()(const char* key, bool& value) {
-    const toml::node* n = find(key);
-    if (n == nullptr) return;
-    if (auto b = n->value_exact<bool>()) {
-        value = *b;
-    } else {
-        type_error(key, *n, "true or false");
-    }
-}
-
-void TomlReader::operator()(const char* key, std::string& value) {
-    const toml::node* n = find(key);
-    if (n == nullptr) return;
-    if (auto s = n->value_exact<std::string>()) {
-        value = *s;
-    } else {
-        type_error(key, *n, "a string");
-    }
 }
 
 namespace {
@@ -90,11 +60,77 @@ bool to_number(const toml::node& n, double& out) {
     }
     return std::isfinite(out);
 }
+// An integer, or a number with an integral value in int's range (bus lists written as 6.0).
+bool to_int(const toml::node& n, int& out) {
+    double x = 0.0;
+    if (!to_number(n, x) || x != std::round(x) || x < std::numeric_limits<int>::min() ||
+        x > std::numeric_limits<int>::max())
+        return false;
+    out = static_cast<int>(x);
+    return true;
+}
 }  // namespace
 
-void TomlReader::operator()(const char* key, std::vector<double>& value) {
+bool TomlReader::read(const char* key, double& value) {
     const toml::node* n = find(key);
-    if (n == nullptr) return;
+    if (n == nullptr) return false;
+    if (!to_number(*n, value)) type_error(key, *n, "a finite number");
+    return true;
+}
+
+bool TomlReader::read(const char* key, std::int64_t& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return false;
+    if (auto i = n->value_exact<std::int64_t>()) {
+        value = *i;
+    } else {
+        type_error(key, *n, "an integer");
+    }
+    return true;
+}
+
+bool TomlReader::read(const char* key, int& value) {
+    std::int64_t v = value;
+    if (!read(key, v)) return false;
+    if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
+        refuse(core::Refusal::of(key, std::to_string(v), "an integer of 32 bits"));
+    value = static_cast<int>(v);
+    return true;
+}
+
+bool TomlReader::read(const char* key, std::uint64_t& value) {
+    std::int64_t v = static_cast<std::int64_t>(value);
+    if (!read(key, v)) return false;
+    if (v < 0) refuse(core::Refusal::of(key, std::to_string(v), std::string(key) + " >= 0"));
+    value = static_cast<std::uint64_t>(v);
+    return true;
+}
+
+bool TomlReader::read(const char* key, bool& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return false;
+    if (auto b = n->value_exact<bool>()) {
+        value = *b;
+    } else {
+        type_error(key, *n, "true or false");
+    }
+    return true;
+}
+
+bool TomlReader::read(const char* key, std::string& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return false;
+    if (auto s = n->value_exact<std::string>()) {
+        value = *s;
+    } else {
+        type_error(key, *n, "a string");
+    }
+    return true;
+}
+
+bool TomlReader::read(const char* key, std::vector<double>& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return false;
     const toml::array* a = n->as_array();
     if (a == nullptr) type_error(key, *n, "an array of numbers");
     std::vector<double> out;
@@ -104,11 +140,27 @@ void TomlReader::operator()(const char* key, std::vector<double>& value) {
         out.push_back(x);
     }
     value = std::move(out);
+    return true;
 }
 
-void TomlReader::operator()(const char* key, std::vector<std::vector<double>>& value) {
+bool TomlReader::read(const char* key, std::vector<int>& value) {
     const toml::node* n = find(key);
-    if (n == nullptr) return;
+    if (n == nullptr) return false;
+    const toml::array* a = n->as_array();
+    if (a == nullptr) type_error(key, *n, "an array of integers");
+    std::vector<int> out;
+    for (const auto& e : *a) {
+        int x;
+        if (!to_int(e, x)) type_error(key, e, "an integer (in an array)");
+        out.push_back(x);
+    }
+    value = std::move(out);
+    return true;
+}
+
+bool TomlReader::read(const char* key, std::vector<std::vector<double>>& value) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return false;
     const toml::array* a = n->as_array();
     if (a == nullptr) type_error(key, *n, "an array of arrays of numbers");
     std::vector<std::vector<double>> out;
@@ -124,6 +176,7 @@ void TomlReader::operator()(const char* key, std::vector<std::vector<double>>& v
         out.push_back(std::move(v));
     }
     value = std::move(out);
+    return true;
 }
 
 const toml::table* TomlReader::table(const char* key) {
@@ -144,11 +197,17 @@ std::vector<const toml::table*> TomlReader::array_of_tables(const char* key) {
     type_error(key, *n, "an array of tables");
 }
 
+std::vector<std::string> TomlReader::keys() const {
+    std::vector<std::string> out;
+    for (const auto& [k, v] : table_) out.emplace_back(k.str());
+    return out;
+}
+
 void TomlReader::finish() const {
     for (const auto& [k, v] : table_) {
         if (used_.count(std::string(k.str())) == 0) {
             std::ostringstream os;
-            os << where(k.source()) << ": unknown key '" << k.str() << "' in "
+            os << where(position_of(k.source())) << ": unknown key '" << k.str() << "' in "
                << (path_.empty() ? std::string("the scenario's top level") : path_)
                << "; known keys:";
             for (const auto& u : used_) os << ' ' << u;
@@ -157,20 +216,31 @@ void TomlReader::finish() const {
     }
 }
 
-void TomlReader::refuse(const std::string& why) const {
-    const std::string key = why.substr(0, why.find(' '));
-    const toml::node* n = table_.get(key);
-    const std::string loc = n != nullptr ? where(n->source()) : where_table();
-    throw ConfigError(loc + ": " + path_ + (path_.empty() ? "" : ".") + why);
+void TomlReader::refuse(core::Refusal why) const {
+    const toml::node* n = table_.get(why.key);
+    const SourcePosition p = position_of(n != nullptr ? n->source() : table_.source());
+    why.file = p.file;
+    why.line = p.line;
+    why.column = p.column;
+    why.path = path_;
+    throw ConfigError(std::move(why));
 }
 
-void TomlWriter::operator()(const char* key, const std::vector<double>& value) {
+void TomlWriter::put(const char* key, const std::vector<double>& value) {
     toml::array a;
     for (double x : value) a.push_back(x);
     table_.insert_or_assign(key, std::move(a));
 }
 
-void TomlWriter::operator()(const char* key, const std::vector<std::vector<double>>& value) {
+void TomlWriter::put(const char* key, const std::vector<int>& value) {
+    // Written as floats, as every earlier version wrote bus lists, so that resolved files
+    // of the same scenario compare byte for byte across versions; the reader takes both.
+    toml::array a;
+    for (int x : value) a.push_back(static_cast<double>(x));
+    table_.insert_or_assign(key, std::move(a));
+}
+
+void TomlWriter::put(const char* key, const std::vector<std::vector<double>>& value) {
     toml::array a;
     for (const auto& row : value) {
         toml::array r;
@@ -247,4 +317,4 @@ void apply_override(toml::table& root, const std::string& assignment) {
     target->insert_or_assign(parts.back(), std::move(*fragment.get("v")));
 }
 
-}  // namespace packetgrid::sim
+}  // namespace packetgrid::sim::detail

@@ -1,0 +1,126 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/layout.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/grid_link.hpp"
+#include "packetgrid/sim/pacer.hpp"
+
+namespace packetgrid::net {
+
+std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc,
+                                          const std::string& device_token,
+                                          bool lockstep) {
+    std::vector<DeviceHubOptions> hubs;
+    for (std::size_t i = 0; i < sc.vpps.size(); ++i) {
+        const auto& v = sc.vpps[i];
+        if (v.kind != sim::VppKind::kFleet) continue;
+        DeviceHubOptions h;
+        h.vpp = v.name;
+        h.step_s = v.vpp.fleet.device_step_s;
+        h.packet_s = v.vpp.fleet.pem.packet_s;
+        h.coordinator = v.vpp.coordinator;
+        h.seed = sim::vpp_seed(sc.seed, i);
+        h.device_token = device_token;
+        h.offer_mw = v.vpp.offer_mw;
+        h.lockstep = lockstep;
+        // Decisions count from the devices' first lockstep report, as the in-process fleet
+        // counts them (online, the count only rotates the coordinator's ledger).
+        h.step_offset = static_cast<std::uint64_t>(lockstep_first_step(v.vpp.fleet));
+        hubs.push_back(h);
+    }
+    if (hubs.empty())
+        throw core::ConfigError(fmt::format("{}: no fleet VPP to serve", sc.source.string()));
+    return hubs;
+}
+
+std::size_t fleet_vpp_index(const sim::Scenario& sc, const std::string& name) {
+    for (std::size_t i = 0; i < sc.vpps.size(); ++i)
+        if (sc.vpps[i].kind == sim::VppKind::kFleet && (name.empty() || sc.vpps[i].name == name))
+            return i;
+    throw core::ConfigError(
+        name.empty() ? fmt::format("{}: the scenario has no fleet VPP", sc.source.string())
+                     : fmt::format("{}: no fleet VPP named '{}'", sc.source.string(), name));
+}
+
+namespace {
+
+GridLinkOptions link_options(const GridSideOptions& o) {
+    GridLinkOptions l;
+    l.token = o.operator_token;
+    const auto colon = o.vpp_server.rfind(':');
+    int port = 0;
+    try {
+        if (colon == std::string::npos) throw std::invalid_argument("no port");
+        std::size_t used = 0;
+        port = std::stoi(o.vpp_server.substr(colon + 1), &used);
+        if (used != o.vpp_server.size() - colon - 1) throw std::invalid_argument("port");
+    } catch (const std::exception&) {
+        port = 0;
+    }
+    if (colon == 0 || port <= 0 || port > 65535)
+        throw core::ConfigError(fmt::format("--vpp-server '{}' must be host:port", o.vpp_server));
+    l.host = o.vpp_server.substr(0, colon);
+    l.port = static_cast<std::uint16_t>(port);
+    return l;
+}
+
+std::vector<sim::RunOptions::ReceivedCommand> parsed_commands(GridLink& link) {
+    std::vector<sim::RunOptions::ReceivedCommand> out;
+    for (auto& text : link.take_commands()) {
+        sim::RunOptions::ReceivedCommand c;
+        std::string why;
+        if (!sim::parse_operator_command(text, &c.command, &why)) {
+            fmt::print(stderr, "warning: operator command {} ignored: {}\n", text, why);
+            continue;
+        }
+        c.text = std::move(text);
+        out.push_back(std::move(c));
+    }
+    return out;
+}
+
+}  // namespace
+
+struct GridSide::Impl {
+    std::unique_ptr<GridLink> link;
+    std::unique_ptr<sim::Pacer> pacer;
+};
+
+GridSide::GridSide(const GridSideOptions& o, const sim::Scenario& sc, sim::RunOptions& run)
+    : impl_(std::make_unique<Impl>()) {
+    if (o.speed != 0.0 && !sim::is_valid_speed(o.speed))
+        throw core::ConfigError(
+            fmt::format("--speed {} violates 0 < speed <= {}", o.speed, sim::kMaxSpeed));
+    if (!o.vpp_server.empty()) {
+        impl_->link = std::make_unique<GridLink>(link_options(o));
+        GridLink* link = impl_->link.get();
+        for (const auto& v : sc.vpps)
+            if (v.kind == sim::VppKind::kFleet &&
+                std::find(link->vpps().begin(), link->vpps().end(), v.name) == link->vpps().end())
+                throw core::ConfigError(
+                    fmt::format("the VPP server does not run the scenario's VPP '{}'", v.name));
+        run.poll_commands = [link] { return parsed_commands(*link); };
+        run.make_fleet_vpp = [link](std::size_t, const sim::VppSpec& spec) {
+            return std::make_unique<RemoteVpp>(*link, spec.name, spec.vpp.fleet.device_step_s,
+                                               spec.vpp.fleet.device_count());
+        };
+    }
+    if (o.speed > 0.0) {
+        impl_->pacer = std::make_unique<sim::Pacer>(
+            o.speed, sc.grid.enabled ? sc.grid.options.step_s : sc.device_step_s);
+        sim::Pacer* pacer = impl_->pacer.get();
+        run.mpc_off_thread = true;  // the grid loop never waits for a solve
+        run.before_grid_step = [pacer](std::int64_t, double t_s) { pacer->before_frame(t_s); };
+        run.finish_summary = [pacer](nlohmann::ordered_json& s) {
+            s["realtime"] = pacer->summary();
+        };
+    }
+}
+
+GridSide::~GridSide() = default;
+
+}  // namespace packetgrid::net

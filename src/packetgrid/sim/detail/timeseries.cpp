@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/sim/detail/timeseries.hpp"
+
+namespace packetgrid::sim::detail {
+
+namespace {
+
+std::vector<CsvColumn> columns_for(const Scenario& sc, const grid::GridDynamics* g) {
+    std::vector<CsvColumn> c{{"t_s", 3}};
+    if (g) {
+        c.push_back({"f_coi_hz", 7});
+        for (int number : g->area_numbers()) {
+            const std::string a = sc.area_name(number);
+            c.push_back({"f_" + a + "_hz", 7});
+            c.push_back({"ace_" + a + "_mw", 5});
+            c.push_back({"p_tie_" + a + "_mw", 5});
+        }
+        for (int i = 0; i < g->machines(); ++i) {
+            const std::string p = "gen_" + g->machine_name(i) + "_";
+            for (const char* name : {"p_mw", "p_ref_mw", "p_m_mw"}) c.push_back({p + name, 5});
+        }
+        c.push_back({"load_mw", 5});
+        c.push_back({"renewables_mw", 5});
+    }
+    for (const auto& v : sc.vpps) {
+        const std::string p = "vpp_" + v.name + "_";
+        for (const char* name :
+             {"p_mw", "p_ref_mw", "p_base_mw", "p_total_mw", "soc", "e_mwh", "p_ch_max_mw",
+              "p_dis_max_mw", "ramp_ch_mw_per_s", "ramp_dis_mw_per_s"})
+            c.push_back({p + name, 6});
+        for (const char* name :
+             {"requests", "grants", "devices_on", "opted_out", "optout_events", "qos_violations"})
+            c.push_back({p + name, -1});
+    }
+    return c;
+}
+
+void append_report(std::vector<double>& row, const pem::VirtualBatteryReport& r) {
+    row.insert(row.end(), {r.p_mw, r.p_ref_mw, r.p_base_mw, r.p_total_mw, r.soc, r.e_mwh,
+                           r.p_ch_max_mw, r.p_dis_max_mw, r.ramp_ch_mw_per_s, r.ramp_dis_mw_per_s,
+                           double(r.requests), double(r.grants), double(r.devices_on),
+                           double(r.opted_out), double(r.optout_events), double(r.qos_violations)});
+}
+
+}  // namespace
+
+TimeseriesRecorder::TimeseriesRecorder(const std::filesystem::path& file,
+                                       const Scenario& sc,
+                                       const grid::GridDynamics* g)
+    : csv_(file, columns_for(sc, g)) {}
+
+void TimeseriesRecorder::record(double t_s,
+                                const grid::GridDynamics* g,
+                                const GridMetrics& metrics,
+                                const std::vector<VppPort>& vpps) {
+    row_.assign(1, t_s);
+    if (g) {
+        row_.push_back(g->f_coi_hz());
+        for (int a = 0; a < static_cast<int>(g->area_numbers().size()); ++a) {
+            row_.push_back(g->area_f_hz(a));
+            row_.push_back(metrics.last_ace_mw(a));
+            row_.push_back(g->p_tie_mw(a));
+        }
+        for (int m = 0; m < g->machines(); ++m) {
+            row_.push_back(g->machine_pe_mw(m));
+            row_.push_back(g->machine_p_ref_mw(m));
+            row_.push_back(g->machine_pm_mw(m));
+        }
+        row_.push_back(g->load_mw());
+        row_.push_back(g->renewables_mw());
+    }
+    for (const auto& v : vpps) append_report(row_, v.report());
+    csv_.write_row(row_);
+}
+
+}  // namespace packetgrid::sim::detail
