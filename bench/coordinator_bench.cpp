@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Coordinator decisions per second in-process (DESIGN.md section 9: >= 20 M requests/s).
-// A batch is the requests of one decision period; the target sits in the middle of what
-// the batch can reach, so about half are granted.
+// Coordinator decisions per second in-process (docs/design.md, "Performance targets": >= 20 M
+// requests/s). A batch is the requests of one decision period; the target sits in the middle of
+// what the batch can reach, so about half are granted.
 
 #include <benchmark/benchmark.h>
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Fleet step throughput at one million devices (DESIGN.md section 9: >= 150 M device-steps/s
-// on 2 cores). Each iteration is one device step of the whole fleet under the predictive
-// coordinator tracking its baseline, grants included.
+// Fleet step throughput at one million devices (docs/design.md, "Performance targets": >= 150 M
+// device-steps/s on 2 cores). Each iteration is one device step of the whole fleet under the
+// predictive coordinator tracking its baseline, grants included.
 
 #include <benchmark/benchmark.h>
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// One 10 ms RK4 step of the synthetic 161-bus system's dynamics (DESIGN.md section 9:
+// One 10 ms RK4 step of the synthetic 161-bus system's dynamics (docs/design.md, "Performance
+// targets":
 // <= 5 us), with a VPP injection changed every step (the worst case: the battery ramping).
 
 #include <benchmark/benchmark.h>

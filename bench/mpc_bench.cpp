@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// MPC solve time on the synthetic 161-bus system over a receding-horizon run (DESIGN.md
-// section 9: M = 60 median <= 2 ms, max <= 10 ms, >= 15x faster than Ipopt on the same QP).
+// MPC solve time on the synthetic 161-bus system over a receding-horizon run
+// (docs/design.md, "Performance targets": M = 60 median <= 2 ms, max <= 10 ms, >= 15x faster
+// than Ipopt on the same QP).
 //
 // One benchmark iteration is a closed loop like paper-mpc's 75 solves: a 50 MW load drop in
 // the internal area is metered from solve 4 on, the 45 MWh battery and the PEM VPP start half

@@ -47,6 +47,7 @@ packetgrid_test(sim_integration_tests LABEL integration
     SOURCES sim/run_cli_test.cpp sim/paper_agc_test.cpp sim/paper_mpc_test.cpp
             sim/operator_run_test.cpp
     LIBS packetgrid::sim packetgrid::report)
+packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp LIBS packetgrid::core)
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)

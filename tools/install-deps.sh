@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages packetgrid builds and runs with (as root, or with sudo).
 set -euo pipefail
-PACKAGES=(build-essential cmake ninja-build pkg-config clang-format
+PACKAGES=(build-essential cmake ninja-build pkg-config clang-format universal-ctags
           libeigen3-dev libboost-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
           libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
           coinor-libipopt-dev gnuplot-nox)

@@ -191,7 +191,7 @@ nlohmann::ordered_json comparison_row(const std::filesystem::path& dir) {
     const auto s = nlohmann::json::parse(in);
     double t_step = 0.0;
     for (const auto& e : s["events"])
-        if (e["kind"] == "load_step") {
+        if (e["kind"] == pg::sim::to_string(pg::sim::EventKind::kLoadStep)) {
             t_step = e["t_s"].get<double>();
             break;
         }

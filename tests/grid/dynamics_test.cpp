@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Closed-form frequency checks (notes/grid.md 3.2) on the DC-classical model.
+// Closed-form frequency checks (docs/grid.md, "Closed-form checks") on the DC-classical model.
 
 #include "packetgrid/grid/dynamics.hpp"
 
@@ -48,7 +48,7 @@ void run_for(pg::grid::GridDynamics& g, double seconds) {
 TEST(GridDynamics, InitialStateIsTheDcPowerFlow) {
     PG_REQUIRE_SHARED_CASES(dir);
     auto g = kundur(dir, 2.0, 1.0);
-    // notes/grid.md 1.3b: the DC power flow's outputs and tie flow at t = 0.
+    // docs/grid.md, "Equations": the DC power flow's outputs and tie flow at t = 0.
     EXPECT_NEAR(g.machine_pe_mw(2), 634.0, 1e-9);  // REF machine takes the DC residual
     for (int i : {0, 1, 3}) EXPECT_NEAR(g.machine_pe_mw(i), 700.0, 1e-9);
     EXPECT_NEAR(g.f_coi_hz(), 60.0, 0.0);
@@ -65,7 +65,8 @@ TEST(GridDynamics, NoEventStaysFlat) {
     for (int i = 0; i < 4; ++i) EXPECT_NEAR(g.machine_pe_mw(i), g.machine_p_initial_mw(i), 1e-6);
 }
 
-// +100 MW at bus 9: df = -dP / sum(S_i (1/R + D)) on the system base (notes/grid.md 3.2).
+// +100 MW at bus 9: df = -dP / sum(S_i (1/R + D)) on the system base (docs/grid.md, "Closed-form
+// checks").
 TEST(GridDynamics, KundurLoadStepSettlesWhereDroopSays) {
     PG_REQUIRE_SHARED_CASES(dir);
     struct Case {
@@ -75,7 +76,7 @@ TEST(GridDynamics, KundurLoadStepSettlesWhereDroopSays) {
         auto g = kundur(dir, k.d_pu, 0.0, true);
         const double tie0 = g.p_tie_mw(0);
         g.step_load({g.grid_case().bus_index(9)}, 100.0);
-        // D = 0 leaves an undamped inter-area swing (notes/grid.md 3.4b), so average the
+        // D = 0 leaves an undamped inter-area swing (docs/grid.md, "Damping"), so average the
         // tail over many swing periods instead of reading one instant.
         run_for(g, 120.0);
         double f = 0.0, tie = 0.0, pe[4] = {0, 0, 0, 0};

@@ -33,8 +33,8 @@ DecisionResult decide(CoordinatorRule rule,
 }
 
 // With more requests than the gap needs, each greedy rule stops within its quantization
-// bound of the target (notes/pem.md 3.2 and 4 #13): threshold in [T - p, T], closest within
-// p/2 (small slack for floating-point sums).
+// bound of the target (docs/pem.md, "Coordinator rules" and "The error model"): threshold in [T -
+// p, T], closest within p/2 (small slack for floating-point sums).
 TEST(Coordinator, EachRuleKeepsItsQuantizationBound) {
     const auto req = requests(2000, 2000);
     for (double gap : {0.0, 0.0123, 1.0, -0.77}) {
@@ -115,9 +115,9 @@ TEST(Coordinator, RefusesNonFiniteInputWithAStatus) {
 }
 
 // Fleet-level tracking under each rule, against a constant reference. Expected structure
-// (notes/pem.md 4 #13): threshold sits below the target by about p/2 plus the expiry sag
-// N_on p dt / delta; closest-to-reference removes the p/2 but keeps the sag; predictive
-// removes the sag, leaving quantization and uncoordinated opt-out changes.
+// (docs/pem.md, "The error model"): threshold sits below the target by about p/2 plus the expiry
+// sag N_on p dt / delta; closest-to-reference removes the p/2 but keeps the sag; predictive removes
+// the sag, leaving quantization and uncoordinated opt-out changes.
 TEST(Coordinator, RulesRankAsTheErrorModelPredicts) {
     double mean[3], rms[3];
     const CoordinatorRule rules[3] = {CoordinatorRule::kThreshold,

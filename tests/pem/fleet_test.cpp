@@ -30,8 +30,8 @@ FleetOptions small_fleet(std::int64_t heaters, std::int64_t batteries) {
 
 // Idle batteries do not drift, so with every request denied each keeps its z and requests
 // as a Bernoulli trial per step with p = 1 - exp(-(mu_c + mu_d) dt): the hazard law of
-// DESIGN.md section 4. Counts per z-bin are sums of independent Bernoullis; the tolerance is
-// 5 standard deviations of each sum (false failure < 1e-6 per bin).
+// docs/pem.md, "Request hazard". Counts per z-bin are sums of independent Bernoullis; the tolerance
+// is 5 standard deviations of each sum (false failure < 1e-6 per bin).
 TEST(Fleet, EmpiricalRequestRateMatchesTheHazardLaw) {
     const FleetOptions o = small_fleet(0, 2000);
     Fleet f(o, 11, nullptr);

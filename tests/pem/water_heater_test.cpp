@@ -55,8 +55,8 @@ TEST(WaterHeater, StepsComposeAndMeanTemperatureIsTheIntegral) {
 }
 
 TEST(WaterHeater, DefaultTankMatchesGridLabDNumbers) {
-    // notes/pem.md 2.1: C ~ 417 Btu/F (0.220 kWh/K), tau = C/UA ~ 208 h, heating ~ 36.8 F/h,
-    // a +-10 F band stores ~2.44 kWh. Tolerances: the last digit quoted.
+    // docs/pem.md, "Water heater": C ~ 417 Btu/F (0.220 kWh/K), tau = C/UA ~ 208 h, heating ~ 36.8
+    // F/h, a +-10 F band stores ~2.44 kWh. Tolerances: the last digit quoted.
     const TankParams p = default_tank();
     EXPECT_NEAR(p.capacity_j_per_k / 3.6e6, 0.220, 0.0005);
     EXPECT_NEAR(p.capacity_j_per_k / p.ua_w_per_k / 3600.0, 208.0, 0.5);

@@ -64,7 +64,7 @@ TEST_F(PaperAgc, BatteryChargesAndSaturatesWhenTheEnergyBalanceSays) {
     // Energy balance: t_step + ramp-up + headroom / (eta P), with P the battery's mean power
     // over its plateau (minute 10 to saturation) and ramp-up the energy-equivalent delay of
     // the rise (the energy it did not charge while rising, over P); headroom to the 99 % SoC
-    // mark that defines saturation (DESIGN.md section 4). The 60 s tolerance covers the
+    // mark that defines saturation (docs/design.md, "Saturation"). The 60 s tolerance covers the
     // plateau's slow drift (the PEM baseline moves the battery's share by ~1.5 MW).
     const auto& t = ts_["t_s"];
     const auto& p = ts_["vpp_battery_p_mw"];

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
-// Automatic generation control of one area (notes/grid.md 1.3g, DESIGN.md section 5).
+// Automatic generation control of one area (docs/grid.md, "AGC").
 //
 // Sign conventions: ACE = dP_tie + B df (MW, B > 0 in MW/Hz); the AGC command and every
 // participant's share are generation-positive deviations from schedule. A VPP is told
@@ -44,7 +44,7 @@ struct AgcParticipant {
 struct AreaAgcOptions {
     std::string area;
     /// Integral gain on ACE, 1/s: z <- z - ki T ACE. With tie-line bias the closed loop
-    /// settles with a time constant near 1/ki (notes/grid.md 1.4: ACE -> 0 in 1-3 min).
+    /// settles with a time constant near 1/ki (ACE -> 0 in 1-3 min at the default).
     double ki_per_s = 0.02;
     /// Proportional gain on ACE (dimensionless), 0 = pure integral.
     double kp = 0.0;

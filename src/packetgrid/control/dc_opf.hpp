@@ -4,7 +4,7 @@
 // DC optimal power flow in MATPOWER's conventions (rundcopf): minimize the generators' cost
 // (polynomial up to quadratic, or convex piecewise linear through an epigraph variable) under
 // the DC power balance, generator limits and RATE_A line limits; PTDF-condensed and solved by
-// our interior-point method. It gives the MPC's schedule P_G^r (DESIGN.md section 6).
+// our interior-point method. It gives the MPC's schedule P_G^r (docs/mpc.md, "What it solves").
 
 #include <vector>
 

@@ -2,7 +2,7 @@
 #pragma once
 
 // Our primal-dual interior-point method for convex QPs (Mehrotra predictor-corrector;
-// Nocedal & Wright, Numerical Optimization, 2nd ed., section 16.6; notes/mpc.md section 4).
+// Nocedal & Wright, Numerical Optimization, 2nd ed., section 16.6; docs/mpc.md, "The QP layer").
 //
 // Every bound becomes a one-sided constraint c_k' x - d_k = s_k >= 0 with multiplier
 // z_k >= 0. The Newton system is condensed to the quasi-definite KKT matrix

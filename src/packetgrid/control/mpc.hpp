@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
-// The energy-aware MPC of the paper's Eq. (1) (DESIGN.md section 6, notes/mpc.md).
+// The energy-aware MPC of the paper's Eq. (1) (docs/mpc.md).
 //
 // Over a horizon of M steps of T_s it chooses the set-points of one area's generators and the
 // charge and discharge powers of its VPPs to minimize sum_l sum_i c_i (P_G,i[l] - P_G,i^r)^2
@@ -34,7 +34,7 @@
 namespace packetgrid::control {
 
 struct MpcOptions {
-    /// T_s: the MPC's sample time, seconds (DESIGN.md section 6: default 60 s).
+    /// T_s: the MPC's sample time, seconds (the paper's minute-by-minute dispatch).
     double sample_s = 60.0;
     /// M: steps in the horizon. With a quadratic deviation cost and a flat forecast the MPC
     /// holds an energy-limited VPP at full power until its remaining energy lasts one horizon

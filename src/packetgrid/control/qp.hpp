@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
-// Convex quadratic programs behind one interface (DESIGN.md section 6), in OSQP's form plus
+// Convex quadratic programs behind one interface (docs/mpc.md, "The QP layer"), in OSQP's form plus
 // variable bounds:
 //
 //   minimize    1/2 x' P x + q' x + offset
@@ -58,7 +58,7 @@ struct QpSettings {
     /// method stops when the primal and dual residuals are below tolerance * (1 + scale of
     /// their terms) and the mean complementarity s'z / m is below tolerance.
     double tolerance = 1e-9;
-    /// Iteration cap. A Mehrotra method needs 10-25 on the MPC QP (notes/mpc.md section 3).
+    /// Iteration cap. A Mehrotra method needs 9-13 on the MPC QP (docs/benchmarks.md, "MPC solve").
     int max_iterations = 100;
     /// Wall-time cap per solve, milliseconds; 0 = none.
     double time_limit_ms = 0.0;

@@ -3,7 +3,7 @@
 
 // Frequency dynamics of a transmission case: classical machines (swing equation behind x'd)
 // with TGOV1 governors on the DC network, loads with frequency sensitivity, renewables as
-// flat injections, and named injections (VPPs). notes/grid.md 1.3 has the equations.
+// flat injections, and named injections (VPPs). docs/grid.md, "Equations", has them.
 //
 // Units: inputs and outputs in MW, Hz, s (generation-positive for machines and injections);
 // machine parameters on the machine base; the network in per unit on the system base.
@@ -32,7 +32,7 @@ struct MachineParams {
     /// Inertia constant H, s. ANDES' default M = 2H = 6; our internal default is 5.
     double h_s = 5.0;
     /// Damping D, pu power per pu speed. Non-zero by default: with D = 0 the DC-classical
-    /// model keeps inter-area swings undamped (notes/grid.md 3.4b).
+    /// model keeps inter-area swings undamped (docs/grid.md, "Damping").
     double d_pu = 2.0;
     /// Transient reactance x'd, pu.
     double xd_pu = 0.3;
@@ -68,7 +68,7 @@ struct MachineParams {
 };
 
 struct GridOptions {
-    /// Integration step, s (RK4). notes/grid.md 1.4: 5-20 ms give the same nadir here.
+    /// Integration step, s (RK4). 5-20 ms give the same nadir here (docs/grid.md, "Parameters").
     double step_s = 0.01;
     double frequency_hz = 60.0;
     /// Load frequency sensitivity D_L, % load per % frequency (Kundur: 1-2).
@@ -104,7 +104,7 @@ class GridDynamics {
     int add_injection(const std::vector<int>& bus_numbers);
     void set_injection_mw(int handle, double p_mw);
 
-    /// Steady state at t = 0 (DESIGN.md section 5): a DC power flow with the case's dispatch,
+    /// Steady state at t = 0 (docs/design.md, "Burn-in"): a DC power flow with the case's dispatch,
     /// the current injections, and the REF machine taking the residual; machine angles and
     /// governors consistent with it; interchange schedules equal to the initial flows.
     void initialize();

@@ -289,7 +289,7 @@ SyntheticCase make_synthetic_case(const SyntheticCaseOptions& o) {
     }
     validate(c);
 
-    // The checks the experiments rely on (DESIGN.md section 5).
+    // The checks the experiments rely on (docs/grid.md, "The synthetic 161-bus system").
     for (std::size_t l = 0; l < c.branches.size(); ++l)
         if (std::abs(flow.pf_mw[l]) + 60.0 * sens[l] > c.branches[l].rate_a_mva)
             throw core::SolverError(fmt::format(

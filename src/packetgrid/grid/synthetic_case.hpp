@@ -9,8 +9,8 @@
 
 namespace packetgrid::grid {
 
-/// The paper's system in size and shape (DESIGN.md section 5): the real VELCO data is not
-/// public, so we generate our own. docs/grid.md explains every choice.
+/// The paper's system in size and shape (docs/grid.md, "The synthetic 161-bus system"): the real
+/// VELCO data is not public, so we generate our own. docs/grid.md explains every choice.
 struct SyntheticCaseOptions {
     std::uint64_t seed = 161;
     int internal_buses = 150;  ///< area 1; the external equivalent's network has the rest

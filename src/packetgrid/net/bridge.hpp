@@ -3,7 +3,7 @@
 // `packetgrid bridge`: the paper's microcontroller between the VPP server and the real-time
 // grid simulator. It accepts the grid process's /ws/grid connection, opens its own to the
 // server, and relays the two directions (VPP states down, references up), optionally
-// quantizing the values it carries and delaying every message (DESIGN.md section 8).
+// quantizing the values it carries and delaying every message (docs/protocol.md, "The grid side").
 
 #include <atomic>
 #include <cstdint>

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// `packetgrid vpp-server`: the VPP as a live server (DESIGN.md section 8, docs/protocol.md).
+// `packetgrid vpp-server`: the VPP as a live server (docs/protocol.md).
 //
 // Devices connect over WebSocket at /ws/device and speak the protocol of protocol.hpp; each
 // VPP's DeviceHub decides their requests with the same pem::Coordinator as in-process. The
@@ -24,7 +24,7 @@
 namespace packetgrid::net {
 
 struct VppServerOptions {
-    /// Address to bind; loopback unless told otherwise (DESIGN.md section 8).
+    /// Address to bind; loopback unless told otherwise (docs/protocol.md, "Endpoints").
     std::string address = "127.0.0.1";
     /// TCP port; 0 picks a free one (see VppServer::port()).
     std::uint16_t port = 8750;

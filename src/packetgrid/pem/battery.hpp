@@ -9,7 +9,7 @@
 namespace packetgrid::pem {
 
 /// A group of behind-the-meter batteries under PEM. Defaults (5 kW / 13.5 kWh, 0.95 each
-/// way, band [0.1, 0.9]) are ours: the literature read gives none (notes/pem.md 6).
+/// way, band [0.1, 0.9]) are ours: the literature read gives none (docs/pem.md, "Battery").
 struct BatteryOptions {
     std::int64_t count = 100;
     /// Charge and discharge power at the grid terminal, kW.
@@ -48,7 +48,7 @@ struct BatteryOptions {
 };
 
 /// Cell energy after dt_s at signed terminal power p_kw (consumption-positive):
-/// E' = E + dt (eta_ch P_ch - P_dis/eta_dis), notes/pem.md 2.4.
+/// E' = E + dt (eta_ch P_ch - P_dis/eta_dis) (docs/pem.md, "Battery").
 inline double advance_battery_kwh(
     double e_kwh, double p_kw, double eta_ch, double eta_dis, double dt_s) {
     const double dt_h = dt_s / 3600.0;

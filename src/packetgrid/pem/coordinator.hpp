@@ -45,7 +45,7 @@ struct CoordinatorOptions {
     /// Cap on the number of grants per decision, 0 for none.
     std::int64_t max_grants_per_step = 0;
     /// Cap on the power granted per decision, MW per second of decision period (a ramp
-    /// limit on the fleet's response, notes/pem.md 3.2), 0 for none.
+    /// limit on the fleet's response), 0 for none.
     double max_ramp_mw_per_s = 0.0;
 
     template <class V>

@@ -12,7 +12,7 @@ namespace packetgrid::pem {
 /// so a household's expected daily volume does not depend on the shape. Linear rather than
 /// stepped, so the baseline has no jump at each full hour. The default (morning peak around 7-8 h,
 /// evening peak around 19-20 h) is ours, drawn after the usual residential end-use shapes
-/// (notes/pem.md 2.2).
+/// (docs/pem.md, "Hot-water draws").
 class DrawProfile {
   public:
     static std::vector<double> default_hourly();

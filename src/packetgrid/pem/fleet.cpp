@@ -1,4 +1,8 @@
 // SPDX-License-Identifier: MIT
+// size-exception: the fleet's hot loops (the water-heater and battery steps, about 60 % of
+// the time of a paper run) live in one translation unit with the arrays they stream and the
+// helpers they inline; split across files, the helpers stop inlining into the loops
+// (docs/benchmarks.md, "Fleet step").
 #include "packetgrid/pem/fleet.hpp"
 
 #include <algorithm>
@@ -406,7 +410,8 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
             } else {
                 // Integrated-hazard form of the per-step Bernoulli draw: a request fires once
                 // the summed hazard passes an Exp(1) threshold, so P(request this step) is
-                // exactly 1 - exp(-mu dt) (notes/pem.md 1.3) with one random draw per request.
+                // exactly 1 - exp(-mu dt) (docs/pem.md, "Request hazard") with one random draw per
+                // request.
                 s.ramp_up_w_per_s += pw * std::min(mu, 1.0 / dt_s);
                 w_req_budget[u] -= static_cast<float>(mu * dt_s);
                 if (w_req_budget[u] <= 0.0f) {
@@ -509,7 +514,8 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
                     core::RandomStream rng(seed, static_cast<std::uint32_t>(nw + j), step,
                                            core::RngPurpose::kRequest);
                     // One draw on the total hazard, then the direction in proportion to the
-                    // two hazards: the merged process stays Poisson (notes/pem.md 1.3).
+                    // two hazards: the merged process stays Poisson (docs/pem.md, "Request
+                    // hazard").
                     const bool charge = std::isinf(mu_c) ||
                                         (!std::isinf(mu_d) && rng.uniform() * (mu_c + mu_d) < mu_c);
                     const auto kw = static_cast<float>(bat.power_kw[u]);

@@ -30,7 +30,8 @@ struct FleetVppOptions {
     FleetOptions fleet;
     CoordinatorOptions coordinator;
     /// Registered regulation capacity, MW: reported limits never exceed it (docs/design.md,
-    /// "The offer"). 0 means no offer cap (the fleet's physical limits are reported).
+    /// "The PEM fleet as a virtual battery"). 0 means no offer cap (the fleet's physical limits are
+    /// reported).
     double offer_mw = 0.0;
     /// An uncoordinated PEM fleet with MTTR = packet length climbs to z ~ 0.9, where requests
     /// are rare and many devices sit opted out (docs/pem.md), so coordinated is the default.

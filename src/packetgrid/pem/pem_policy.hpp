@@ -11,7 +11,7 @@
 namespace packetgrid::pem {
 
 /// The logical state of a packetized device (paper Sec. II, with the opt-out split by
-/// direction as in notes/pem.md 1.5).
+/// direction, docs/pem.md "Opt-out and re-entry").
 enum class Mode : std::uint8_t {
     kOff = 0,        ///< idle; requests packets at random
     kCharge = 1,     ///< running a granted charge packet (water heater: element on)
@@ -26,7 +26,7 @@ struct PemOptions {
     /// packet runs to its end unless the device's own QoS limit cuts it short.
     double packet_s = 180.0;
     /// Mean time to request (MTTR) at the set-point, seconds: 1/mu(z_set). 0 means "equal to
-    /// packet_s", the convention of the Packetized Energy code (notes/pem.md 1.4).
+    /// packet_s", the convention of the public PEM code (docs/pem.md, "Packets and MTTR").
     double mttr_s = 0.0;
     /// Re-entry hysteresis, as a fraction of the band: a device forced on below its band
     /// returns to PEM once z >= reentry_margin, one forced off above once
@@ -52,7 +52,7 @@ struct PemOptions {
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
 
-/// Charge-request hazard mu_c(z) in 1/s: DESIGN.md section 4 / notes/pem.md 1.3,
+/// Charge-request hazard mu_c(z) in 1/s (docs/pem.md, "Request hazard"):
 /// mu(z) = (1/M) (1 - z)/z * z_set/(1 - z_set); infinite at z <= 0, zero at z >= 1.
 inline double charge_hazard_per_s(double z, double z_set, double mttr_s) {
     if (z <= 0.0) return std::numeric_limits<double>::infinity();

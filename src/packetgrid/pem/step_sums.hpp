@@ -3,8 +3,8 @@
 
 // The terms a device contributes to its fleet's step sums, and the one order they are added
 // in. The in-process fleet sums its devices' terms; the VPP server sums the same terms from
-// the devices' status reports (docs/protocol.md, "Lockstep"). Floating-point addition is not
-// associative, so both add them in the order OrderedFleetSum defines, and get the same bits.
+// the devices' status reports (docs/protocol.md, "How the server decides"). Floating-point addition
+// is not associative, so both add them in the order OrderedFleetSum defines, and get the same bits.
 
 #include <cstdint>
 

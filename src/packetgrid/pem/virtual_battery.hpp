@@ -2,7 +2,7 @@
 #pragma once
 
 // Sign convention: consumption-positive MW. p_mw is the VPP's regulation power, its
-// deviation from its baseline (DESIGN.md section 3); p_total_mw = p_base_mw + p_mw.
+// deviation from its baseline (docs/design.md, "Signs"); p_total_mw = p_base_mw + p_mw.
 
 #include <cstdint>
 

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
-// Sign convention: consumption-positive MW; p_ref_mw is regulation power (DESIGN.md
-// section 3).
+// Sign convention: consumption-positive MW; p_ref_mw is regulation power (docs/design.md,
+// "Signs").
 
 #include <cstdint>
 

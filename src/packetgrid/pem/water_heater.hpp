@@ -10,7 +10,7 @@ namespace packetgrid::pem {
 
 /// A group of electric water heaters with one-node (fully mixed) tanks, in the units their
 /// field uses (kW, gallons, deg F, Btu). Defaults follow GridLAB-D's residential water heater
-/// (notes/pem.md 1.6 and 2.1); the draw model is ours (notes/pem.md 2.2, docs/pem.md).
+/// (docs/pem.md, "Water heater"); the draw model is ours (docs/pem.md, "Hot-water draws").
 struct WaterHeaterOptions {
     /// Number of heaters in the group (> 0).
     std::int64_t count = 1000;
@@ -106,7 +106,8 @@ struct TankStep {
 
 /// Exact solution of C dT/dt = P s + UA (T_amb - T) + mdot c_p (T_in - T) over dt_s with the
 /// element state s and the draw's heat-capacity flow `draw_w_per_k` = mdot c_p held constant
-/// (notes/pem.md 2.1): T(t+dt) = T_inf - (T_inf - T) exp(-dt/tau), tau = C/(UA + mdot c_p).
+/// (docs/pem.md, "Water heater"): T(t+dt) = T_inf - (T_inf - T) exp(-dt/tau), tau = C/(UA + mdot
+/// c_p).
 TankStep advance_tank(
     const TankParams& p, double temp_c, bool element_on, double draw_w_per_k, double dt_s);
 

@@ -11,7 +11,7 @@ namespace packetgrid::sim {
 
 /// The figures a person compares VPP runs by, accumulated one period at a time.
 ///
-/// Saturation (DESIGN.md section 4) is SoC within 1 % of a bound, or a shortfall of more
+/// Saturation (docs/design.md, "Saturation") is SoC within 1 % of a bound, or a shortfall of more
 /// than 10 % of |P_ref| lasting over 60 s while P_ref lies inside the reported limits.
 class VppMetrics {
   public:

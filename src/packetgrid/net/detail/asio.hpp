@@ -3,7 +3,7 @@
 // The one place that includes Asio and Beast (private to the net module).
 //
 // <utility> first: Boost 1.74's Asio uses std::exchange without including it, which fails
-// under C++20 (notes/ecosystem.md section 1.1).
+// under C++20 (docs/design.md, "Code").
 // clang-format off
 #include <utility>
 #include <boost/asio.hpp>

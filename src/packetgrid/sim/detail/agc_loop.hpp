@@ -15,7 +15,7 @@
 
 namespace packetgrid::sim::detail {
 
-/// The AGC of every area (docs/design.md, "AGC"): each cycle, an area's ACE through its
+/// The AGC of every area (docs/grid.md, "AGC"): each cycle, an area's ACE through its
 /// integrator, split over its participants by tier and participation factor, each within
 /// what it can reach this cycle (control::AreaAgc). A machine's share moves its governor
 /// reference (MachineSetpoints), a VPP's its reference (VppPort).
