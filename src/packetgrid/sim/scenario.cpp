@@ -74,6 +74,21 @@ std::string index_path(const std::string& base, const char* key, std::size_t i) 
     return (base.empty() ? std::string() : base + ".") + key + "[" + std::to_string(i) + "]";
 }
 
+// Every table of the array `key` in `parent` into `out`, each read by its field list, with
+// no other key, and checked by `check(reader, item)`.
+template <class T, class Check>
+void read_tables(
+    TomlReader& parent, const char* key, std::vector<T>& out, Scenario& sc, Check check) {
+    const auto tables = parent.array_of_tables(key);
+    for (std::size_t i = 0; i < tables.size(); ++i) {
+        TomlReader r(*tables[i], index_path(parent.path(), key, i), &sc.positions);
+        T& item = out.emplace_back();
+        r.read_fields(item);
+        r.finish();
+        check(r, item);
+    }
+}
+
 void read_fleet(TomlReader& r, VppSpec& spec, Scenario& sc) {
     auto& fo = spec.vpp.fleet;
     fo.device_step_s = sc.device_step_s;
@@ -144,22 +159,10 @@ void read_grid(TomlReader& r, Scenario& sc) {
     TomlReader gr(*gt, "grid", &sc.positions);
     sc.grid.enabled = true;
     gr.read_fields(sc.grid);
-    const auto machines = gr.array_of_tables("machine");
-    for (std::size_t i = 0; i < machines.size(); ++i) {
-        TomlReader mr(*machines[i], index_path("grid", "machine", i), &sc.positions);
-        NamedMachine& m = sc.grid.machines.emplace_back();
-        mr.read_fields(m);
-        mr.finish();
-        mr.check(m.params);
-    }
-    const auto areas = gr.array_of_tables("area");
-    for (std::size_t i = 0; i < areas.size(); ++i) {
-        TomlReader ar(*areas[i], index_path("grid", "area", i), &sc.positions);
-        AreaSpec& a = sc.grid.areas.emplace_back();
-        ar.read_fields(a);
-        ar.finish();
-        check_fields(ar, a);
-    }
+    read_tables(gr, "machine", sc.grid.machines, sc,
+                [](const TomlReader& mr, const NamedMachine& m) { mr.check(m.params); });
+    read_tables(gr, "area", sc.grid.areas, sc,
+                [](const TomlReader& ar, const AreaSpec& a) { check_fields(ar, a); });
     gr.finish();
     check_fields(gr, sc.grid);
     gr.check(sc.grid.options);
@@ -172,17 +175,11 @@ void read_agc(TomlReader& r, Scenario& sc) {
     ar.read_fields(sc.agc);
     const auto areas = ar.array_of_tables("area");
     for (std::size_t i = 0; i < areas.size(); ++i) {
-        const std::string path = index_path("agc", "area", i);
-        TomlReader aa(*areas[i], path, &sc.positions);
+        TomlReader aa(*areas[i], index_path("agc", "area", i), &sc.positions);
         control::AreaAgcOptions& o = sc.agc.areas.emplace_back();
         aa.read_fields(o);
-        const auto parts = aa.array_of_tables("participant");
-        for (std::size_t j = 0; j < parts.size(); ++j) {
-            TomlReader pr(*parts[j], index_path(path, "participant", j), &sc.positions);
-            pr.read_fields(o.participants.emplace_back());
-            pr.finish();
-            pr.check(o.participants.back());
-        }
+        read_tables(aa, "participant", o.participants, sc,
+                    [](const TomlReader& pr, const control::AgcParticipant& p) { pr.check(p); });
         aa.finish();
         aa.check(o);
     }

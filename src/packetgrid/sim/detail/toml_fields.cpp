@@ -128,17 +128,31 @@ bool TomlReader::read(const char* key, std::string& value) {
     return true;
 }
 
+namespace {
+// The elements of an array node, each converted by `to` (false: not of its type).
+template <class T, class To>
+bool elements(const toml::array& a, std::vector<T>& out, To to, const toml::node** bad) {
+    out.clear();
+    for (const auto& e : a) {
+        T x{};
+        if (!to(e, x)) {
+            *bad = &e;
+            return false;
+        }
+        out.push_back(x);
+    }
+    return true;
+}
+}  // namespace
+
 bool TomlReader::read(const char* key, std::vector<double>& value) {
     const toml::node* n = find(key);
     if (n == nullptr) return false;
     const toml::array* a = n->as_array();
     if (a == nullptr) type_error(key, *n, "an array of numbers");
     std::vector<double> out;
-    for (const auto& e : *a) {
-        double x;
-        if (!to_number(e, x)) type_error(key, e, "a finite number (in an array)");
-        out.push_back(x);
-    }
+    const toml::node* bad = nullptr;
+    if (!elements(*a, out, to_number, &bad)) type_error(key, *bad, "a finite number (in an array)");
     value = std::move(out);
     return true;
 }
@@ -149,11 +163,8 @@ bool TomlReader::read(const char* key, std::vector<int>& value) {
     const toml::array* a = n->as_array();
     if (a == nullptr) type_error(key, *n, "an array of integers");
     std::vector<int> out;
-    for (const auto& e : *a) {
-        int x;
-        if (!to_int(e, x)) type_error(key, e, "an integer (in an array)");
-        out.push_back(x);
-    }
+    const toml::node* bad = nullptr;
+    if (!elements(*a, out, to_int, &bad)) type_error(key, *bad, "an integer (in an array)");
     value = std::move(out);
     return true;
 }
@@ -167,13 +178,9 @@ bool TomlReader::read(const char* key, std::vector<std::vector<double>>& value) 
     for (const auto& row : *a) {
         const toml::array* r = row.as_array();
         if (r == nullptr) type_error(key, row, "an array of numbers (a row)");
-        std::vector<double> v;
-        for (const auto& e : *r) {
-            double x;
-            if (!to_number(e, x)) type_error(key, e, "a finite number (in a row)");
-            v.push_back(x);
-        }
-        out.push_back(std::move(v));
+        const toml::node* bad = nullptr;
+        if (!elements(*r, out.emplace_back(), to_number, &bad))
+            type_error(key, *bad, "a finite number (in a row)");
     }
     value = std::move(out);
     return true;
