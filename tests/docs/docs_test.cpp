@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 std::vector<fs::path> project_files() {
     std::vector<fs::path> out;
     const fs::path root = testing::source_dir();
-    for (const char* dir : {"src", "apps", "tests", "bench", "docs", "scenarios", "tools", "cmake"})
+    for (const char* dir :
+         {"src", "apps", "tests", "bench", "docs", "scenarios", "tools", "cmake", "data"})
         for (const auto& e : fs::recursive_directory_iterator(root / dir)) {
             if (!e.is_regular_file()) continue;
             const std::string ext = e.path().extension().string();
@@ -64,13 +65,21 @@ std::set<std::string> headings(const fs::path& doc) {
 }
 
 TEST(Docs, NothingNamesAFileOutsideTheRepositoryOrAMachinePath) {
-    const std::string self = "tests/docs/docs_test.cpp";
+    // The team's design page and research notes live beside the repository, not in it;
+    // spelled in pieces here so that this file does not name them either.
+    const std::string notes = std::string("notes") + "/";
+    const std::vector<std::string> outside = {std::string("DESIGN") + ".md",
+                                              notes + "pem.md",
+                                              notes + "grid.md",
+                                              notes + "mpc.md",
+                                              notes + "ecosystem.md",
+                                              std::string("/") + "work/",
+                                              std::string("/") + "root/",
+                                              std::string("/") + "home/"};
     for (const auto& f : project_files()) {
-        if (f.string().find(self) != std::string::npos) continue;
         const std::string text = testing::slurp(f);
-        for (const char* outside : {"DESIGN.md", "notes/pem.md", "notes/grid.md", "notes/mpc.md",
-                                    "notes/ecosystem.md", "/work/", "/root/", "/home/"})
-            EXPECT_EQ(text.find(outside), std::string::npos) << f << " names " << outside;
+        for (const auto& o : outside)
+            EXPECT_EQ(text.find(o), std::string::npos) << f << " names " << o;
     }
 }
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "packetgrid/core/version.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -73,6 +74,33 @@ TEST(RunCli, BadInputFailsWithoutWritingResults) {
     EXPECT_FALSE(fs::exists(out / "summary.json"));
     EXPECT_EQ(run("run /nonexistent.toml --out " + out.string()), 1);
     EXPECT_NE(run("run"), 0);
+}
+
+// One --speed rule for every command: a multiple of real time in (0, 1e4], a bad value
+// refused with the same message and exit status 2, never coerced.
+TEST(RunCli, EveryCommandRefusesABadSpeedAlike) {
+    const std::string scenario = (kSource / "scenarios/paper-agc.toml").string();
+    const std::string out = scratch("speed").string();
+    const std::vector<std::string> commands = {
+        "run " + scenario + " --out " + out + " --speed 0", "vpp-server --speed -1",
+        "emulate " + scenario + " --speed 0", "hil " + scenario + " --out " + out + " --speed 2e4"};
+    for (const std::string& args : commands) {
+        int status = 0;
+        const std::string text =
+            packetgrid::testing::run_capture(packetgrid::testing::cli() + " " + args, &status);
+        EXPECT_EQ(status, 2) << args << ": " << text;
+        EXPECT_NE(text.find("violates 0 < speed <= 10000"), std::string::npos)
+            << args << ": " << text;
+    }
+    EXPECT_FALSE(fs::exists(fs::path(out) / "summary.json"));
+}
+
+TEST(RunCli, TheVersionIsTheProjects) {
+    int status = 0;
+    const std::string text =
+        packetgrid::testing::run_capture(packetgrid::testing::cli() + " --version", &status);
+    EXPECT_EQ(status, 0);
+    EXPECT_EQ(text, std::string("packetgrid ") + packetgrid::core::kVersion + "\n");
 }
 
 }  // namespace
