@@ -5,8 +5,11 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(tomlplusplus 3.3 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-# Boost.Beast and Asio (header-only in libboost-dev 1.74) for the networked layout.
+# Boost.Beast and Asio (header-only in libboost-dev 1.74) for the networked layout, over
+# OpenSSL 3 (libssl-dev) for TLS; SQLite (libsqlite3-dev) for credentials and durable state.
 find_package(Boost 1.74 REQUIRED)
+find_package(OpenSSL 3 REQUIRED)
+find_package(SQLite3 REQUIRED)
 # Ipopt (coinor-libipopt-dev) ships a pkg-config file, no CMake package.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)

@@ -6,10 +6,10 @@
 // each to be ready before starting the next, supervises them, and stops all of them on
 // exit, on Ctrl-C or when one dies. The grid process writes the run's outputs; hil adds the
 // network figures to its summary.json.
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <netinet/in.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,20 +18,23 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
-#include <deque>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <random>
+#include <optional>
 #include <thread>
 
 #include "cli_options.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/bridge.hpp"
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/layout.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "packetgrid/sim/scenario.hpp"
+#include "supervisor.hpp"
+#include "throwaway_tls.hpp"
 
 namespace pg = packetgrid;
 namespace fs = std::filesystem;
@@ -68,108 +71,17 @@ bool port_open(std::uint16_t port) {
     return ok;
 }
 
-struct Child {
-    std::string name;
-    pid_t pid = -1;
-    int status = 0;
-    bool running = false;
-};
-
-class Supervisor {
-  public:
-    explicit Supervisor(fs::path logs) : logs_(std::move(logs)) {}
-    ~Supervisor() { stop_all(); }
-
-    Child& start(const std::string& name, const std::vector<std::string>& args) {
-        const fs::path log = logs_ / (name + ".log");
-        const pid_t pid = fork();
-        if (pid < 0) throw pg::core::IoError("hil: fork failed");
-        if (pid == 0) {
-            // The child dies with hil, whatever kills hil.
-            prctl(PR_SET_PDEATHSIG, SIGTERM);
-            std::FILE* f = std::fopen(log.c_str(), "w");
-            if (f) {
-                dup2(fileno(f), STDOUT_FILENO);
-                dup2(fileno(f), STDERR_FILENO);
-            }
-            std::vector<char*> argv;
-            for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
-            argv.push_back(nullptr);
-            execv(argv[0], argv.data());
-            _exit(127);
-        }
-        children_.push_back({name, pid, 0, true});
-        return children_.back();
-    }
-    // Reaps exited children; returns the first one that exited, if any.
-    Child* poll() {
-        for (auto& c : children_) {
-            if (!c.running) continue;
-            if (waitpid(c.pid, &c.status, WNOHANG) == c.pid) {
-                c.running = false;
-                return &c;
-            }
-        }
-        return nullptr;
-    }
-    bool wait_for(Child& c, double timeout_s) {
-        const auto end =
-            std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-        while (c.running && std::chrono::steady_clock::now() < end) {
-            poll();
-            std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        }
-        return !c.running;
-    }
-    void stop(Child& c) {
-        if (!c.running) return;
-        kill(c.pid, SIGTERM);
-        if (!wait_for(c, 5.0)) {
-            kill(c.pid, SIGKILL);
-            waitpid(c.pid, &c.status, 0);
-            c.running = false;
-        }
-    }
-    void stop_all() {
-        for (auto it = children_.rbegin(); it != children_.rend(); ++it) stop(*it);
-    }
-    std::string log_of(const Child& c) const {
-        std::ifstream in(logs_ / (c.name + ".log"));
-        std::string text((std::istreambuf_iterator<char>(in)), {});
-        return text.size() > 2000 ? text.substr(text.size() - 2000) : text;
-    }
-
-  private:
-    fs::path logs_;
-    std::deque<Child> children_;
-};
-
-std::string describe(const Child& c) {
-    if (WIFEXITED(c.status))
-        return fmt::format("{} exited with status {}", c.name, WEXITSTATUS(c.status));
-    if (WIFSIGNALED(c.status))
-        return fmt::format("{} was killed by signal {}", c.name, WTERMSIG(c.status));
-    return c.name + " stopped";
-}
-
-// Waits until `ready()` while every child runs; throws naming the child that died.
-template <typename F>
-void wait_ready(Supervisor& sup, const char* what, double timeout_s, F ready) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (!ready()) {
-        if (g_stop) throw pg::core::Error("hil: interrupted");
-        if (Child* c = sup.poll())
-            throw pg::core::IoError(fmt::format("hil: {} while waiting for {}:\n{}", describe(*c),
-                                                what, sup.log_of(*c)));
-        if (std::chrono::steady_clock::now() > end)
-            throw pg::core::IoError(fmt::format("hil: {} not ready within {} s", what, timeout_s));
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-}
-
-nlohmann::json server_state(std::uint16_t port) {
+// GET `target` of the server's operator API; null when it cannot be read (yet).
+nlohmann::json server_get(const pg::net::Endpoint& server,
+                          const std::string& target,
+                          const std::string& token) {
     pg::net::HttpRequest r;
-    r.port = port;
+    r.host = server.host;
+    r.port = server.port;
+    r.tls = server.tls;
+    r.ca_file = server.ca_file;
+    r.target = target;
+    r.bearer_token = token;
     try {
         const auto res = pg::net::http_request(r);
         if (res.status != 200) return {};
@@ -177,6 +89,35 @@ nlohmann::json server_state(std::uint16_t port) {
     } catch (const pg::core::IoError&) {
         return {};
     }
+}
+
+// `--operator-token-file F`: the token in F, or a new one written to F (0600) when F does
+// not exist yet, so that an operator's tools can read it while the run goes on.
+std::string operator_token_from(const fs::path& file) {
+    if (fs::exists(file)) {
+        std::ifstream in(file);
+        std::string token;
+        in >> token;
+        if (token.empty())
+            throw pg::core::ConfigError(file.string() + ": --operator-token-file holds no token");
+        return token;
+    }
+    const std::string token = pg::net::random_token();
+    const int fd = open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+    if (fd < 0 || write(fd, token.data(), token.size()) != static_cast<ssize_t>(token.size()) ||
+        write(fd, "\n", 1) != 1) {
+        if (fd >= 0) close(fd);
+        throw pg::core::IoError(file.string() + ": cannot write the operator token (" +
+                                std::strerror(errno) + ")");
+    }
+    close(fd);
+    return token;
+}
+
+std::string env_entry(pg::net::Role role, const std::string& token) {
+    for (const auto& [r, name] : pg::net::kTokenVariables)
+        if (r == role) return std::string(name) + "=" + token;
+    return {};
 }
 
 }  // namespace
@@ -197,8 +138,14 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
     h->add_option("--quantum-mw", a.quantum_mw, "Bridge quantization of MW and MWh values");
     h->add_option("--server-port", a.server_port,
                   "The VPP server's port, for the operator API (default: a free one)");
-    h->add_option("--operator-token", a.operator_token,
-                  "The operator API's bearer token (default: a random one)");
+    h->add_option("--operator-token-file", a.operator_token_file,
+                  "The operator API's bearer token: read from this file, or a new one written "
+                  "to it (0600) if it does not exist (default: in hil's private folder)");
+    h->add_flag("--tls", a.tls,
+                "Serve https and wss with a certificate of a CA made for this run only");
+    h->add_option("--state", a.state,
+                  "The server's durable state (SQLite); a server that dies is started again "
+                  "from it (paced runs)");
     h->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
     h->add_flag("--quiet,-q", a.quiet, "No progress output");
 
@@ -206,7 +153,8 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
         "bridge", "Relay the grid process's /ws/grid to the VPP server (latency, quantization)");
     auto* b = a.bridge_cmd;
     b->add_option("--listen-port", a.listen_port, "Port the grid process connects to");
-    b->add_option("--server-port", a.bridge_server_port, "The VPP server's port");
+    b->add_option("--server", a.bridge_server, "The VPP server: ws://host:port or wss://...");
+    b->add_option("--tls-ca", a.tls_ca, "wss: the CA certificate the server's must chain to");
     b->add_option("--latency-ms", a.latency_ms, "Added latency each way, ms");
     b->add_option("--quantum-mw", a.quantum_mw, "Quantum of MW and MWh values, 0 for none");
 }
@@ -214,7 +162,8 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
 int run_bridge_command(const HilArgs& a) {
     pg::net::BridgeOptions o;
     o.listen_port = a.listen_port;
-    o.server_port = a.bridge_server_port;
+    o.server = pg::net::parse_endpoint(a.bridge_server);
+    o.server.ca_file = a.tls_ca;
     o.latency_ms = a.latency_ms;
     o.quantum_mw = a.quantum_mw;
     std::signal(SIGINT, on_signal);
@@ -222,34 +171,22 @@ int run_bridge_command(const HilArgs& a) {
     const auto c = pg::net::run_bridge(o, g_stop, [](std::uint16_t port) {
         fmt::print(stderr, "bridge: listening on 127.0.0.1:{}\n", port);
     });
-    fmt::print("{{\"connections\": {}, \"to_grid\": {}, \"to_server\": {}, \"failures\": {}}}\n",
-               c.connections, c.to_grid, c.to_server, c.failures);
+    fmt::print(
+        "{{\"connections\": {}, \"to_grid\": {}, \"to_server\": {}, \"failures\": {}, "
+        "\"reconnects\": {}}}\n",
+        c.connections, c.to_grid, c.to_server, c.failures, c.reconnects);
     return 0;
 }
 
 namespace {
 
 // One HIL run: the four processes, started in order, each once the one before is ready.
+// Everything secret lives in a private folder (0700) and reaches a child through its
+// environment or a 0600 file, never its command line.
 class HilRun {
   public:
-    explicit HilRun(const HilArgs& a)
-        : a_(a),
-          sc_(pg::sim::load_scenario(a.scenario, a.overrides)),
-          fleet_(sc_.vpps[pg::net::fleet_vpp_index(sc_, "")]),
-          self_(fs::read_symlink("/proc/self/exe").string()),
-          logs_(fs::temp_directory_path() / fmt::format("packetgrid-hil-{}", getpid())),
-          sup_(logs_) {
-        if (a.connections < 0)
-            throw pg::core::ConfigError("--connections must be 0 (one per device) or more");
-        fs::create_directories(logs_);
-        server_port_ = a.server_port > 0 ? a.server_port : free_port();
-        bridge_port_ = free_port();
-        token_ = !a.operator_token.empty()
-                     ? a.operator_token
-                     : fmt::format("{:016x}", std::random_device{}() * 0x9e3779b97f4a7c15ull);
-        periods_ = std::llround(sc_.duration_s / fleet_.vpp.fleet.device_step_s);
-        devices_ = fleet_.vpp.fleet.device_count();
-    }
+    explicit HilRun(const HilArgs& a);
+    ~HilRun();
 
     void start_server();
     void start_emulator();
@@ -270,56 +207,139 @@ class HilRun {
     [[noreturn]] void fail(const std::string& why, const Child& c) {
         const std::string log = sup_.log_of(c);
         sup_.stop_all();
-        throw pg::core::IoError(
-            fmt::format("hil: {}:\n{}\n(logs in {})", why, log, logs_.string()));
+        keep_logs_ = true;
+        throw pg::core::IoError(fmt::format("hil: {}:\n{}\n(logs in {})", why, log, dir_.string()));
     }
+    void make_credentials();
+    nlohmann::json state() const { return server_get(server_, "/api/state", operator_token_); }
+    void wait_server_ready(double timeout_s);
+    void restart_server(const Child& died);
 
     const HilArgs& a_;
     pg::sim::Scenario sc_;
     const pg::sim::VppSpec& fleet_;
     std::string self_;
-    fs::path logs_;
+    fs::path dir_;  // private: logs, credentials, certificates
+    bool keep_logs_ = false;
     Supervisor sup_;
-    std::uint16_t server_port_ = 0, bridge_port_ = 0;
-    std::string token_;
+    pg::net::Endpoint server_;
+    std::uint16_t bridge_port_ = 0;
+    std::string operator_token_, grid_token_;
+    fs::path operator_token_file_, credential_file_, device_tokens_;
+    std::optional<ThrowawayTls> tls_;
     std::int64_t periods_ = 0, devices_ = 0;
+    Child* server_child_ = nullptr;
     Child* emulator_ = nullptr;
+    int server_restarts_ = 0;
     std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
+HilRun::HilRun(const HilArgs& a)
+    : a_(a),
+      sc_(pg::sim::load_scenario(a.scenario, a.overrides)),
+      fleet_(sc_.vpps[pg::net::fleet_vpp_index(sc_, "")]),
+      self_(fs::read_symlink("/proc/self/exe").string()),
+      dir_(make_private_dir("packetgrid-hil")),
+      sup_(dir_) {
+    if (a.connections < 0)
+        throw pg::core::ConfigError("--connections must be 0 (one per device) or more");
+    // A lockstep run is a reproduction of `run`, replayable from its start; a server
+    // restarted mid-step cannot rejoin it.
+    if (a.lockstep && !a.state.empty())
+        throw pg::core::ConfigError("hil: --state is for paced runs, not --lockstep");
+    server_.port = a.server_port > 0 ? a.server_port : free_port();
+    bridge_port_ = free_port();
+    periods_ = std::llround(sc_.duration_s / fleet_.vpp.fleet.device_step_s);
+    devices_ = fleet_.vpp.fleet.device_count();
+    operator_token_file_ =
+        a.operator_token_file.empty() ? dir_ / "operator.token" : fs::path(a.operator_token_file);
+    operator_token_ = operator_token_from(operator_token_file_);
+    grid_token_ = pg::net::random_token();
+    make_credentials();
+    if (a.tls) {
+        tls_ = make_throwaway_tls(sup_, dir_);
+        server_.tls = true;
+        server_.ca_file = tls_->ca_cert;
+    }
+}
+
+HilRun::~HilRun() {
+    sup_.stop_all();
+    std::error_code ec;
+    if (!keep_logs_) fs::remove_all(dir_, ec);
+}
+
+// Every emulated device its own credential, in the server's credential file and in the
+// emulator's token file (both 0600 in the private folder).
+void HilRun::make_credentials() {
+    credential_file_ = dir_ / "credentials.db";
+    device_tokens_ = dir_ / "device.tokens";
+    pg::net::CredentialStore store(credential_file_);
+    const auto tokens = store.add_devices(
+        fleet_.name, 0, static_cast<std::uint32_t>(std::max<std::int64_t>(devices_ - 1, 0)));
+    pg::net::write_token_file(device_tokens_, tokens);
+}
+
+void HilRun::wait_server_ready(double timeout_s) {
+    wait_ready(sup_, g_stop, "the VPP server", timeout_s,
+               [&] { return !server_get(server_, "/healthz", "").is_null(); });
+}
+
 void HilRun::start_server() {
-    // Our own emulator's shards carry whole fleets: no per-connection rate limit to speak of.
+    // hil's devices are its own emulator, whose shards carry whole fleets and whose paced
+    // devices send many messages a wall second: no rate limit to speak of.
     std::vector<std::string> args = {self_,
                                      "vpp-server",
                                      a_.scenario,
                                      "--port",
-                                     std::to_string(server_port_),
-                                     "--operator-token",
-                                     token_,
+                                     std::to_string(server_.port),
+                                     "--db",
+                                     credential_file_.string(),
                                      "--max-rate",
+                                     "1e9",
+                                     "--max-device-rate",
                                      "1e9"};
     if (a_.lockstep)
         args.push_back("--lockstep");
     else
         args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
-    sup_.start("vpp-server", with_sets(args));
-    say(fmt::format("vpp-server on 127.0.0.1:{} ({})", server_port_,
-                    a_.lockstep ? "lockstep" : fmt::format("speed {}", a_.speed)));
-    wait_ready(sup_, "the VPP server", 300.0,
-               [&] { return !server_state(server_port_).is_null(); });
+    if (tls_)
+        args.insert(args.end(), {"--tls-cert", tls_->server_cert.string(), "--tls-key",
+                                 tls_->server_key.string()});
+    if (!a_.state.empty()) args.insert(args.end(), {"--state", a_.state});
+    server_child_ = &sup_.start("vpp-server", with_sets(args),
+                                {env_entry(pg::net::Role::kOperator, operator_token_),
+                                 env_entry(pg::net::Role::kGrid, grid_token_)});
+    say(fmt::format("vpp-server (pid {}) on {} ({}); operator token in {}", server_child_->pid,
+                    server_.url("http"),
+                    a_.lockstep ? "lockstep" : fmt::format("speed {}", a_.speed),
+                    operator_token_file_.string()));
+    wait_server_ready(300.0);
+}
+
+void HilRun::restart_server(const Child& died) {
+    ++server_restarts_;
+    say(fmt::format("{}; started again from {} (restart {})", describe(died), a_.state,
+                    server_restarts_));
+    sup_.restart(*server_child_);
+    say(fmt::format("vpp-server (pid {}) restarted", server_child_->pid));
+    wait_server_ready(300.0);
 }
 
 void HilRun::start_emulator() {
     std::vector<std::string> args = {self_,
                                      "emulate",
                                      a_.scenario,
-                                     "--port",
-                                     std::to_string(server_port_),
+                                     "--server",
+                                     server_.url("ws"),
+                                     "--tokens",
+                                     device_tokens_.string(),
                                      "--vpp",
                                      fleet_.name,
                                      "--connections",
                                      std::to_string(a_.connections),
                                      "-q"};
+    if (tls_) args.insert(args.end(), {"--tls-ca", tls_->ca_cert.string()});
     if (a_.lockstep) {
         args.insert(args.end(), {"--lockstep", "--steps", std::to_string(periods_)});
     } else {
@@ -331,46 +351,51 @@ void HilRun::start_emulator() {
     say(a_.connections == 0
             ? fmt::format("emulator: {} devices, one connection each", devices_)
             : fmt::format("emulator: {} devices over {} connections", devices_, a_.connections));
-    wait_ready(sup_, "the devices", 600.0, [&] {
-        const auto j = server_state(server_port_);
+    wait_ready(sup_, g_stop, "the devices", 600.0, [&] {
+        const auto j = state();
         return j.is_object() &&
                j["vpp"][fleet_.name]["devices_online"].get<std::int64_t>() == devices_;
     });
 }
 
 void HilRun::start_bridge() {
-    sup_.start("bridge",
-               {self_, "bridge", "--listen-port", std::to_string(bridge_port_), "--server-port",
-                std::to_string(server_port_), "--latency-ms", fmt::format("{}", a_.latency_ms),
-                "--quantum-mw", fmt::format("{}", a_.quantum_mw)});
-    wait_ready(sup_, "the bridge", 30.0, [&] { return port_open(bridge_port_); });
+    std::vector<std::string> args = {self_,           "bridge",
+                                     "--listen-port", std::to_string(bridge_port_),
+                                     "--server",      server_.url("ws"),
+                                     "--latency-ms",  fmt::format("{}", a_.latency_ms),
+                                     "--quantum-mw",  fmt::format("{}", a_.quantum_mw)};
+    if (tls_) args.insert(args.end(), {"--tls-ca", tls_->ca_cert.string()});
+    sup_.start("bridge", args);
+    wait_ready(sup_, g_stop, "the bridge", 30.0, [&] { return port_open(bridge_port_); });
     say(fmt::format("bridge on 127.0.0.1:{} (latency {} ms, quantum {} MW)", bridge_port_,
                     a_.latency_ms, a_.quantum_mw));
 }
 
 int HilRun::run_grid() {
+    // The grid process speaks plaintext to the bridge on loopback, as a simulator speaks to
+    // the microcontroller beside it; the bridge's link to the server is the one over TLS.
     std::vector<std::string> args = {self_,
                                      "run",
                                      a_.scenario,
                                      "--out",
                                      a_.out,
                                      "--vpp-server",
-                                     fmt::format("127.0.0.1:{}", bridge_port_),
-                                     "--operator-token",
-                                     token_,
+                                     fmt::format("ws://127.0.0.1:{}", bridge_port_),
                                      "-q"};
     if (!a_.lockstep) args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
-    Child& grid = sup_.start("grid", with_sets(args));
+    Child& grid =
+        sup_.start("grid", with_sets(args), {env_entry(pg::net::Role::kGrid, grid_token_)});
     say("grid process running");
     while (grid.running) {
         if (g_stop) {
             sup_.stop_all();
-            fmt::print(stderr, "hil: interrupted; every child stopped (logs in {})\n",
-                       logs_.string());
+            fmt::print(stderr, "hil: interrupted; every child stopped\n");
             return 130;
         }
         Child* c = sup_.poll();
-        if (c && c != &grid && !(c == emulator_ && c->status == 0 && a_.lockstep))
+        if (c == server_child_ && !a_.state.empty())
+            restart_server(*c);
+        else if (c && c != &grid && !(c == emulator_ && c->status == 0 && a_.lockstep))
             fail(describe(*c) + " during the run", *c);
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
@@ -387,31 +412,49 @@ nlohmann::json last_json_line(const fs::path& log_file) {
     return j;
 }
 
-void HilRun::add_network_figures() {
-    const auto state = server_state(server_port_);
-    sup_.stop(*emulator_);  // a free-running emulator reports on SIGTERM; lockstep's has ended
-    const nlohmann::json emu = last_json_line(logs_ / "emulate.log");
-    sup_.stop_all();
-    const fs::path summary_path = fs::path(a_.out) / "summary.json";
-    std::ifstream in(summary_path);
-    auto summary = nlohmann::ordered_json::parse(in, nullptr, false);
-    in.close();
-    if (summary.is_discarded() || !state.is_object())
-        throw pg::core::IoError("hil: the run's summary.json or the server's state is unreadable");
-    const auto& k = state["vpp"][fleet_.name]["counters"];
+// What the server's counters say of the run, as summary.json's "net" section.
+nlohmann::ordered_json network_section(const nlohmann::json& state, const std::string& vpp) {
+    const auto& k = state["vpp"][vpp]["counters"];
     nlohmann::ordered_json net;
-    net["mode"] = a_.lockstep ? "lockstep" : "speed";
-    if (!a_.lockstep) net["speed"] = a_.speed;
-    net["devices"] = devices_;
-    net["connections"] = a_.connections;
-    net["bridge_latency_ms"] = a_.latency_ms;
-    net["bridge_quantum_mw"] = a_.quantum_mw;
     // Requests decided over the network (in lockstep, the in-process run's count).
     net["requests"] = k["requests_decided"];
     net["requests_received"] = k["requests"];
     net["grants"] = k["grants"];
     net["statuses"] = k["statuses"];
     net["errors"] = k["errors"];
+    // Device-steps the server closed on the report deadline without the device's report.
+    net["reports_missing"] = k["reports_missing"];
+    net["packets"] = {{"active", k["packets_active"]},
+                      {"completed", k["packets_completed"]},
+                      {"opted_out", k["packets_opted_out"]},
+                      {"lost", k["packets_lost"]}};
+    return net;
+}
+
+void HilRun::add_network_figures() {
+    const auto st = state();
+    sup_.stop(*emulator_);  // a free-running emulator reports on SIGTERM; lockstep's has ended
+    const nlohmann::json emu = last_json_line(dir_ / "emulate.log");
+    sup_.stop_all();
+    const fs::path summary_path = fs::path(a_.out) / "summary.json";
+    std::ifstream in(summary_path);
+    auto summary = nlohmann::ordered_json::parse(in, nullptr, false);
+    in.close();
+    if (summary.is_discarded() || !st.is_object())
+        throw pg::core::IoError("hil: the run's summary.json or the server's state is unreadable");
+    nlohmann::ordered_json net;
+    net["mode"] = a_.lockstep ? "lockstep" : "speed";
+    if (!a_.lockstep) net["speed"] = a_.speed;
+    net["tls"] = a_.tls;
+    net["devices"] = devices_;
+    net["connections"] = a_.connections;
+    net["bridge_latency_ms"] = a_.latency_ms;
+    net["bridge_quantum_mw"] = a_.quantum_mw;
+    net.update(network_section(st, fleet_.name));
+    if (!a_.state.empty())
+        net["recovery"] = {{"server_restarts", server_restarts_},
+                           {"downtime_s", st["recovery"]["downtime_s"]},
+                           {"recovered_packets", st["recovery"]["recovered_packets"]}};
     // Round trips as the devices see them: from sending the frame that carries a request
     // to reading its grant or deny (lockstep: the wait for the grid's step included).
     if (emu.is_object() && emu.contains("request_to_reply_p50_ms")) {
@@ -421,6 +464,7 @@ void HilRun::add_network_figures() {
     // At the server, in lockstep: from a request's arrival to its step's decision (online,
     // a request is decided as it is read).
     if (a_.lockstep) {
+        const auto& k = st["vpp"][fleet_.name]["counters"];
         net["server_decision_p50_ms"] = k["request_to_decision_p50_ms"];
         net["server_decision_p99_ms"] = k["request_to_decision_p99_ms"];
     }
@@ -435,7 +479,6 @@ void HilRun::add_network_figures() {
         if (!out) throw pg::core::IoError("hil: cannot write " + tmp.string());
     }
     fs::rename(tmp, summary_path);
-    fs::remove_all(logs_);
     say(fmt::format("done in {:.1f} s: {} requests over the network; outputs in {}",
                     net["wall_s"].get<double>(), net["requests"].get<std::int64_t>(), a_.out));
 }
@@ -443,9 +486,9 @@ void HilRun::add_network_figures() {
 }  // namespace
 
 int run_hil(const HilArgs& a) {
-    HilRun run(a);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
+    HilRun run(a);
     run.start_server();
     run.start_emulator();
     run.start_bridge();

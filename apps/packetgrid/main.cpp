@@ -5,12 +5,15 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "cli_options.hpp"
+#include "credential_commands.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
@@ -18,6 +21,7 @@
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 #include "packetgrid/grid/synthetic_case.hpp"
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/layout.hpp"
 #include "packetgrid/report/figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
@@ -37,14 +41,27 @@ struct RunArgs {
     packetgrid::net::GridSideOptions grid_side;
 };
 
+// SIGINT or SIGTERM (hil stopping its grid process) ends a run at its next step, so the
+// staged outputs are removed rather than left half-written.
+std::atomic<bool> g_stop{false};
+void on_stop_signal(int) {
+    g_stop = true;
+}
+
 int run_command(const RunArgs& a) {
     const pg::sim::Scenario sc = pg::sim::load_scenario(a.scenario, a.overrides);
     pg::sim::OutputDir out(a.out);
     pg::sim::RunOptions opts;
     opts.threads = a.threads;
     opts.progress = !a.quiet;
-    // The HIL grid process: fleet VPPs over the network, optional real-time pacing.
-    pg::net::GridSide grid_side(a.grid_side, sc, opts);
+    opts.stop = &g_stop;
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+    // The HIL grid process: fleet VPPs over the network, optional real-time pacing. Its
+    // credential comes from the environment, never the command line (docs/security.md).
+    pg::net::GridSideOptions side = a.grid_side;
+    side.grid_token = pg::net::token_from_environment(pg::net::Role::kGrid);
+    pg::net::GridSide grid_side(side, sc, opts);
     const auto result = pg::sim::run_scenario(sc, out, opts);
     if (pg::report::gnuplot_available()) {
         bool has_battery = false, has_fleet = false;
@@ -322,11 +339,11 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--threads", run.threads,
                         "Worker threads (0 = all cores); results do not depend on it");
     run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
-    run_cmd->add_option(
-        "--vpp-server", run.grid_side.vpp_server,
-        "HIL: the fleet VPPs are run by the VPP server at host:port (its /ws/grid)");
-    run_cmd->add_option("--operator-token", run.grid_side.operator_token,
-                        "HIL: the server's operator token");
+    run_cmd->add_option("--vpp-server", run.grid_side.vpp_server,
+                        "HIL: the fleet VPPs are run by the VPP server at ws[s]://host:port (its "
+                        "/ws/grid; the grid credential from PACKETGRID_GRID_TOKEN)");
+    run_cmd->add_option("--tls-ca", run.grid_side.ca_file,
+                        "HIL over wss: the CA certificate the server's must chain to");
     add_speed_option(*run_cmd, run.grid_side.speed,
                      "Pace the grid at this multiple of real time (default: as fast as it runs)");
 
@@ -365,6 +382,8 @@ int main(int argc, char** argv) {
     add_net_commands(app, net);
     HilArgs hil;
     add_hil_commands(app, hil);
+    CredentialArgs creds;
+    add_credential_commands(app, creds);
 
     try {
         app.parse(argc, argv);
@@ -382,6 +401,7 @@ int main(int argc, char** argv) {
         if (*hil.hil_cmd) return run_hil(hil);
         if (*hil.bridge_cmd) return run_bridge_command(hil);
         if (*opf_cmd) return opf_command(opf);
+        if (credential_command_chosen(creds)) return run_credential_command(creds);
         if (*keys_cmd) {
             fmt::print("{}", pg::sim::scenario_key_tables());
             return 0;
@@ -389,6 +409,9 @@ int main(int argc, char** argv) {
     } catch (const pg::core::ConfigError& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 2;
+    } catch (const pg::core::Interrupted& e) {
+        fmt::print(stderr, "{}\n", e.what());
+        return 130;
     } catch (const pg::core::Error& e) {
         fmt::print(stderr, "error: {}\n", e.what());
         return 1;

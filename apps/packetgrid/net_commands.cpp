@@ -16,6 +16,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/percentile.hpp"
 #include "packetgrid/core/thread_pool.hpp"
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/emulator.hpp"
 #include "packetgrid/net/layout.hpp"
 #include "packetgrid/net/vpp_server.hpp"
@@ -70,13 +71,26 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
                   "Scenario whose fleet VPPs are served (coordinator, period, packet)");
     s->add_option("--address", a.address, "Address to bind (default 127.0.0.1)");
     s->add_option("--port", a.port, "TCP port (default 8750; 0 picks a free one)");
-    s->add_option("--device-token", a.device_token, "Token every device hello must carry");
-    s->add_option("--operator-token", a.operator_token, "Bearer token of the operator API");
+    s->add_option("--tls-cert", a.tls_cert, "PEM certificate chain: serve https and wss only");
+    s->add_option("--tls-key", a.tls_key, "PEM private key of --tls-cert");
+    s->add_flag("--allow-plaintext", a.allow_plaintext,
+                "Serve plaintext on an address that is not loopback (credentials in the clear)");
+    s->add_option("--db", a.db,
+                  "Credential file of devices and principals (packetgrid devices|operators); "
+                  "tokens may also come from PACKETGRID_{OPERATOR,VIEWER,GRID}_TOKEN");
+    s->add_flag("--open-devices", a.open_devices,
+                "Accept devices without credentials (loopback testing only)");
+    s->add_option("--state", a.state,
+                  "SQLite file of the durable state (registry, sequences, packet ledger)");
     add_speed_option(*s, a.speed, "Clock speed of the decision periods (default 1: real time)");
     s->add_option("--duration-s", a.duration_s, "Stop after this many seconds (default: Ctrl-C)");
     s->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
     s->add_option("--max-rate", a.max_rate,
                   "Messages per second one connection may send (default 200000)");
+    s->add_option("--max-device-rate", a.max_device_rate,
+                  "Messages per second one device may send (default 100)");
+    s->add_option("--report-deadline-s", a.report_deadline_s,
+                  "Seconds a state waits for missing reports (default 10)");
     s->add_flag("--lockstep", a.lockstep,
                 "Decide each step's requests together when the grid's reference comes");
 
@@ -85,9 +99,10 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
     auto* e = a.emulate_cmd;
     e->add_option("scenario", a.scenario, "Scenario whose fleet is emulated")->required();
     e->add_option("--vpp", a.vpp, "Fleet VPP of the scenario (default: the first)");
-    e->add_option("--address", a.address, "Server address (default 127.0.0.1)");
-    e->add_option("--port", a.port, "Server port (default 8750)");
-    e->add_option("--device-token", a.device_token, "Token of the devices' hellos");
+    e->add_option("--server", a.server, "The server: ws://host:port or wss://host:port");
+    e->add_option("--tls-ca", a.tls_ca, "wss: the CA certificate the server's must chain to");
+    e->add_option("--tokens", a.tokens,
+                  "The devices' credentials: 'id token' lines (packetgrid devices add)");
     e->add_option("--connections", a.connections,
                   "Connections: 0 = one per device (single messages), K = K batched shards");
     e->add_option("--steps", a.steps, "Device steps to run (default: the scenario's duration)");
@@ -104,17 +119,26 @@ int run_vpp_server(const NetArgs& a) {
     pg::net::VppServerOptions o;
     o.address = a.address;
     o.port = a.port;
-    o.operator_token = a.operator_token;
+    o.tls_cert = a.tls_cert;
+    o.tls_key = a.tls_key;
+    o.allow_plaintext = a.allow_plaintext;
+    o.credential_file = a.db;
+    o.credentials = pg::net::principals_from_environment();
+    o.credentials.open_devices = a.open_devices;
+    o.state_file = a.state;
     o.speed = a.speed;
     o.max_messages_per_s = a.max_rate;
     std::unique_ptr<WarmCoordinators> warm;
     if (!a.scenario.empty()) {
         const auto sc = pg::sim::load_scenario(a.scenario, a.overrides);
-        o.vpps = pg::net::hub_options(sc, a.device_token, a.lockstep);
+        o.vpps = pg::net::hub_options(sc, a.lockstep);
         if (a.lockstep) warm = std::make_unique<WarmCoordinators>(sc);
-    } else {
-        if (a.lockstep) throw pg::core::ConfigError("vpp-server: --lockstep needs a scenario");
-        o.vpps.front().device_token = a.device_token;
+    } else if (a.lockstep) {
+        throw pg::core::ConfigError("vpp-server: --lockstep needs a scenario");
+    }
+    for (auto& h : o.vpps) {
+        h.max_messages_per_device_s = a.max_device_rate;
+        h.report_deadline_s = a.report_deadline_s;
     }
     o.check_command = [](const std::string& text, std::string* why) {
         pg::sim::OperatorCommand c;
@@ -126,8 +150,8 @@ int run_vpp_server(const NetArgs& a) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     fmt::print(stderr,
-               "vpp-server: listening on {}:{} (devices: /ws/device; operator: /api/state)\n",
-               o.address, server.port());
+               "vpp-server: listening on {}://{}:{} (devices: /ws/device; operator: /api/state)\n",
+               a.tls_cert.empty() ? "http" : "https", o.address, server.port());
     const auto start = std::chrono::steady_clock::now();
     while (!g_stop) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -156,10 +180,10 @@ int run_emulate(const NetArgs& a) {
     std::signal(SIGTERM, on_signal);
     o.stop = &g_stop;
     if (a.lockstep) o.timeout_s = 120.0;  // the first go waits for the grid process to start
-    o.host = a.address;
-    o.port = a.port;
+    o.server = pg::net::parse_endpoint(a.server);
+    o.server.ca_file = a.tls_ca;
     o.vpp = spec.name;
-    o.token = a.device_token;
+    if (!a.tokens.empty()) o.tokens = pg::net::read_token_file(a.tokens);
     o.connections = a.connections;
     o.speed = a.unpaced ? 0.0 : a.speed;
     o.steps = a.steps > 0 ? a.steps

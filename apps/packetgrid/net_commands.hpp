@@ -11,9 +11,14 @@ struct NetArgs {
     CLI::App* server_cmd = nullptr;
     CLI::App* emulate_cmd = nullptr;
     std::string scenario, vpp;
+    // vpp-server
     std::string address = "127.0.0.1";
     std::uint16_t port = 8750;
-    std::string device_token, operator_token;
+    std::string tls_cert, tls_key, db, state;
+    bool allow_plaintext = false, open_devices = false;
+    double max_device_rate = 100.0, report_deadline_s = 10.0;
+    // emulate
+    std::string server = "ws://127.0.0.1:8750", tls_ca, tokens;
     double speed = 1.0;
     bool unpaced = false;
     double duration_s = 0.0;
@@ -32,13 +37,14 @@ struct HilArgs {
     CLI::App* hil_cmd = nullptr;
     CLI::App* bridge_cmd = nullptr;
     std::string scenario, out;
-    bool lockstep = false, quiet = false;
+    bool lockstep = false, quiet = false, tls = false;
     double speed = 1.0;
     int connections = 2;
     double latency_ms = 0.0, quantum_mw = 0.0;
-    std::uint16_t listen_port = 8751, bridge_server_port = 8750;
-    std::uint16_t server_port = 0;  ///< hil: 0 picks a free one
-    std::string operator_token;
+    std::uint16_t listen_port = 8751;
+    std::string bridge_server = "ws://127.0.0.1:8750", tls_ca;  ///< bridge
+    std::uint16_t server_port = 0;                              ///< hil: 0 picks a free one
+    std::string operator_token_file, state;
     std::vector<std::string> overrides;
 };
 void add_hil_commands(CLI::App& app, HilArgs& args);

@@ -7,10 +7,12 @@
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/vpp_server.hpp"
 #include "test_support.hpp"
 
@@ -20,19 +22,39 @@ namespace {
 const std::string kCli = testing::cli();
 const std::string kScenario = testing::scenario("fleet-tracking.toml");
 
+// Every device of the largest fleet below its own credential: the server reads the
+// credential file, the emulator the token file (packetgrid devices add --tokens-out).
+struct DeviceCredentials {
+    std::filesystem::path dir = testing::temp_dir("pg-emulate-creds");
+    std::filesystem::path db = dir / "credentials.db", tokens = dir / "device.tokens";
+    DeviceCredentials() {
+        std::filesystem::create_directories(dir);
+        CredentialStore store(db);
+        write_token_file(tokens, store.add_devices("pem", 0, 2099));
+    }
+    ~DeviceCredentials() { std::filesystem::remove_all(dir); }
+};
+const DeviceCredentials& credentials() {
+    static const DeviceCredentials c;
+    return c;
+}
+
 VppServerOptions server_options() {
     VppServerOptions o;
     o.port = 0;
-    o.vpps.front().device_token = "dev";
+    o.credential_file = credentials().db;
     o.speed = 1000.0;  // decision periods of 2 ms: many periods within a short run
+    // Unpaced emulated devices send far more than a real device's 100 messages a second.
+    o.vpps.front().max_messages_per_device_s = 1e9;
     return o;
 }
 
 // Runs the CLI, returns its exit status and its standard output.
 int emulate(std::uint16_t port, const std::string& args, std::string* out) {
-    const std::string cmd = kCli + " emulate " + kScenario + " --port " + std::to_string(port) +
-                            " --device-token dev --unpaced -q" + " --set vpp[0].burn_in_h=0.5 " +
-                            args + " 2>/dev/null";
+    const std::string cmd = kCli + " emulate " + kScenario +
+                            " --server ws://127.0.0.1:" + std::to_string(port) + " --tokens " +
+                            credentials().tokens.string() +
+                            " --unpaced -q --set vpp[0].burn_in_h=0.5 " + args + " 2>/dev/null";
     FILE* p = popen(cmd.c_str(), "r");
     char buf[4096];
     out->clear();
@@ -88,9 +110,10 @@ TEST(EmulateCli, AKilledEmulatorIsTakenBackWhenItRestarts) {
     server.start();
     const std::string fleet = " --set vpp[0].devices[0].count=500 --set vpp[0].devices[1].count=50";
     // Killed by timeout mid-run: its sockets vanish without a close frame.
-    const std::string cmd = "timeout -s KILL 2 " + kCli + " emulate " + kScenario + " --port " +
-                            std::to_string(server.port()) +
-                            " --device-token dev --speed 20 -q --connections 2"
+    const std::string cmd = "timeout -s KILL 2 " + kCli + " emulate " + kScenario +
+                            " --server ws://127.0.0.1:" + std::to_string(server.port()) +
+                            " --tokens " + credentials().tokens.string() +
+                            " --speed 20 -q --connections 2"
                             " --set vpp[0].burn_in_h=0.5" +
                             fleet + " >/dev/null 2>&1";
     std::system(cmd.c_str());

@@ -167,13 +167,21 @@ namespace {
 TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     const fs::path out = temp_dir("pg-hil-operator");
     const std::uint16_t port = static_cast<std::uint16_t>(20000 + getpid() % 20000);
+    // The operator's token, in a file only its owner reads (never on a command line).
+    const fs::path token_file = out.string() + ".token";
+    {
+        std::ofstream t(token_file);
+        t << "op\n";
+    }
+    fs::permissions(token_file, fs::perms::owner_read | fs::perms::owner_write);
     const pid_t hil = fork();
     if (hil == 0) {
         const std::string scenario = kScenarios + "paper-mpc.toml";
         execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "20", "--out",
-              out.c_str(), "-q", "--server-port", std::to_string(port).c_str(), "--operator-token",
-              "op", "--set", "duration_s=300", "--set", "vpp[1].devices[0].count=500", "--set",
-              "vpp[1].devices[1].count=50", static_cast<char*>(nullptr));
+              out.c_str(), "-q", "--server-port", std::to_string(port).c_str(),
+              "--operator-token-file", token_file.c_str(), "--set", "duration_s=300", "--set",
+              "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50",
+              static_cast<char*>(nullptr));
         _exit(127);
     }
     const std::string step = R"({"command":"load_step","area":"int","delta_mw":-10})";
@@ -211,6 +219,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     EXPECT_EQ(applied, 1);
     EXPECT_EQ(summary["realtime"]["speed"].get<double>(), 20.0);
     fs::remove_all(out);
+    fs::remove(token_file);
 }
 
 }  // namespace

@@ -32,9 +32,9 @@ Status status_for_test() {
 }
 
 TEST(Protocol, DeviceMessagesRoundTrip) {
-    const std::vector<DeviceMessage> sent = {Hello{7, DeviceKind::kBattery, 5.0, "pem", "secret"},
-                                             Request{7, 12, PacketMode::kDischarge, 0.625},
-                                             status_for_test(), Heartbeat{}};
+    const std::vector<DeviceMessage> sent = {
+        Hello{7, DeviceKind::kBattery, 5.0, 3.6e7, "pem", "secret"},
+        Request{7, 12, PacketMode::kDischarge, 0.625}, status_for_test(), Heartbeat{}};
     for (bool batch : {false, true}) {
         std::vector<DeviceMessage> in = batch ? sent : std::vector<DeviceMessage>{sent[1]};
         const auto f = parse_device_frame(encode_device_frame(in, batch), 100);

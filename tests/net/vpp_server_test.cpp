@@ -9,58 +9,30 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "net_test_support.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/ws_client.hpp"
 
 namespace packetgrid::net {
 namespace {
 
-constexpr double kTimeout = 5.0;  // generous for a loaded CI machine; a pass takes ms
+using testing::DeviceClient;
+using testing::error_of;
+using testing::kTimeout;
+using Client = DeviceClient;
 
 VppServerOptions server_options() {
     VppServerOptions o;
     o.port = 0;
-    o.vpps.front().device_token = "dev";
     o.vpps.front().coordinator.rule = pem::CoordinatorRule::kGrantAll;
-    o.operator_token = "op";
+    o.credentials = testing::test_credentials();
     o.max_message_bytes = 4096;
     o.io_timeout_s = 10.0;
     return o;
 }
 
-struct Client {
-    WsClient ws;
-    explicit Client(std::uint16_t port) { ws.connect("127.0.0.1", port, "/ws/device", kTimeout); }
-    std::vector<ServerMessage> ask(const std::vector<DeviceMessage>& m, bool batch = false) {
-        ws.send(encode_device_frame(m, batch), kTimeout);
-        const auto text = ws.receive(kTimeout);
-        std::vector<ServerMessage> out;
-        std::string why;
-        EXPECT_TRUE(text.has_value());
-        if (text) {
-            EXPECT_TRUE(parse_server_frame(*text, out, &why)) << why << ": " << *text;
-        }
-        return out;
-    }
-    std::vector<ServerMessage> ask_raw(const std::string& text) {
-        ws.send(text, kTimeout);
-        const auto reply = ws.receive(kTimeout);
-        std::vector<ServerMessage> out;
-        std::string why;
-        if (reply) parse_server_frame(*reply, out, &why);
-        return out;
-    }
-};
-
 Hello hello(std::uint32_t d) {
-    return Hello{d, DeviceKind::kBattery, 5.0, "", "dev"};
-}
-
-ErrorCode error_of(const std::vector<ServerMessage>& r) {
-    EXPECT_EQ(r.size(), 1u);
-    const auto* e = r.empty() ? nullptr : std::get_if<ProtocolError>(&r.front());
-    EXPECT_NE(e, nullptr);
-    return e ? e->code : ErrorCode::kBadMessage;
+    return testing::battery_hello(d);
 }
 
 nlohmann::json state(VppServer& s) {
@@ -73,25 +45,57 @@ void expect_served(std::uint16_t port, std::uint32_t device) {
     const auto w = c.ask({hello(device)});
     ASSERT_TRUE(std::holds_alternative<Welcome>(w.front()));
     const auto g = c.ask({Request{device, 1, PacketMode::kCharge, 0.5}});
-    EXPECT_TRUE(std::holds_alternative<Grant>(g.front()));
+    EXPECT_TRUE(std::holds_alternative<Grant>(g.front())) << encode_frame(g, false);
+}
+
+// Before a connection's first accepted hello, anything wrong earns one error and a close
+// (a stranger's frame never earns a reply per item); after it, errors are replies and the
+// connection stays.
+void expect_refused_and_closed(std::uint16_t port, const std::string& frame, ErrorCode code) {
+    Client c(port);
+    EXPECT_EQ(error_of(c.ask_raw(frame)), code) << frame;
+    bool closed = false;
+    try {
+        closed = !c.ws.receive(kTimeout).has_value() && !c.ws.is_open();
+    } catch (const core::IoError&) {
+        closed = true;
+    }
+    EXPECT_TRUE(closed) << frame;
 }
 
 TEST(VppServer, MalformedAndUnauthenticatedMessagesGetErrorReplies) {
     VppServer server(server_options());
     server.start();
-    Client bad(server.port());
-    EXPECT_EQ(error_of(bad.ask_raw("{\"v\":1,")), ErrorCode::kBadJson);
-    EXPECT_EQ(error_of(bad.ask_raw(R"({"v":1,"type":"request","device":1})")),
+    const std::uint16_t port = server.port();
+    expect_refused_and_closed(port, "{\"v\":1,", ErrorCode::kBadJson);
+    expect_refused_and_closed(port,
+                              encode_device_frame({Request{9, 1, PacketMode::kCharge, 0.5}}, false),
+                              ErrorCode::kNotRegistered);
+    expect_refused_and_closed(
+        port, encode_device_frame({Hello{9, DeviceKind::kBattery, 5.0, 0.0, "", "guess"}}, false),
+        ErrorCode::kUnauthorized);
+    // Device 8's credential does not make anyone device 9.
+    expect_refused_and_closed(
+        port,
+        encode_device_frame(
+            {Hello{9, DeviceKind::kBattery, 5.0, 0.0, "", testing::device_token(8)}}, false),
+        ErrorCode::kUnauthorized);
+    expect_refused_and_closed(port,
+                              encode_device_frame({Hello{9, DeviceKind::kBattery, 5.0, 0.0,
+                                                         "elsewhere", testing::device_token(9)}},
+                                                  false),
+                              ErrorCode::kUnknownVpp);
+    Client good(port);
+    ASSERT_TRUE(std::holds_alternative<Welcome>(good.ask({hello(9)}).front()));
+    EXPECT_EQ(error_of(good.ask_raw("{\"v\":1,")), ErrorCode::kBadJson);
+    EXPECT_EQ(error_of(good.ask_raw(R"({"v":1,"type":"request","device":9})")),
               ErrorCode::kBadMessage);
-    EXPECT_EQ(error_of(bad.ask({Hello{9, DeviceKind::kBattery, 5.0, "", "guess"}})),
-              ErrorCode::kUnauthorized);
-    EXPECT_EQ(error_of(bad.ask({Request{9, 1, PacketMode::kCharge, 0.5}})),
+    EXPECT_EQ(error_of(good.ask({Request{10, 1, PacketMode::kCharge, 0.5}})),
               ErrorCode::kNotRegistered);
-    EXPECT_EQ(error_of(bad.ask({Hello{9, DeviceKind::kBattery, 5.0, "elsewhere", "dev"}})),
-              ErrorCode::kUnknownVpp);
-    expect_served(server.port(), 100);
+    expect_served(port, 100);
     const auto s = state(server);
-    EXPECT_EQ(s["vpp"]["pem"]["counters"]["errors"], 5);
+    EXPECT_EQ(s["vpp"]["pem"]["counters"]["errors"], 8);
+    EXPECT_EQ(s["server"]["unauthenticated_closes"], 5);
 }
 
 TEST(VppServer, DuplicateIdsAndReplayedSequencesAreRefused) {
@@ -138,14 +142,15 @@ TEST(VppServer, AFloodIsRateLimitedAndOthersAreStillServed) {
     VppServer server(o);
     server.start();
     Client flood(server.port());
+    ASSERT_TRUE(std::holds_alternative<Welcome>(flood.ask({hello(104)}).front()));
     int limited = 0;
     for (int i = 0; i < 200; ++i) {
         const auto r = flood.ask({Heartbeat{}});
         if (!r.empty() && std::holds_alternative<ProtocolError>(r.front())) ++limited;
     }
-    // A burst of one second's worth (20) passes and the bucket refills at 20/s: the 200
-    // round trips take milliseconds here, and even at 3 s (a loaded CI machine) at most 80
-    // pass, so more than 100 are refused.
+    // A burst of one second's worth (20, the hello one of them) passes and the bucket
+    // refills at 20/s: the 200 round trips take milliseconds here, and even at 3 s (a loaded
+    // CI machine) at most 80 pass, so more than 100 are refused.
     EXPECT_GT(limited, 100);
     expect_served(server.port(), 103);
     EXPECT_EQ(state(server)["server"]["rate_limited_frames"], limited);
@@ -218,14 +223,24 @@ TEST(VppServer, OperatorApiReadsStateAndSetsTheReference) {
         body = res.body;
         return res.status;
     };
-    EXPECT_EQ(call("GET", "/api/state", "", ""), 200);
+    // Fail closed: nothing without a credential but the health check.
+    EXPECT_EQ(call("GET", "/healthz", "", ""), 200);
+    EXPECT_EQ(call("GET", "/api/state", "", ""), 401);
+    EXPECT_EQ(call("GET", "/api/state", "", "guess"), 401);
+    EXPECT_EQ(call("GET", "/api/state", "", "view"), 200);
     EXPECT_EQ(nlohmann::json::parse(body)["protocol"], kProtocolVersion);
+    EXPECT_EQ(call("GET", "/api/state", "", "op"), 200);
     EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":1.5})", ""), 401);
+    // A viewer reads; it cannot steer.
+    EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":1.5})", "view"), 403);
+    EXPECT_EQ(call("POST", "/api/control", R"({"command":"load_step"})", "view"), 403);
+    // The grid link's credential is for /ws/grid only.
+    EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":1.5})", "grid"), 401);
     EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":"lots"})", "op"), 400);
     EXPECT_NE(body.find("p_ref_mw"), std::string::npos);
     EXPECT_EQ(call("POST", "/api/reference", R"({"vpp":"pem","p_ref_mw":1.5})", "op"), 200);
     EXPECT_EQ(state(server)["vpp"]["pem"]["p_ref_mw"], 1.5);
-    EXPECT_EQ(call("GET", "/nowhere", "", ""), 404);
+    EXPECT_EQ(call("GET", "/nowhere", "", "op"), 404);
 }
 
 TEST(VppServer, RefusesBadOptions) {
@@ -234,8 +249,23 @@ TEST(VppServer, RefusesBadOptions) {
     EXPECT_THROW(VppServer{o}, core::ConfigError);
     o = server_options();
     o.address = "not-an-address";
+    o.allow_plaintext = true;
     VppServer s(o);
     EXPECT_THROW(s.start(), core::ConfigError);
+    // Plaintext off loopback is refused, with the reason, unless asked for.
+    o = server_options();
+    o.address = "0.0.0.0";
+    try {
+        VppServer refused(o);
+        ADD_FAILURE() << "a plaintext bind to 0.0.0.0 was accepted";
+    } catch (const core::ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find("--allow-plaintext"), std::string::npos);
+    }
+    o.allow_plaintext = true;
+    EXPECT_NO_THROW(VppServer{o});
+    // Devices without credentials only on loopback.
+    o.credentials.open_devices = true;
+    EXPECT_THROW(VppServer{o}, core::ConfigError);
 }
 
 }  // namespace
@@ -257,7 +287,7 @@ TEST(VppServer, LockstepPublishesCompleteStepsAndTellsTheGridWhenOneCannotComple
     WsClient grid;
     grid.connect("127.0.0.1", server.port(), "/ws/grid", kTimeout);
     GridMessage hello_msg;
-    hello_msg.token = "op";
+    hello_msg.token = "grid";
     grid.send(encode_grid_message(hello_msg), kTimeout);
     GridServerMessage m;
     std::string why;
@@ -301,7 +331,7 @@ TEST(VppServer, LockstepPublishesCompleteStepsAndTellsTheGridWhenOneCannotComple
     dev.ws.send(encode_device_frame({status(1, 6, 2, 1e300)}, true), kTimeout);
     ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
     EXPECT_EQ(m.type, GridServerMessage::Type::kError);
-    EXPECT_NE(m.text.find("lockstep cannot go on"), std::string::npos);
+    EXPECT_NE(m.text.find("refused a device message"), std::string::npos) << m.text;
     EXPECT_NE(m.text.find("p_w"), std::string::npos);
     server.stop();
 }

@@ -81,4 +81,10 @@ class SolverError : public Error {
     explicit SolverError(const std::string& what) : Error(what) {}
 };
 
+/// A run stopped on request (SIGINT, SIGTERM) before it finished; nothing was written.
+class Interrupted : public Error {
+  public:
+    explicit Interrupted(const std::string& what) : Error(what) {}
+};
+
 }  // namespace packetgrid::core

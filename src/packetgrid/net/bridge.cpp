@@ -8,14 +8,17 @@
 #include <deque>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/detail/asio.hpp"
+#include "packetgrid/net/detail/tls.hpp"
 
 namespace packetgrid::net {
 
 bool BridgeOptions::is_valid(core::Refusal* why) const {
+    const std::uint16_t server_port = server.port;
     PG_CHECK_OPTION(why, server_port, server_port > 0);
     PG_CHECK_OPTION(why, latency_ms, latency_ms >= 0.0 && latency_ms <= 60000.0);
     PG_CHECK_OPTION(why, quantum_mw, quantum_mw >= 0.0 && quantum_mw <= 100.0);
@@ -45,91 +48,171 @@ std::string quantize_grid_message(const std::string& text, double quantum_mw) {
 
 namespace {
 
-using Stream = websocket::stream<beast::tcp_stream>;
+using DownStream = websocket::stream<beast::tcp_stream>;
+using PlainUp = websocket::stream<beast::tcp_stream>;
+using TlsUp = websocket::stream<beast::ssl_stream<beast::tcp_stream>>;
 
-// One grid connection and its own connection to the server.
-class Relay : public std::enable_shared_from_this<Relay> {
+std::chrono::steady_clock::duration seconds(double s) {
+    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(s));
+}
+
+// One grid connection and its own connection to the server (`Up`: plain or TLS).
+template <class Up>
+class Relay : public std::enable_shared_from_this<Relay<Up>> {
   public:
-    Relay(asio::io_context& ioc, tcp::socket socket, const BridgeOptions& o, BridgeCounters& c)
-        : ioc_(ioc), o_(o), counters_(c), down_(std::move(socket)), up_(ioc) {}
+    Relay(asio::io_context& ioc,
+          tcp::socket socket,
+          const BridgeOptions& o,
+          ssl::context* tls,
+          BridgeCounters& c)
+        : ioc_(ioc), o_(o), tls_(tls), counters_(c), down_(std::move(socket)), retry_(ioc) {}
 
     void start() {
         ++counters_.connections;
         beast::get_lowest_layer(down_).expires_after(seconds(o_.timeout_s));
-        down_.async_accept([self = shared_from_this()](beast::error_code ec) {
+        down_.async_accept([self = this->shared_from_this()](beast::error_code ec) {
             if (ec) return self->fail(ec);
             beast::get_lowest_layer(self->down_).expires_never();
+            self->read_down();
             self->connect_up();
         });
     }
 
   private:
-    struct Side {
-        Stream* ws;
-        beast::flat_buffer buffer;
+    struct Out {
         std::deque<std::string> queue;
         bool writing = false;
     };
-    static std::chrono::steady_clock::duration seconds(double s) {
-        return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-            std::chrono::duration<double>(s));
+    std::unique_ptr<Up> make_up() {
+        if constexpr (std::is_same_v<Up, PlainUp>)
+            return std::make_unique<Up>(ioc_);
+        else
+            return std::make_unique<Up>(ioc_, *tls_);
     }
     void connect_up() {
+        up_ = make_up();
+        up_ready_ = false;
+        ++generation_;
         beast::error_code ec;
-        const auto address = asio::ip::make_address(o_.server_host, ec);
+        const auto address = asio::ip::make_address(o_.server.host, ec);
         if (ec) return fail(ec);
-        beast::get_lowest_layer(up_).expires_after(seconds(o_.timeout_s));
-        beast::get_lowest_layer(up_).async_connect(
-            tcp::endpoint(address, o_.server_port),
-            [self = shared_from_this()](beast::error_code e) {
-                if (e) return self->fail(e);
-                self->up_.async_handshake(
-                    fmt::format("{}:{}", self->o_.server_host, self->o_.server_port), "/ws/grid",
-                    [self](beast::error_code h) {
-                        if (h) return self->fail(h);
-                        beast::get_lowest_layer(self->up_).expires_never();
-                        self->read(self->grid_, self->server_, &BridgeCounters::to_server);
-                        self->read(self->server_, self->grid_, &BridgeCounters::to_grid);
-                    });
+        if constexpr (!std::is_same_v<Up, PlainUp>)
+            detail::set_server_name(up_->next_layer().native_handle(), o_.server.host);
+        beast::get_lowest_layer(*up_).expires_after(seconds(o_.timeout_s));
+        beast::get_lowest_layer(*up_).async_connect(
+            tcp::endpoint(address, o_.server.port),
+            [self = this->shared_from_this(), g = generation_](beast::error_code e) {
+                if (g != self->generation_) return;
+                if (e) return self->up_lost();
+                if constexpr (std::is_same_v<Up, PlainUp>) {
+                    self->handshake_up(g);
+                } else {
+                    self->up_->next_layer().async_handshake(ssl::stream_base::client,
+                                                            [self, g](beast::error_code t) {
+                                                                if (t) return self->up_lost();
+                                                                self->handshake_up(g);
+                                                            });
+                }
             });
     }
-    void read(Side& from, Side& to, std::int64_t BridgeCounters::*count) {
-        from.ws->async_read(from.buffer, [self = shared_from_this(), &from, &to, count](
-                                             beast::error_code ec, std::size_t) {
-            if (ec) return self->fail(ec);
-            std::string text = quantize_grid_message(beast::buffers_to_string(from.buffer.data()),
-                                                     self->o_.quantum_mw);
-            from.buffer.consume(from.buffer.size());
-            ++(self->counters_.*count);
-            if (self->o_.latency_ms > 0.0) {
-                // A constant delay keeps the order: timers of equal length expire in order.
-                auto timer = std::make_shared<asio::steady_timer>(self->ioc_);
-                timer->expires_after(seconds(self->o_.latency_ms * 1e-3));
-                timer->async_wait(
-                    [self, timer, &to, text = std::move(text)](beast::error_code) mutable {
-                        self->enqueue(to, std::move(text));
-                    });
-            } else {
-                self->enqueue(to, std::move(text));
-            }
-            self->read(from, to, count);
+    void handshake_up(std::uint64_t g) {
+        up_->async_handshake(fmt::format("{}:{}", o_.server.host, o_.server.port), "/ws/grid",
+                             [self = this->shared_from_this(), g](beast::error_code h) {
+                                 if (g != self->generation_) return;
+                                 if (h) return self->up_lost();
+                                 beast::get_lowest_layer(*self->up_).expires_never();
+                                 self->up_->text(true);
+                                 self->up_ready_ = true;
+                                 self->backoff_s_ = 0.05;
+                                 // A new server hears the grid's hello again, then what waited.
+                                 if (!self->hello_.empty() && self->connected_before_) {
+                                     self->up_out_.queue.push_front(self->hello_);
+                                     ++self->counters_.reconnects;
+                                 }
+                                 self->connected_before_ = true;
+                                 if (!self->up_out_.queue.empty()) self->write_up();
+                                 self->read_up(g);
+                             });
+    }
+    // The server went away: try again with backoff, keeping the grid's side open.
+    void up_lost() {
+        if (closed_) return;
+        up_ready_ = false;
+        up_out_.writing = false;
+        ++generation_;
+        retry_.expires_after(seconds(backoff_s_));
+        backoff_s_ = std::min(2.0, 2.0 * backoff_s_);
+        retry_.async_wait([self = this->shared_from_this()](beast::error_code ec) {
+            if (!ec && !self->closed_) self->connect_up();
         });
     }
-    void enqueue(Side& to, std::string text) {
-        if (closed_) return;
-        to.queue.push_back(std::move(text));
-        if (!to.writing) write(to);
+    void read_down() {
+        down_.async_read(
+            down_buffer_, [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+                if (ec) return self->fail(ec);
+                std::string text = quantize_grid_message(
+                    beast::buffers_to_string(self->down_buffer_.data()), self->o_.quantum_mw);
+                self->down_buffer_.consume(self->down_buffer_.size());
+                if (self->hello_.empty()) self->hello_ = text;  // the grid's first word: its hello
+                ++self->counters_.to_server;
+                self->later([self, text = std::move(text)]() mutable {
+                    // While the server is away the newest messages wait, the oldest are dropped.
+                    if (self->up_out_.queue.size() >= 10000) self->up_out_.queue.pop_front();
+                    self->up_out_.queue.push_back(std::move(text));
+                    if (self->up_ready_ && !self->up_out_.writing) self->write_up();
+                });
+                self->read_down();
+            });
     }
-    void write(Side& to) {
-        to.writing = true;
-        to.ws->text(true);
-        to.ws->async_write(asio::buffer(to.queue.front()),
-                           [self = shared_from_this(), &to](beast::error_code ec, std::size_t) {
-                               to.writing = false;
-                               if (ec) return self->fail(ec);
-                               to.queue.pop_front();
-                               if (!to.queue.empty()) self->write(to);
-                           });
+    void read_up(std::uint64_t g) {
+        up_->async_read(
+            up_buffer_, [self = this->shared_from_this(), g](beast::error_code ec, std::size_t) {
+                if (g != self->generation_) return;
+                if (ec) return self->up_lost();
+                std::string text = quantize_grid_message(
+                    beast::buffers_to_string(self->up_buffer_.data()), self->o_.quantum_mw);
+                self->up_buffer_.consume(self->up_buffer_.size());
+                ++self->counters_.to_grid;
+                self->later([self, text = std::move(text)]() mutable {
+                    self->down_out_.queue.push_back(std::move(text));
+                    if (!self->down_out_.writing) self->write_down();
+                });
+                self->read_up(g);
+            });
+    }
+    // Runs `f` after the bridge's latency (a constant delay keeps the order: timers of equal
+    // length expire in order).
+    template <typename F>
+    void later(F f) {
+        if (o_.latency_ms <= 0.0) return f();
+        auto timer = std::make_shared<asio::steady_timer>(ioc_);
+        timer->expires_after(seconds(o_.latency_ms * 1e-3));
+        timer->async_wait([timer, f = std::move(f)](beast::error_code) mutable { f(); });
+    }
+    void write_down() {
+        if (closed_) return;
+        down_out_.writing = true;
+        down_.text(true);
+        down_.async_write(asio::buffer(down_out_.queue.front()),
+                          [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+                              self->down_out_.writing = false;
+                              if (ec) return self->fail(ec);
+                              self->down_out_.queue.pop_front();
+                              if (!self->down_out_.queue.empty()) self->write_down();
+                          });
+    }
+    void write_up() {
+        up_out_.writing = true;
+        up_->async_write(
+            asio::buffer(up_out_.queue.front()),
+            [self = this->shared_from_this(), g = generation_](beast::error_code ec, std::size_t) {
+                if (g != self->generation_) return;
+                self->up_out_.writing = false;
+                if (ec) return self->up_lost();
+                self->up_out_.queue.pop_front();
+                if (!self->up_out_.queue.empty()) self->write_up();
+            });
     }
     void fail(beast::error_code ec) {
         if (closed_) return;
@@ -138,29 +221,41 @@ class Relay : public std::enable_shared_from_this<Relay> {
             ec != asio::error::operation_aborted)
             ++counters_.failures;
         beast::error_code ignored;
+        retry_.cancel();
         beast::get_lowest_layer(down_).socket().close(ignored);
-        beast::get_lowest_layer(up_).socket().close(ignored);
+        if (up_) beast::get_lowest_layer(*up_).socket().close(ignored);
     }
 
     asio::io_context& ioc_;
     const BridgeOptions& o_;
+    ssl::context* tls_;
     BridgeCounters& counters_;
-    Stream down_, up_;
-    Side grid_{&down_, {}, {}, false}, server_{&up_, {}, {}, false};
-    bool closed_ = false;
+    DownStream down_;
+    std::unique_ptr<Up> up_;
+    asio::steady_timer retry_;
+    beast::flat_buffer down_buffer_, up_buffer_;
+    Out down_out_, up_out_;
+    std::string hello_;
+    bool up_ready_ = false, connected_before_ = false, closed_ = false;
+    std::uint64_t generation_ = 0;
+    double backoff_s_ = 0.05;
 };
 
 void accept(asio::io_context& ioc,
             tcp::acceptor& acceptor,
             const BridgeOptions& o,
+            ssl::context* tls,
             BridgeCounters& c) {
-    acceptor.async_accept([&](beast::error_code ec, tcp::socket socket) {
+    acceptor.async_accept([&, tls](beast::error_code ec, tcp::socket socket) {
         if (ec == asio::error::operation_aborted) return;
         if (!ec) {
             socket.set_option(tcp::no_delay(true), ec);
-            std::make_shared<Relay>(ioc, std::move(socket), o, c)->start();
+            if (tls)
+                std::make_shared<Relay<TlsUp>>(ioc, std::move(socket), o, tls, c)->start();
+            else
+                std::make_shared<Relay<PlainUp>>(ioc, std::move(socket), o, nullptr, c)->start();
         }
-        accept(ioc, acceptor, o, c);
+        accept(ioc, acceptor, o, tls, c);
     });
 }
 
@@ -185,7 +280,9 @@ BridgeCounters run_bridge(const BridgeOptions& o,
                                         o.listen_port, ec.message()));
     if (on_listening) on_listening(acceptor.local_endpoint().port());
     BridgeCounters counters;
-    accept(ioc, acceptor, o, counters);
+    std::optional<ssl::context> tls;
+    if (o.server.tls) tls.emplace(detail::client_tls_context(o.server.ca_file));
+    accept(ioc, acceptor, o, tls ? &*tls : nullptr, counters);
     while (!stop) ioc.run_for(std::chrono::milliseconds(50));
     acceptor.close(ec);
     return counters;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <optional>
 #include <unordered_map>
+#include <unordered_set>
 #include <variant>
 
 #include "packetgrid/core/errors.hpp"
@@ -21,6 +22,8 @@ bool DeviceHubOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, step_s, step_s > 0.0 && step_s <= 3600.0);
     PG_CHECK_OPTION(why, packet_s, packet_s >= step_s && packet_s <= 86400.0);
     PG_CHECK_OPTION(why, max_devices, max_devices > 0);
+    PG_CHECK_OPTION(why, max_messages_per_device_s, max_messages_per_device_s > 0.0);
+    PG_CHECK_OPTION(why, report_deadline_s, report_deadline_s > 0.0 && report_deadline_s <= 3600.0);
     PG_CHECK_OPTION(why, offer_mw, offer_mw >= 0.0 && offer_mw < 1e6);
     return coordinator.is_valid(why);
 }
@@ -35,18 +38,24 @@ struct Device {
     std::uint32_t id = 0;
     DeviceKind kind = DeviceKind::kWaterHeater;
     double rating_kw = 0.0;
+    double e_cap_j = 0.0;  // registered at the first hello (0: not given)
+    bool registered = false;
     ConnectionId connection = 0;
     bool online = false;
     std::uint64_t last_seq = 0;
     bool has_seq = false;
+    // Per-device token bucket (rate limit); full at the device's first message.
+    double tokens = -1.0, last_refill_s = 0.0;
     // Last status report.
     bool reported = false;
+    double last_report_s = 0.0;  // server time of the last report
     Status status;
     bool has_ahead = false;  // lockstep: a report of the step after the one collected
     Status ahead;
-    // The packet the server granted, if running: ends at packet_end_s.
+    // The packet the server granted, if running: its direction, start and end.
     bool packet = false;
-    double packet_end_s = 0.0;
+    PacketMode packet_mode = PacketMode::kCharge;
+    double packet_start_s = 0.0, packet_end_s = 0.0;
 };
 
 // A decision period: the reference it follows (the one its report carries), the target the
@@ -57,11 +66,48 @@ struct Period {
     std::int64_t requests = 0, grants = 0;
 };
 
+// What a device stands for in a sum when its report is missing: its last report, or, if it
+// never reported, its ledger entry (a running packet's power).
+pem::StepSums expected_terms(const Device& d) {
+    if (d.reported) return step_terms(d.status);
+    pem::StepSums t;
+    if (d.packet) {
+        t.p_w = (d.packet_mode == PacketMode::kCharge ? 1e3 : -1e3) * d.rating_kw;
+        t.devices_on = 1;
+    }
+    return t;
+}
+
+// Whether a report stays inside what the device registered (D2, D11 of docs/security.md):
+// powers within its rating (a water heater never discharges), ramps within a rating per
+// step, its capacity the one it registered, its energy within ten capacities of the band.
+bool plausible(const Device& d, const Status& s, double step_s, std::string* why) {
+    const double w = d.rating_kw * 1e3 * (1.0 + 1e-9);
+    const bool battery = d.kind == DeviceKind::kBattery;
+    const double lo = battery ? -w : -1e-9 * w;
+    auto fail = [&](const char* what) {
+        *why = fmt::format("device {}: {} outside what it registered ({} kW {})", d.id, what,
+                           d.rating_kw, to_string(d.kind));
+        return false;
+    };
+    if (!battery && s.mode == DeviceMode::kDischarging) return fail("discharging");
+    if (s.p_w < lo || s.p_w > w) return fail("p_w");
+    if (s.p_max_w < lo || s.p_max_w > w || s.p_min_w < -w || s.p_min_w > w) return fail("a limit");
+    if (std::abs(s.p_base_w) > 10.0 * w) return fail("p_base_w");
+    if (s.ramp_up_w_per_s > w / step_s || s.ramp_down_w_per_s > w / step_s) return fail("a ramp");
+    if (d.e_cap_j > 0.0 && std::abs(s.e_cap_j - d.e_cap_j) > 1e-9 * d.e_cap_j)
+        return fail("e_cap_j");
+    const double cap = std::max(d.e_cap_j, s.e_cap_j);
+    if (std::abs(s.e_j) > 10.0 * cap + 1e-9) return fail("e_j");
+    return true;
+}
+
 // What both policies share: the devices, their packets, the coordinator, the counters and
 // the reports of finished periods.
 struct Registry {
     DeviceHubOptions options;
     pem::Coordinator coordinator;
+    std::shared_ptr<const Credentials> credentials;
     std::vector<Device> devices;  // in registration order; never removed
     std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
     std::vector<std::uint32_t> order;  // online slots in the fleet's summation order
@@ -72,10 +118,12 @@ struct Registry {
     // The statistics the period in progress was built on (its report's "before").
     pem::FleetStepStats before;
     bool has_before = false;
+    std::unordered_set<std::uint32_t> dirty;  // slots whose durable part changed
 
     explicit Registry(const DeviceHubOptions& o)
         : options(core::require_valid(o, "vpp server")),
-          coordinator(o.coordinator, o.seed, packet_steps(o), o.step_s) {}
+          coordinator(o.coordinator, o.seed, packet_steps(o), o.step_s),
+          credentials(o.credentials) {}
 
     void refuse(const ProtocolError& e, std::vector<ServerMessage>& replies) {
         ++counters.errors;
@@ -87,12 +135,16 @@ struct Registry {
         d.packet = false;
         --counters.packets_active;
         ++(counters.*outcome);
+        dirty.insert(slot_of[d.id]);
     }
     Grant grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s) {
         ++counters.grants;
         ++counters.packets_active;
         d.packet = true;
+        d.packet_mode = mode;
+        d.packet_start_s = t_s;
         d.packet_end_s = t_s + options.packet_s;
+        dirty.insert(slot_of[d.id]);
         return Grant{d.id, seq, mode, options.packet_s};
     }
     void expire_packets(double t_s) {
@@ -111,41 +163,64 @@ struct Registry {
                               ? &HubCounters::packets_completed
                               : &HubCounters::packets_opted_out);
     }
-    // The fleet's statistics from the online devices' last reports, summed in the fleet's
-    // order (pem::OrderedFleetSum). `summed` (may be null) gets the devices in the sums.
-    pem::FleetStepStats aggregate(std::int64_t* summed = nullptr) {
-        if (order_dirty) {
-            order.clear();
-            for (std::uint32_t i = 0; i < devices.size(); ++i)
-                if (devices[i].online) order.push_back(i);
-            std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-                return std::pair(devices[a].kind, devices[a].id) <
-                       std::pair(devices[b].kind, devices[b].id);
-            });
-            order_dirty = false;
-        }
+    bool admit(Device& d, double t_s) {
+        const double rate = options.max_messages_per_device_s;
+        const double burst = std::max(rate, 4.0);
+        if (d.tokens < 0.0) d.tokens = burst, d.last_refill_s = t_s;
+        d.tokens = std::min(burst, d.tokens + rate * std::max(0.0, t_s - d.last_refill_s));
+        d.last_refill_s = t_s;
+        if (d.tokens < 1.0) return false;
+        d.tokens -= 1.0;
+        return true;
+    }
+    void sort_order() {
+        if (!order_dirty) return;
+        order.clear();
+        for (std::uint32_t i = 0; i < devices.size(); ++i)
+            if (devices[i].online) order.push_back(i);
+        std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+            return std::pair(devices[a].kind, devices[a].id) <
+                   std::pair(devices[b].kind, devices[b].id);
+        });
+        order_dirty = false;
+    }
+    // The fleet's statistics from the online devices' reports, summed in the fleet's order
+    // (pem::OrderedFleetSum). A device for which `fresh` is false stands in with its last
+    // report or the ledger's expectation and is counted in `missing`.
+    template <typename Fresh>
+    pem::FleetStepStats aggregate(Fresh fresh, std::int64_t* missing) {
+        sort_order();
         pem::OrderedFleetSum sum;
         double e_cap_j = 0.0;
-        std::int64_t reported = 0;
+        std::int64_t absent = 0;
         for (const std::uint32_t slot : order) {
             const Device& d = devices[slot];
-            if (!d.reported) continue;
-            sum.add_device(d.kind == DeviceKind::kBattery, step_terms(d.status));
-            ++reported;
-            e_cap_j += d.status.e_cap_j;
+            const bool ok = fresh(d);
+            absent += !ok;
+            sum.add_device(d.kind == DeviceKind::kBattery,
+                           ok ? step_terms(d.status) : expected_terms(d));
+            e_cap_j += d.reported ? d.status.e_cap_j : d.e_cap_j;
         }
-        if (summed) *summed = reported;
+        if (missing) *missing = absent;
         pem::FleetStepStats stats;
         pem::set_stats_from_sums(sum.total(), &stats);
         stats.e_capacity_mwh = e_cap_j / 3.6e9;
         return stats;
     }
     // Publishes the report of `period`, which ended at `step` with the statistics `after`.
-    void publish(std::int64_t step, const Period& period, const pem::FleetStepStats& after) {
-        published.push_back(
-            {step, pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw,
-                                     period.requests, period.grants)});
+    void publish(std::int64_t step,
+                 const Period& period,
+                 const pem::FleetStepStats& after,
+                 std::int64_t missing) {
+        published.push_back({step,
+                             pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw,
+                                               period.requests, period.grants),
+                             missing});
         ++counters.steps_published;
+        if (missing > 0) {
+            ++counters.steps_incomplete;
+            counters.reports_missing += missing;
+        }
     }
 };
 
@@ -176,17 +251,25 @@ class OnlinePolicy {
         d.reported = true;
         d.status = s;
     }
-    // A state is published only once every online device has reported: a partial sum (the
-    // devices' first reports still on their way) would look like a fleet that lost its load.
-    void begin_period(Registry& reg) {
-        std::int64_t reporting = 0;
-        const pem::FleetStepStats stats = reg.aggregate(&reporting);
-        const bool complete = reg.online > 0 && reporting == reg.online;
-        if (reg.has_before && complete)
-            reg.publish(static_cast<std::int64_t>(index_), period_, stats);
-        if (complete) {
+    // Each period publishes the sum of every online device's latest report. A device
+    // silent for longer than the deadline is counted missing (its last report stands in);
+    // one that never reported holds the state back until the deadline, then stands in with
+    // its ledger entry: before it, a partial sum would look like a fleet that lost its load.
+    void begin_period(Registry& reg, double t_s) {
+        const std::int64_t period = static_cast<std::int64_t>(index_);
+        std::int64_t missing = 0, never = 0;
+        const pem::FleetStepStats stats = reg.aggregate(
+            [&](const Device& d) {
+                never += !d.reported;
+                return d.reported && t_s - d.last_report_s <= deadline_;
+            },
+            &missing);
+        const bool due = reg.online > 0 && (never == 0 || t_s - last_published_s_ >= deadline_);
+        if (due) {
+            if (reg.has_before) reg.publish(period, period_, stats, missing);
             reg.before = stats;
             reg.has_before = true;
+            last_published_s_ = t_s;
         }
         const pem::DecisionInput in =
             pem::period_input(reg.options.step_offset + index_++, stats, p_ref_mw_);
@@ -194,6 +277,7 @@ class OnlinePolicy {
         reg.coordinator.begin_period(in);
         ++reg.counters.periods;
     }
+    void set_deadline(double s) { deadline_ = s; }
     void set_reference(double p_ref_mw) { p_ref_mw_ = p_ref_mw; }
     double reference_mw() const { return p_ref_mw_; }
     double target_mw() const { return period_.p_target_mw; }
@@ -202,10 +286,11 @@ class OnlinePolicy {
     double p_ref_mw_ = 0.0;    // as last set: the next period follows it
     Period period_;            // the period in progress
     std::uint64_t index_ = 0;  // periods begun
+    double deadline_ = 10.0, last_published_s_ = 0.0;
 };
 
 // Lockstep: requests wait for the grid's reference of their step and are decided together;
-// a step's state is published once every online device has reported it.
+// a step's state is published once every online device has reported it, or at its deadline.
 class LockstepPolicy {
   public:
     void request(std::uint32_t slot, std::uint64_t seq, PacketMode mode, double t_s) {
@@ -227,7 +312,7 @@ class LockstepPolicy {
     }
     void counted(Registry& reg) {
         ++reported_;
-        complete_steps(reg);
+        complete_steps(reg, false);
     }
     void device_offline(const Device& d) {
         if (d.reported && d.status.step == collecting_) --reported_;
@@ -235,7 +320,13 @@ class LockstepPolicy {
     void connections_closed(Registry& reg) {
         // The pending requests of devices gone offline go with them.
         std::erase_if(pending_, [&](const Pending& p) { return !reg.devices[p.slot].online; });
-        complete_steps(reg);
+        complete_steps(reg, false);
+    }
+    void tick(Registry& reg, double t_s) {
+        if (reg.online > 0 && reported_ < reg.online && t_s - collecting_since_s_ >= deadline_) {
+            complete_steps(reg, true);
+            collecting_since_s_ = t_s;
+        }
     }
     bool reference(
         Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies);
@@ -245,6 +336,7 @@ class LockstepPolicy {
         waiting_.reset();
         reference(reg, step, p_ref, t_s, replies);
     }
+    void set_deadline(double s) { deadline_ = s; }
     double reference_mw() const { return period_.p_ref_mw; }
     double target_mw() const { return period_.p_target_mw; }
     const std::vector<double>& latency_ms() const { return latency_ms_; }
@@ -256,13 +348,14 @@ class LockstepPolicy {
         PacketMode mode;
         double t_s;
     };
-    void complete_steps(Registry& reg);
+    void complete_steps(Registry& reg, bool deadline);
     void note_latency(double ms);
 
-    Period period_;                                           // the step decided last
-    std::int64_t collecting_ = 0;                             // the step whose reports are awaited
-    std::int64_t reported_ = 0;                               // online devices that reported it
-    std::int64_t decided_ = -1;                               // the last step decided
+    Period period_;                // the step decided last
+    std::int64_t collecting_ = 0;  // the step whose reports are awaited
+    std::int64_t reported_ = 0;    // online devices that reported it
+    std::int64_t decided_ = -1;    // the last step decided
+    double deadline_ = 10.0, collecting_since_s_ = 0.0;
     std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
     std::vector<Pending> pending_;
     std::vector<pem::PacketRequest> batch_;
@@ -271,10 +364,16 @@ class LockstepPolicy {
     std::uint64_t latency_seen_ = 0;
 };
 
-void LockstepPolicy::complete_steps(Registry& reg) {
-    while (reg.online > 0 && reported_ == reg.online) {
-        const pem::FleetStepStats stats = reg.aggregate();
-        if (reg.has_before) reg.publish(collecting_, period_, stats);
+// Closes the step being collected once every online device reported it, or (`deadline`)
+// with those missing standing in; then any step the devices already reported after it.
+void LockstepPolicy::complete_steps(Registry& reg, bool deadline) {
+    while (reg.online > 0 && (reported_ == reg.online || deadline)) {
+        deadline = false;
+        std::int64_t missing = 0;
+        const std::int64_t step = collecting_;
+        const pem::FleetStepStats stats = reg.aggregate(
+            [&](const Device& d) { return d.reported && d.status.step == step; }, &missing);
+        if (reg.has_before) reg.publish(collecting_, period_, stats, missing);
         reg.before = stats;
         reg.has_before = true;
         ++collecting_;
@@ -344,6 +443,7 @@ bool LockstepPolicy::reference(
     connections.erase(std::unique(connections.begin(), connections.end()), connections.end());
     for (const ConnectionId c : connections) replies.emplace_back(c, StepGo{step + 1});
     decided_ = step;
+    collecting_since_s_ = t_s;  // the devices run the next step from now
     ++reg.counters.periods;
     return true;
 }
@@ -356,41 +456,74 @@ struct DeviceHub::Impl {
 
     explicit Impl(const DeviceHubOptions& o) : reg(o) {
         if (o.lockstep) policy.emplace<LockstepPolicy>();
+        std::visit([&](auto& p) { p.set_deadline(o.report_deadline_s); }, policy);
     }
     LockstepPolicy* lockstep() { return std::get_if<LockstepPolicy>(&policy); }
     OnlinePolicy* online() { return std::get_if<OnlinePolicy>(&policy); }
 
-    bool check_sequence(Device& d,
-                        std::uint32_t id,
-                        std::uint64_t seq,
-                        std::vector<ServerMessage>& replies);
+    bool check_sequence(Device& d, std::uint64_t seq, std::vector<ServerMessage>& replies);
+    bool check_credential(const Hello& h, std::vector<ServerMessage>& replies);
+    bool check_registration(const Device& d, const Hello& h, std::vector<ServerMessage>& replies);
     void hello(ConnectionId c, const Hello& h, std::vector<ServerMessage>& replies);
-    void status(Device& d, const Status& s, double t_s);
+    void status(Device& d, const Status& s, double t_s, std::vector<ServerMessage>& replies);
+    Device* known_device(ConnectionId c,
+                         std::uint32_t id,
+                         std::uint64_t seq,
+                         double t_s,
+                         std::vector<ServerMessage>& replies);
 };
 
 bool DeviceHub::Impl::check_sequence(Device& d,
-                                     std::uint32_t id,
                                      std::uint64_t seq,
                                      std::vector<ServerMessage>& replies) {
     if (d.has_seq && seq <= d.last_seq) {
         reg.refuse({ErrorCode::kReplayedSequence,
                     fmt::format("sequence {} is not above the device's last, {}", seq, d.last_seq),
-                    id, static_cast<std::int64_t>(seq)},
+                    d.id, static_cast<std::int64_t>(seq)},
                    replies);
         return false;
     }
     d.last_seq = seq;
     d.has_seq = true;
+    reg.dirty.insert(reg.slot_of[d.id]);
     return true;
+}
+
+bool DeviceHub::Impl::check_credential(const Hello& h, std::vector<ServerMessage>& replies) {
+    using Check = Credentials::DeviceCheck;
+    const Check c = reg.credentials
+                        ? reg.credentials->check_device(reg.options.vpp, h.device, h.token)
+                        : Check::kUnknown;
+    if (c == Check::kOk) return true;
+    // The same reply whether the device is unknown or its token wrong: nothing to probe.
+    const bool revoked = c == Check::kRevoked;
+    reg.refuse({revoked ? ErrorCode::kRevoked : ErrorCode::kUnauthorized,
+                revoked ? "the device's credential is revoked"
+                        : "hello without the device's own credential",
+                h.device},
+               replies);
+    return false;
+}
+
+bool DeviceHub::Impl::check_registration(const Device& d,
+                                         const Hello& h,
+                                         std::vector<ServerMessage>& replies) {
+    // A device's kind, rating and capacity are fixed by its first hello: its reports are
+    // checked against them.
+    if (!d.registered || (d.kind == h.kind && d.rating_kw == h.rating_kw &&
+                          (h.e_cap_j == 0.0 || d.e_cap_j == h.e_cap_j)))
+        return true;
+    reg.refuse({ErrorCode::kBadMessage,
+                fmt::format("device {} registered as {} of {} kW; a hello may not change that",
+                            h.device, to_string(d.kind), d.rating_kw),
+                h.device},
+               replies);
+    return false;
 }
 
 void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMessage>& replies) {
     ++reg.counters.hellos;
-    if (!reg.options.device_token.empty() && h.token != reg.options.device_token) {
-        reg.refuse({ErrorCode::kUnauthorized, "hello without the right device token", h.device},
-                   replies);
-        return;
-    }
+    if (!check_credential(h, replies)) return;
     auto it = reg.slot_of.find(h.device);
     if (it != reg.slot_of.end() && reg.devices[it->second].online &&
         reg.devices[it->second].connection != c) {
@@ -413,18 +546,33 @@ void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMe
     }
     // A device that comes back keeps its sequence history: replays stay refused.
     Device& d = reg.devices[it->second];
-    reg.order_dirty |= !d.online || d.kind != h.kind;
+    if (!check_registration(d, h, replies)) return;
+    if (!d.registered) {
+        d.registered = true;
+        d.kind = h.kind;
+        d.rating_kw = h.rating_kw;
+        d.e_cap_j = h.e_cap_j;
+        reg.dirty.insert(it->second);
+    }
+    reg.order_dirty |= !d.online;
     if (!d.online) ++reg.online;
-    d.kind = h.kind;
-    d.rating_kw = h.rating_kw;
     d.connection = c;
     d.online = true;
     replies.emplace_back(
         Welcome{h.device, reg.options.vpp, reg.options.packet_s, reg.options.step_s});
 }
 
-void DeviceHub::Impl::status(Device& d, const Status& s, double t_s) {
+void DeviceHub::Impl::status(Device& d,
+                             const Status& s,
+                             double t_s,
+                             std::vector<ServerMessage>& replies) {
+    std::string why;
+    if (!plausible(d, s, reg.options.step_s, &why)) {
+        reg.refuse({ErrorCode::kImplausible, why, d.id, static_cast<std::int64_t>(s.seq)}, replies);
+        return;
+    }
     ++reg.counters.statuses;
+    d.last_report_s = t_s;
     bool counts = false;
     if (auto* l = lockstep())
         l->status(d, s, &counts);
@@ -432,6 +580,40 @@ void DeviceHub::Impl::status(Device& d, const Status& s, double t_s) {
         online()->status(d, s);
     reg.settle_packet(d, s, t_s);
     if (counts) lockstep()->counted(reg);
+}
+
+// The device `id` live on connection `c`, after the credential, rate and sequence checks;
+// null (with the refusal in `replies`) otherwise.
+Device* DeviceHub::Impl::known_device(ConnectionId c,
+                                      std::uint32_t id,
+                                      std::uint64_t seq,
+                                      double t_s,
+                                      std::vector<ServerMessage>& replies) {
+    const auto it = reg.slot_of.find(id);
+    if (it == reg.slot_of.end() || !reg.devices[it->second].online ||
+        reg.devices[it->second].connection != c) {
+        reg.refuse({ErrorCode::kNotRegistered,
+                    fmt::format("device {} has not said hello on this connection", id), id,
+                    static_cast<std::int64_t>(seq)},
+                   replies);
+        return nullptr;
+    }
+    Device& d = reg.devices[it->second];
+    if (reg.credentials && reg.credentials->device_revoked(reg.options.vpp, id)) {
+        reg.refuse({ErrorCode::kRevoked, "the device's credential is revoked", id,
+                    static_cast<std::int64_t>(seq)},
+                   replies);
+        return nullptr;
+    }
+    if (!reg.admit(d, t_s)) {
+        reg.refuse({ErrorCode::kRateLimited,
+                    fmt::format("more than {} messages per second from device {}",
+                                reg.options.max_messages_per_device_s, id),
+                    id, static_cast<std::int64_t>(seq)},
+                   replies);
+        return nullptr;
+    }
+    return check_sequence(d, seq, replies) ? &d : nullptr;
 }
 
 DeviceHub::DeviceHub(const DeviceHubOptions& options) : impl_(std::make_unique<Impl>(options)) {
@@ -460,29 +642,20 @@ void DeviceHub::handle(ConnectionId c,
     const auto* q = std::get_if<Request>(&m);
     const std::uint32_t id = q ? q->device : std::get<Status>(m).device;
     const std::uint64_t seq = q ? q->seq : std::get<Status>(m).seq;
-    const auto it = reg.slot_of.find(id);
-    if (it == reg.slot_of.end() || !reg.devices[it->second].online ||
-        reg.devices[it->second].connection != c) {
-        reg.refuse({ErrorCode::kNotRegistered,
-                    fmt::format("device {} has not said hello on this connection", id), id,
-                    static_cast<std::int64_t>(seq)},
-                   replies);
-        return;
-    }
-    Device& d = reg.devices[it->second];
-    if (!im.check_sequence(d, id, seq, replies)) return;
-    if (q == nullptr) return im.status(d, std::get<Status>(m), t_s);
+    Device* d = im.known_device(c, id, seq, t_s, replies);
+    if (d == nullptr) return;
+    if (q == nullptr) return im.status(*d, std::get<Status>(m), t_s, replies);
     ++reg.counters.requests;
-    if (q->mode == PacketMode::kDischarge && d.kind != DeviceKind::kBattery) {
+    if (q->mode == PacketMode::kDischarge && d->kind != DeviceKind::kBattery) {
         reg.refuse({ErrorCode::kWrongMode, "only a battery can ask for a discharge packet", id,
                     static_cast<std::int64_t>(seq)},
                    replies);
         return;
     }
     if (auto* l = im.lockstep())
-        l->request(it->second, seq, q->mode, t_s);  // decided with the rest of its step
+        l->request(reg.slot_of[id], seq, q->mode, t_s);  // decided with the rest of its step
     else
-        im.online()->request(reg, d, seq, q->mode, t_s, replies);
+        im.online()->request(reg, *d, seq, q->mode, t_s, replies);
 }
 
 void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
@@ -503,7 +676,7 @@ void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
 
 void DeviceHub::begin_period(double t_s) {
     impl_->reg.expire_packets(t_s);
-    if (auto* o = impl_->online()) o->begin_period(impl_->reg);
+    if (auto* o = impl_->online()) o->begin_period(impl_->reg, t_s);
 }
 
 void DeviceHub::set_reference_mw(double p_ref_mw) {
@@ -520,6 +693,14 @@ bool DeviceHub::lockstep_reference(std::int64_t step,
 
 void DeviceHub::flush_waiting_reference(double t_s, AddressedReplies& replies) {
     if (auto* l = impl_->lockstep()) l->flush(impl_->reg, t_s, replies);
+}
+
+void DeviceHub::tick(double t_s) {
+    if (auto* l = impl_->lockstep()) l->tick(impl_->reg, t_s);
+}
+
+void DeviceHub::set_credentials(std::shared_ptr<const Credentials> credentials) {
+    impl_->reg.credentials = std::move(credentials);
 }
 
 std::vector<PublishedState> DeviceHub::take_published() {
@@ -540,9 +721,15 @@ HubState DeviceHub::state(double t_s) const {
         im.policy);
     s.devices = static_cast<std::int64_t>(im.reg.devices.size());
     for (const auto& d : im.reg.devices) {
-        if (!d.online) continue;
+        const double packet_mw =
+            d.packet ? (d.packet_mode == PacketMode::kCharge ? 1e-3 : -1e-3) * d.rating_kw : 0.0;
+        s.ledger_p_mw += packet_mw;
+        if (!(d.online && d.reported)) {
+            s.p_mw += packet_mw;  // no report since the server started: the ledger's entry
+            s.devices_online += d.online;
+            continue;
+        }
         ++s.devices_online;
-        if (!d.reported) continue;
         ++s.reporting;
         s.p_mw += d.status.p_w * 1e-6;
         s.p_base_mw += d.status.p_base_w * 1e-6;
@@ -571,6 +758,49 @@ const HubCounters& DeviceHub::counters() const {
 
 const DeviceHubOptions& DeviceHub::options() const {
     return impl_->reg.options;
+}
+
+DurableHub DeviceHub::take_changes() {
+    Registry& reg = impl_->reg;
+    DurableHub out;
+    for (const std::uint32_t slot : reg.dirty) {
+        const Device& d = reg.devices[slot];
+        out.devices.push_back({d.id, d.kind, d.rating_kw, d.e_cap_j, d.last_seq, d.has_seq,
+                               d.packet, d.packet_mode, d.packet_start_s, d.packet_end_s});
+    }
+    reg.dirty.clear();
+    out.p_ref_mw = state(0.0).p_ref_mw;
+    out.counters = reg.counters;
+    return out;
+}
+
+void DeviceHub::restore(const DurableHub& saved, double t_s) {
+    Registry& reg = impl_->reg;
+    reg.counters = saved.counters;
+    reg.counters.packets_active = 0;
+    for (const DurableDevice& s : saved.devices) {
+        auto [it, fresh] =
+            reg.slot_of.emplace(s.id, static_cast<std::uint32_t>(reg.devices.size()));
+        if (fresh) reg.devices.emplace_back();
+        Device& d = reg.devices[it->second];
+        d.id = s.id;
+        d.registered = true;
+        d.kind = s.kind;
+        d.rating_kw = s.rating_kw;
+        d.e_cap_j = s.e_cap_j;
+        d.last_seq = s.last_seq;
+        d.has_seq = s.has_seq;
+        d.packet = s.packet;
+        d.packet_mode = s.packet_mode;
+        d.packet_start_s = s.packet_start_s;
+        d.packet_end_s = s.packet_end_s;
+        if (d.packet) ++reg.counters.packets_active;
+    }
+    // Packets that ended while the server was down complete now; the others keep running.
+    reg.expire_packets(t_s);
+    reg.counters.recovered_packets = reg.counters.packets_active;
+    set_reference_mw(saved.p_ref_mw);
+    reg.dirty.clear();
 }
 
 }  // namespace packetgrid::net

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/protocol.hpp"
 #include "packetgrid/pem/coordinator.hpp"
 #include "packetgrid/pem/virtual_battery.hpp"
@@ -33,10 +34,19 @@ struct DeviceHubOptions {
     double packet_s = 180.0;
     pem::CoordinatorOptions coordinator;
     std::uint64_t seed = 1;
-    /// Token a hello must carry; empty: none is asked for (tests, trusted loopback).
-    std::string device_token;
+    /// Who the devices are: a hello must carry the device's own credential. Null: every
+    /// device is refused (the server sets the credentials it loaded).
+    std::shared_ptr<const Credentials> credentials;
     /// Registered devices at most (memory bound against a hello flood).
     std::size_t max_devices = 2'000'000;
+    /// Messages one device may send per second (a burst of one second's worth, at least
+    /// four); beyond it its messages are refused as rate_limited.
+    double max_messages_per_device_s = 100.0;
+    /// How long a state waits for missing reports, seconds of server time: after it, the
+    /// step (lockstep) or period (online) is published with the missing devices counted
+    /// and their last report, or the ledger's expectation when they never reported, in
+    /// their place (docs/protocol.md, "What the VPP's power is").
+    double report_deadline_s = 10.0;
     /// The VPP's registered regulation capacity, MW: its reported limits are capped at it
     /// (0: no cap), as in-process.
     double offer_mw = 0.0;
@@ -54,7 +64,10 @@ struct DeviceHubOptions {
 /// The operator's view of the VPP, from the devices' status reports.
 struct HubState {
     double t_s = 0.0;
-    double p_mw = 0.0;         ///< sum of the reported powers
+    /// Sum of the reported powers; a device with no report since the server started counts
+    /// as its ledger entry (a running packet's power, else 0).
+    double p_mw = 0.0;
+    double ledger_p_mw = 0.0;  ///< sum of the powers of the packets the ledger has running
     double p_base_mw = 0.0;    ///< sum of the reported baseline forecasts
     double p_ref_mw = 0.0;     ///< the reference being followed
     double p_target_mw = 0.0;  ///< what the coordinator aims the fleet's power at
@@ -71,16 +84,65 @@ struct HubCounters {
     /// reference, and those of the run's last step are never decided).
     std::int64_t requests_decided = 0;
     std::int64_t errors = 0;
-    std::int64_t errors_by_code[static_cast<int>(ErrorCode::kUnknownVpp) + 1] = {};
+    std::int64_t errors_by_code[kErrorCodeCount] = {};
     std::int64_t packets_active = 0, packets_completed = 0, packets_opted_out = 0, packets_lost = 0;
     std::int64_t periods = 0;
     std::int64_t steps_published = 0;
+    /// States published before every device had reported (the deadline passed), and the
+    /// device-steps that were missing from them.
+    std::int64_t steps_incomplete = 0, reports_missing = 0;
+    /// Packets restored running from the durable state after a restart.
+    std::int64_t recovered_packets = 0;
+
+    /// Every counter but errors_by_code, by name (/api/state, the durable state).
+    template <class F>
+    void visit(F&& f) {
+        f("requests", requests);
+        f("requests_decided", requests_decided);
+        f("grants", grants);
+        f("denies", denies);
+        f("statuses", statuses);
+        f("hellos", hellos);
+        f("periods", periods);
+        f("steps_published", steps_published);
+        f("steps_incomplete", steps_incomplete);
+        f("reports_missing", reports_missing);
+        f("errors", errors);
+        f("packets_active", packets_active);
+        f("packets_completed", packets_completed);
+        f("packets_opted_out", packets_opted_out);
+        f("packets_lost", packets_lost);
+        f("recovered_packets", recovered_packets);
+    }
 };
 
 /// A VPP state the grid side is to see: the report of the period that ended at `step`.
 struct PublishedState {
     std::int64_t step = 0;
     pem::VirtualBatteryReport report;
+    /// Online devices whose report of the period was missing (their last report or the
+    /// ledger's expectation stands in for it).
+    std::int64_t missing = 0;
+};
+
+/// A device as the durable state keeps it: its registration, its sequence high-water mark
+/// and its packet, if one is running (times in server seconds).
+struct DurableDevice {
+    std::uint32_t id = 0;
+    DeviceKind kind = DeviceKind::kWaterHeater;
+    double rating_kw = 0.0, e_cap_j = 0.0;
+    std::uint64_t last_seq = 0;
+    bool has_seq = false;
+    bool packet = false;
+    PacketMode packet_mode = PacketMode::kCharge;
+    double packet_start_s = 0.0, packet_end_s = 0.0;
+};
+/// What the durable state stores of a hub: the devices that changed, the reference, the
+/// counters.
+struct DurableHub {
+    std::vector<DurableDevice> devices;
+    double p_ref_mw = 0.0;
+    HubCounters counters;
 };
 
 /// Replies addressed to connections (lockstep decisions go to many at once).
@@ -124,6 +186,21 @@ class DeviceHub {
                             AddressedReplies& replies);
     /// Lockstep: also decides a reference that was waiting, once its step completed.
     void flush_waiting_reference(double t_s, AddressedReplies& replies);
+    /// Closes a step (lockstep) or a state (online) whose report deadline has passed.
+    void tick(double t_s);
+
+    /// The credentials devices are checked against from now on (the file changed). A
+    /// revoked device is refused at its next message, with a `revoked` error that closes
+    /// its connection.
+    void set_credentials(std::shared_ptr<const Credentials> credentials);
+
+    /// The devices whose durable part changed since the last call, with the reference and
+    /// the counters: what the state store writes in one transaction.
+    DurableHub take_changes();
+    /// Starts from a saved state at server time `t_s`: packets whose end has passed
+    /// complete, the others keep running (counted in recovered_packets); the devices are
+    /// offline until they say hello again.
+    void restore(const DurableHub& saved, double t_s);
 
     /// States ready for the grid side since the last call (oldest first).
     std::vector<PublishedState> take_published();

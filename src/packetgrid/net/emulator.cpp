@@ -122,13 +122,15 @@ class Emulator {
     void connect(Shard& s, bool first) {
         try {
             s.ws = WsClient();
-            s.ws.connect(o_.host, o_.port, "/ws/device", o_.timeout_s);
+            s.ws.connect(o_.server, "/ws/device", o_.timeout_s);
             std::vector<DeviceMessage> hellos;
             for (std::uint32_t d = s.first; d < s.end; ++d) {
                 const pem::DeviceReading r = fleet_.device(d);
+                const auto token = o_.tokens.find(d);
                 hellos.push_back(Hello{d,
                                        r.battery ? DeviceKind::kBattery : DeviceKind::kWaterHeater,
-                                       r.rating_kw, o_.vpp, o_.token});
+                                       r.rating_kw, fleet_.e_capacity_j(d), o_.vpp,
+                                       token != o_.tokens.end() ? token->second : std::string()});
             }
             for (std::size_t i = 0; i < hellos.size(); i += kItemsPerFrame) {
                 std::vector<DeviceMessage> chunk(

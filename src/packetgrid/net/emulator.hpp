@@ -13,18 +13,22 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/endpoint.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::net {
 
 struct EmulatorOptions {
-    std::string host = "127.0.0.1";
-    std::uint16_t port = 8750;
-    std::string vpp;    ///< empty: the server's first VPP
-    std::string token;  ///< device token
+    /// The server (ws:// or wss:// with its CA).
+    Endpoint server;
+    std::string vpp;  ///< empty: the server's first VPP
+    /// Each device's own credential, by device id (`packetgrid devices add --tokens-out`);
+    /// a device without one says hello with an empty token (an open-devices server only).
+    std::unordered_map<std::uint32_t, std::string> tokens;
     /// Connections; 0 = one per device (single messages), else K shards of batch frames.
     int connections = 1;
     /// Device steps to run; the fleet's step length sets the period.

@@ -9,15 +9,18 @@
 #include <future>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/detail/asio.hpp"
+#include "packetgrid/net/detail/tls.hpp"
 
 namespace packetgrid::net {
 
 bool GridLinkOptions::is_valid(core::Refusal* why) const {
+    const std::uint16_t port = server.port;
     PG_CHECK_OPTION(why, port, port > 0);
     PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 3600.0);
     return true;
@@ -25,17 +28,18 @@ bool GridLinkOptions::is_valid(core::Refusal* why) const {
 
 namespace {
 
-// The WebSocket to /ws/grid, on its own network thread.
+// The WebSocket to /ws/grid, on its own network thread; `WS` is plain or over TLS.
+template <class WS>
 class WebSocketTransport final : public GridTransport {
   public:
-    explicit WebSocketTransport(const GridLinkOptions& options)
-        : where_(fmt::format("ws://{}:{}/ws/grid", options.host, options.port)) {
+    WebSocketTransport(const GridLinkOptions& options, std::optional<ssl::context> tls)
+        : where_(options.server.url() + "/ws/grid"), tls_(std::move(tls)), ws_(make_stream()) {
         connect(options);
     }
     ~WebSocketTransport() override {
         asio::post(ioc_, [this] {
             beast::error_code ec;
-            ws_.next_layer().close(ec);
+            beast::get_lowest_layer(ws_).close(ec);
             ioc_.stop();
         });
         if (thread_.joinable()) thread_.join();
@@ -55,22 +59,44 @@ class WebSocketTransport final : public GridTransport {
     const std::string& where() const override { return where_; }
 
   private:
-    // Connect and handshake on the network thread, bounded by the timeout.
+    WS make_stream() {
+        if constexpr (std::is_same_v<WS, websocket::stream<tcp::socket>>)
+            return WS(ioc_);
+        else
+            return WS(ioc_, *tls_);
+    }
+    // Connect, TLS and WebSocket handshakes on the network thread, bounded by the timeout.
     void connect(const GridLinkOptions& options) {
+        const Endpoint& server = options.server;
         beast::error_code ec;
-        const auto address = asio::ip::make_address(options.host, ec);
+        const auto address = asio::ip::make_address(server.host, ec);
         if (ec) throw core::IoError(fmt::format("{}: bad address", where_));
+        if constexpr (!std::is_same_v<WS, websocket::stream<tcp::socket>>)
+            if (!detail::set_server_name(ws_.next_layer().native_handle(), server.host))
+                throw core::IoError(fmt::format("{}: cannot set the server name", where_));
         std::promise<std::string> connected;
         auto ready = connected.get_future();
-        ws_.next_layer().async_connect(
-            tcp::endpoint(address, options.port), [&](beast::error_code e) {
+        auto handshake = [&] {
+            ws_.async_handshake(
+                fmt::format("{}:{}", server.host, server.port), "/ws/grid",
+                [&](beast::error_code h) {
+                    connected.set_value(h ? "handshake failed: " + h.message() : "");
+                });
+        };
+        beast::get_lowest_layer(ws_).async_connect(
+            tcp::endpoint(address, server.port), [&](beast::error_code e) {
                 if (e) return connected.set_value("cannot connect: " + e.message());
-                ws_.next_layer().set_option(tcp::no_delay(true));
-                ws_.async_handshake(
-                    fmt::format("{}:{}", options.host, options.port), "/ws/grid",
-                    [&](beast::error_code h) {
-                        connected.set_value(h ? "handshake failed: " + h.message() : "");
-                    });
+                beast::get_lowest_layer(ws_).set_option(tcp::no_delay(true));
+                if constexpr (std::is_same_v<WS, websocket::stream<tcp::socket>>) {
+                    handshake();
+                } else {
+                    ws_.next_layer().async_handshake(
+                        ssl::stream_base::client, [&](beast::error_code t) {
+                            if (t)
+                                return connected.set_value("TLS handshake failed: " + t.message());
+                            handshake();
+                        });
+                }
             });
         thread_ = std::thread([this] { ioc_.run(); });
         std::string failure = "connect timed out";
@@ -107,7 +133,8 @@ class WebSocketTransport final : public GridTransport {
     asio::io_context ioc_{1};
     // Keeps the network thread running between operations.
     asio::executor_work_guard<asio::io_context::executor_type> work_{ioc_.get_executor()};
-    websocket::stream<tcp::socket> ws_{ioc_};
+    std::optional<ssl::context> tls_;
+    WS ws_;
     beast::flat_buffer buffer_;
     std::deque<std::string> out_;  // network thread only
     bool writing_ = false;
@@ -119,7 +146,11 @@ class WebSocketTransport final : public GridTransport {
 
 std::unique_ptr<GridTransport> connect_grid_websocket(const GridLinkOptions& options) {
     core::require_valid(options, "grid link");
-    return std::make_unique<WebSocketTransport>(options);
+    if (!options.server.tls)
+        return std::make_unique<WebSocketTransport<websocket::stream<tcp::socket>>>(options,
+                                                                                    std::nullopt);
+    return std::make_unique<WebSocketTransport<websocket::stream<beast::ssl_stream<tcp::socket>>>>(
+        options, detail::client_tls_context(options.server.ca_file));
 }
 
 struct GridLink::Impl {

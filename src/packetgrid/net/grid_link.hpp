@@ -14,15 +14,16 @@
 #include <vector>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/endpoint.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
 #include "packetgrid/pem/vpp.hpp"
 
 namespace packetgrid::net {
 
 struct GridLinkOptions {
-    std::string host = "127.0.0.1";
-    std::uint16_t port = 8750;
-    std::string token;  ///< the server's operator token
+    /// The server's /ws/grid (or the bridge's): ws:// or wss:// with its CA.
+    Endpoint server;
+    std::string token;  ///< the grid credential
     /// Connect, handshake, and the longest wait for a state in lockstep, seconds.
     double timeout_s = 30.0;
     bool is_valid(core::Refusal* why = nullptr) const;
@@ -42,8 +43,9 @@ class GridTransport {
     virtual const std::string& where() const = 0;
 };
 
-/// Connects a WebSocket to /ws/grid at options.host:port; throws core::IoError (naming the
-/// address) if the server cannot be reached or the handshake fails within the timeout.
+/// Connects a WebSocket (over TLS for wss) to /ws/grid at options.server; throws
+/// core::IoError (naming the address) if the server cannot be reached, its certificate does
+/// not verify, or the handshake fails within the timeout.
 std::unique_ptr<GridTransport> connect_grid_websocket(const GridLinkOptions& options);
 
 class GridLink {

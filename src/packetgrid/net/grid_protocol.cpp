@@ -40,8 +40,11 @@ bool versioned(const json& j, std::string* why) {
         *why = "a message must be a JSON object";
         return false;
     }
+    // Exactly the integer 1: a wider number that wraps to 1 is not the version.
     const auto v = j.find("v");
-    if (v == j.end() || !v->is_number_integer() || v->get<int>() != kProtocolVersion) {
+    if (v == j.end() || !v->is_number_integer() ||
+        v->get<std::int64_t>() != static_cast<std::int64_t>(kProtocolVersion) ||
+        (v->is_number_unsigned() && v->get<std::uint64_t>() != 1u)) {
         *why = "'v' must be 1";
         return false;
     }
@@ -80,8 +83,10 @@ bool parse_grid_message(std::string_view text, GridMessage* out, std::string* wh
         *why = "'vpp' must be a string of at most 64 bytes";
         return false;
     }
-    if (step != j.end() && !step->is_number_integer()) {
-        *why = "'step' must be an integer";
+    if (step != j.end() && (!step->is_number_integer() ||
+                            (step->is_number_unsigned() ? step->get<std::uint64_t>() > (1ull << 53)
+                                                        : step->get<std::int64_t>() < -1))) {
+        *why = "'step' must be an integer in [-1, 2^53]";
         return false;
     }
     if (p == j.end() || !p->is_number() || !std::isfinite(p->get<double>()) ||
@@ -126,6 +131,7 @@ bool parse_grid_server_message(std::string_view text, GridServerMessage* out, st
             out->type = GridServerMessage::Type::kVppState;
             out->vpp = j.at("vpp").get<std::string>();
             out->step = j.at("step").get<std::int64_t>();
+            out->missing = j.value("missing", std::int64_t{0});
             const json& r = j.at("report");
             for_each_field(out->report, [&](const char* key, auto& field) {
                 field = r.at(key).get<std::decay_t<decltype(field)>>();
@@ -155,12 +161,17 @@ std::string encode_grid_welcome(const std::vector<std::string>& vpps, bool locks
 
 std::string encode_vpp_state(const std::string& vpp,
                              std::int64_t step,
-                             const pem::VirtualBatteryReport& report) {
+                             const pem::VirtualBatteryReport& report,
+                             std::int64_t missing) {
     json r = json::object();
     for_each_field(report, [&](const char* key, const auto& field) { r[key] = field; });
-    return json{
-        {"v", kProtocolVersion}, {"type", "vpp_state"}, {"vpp", vpp}, {"step", step}, {"report", r}}
-        .dump();
+    json j{{"v", kProtocolVersion},
+           {"type", "vpp_state"},
+           {"vpp", vpp},
+           {"step", step},
+           {"report", r}};
+    if (missing > 0) j["missing"] = missing;
+    return j.dump();
 }
 
 std::string encode_grid_control(const std::string& command_json) {
@@ -170,7 +181,8 @@ std::string encode_grid_control(const std::string& command_json) {
 }
 
 std::string encode_grid_error(const std::string& why) {
-    return json{{"v", kProtocolVersion}, {"type", "error"}, {"message", why}}.dump();
+    return json{{"v", kProtocolVersion}, {"type", "error"}, {"message", why}}.dump(
+        -1, ' ', false, json::error_handler_t::replace);
 }
 
 }  // namespace packetgrid::net

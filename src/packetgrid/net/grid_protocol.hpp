@@ -33,6 +33,8 @@ struct GridServerMessage {
     std::string vpp;                ///< vpp_state
     std::int64_t step = 0;          ///< vpp_state: the step the period ended at
     pem::VirtualBatteryReport report;
+    /// vpp_state: devices whose report was missing (their last, or the ledger's, stood in).
+    std::int64_t missing = 0;
     std::string text;  ///< control: the operator's command (JSON); error: why
 };
 
@@ -43,7 +45,8 @@ bool parse_grid_server_message(std::string_view text, GridServerMessage* out, st
 std::string encode_grid_welcome(const std::vector<std::string>& vpps, bool lockstep);
 std::string encode_vpp_state(const std::string& vpp,
                              std::int64_t step,
-                             const pem::VirtualBatteryReport& report);
+                             const pem::VirtualBatteryReport& report,
+                             std::int64_t missing = 0);
 std::string encode_grid_control(const std::string& command_json);
 std::string encode_grid_error(const std::string& why);
 

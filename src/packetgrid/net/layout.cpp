@@ -11,9 +11,7 @@
 
 namespace packetgrid::net {
 
-std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc,
-                                          const std::string& device_token,
-                                          bool lockstep) {
+std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc, bool lockstep) {
     std::vector<DeviceHubOptions> hubs;
     for (std::size_t i = 0; i < sc.vpps.size(); ++i) {
         const auto& v = sc.vpps[i];
@@ -24,7 +22,6 @@ std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc,
         h.packet_s = v.vpp.fleet.pem.packet_s;
         h.coordinator = v.vpp.coordinator;
         h.seed = sim::vpp_seed(sc.seed, i);
-        h.device_token = device_token;
         h.offer_mw = v.vpp.offer_mw;
         h.lockstep = lockstep;
         // Decisions count from the devices' first lockstep report, as the in-process fleet
@@ -50,21 +47,13 @@ namespace {
 
 GridLinkOptions link_options(const GridSideOptions& o) {
     GridLinkOptions l;
-    l.token = o.operator_token;
-    const auto colon = o.vpp_server.rfind(':');
-    int port = 0;
+    l.token = o.grid_token;
     try {
-        if (colon == std::string::npos) throw std::invalid_argument("no port");
-        std::size_t used = 0;
-        port = std::stoi(o.vpp_server.substr(colon + 1), &used);
-        if (used != o.vpp_server.size() - colon - 1) throw std::invalid_argument("port");
-    } catch (const std::exception&) {
-        port = 0;
+        l.server = parse_endpoint(o.vpp_server);
+    } catch (const core::ConfigError& e) {
+        throw core::ConfigError(std::string("--vpp-server: ") + e.what());
     }
-    if (colon == 0 || port <= 0 || port > 65535)
-        throw core::ConfigError(fmt::format("--vpp-server '{}' must be host:port", o.vpp_server));
-    l.host = o.vpp_server.substr(0, colon);
-    l.port = static_cast<std::uint16_t>(port);
+    l.server.ca_file = o.ca_file;
     return l;
 }
 

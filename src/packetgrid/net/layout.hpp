@@ -6,6 +6,7 @@
 // decides every request as the in-process run does.
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,9 +28,7 @@ inline std::int64_t lockstep_first_step(const pem::FleetOptions& fleet) {
 /// The scenario's fleet VPPs as server hubs: the in-process VPP's coordinator, period,
 /// packet length, seed and offer, decisions numbered as the in-process fleet numbers them.
 /// Throws core::ConfigError if the scenario has no fleet VPP.
-std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc,
-                                          const std::string& device_token,
-                                          bool lockstep);
+std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc, bool lockstep);
 
 /// The index of the scenario's fleet VPP named `name` ("" = the first); throws
 /// core::ConfigError if there is none.
@@ -37,9 +36,13 @@ std::size_t fleet_vpp_index(const sim::Scenario& sc, const std::string& name);
 
 /// The grid process of the HIL layout (`packetgrid run --vpp-server`).
 struct GridSideOptions {
-    /// host:port of /ws/grid (the server, or the bridge in front of it); "" = in-process VPPs.
+    /// [ws://|wss://]host:port of /ws/grid (the server, or the bridge in front of it);
+    /// "" = in-process VPPs.
     std::string vpp_server;
-    std::string operator_token;
+    /// wss: the CA the server's certificate chains to (empty: the system's).
+    std::filesystem::path ca_file;
+    /// The grid credential (never on a command line: from the environment, docs/security.md).
+    std::string grid_token;
     /// Pace the grid at this multiple of real time; 0 = unpaced.
     double speed = 0.0;
 };

@@ -36,6 +36,10 @@ const char* to_string(ErrorCode code) {
             return "rate_limited";
         case ErrorCode::kUnknownVpp:
             return "unknown_vpp";
+        case ErrorCode::kRevoked:
+            return "revoked";
+        case ErrorCode::kImplausible:
+            return "implausible_report";
     }
     return "?";
 }
@@ -137,6 +141,11 @@ struct Reader {
         *out = v.u;
         return true;
     }
+    // An optional count of 0 or 1, as an integer (0.5 is no count).
+    bool flag(const char* key, std::uint64_t* out) {
+        if (f.get(key).kind == Kind::kMissing) return true;
+        return uint(key, 1, out);
+    }
     bool number(const char* key, double lo, double hi, double* out, bool required = true) {
         const detail::Value v = f.get(key);
         if (v.kind == Kind::kMissing)
@@ -211,8 +220,9 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
                       {std::pair{"water_heater", DeviceKind::kWaterHeater},
                        std::pair{"battery", DeviceKind::kBattery}},
                       &h.kind) ||
-            !r.number("rating_kw", 1e-3, 1e4, &h.rating_kw) || !r.text("vpp", 64, &h.vpp, false) ||
-            !r.text("token", 256, &h.token, false))
+            !r.number("rating_kw", 1e-3, 1e4, &h.rating_kw) ||
+            !r.number("e_cap_j", 0.0, 1e10, &h.e_cap_j, false) ||
+            !r.text("vpp", 64, &h.vpp, false) || !r.text("token", 256, &h.token, false))
             return err;
         return DeviceMessage{h};
     }
@@ -234,7 +244,8 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
         if (!r.uint("device", kMaxDevice, &device) || !r.uint("seq", kMaxSeq, &seq)) return err;
         s.device = static_cast<std::uint32_t>(device);
         s.seq = seq;
-        double step = -1.0, on = 0.0, optouts = 0.0, qos = 0.0, excursions = 0.0;
+        double step = -1.0;
+        std::uint64_t on = 0, optouts = 0, qos = 0, excursions = 0;
         // Bounds: a device of at most 10 MW and 10 GJ (a large battery), well above any kind.
         constexpr double kW = 1e7, kJ = 1e10;
         if (!r.choice(
@@ -243,7 +254,7 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
                  std::pair{"discharging", DeviceMode::kDischarging},
                  std::pair{"opted_out", DeviceMode::kOptedOut}},
                 &s.mode) ||
-            !r.number("step", -1.0, 1e15, &step, false) || !r.number("on", 0.0, 1.0, &on, false) ||
+            !r.number("step", -1.0, 1e15, &step, false) || !r.flag("on", &on) ||
             !r.number("z", -100.0, 100.0, &s.z) || !r.number("p_w", -kW, kW, &s.p_w) ||
             !r.number("p_base_w", -kW, kW, &s.p_base_w, false) ||
             !r.number("e_j", -kJ, kJ, &s.e_j, false) ||
@@ -252,16 +263,15 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
             !r.number("p_min_w", -kW, kW, &s.p_min_w, false) ||
             !r.number("ramp_up_w_per_s", 0.0, kW, &s.ramp_up_w_per_s, false) ||
             !r.number("ramp_down_w_per_s", 0.0, kW, &s.ramp_down_w_per_s, false) ||
-            !r.number("optout_events", 0.0, 1.0, &optouts, false) ||
-            !r.number("qos_violations", 0.0, 1.0, &qos, false) ||
-            !r.number("draw_excursions", 0.0, 1.0, &excursions, false))
+            !r.flag("optout_events", &optouts) || !r.flag("qos_violations", &qos) ||
+            !r.flag("draw_excursions", &excursions))
             return err;
         if (step != std::floor(step)) {
             r.fail("'step' must be an integer");
             return err;
         }
         s.step = static_cast<std::int64_t>(step);
-        s.on = on != 0.0;
+        s.on = on != 0;
         s.optout_events = static_cast<std::int64_t>(optouts);
         s.qos_violations = static_cast<std::int64_t>(qos);
         s.draw_excursions = static_cast<std::int64_t>(excursions);
@@ -433,6 +443,7 @@ void append_json(const DeviceMessage& m, std::string& out) {
             if constexpr (std::is_same_v<T, Hello>) {
                 out += fmt::format(R"({{"type":"hello","device":{},"kind":"{}","rating_kw":{})",
                                    x.device, to_string(x.kind), x.rating_kw);
+                if (x.e_cap_j > 0.0) out += fmt::format(R"(,"e_cap_j":{})", x.e_cap_j);
                 if (!x.vpp.empty()) out += fmt::format(R"(,"vpp":{})", json(x.vpp).dump());
                 if (!x.token.empty()) out += fmt::format(R"(,"token":{})", json(x.token).dump());
                 out += '}';
@@ -494,7 +505,7 @@ bool parse_server_frame(std::string_view text,
         } else if (type == "error") {
             ProtocolError e;
             const std::string code = m.value("code", "");
-            for (int c = 0; c <= static_cast<int>(ErrorCode::kUnknownVpp); ++c)
+            for (int c = 0; c < kErrorCodeCount; ++c)
                 if (code == to_string(static_cast<ErrorCode>(c)))
                     e.code = static_cast<ErrorCode>(c);
             e.message = m.value("message", "");

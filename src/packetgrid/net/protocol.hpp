@@ -31,9 +31,12 @@ enum class ErrorCode {
     kDuplicateDevice,     ///< hello for a device already live on another connection
     kReplayedSequence,    ///< a sequence number not above the device's last one
     kWrongMode,           ///< a discharge request from a device that cannot discharge
-    kRateLimited,         ///< the connection sent more than its message rate allows
+    kRateLimited,         ///< the connection or device sent more than its rate allows
     kUnknownVpp,          ///< hello names a VPP the server does not run
+    kRevoked,             ///< the device's credential was revoked (the connection is closed)
+    kImplausible,         ///< a report outside what the device registered (kind, rating, capacity)
 };
+inline constexpr int kErrorCodeCount = static_cast<int>(ErrorCode::kImplausible) + 1;
 const char* to_string(ErrorCode code);
 
 enum class DeviceKind : std::uint8_t { kWaterHeater, kBattery };
@@ -50,8 +53,10 @@ struct Hello {
     std::uint32_t device = 0;  ///< the device's id, unique within its VPP
     DeviceKind kind = DeviceKind::kWaterHeater;
     double rating_kw = 0.0;  ///< packet power
-    std::string vpp;         ///< empty: the server's first VPP
-    std::string token;       ///< may be empty inside a batch whose connection said hello
+    /// Stored energy at the band ceiling, J (0: not given); a report must carry the same.
+    double e_cap_j = 0.0;
+    std::string vpp;    ///< empty: the server's first VPP
+    std::string token;  ///< the device's own credential
 };
 struct Request {
     std::uint32_t device = 0;

@@ -4,9 +4,11 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <variant>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/detail/asio.hpp"
+#include "packetgrid/net/detail/tls.hpp"
 
 namespace packetgrid::net {
 
@@ -30,15 +32,42 @@ bool run_until(asio::io_context& ioc, const bool& done, double timeout_s, tcp::s
     }
     return false;
 }
+
+using PlainWs = websocket::stream<tcp::socket>;
+using TlsWs = websocket::stream<beast::ssl_stream<tcp::socket>>;
 }  // namespace
 
 struct WsClient::Impl {
     asio::io_context ioc{1};
-    websocket::stream<tcp::socket> ws{ioc};
+    std::optional<ssl::context> tls;
+    std::variant<std::monostate, PlainWs, TlsWs> ws;
     beast::flat_buffer buffer;
     std::string where;
     bool open = false;
-    tcp::socket& socket() { return ws.next_layer(); }
+    tcp::socket& socket() {
+        if (auto* p = std::get_if<PlainWs>(&ws)) return p->next_layer();
+        return beast::get_lowest_layer(std::get<TlsWs>(ws));
+    }
+    // Runs one asynchronous operation on the stream to its end or the timeout.
+    template <typename Start>
+    beast::error_code run(const char* what, double timeout_s, Start start) {
+        bool done = false;
+        beast::error_code result;
+        std::visit(
+            [&](auto& s) {
+                if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, std::monostate>)
+                    start(s, [&](beast::error_code e, auto&&...) {
+                        result = e;
+                        done = true;
+                    });
+            },
+            ws);
+        if (!run_until(ioc, done, timeout_s, socket())) {
+            open = false;
+            throw core::IoError(fmt::format("{}: {} timed out", where, what));
+        }
+        return result;
+    }
 };
 
 WsClient::WsClient() : impl_(std::make_unique<Impl>()) {}
@@ -52,14 +81,30 @@ void WsClient::connect(const std::string& host,
                        std::uint16_t port,
                        const std::string& target,
                        double timeout_s) {
+    Endpoint e;
+    e.host = host;
+    e.port = port;
+    connect(e, target, timeout_s);
+}
+
+void WsClient::connect(const Endpoint& server, const std::string& target, double timeout_s) {
     auto& im = *impl_;
-    im.where = fmt::format("ws://{}:{}{}", host, port, target);
+    im.where = server.url() + target;
     beast::error_code ec;
-    const auto address = asio::ip::make_address(host, ec);
+    const auto address = asio::ip::make_address(server.host, ec);
     if (ec) throw core::IoError(fmt::format("{}: bad address", im.where));
+    if (server.tls) {
+        im.tls.emplace(detail::client_tls_context(server.ca_file));
+        im.ws.emplace<TlsWs>(im.ioc, *im.tls);
+        if (!detail::set_server_name(std::get<TlsWs>(im.ws).next_layer().native_handle(),
+                                     server.host))
+            throw core::IoError(fmt::format("{}: cannot set the server name", im.where));
+    } else {
+        im.ws.emplace<PlainWs>(im.ioc);
+    }
     bool done = false;
     beast::error_code result;
-    im.socket().async_connect(tcp::endpoint(address, port), [&](beast::error_code e) {
+    im.socket().async_connect(tcp::endpoint(address, server.port), [&](beast::error_code e) {
         result = e;
         done = true;
     });
@@ -68,31 +113,37 @@ void WsClient::connect(const std::string& host,
     if (result)
         throw core::IoError(fmt::format("{}: cannot connect: {}", im.where, result.message()));
     im.socket().set_option(tcp::no_delay(true), ec);
-    done = false;
-    im.ws.async_handshake(fmt::format("{}:{}", host, port), target, [&](beast::error_code e) {
-        result = e;
-        done = true;
+    if (auto* t = std::get_if<TlsWs>(&im.ws)) {
+        done = false;
+        t->next_layer().async_handshake(ssl::stream_base::client, [&](beast::error_code e) {
+            result = e;
+            done = true;
+        });
+        if (!run_until(im.ioc, done, timeout_s, im.socket()))
+            throw core::IoError(fmt::format("{}: TLS handshake timed out", im.where));
+        if (result)
+            throw core::IoError(
+                fmt::format("{}: TLS handshake failed: {}", im.where, result.message()));
+    }
+    result = im.run("handshake", timeout_s, [&](auto& s, auto h) {
+        s.async_handshake(fmt::format("{}:{}", server.host, server.port), target, h);
     });
-    if (!run_until(im.ioc, done, timeout_s, im.socket()))
-        throw core::IoError(fmt::format("{}: handshake timed out", im.where));
     if (result)
         throw core::IoError(fmt::format("{}: handshake failed: {}", im.where, result.message()));
-    im.ws.text(true);
+    std::visit(
+        [](auto& s) {
+            if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, std::monostate>) s.text(true);
+        },
+        im.ws);
     im.open = true;
 }
 
 void WsClient::send(const std::string& text, double timeout_s) {
     auto& im = *impl_;
-    bool done = false;
-    beast::error_code result;
-    im.ws.async_write(asio::buffer(text), [&](beast::error_code e, std::size_t) {
-        result = e;
-        done = true;
-    });
-    if (!run_until(im.ioc, done, timeout_s, im.socket())) {
-        im.open = false;
-        throw core::IoError(fmt::format("{}: send timed out", im.where));
-    }
+    if (std::holds_alternative<std::monostate>(im.ws))
+        throw core::IoError("ws client: send before connect");
+    const beast::error_code result =
+        im.run("send", timeout_s, [&](auto& s, auto h) { s.async_write(asio::buffer(text), h); });
     if (result) {
         im.open = false;
         throw core::IoError(fmt::format("{}: send failed: {}", im.where, result.message()));
@@ -101,13 +152,12 @@ void WsClient::send(const std::string& text, double timeout_s) {
 
 std::optional<std::string> WsClient::receive(double timeout_s) {
     auto& im = *impl_;
-    bool done = false;
+    if (std::holds_alternative<std::monostate>(im.ws))
+        throw core::IoError("ws client: receive before connect");
     beast::error_code result;
-    im.ws.async_read(im.buffer, [&](beast::error_code e, std::size_t) {
-        result = e;
-        done = true;
-    });
-    if (!run_until(im.ioc, done, timeout_s, im.socket())) {
+    try {
+        result = im.run("receive", timeout_s, [&](auto& s, auto h) { s.async_read(im.buffer, h); });
+    } catch (const core::IoError&) {
         // A cancelled read leaves a Beast stream unusable: the connection is given up.
         im.open = false;
         return std::nullopt;
@@ -125,9 +175,11 @@ void WsClient::close() {
     auto& im = *impl_;
     if (!im.open) return;
     im.open = false;
-    bool done = false;
-    im.ws.async_close(websocket::close_code::normal, [&](beast::error_code) { done = true; });
-    run_until(im.ioc, done, 1.0, im.socket());
+    try {
+        im.run("close", 1.0,
+               [&](auto& s, auto h) { s.async_close(websocket::close_code::normal, h); });
+    } catch (const core::IoError&) {
+    }
     beast::error_code ec;
     im.socket().close(ec);
 }
@@ -137,11 +189,60 @@ bool WsClient::is_open() const {
 }
 
 int WsClient::close_code() const {
-    return static_cast<int>(impl_->ws.reason().code);
+    const auto& ws = impl_->ws;
+    if (const auto* p = std::get_if<PlainWs>(&ws)) return static_cast<int>(p->reason().code);
+    if (const auto* t = std::get_if<TlsWs>(&ws)) return static_cast<int>(t->reason().code);
+    return 0;
 }
 
+namespace {
+
+// One request over `stream` (plain or TLS), each step bounded by the timeout.
+template <class Stream>
+beast::error_code exchange(asio::io_context& ioc,
+                           Stream& stream,
+                           const tcp::endpoint& ep,
+                           http::request<http::string_body>& req,
+                           http::response<http::string_body>& res,
+                           double timeout_s,
+                           const char** stage) {
+    beast::error_code ec;
+    beast::flat_buffer buffer;
+    auto& tcp = beast::get_lowest_layer(stream);
+    *stage = "cannot connect";
+    tcp.expires_after(seconds(timeout_s));
+    auto send = [&] {
+        *stage = "send failed";
+        tcp.expires_after(seconds(timeout_s));
+        http::async_write(stream, req, [&](beast::error_code we, std::size_t) {
+            if ((ec = we)) return;
+            *stage = "no response";
+            tcp.expires_after(seconds(timeout_s));
+            http::async_read(stream, buffer, res,
+                             [&](beast::error_code re, std::size_t) { ec = re; });
+        });
+    };
+    tcp.async_connect(ep, [&](beast::error_code e) {
+        if ((ec = e)) return;
+        if constexpr (std::is_same_v<Stream, beast::tcp_stream>) {
+            send();
+        } else {
+            *stage = "TLS handshake failed";
+            stream.async_handshake(ssl::stream_base::client, [&](beast::error_code h) {
+                if ((ec = h)) return;
+                send();
+            });
+        }
+    });
+    ioc.run();
+    return ec;
+}
+
+}  // namespace
+
 HttpResponse http_request(const HttpRequest& r) {
-    const std::string where = fmt::format("http://{}:{}{}", r.host, r.port, r.target);
+    const std::string where =
+        fmt::format("http{}://{}:{}{}", r.tls ? "s" : "", r.host, r.port, r.target);
     beast::error_code ec;
     const auto address = asio::ip::make_address(r.host, ec);
     if (ec) throw core::IoError(where + ": bad address");
@@ -153,26 +254,20 @@ HttpResponse http_request(const HttpRequest& r) {
     req.prepare_payload();
     // Asynchronous operations, because only those honour the stream's timeout.
     asio::io_context ioc;
-    beast::tcp_stream stream(ioc);
-    beast::flat_buffer buffer;
     http::response<http::string_body> res;
-    const char* stage = "cannot connect";
-    stream.expires_after(seconds(r.timeout_s));
-    stream.async_connect(tcp::endpoint(address, r.port), [&](beast::error_code e) {
-        if ((ec = e)) return;
-        stage = "send failed";
-        stream.expires_after(seconds(r.timeout_s));
-        http::async_write(stream, req, [&](beast::error_code we, std::size_t) {
-            if ((ec = we)) return;
-            stage = "no response";
-            stream.expires_after(seconds(r.timeout_s));
-            http::async_read(stream, buffer, res,
-                             [&](beast::error_code re, std::size_t) { ec = re; });
-        });
-    });
-    ioc.run();
+    const char* stage = "";
+    const tcp::endpoint ep(address, r.port);
+    if (r.tls) {
+        ssl::context ctx = detail::client_tls_context(r.ca_file);
+        beast::ssl_stream<beast::tcp_stream> stream(ioc, ctx);
+        if (!detail::set_server_name(stream.native_handle(), r.host))
+            throw core::IoError(where + ": cannot set the server name");
+        ec = exchange(ioc, stream, ep, req, res, r.timeout_s, &stage);
+    } else {
+        beast::tcp_stream stream(ioc);
+        ec = exchange(ioc, stream, ep, req, res, r.timeout_s, &stage);
+    }
     if (ec) throw core::IoError(fmt::format("{}: {}: {}", where, stage, ec.message()));
-    stream.socket().shutdown(tcp::socket::shutdown_both, ec);
     return HttpResponse{static_cast<int>(res.result_int()), res.body()};
 }
 

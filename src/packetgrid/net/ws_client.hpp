@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// A blocking WebSocket client with a timeout on every operation: what the emulator, the
-// bridge and the tests use to talk to the VPP server. Not thread-safe; one per thread.
+// A blocking WebSocket client with a timeout on every operation, plain or over TLS: what the
+// emulator and the tests use to talk to the VPP server. Not thread-safe; one per thread.
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
+
+#include "packetgrid/net/endpoint.hpp"
 
 namespace packetgrid::net {
 
@@ -19,6 +22,8 @@ class WsClient {
 
     /// Connects and completes the WebSocket handshake; throws core::IoError (naming the
     /// address and the reason) on failure or after `timeout_s`.
+    void connect(const Endpoint& server, const std::string& target, double timeout_s);
+    /// Plaintext to host:port.
     void connect(const std::string& host,
                  std::uint16_t port,
                  const std::string& target,
@@ -44,6 +49,8 @@ class WsClient {
 struct HttpRequest {
     std::string host = "127.0.0.1";
     std::uint16_t port = 8750;
+    bool tls = false;               ///< https
+    std::filesystem::path ca_file;  ///< with tls: the CA the server's certificate chains to
     std::string method = "GET";
     std::string target = "/api/state";
     std::string body;          ///< sent as application/json

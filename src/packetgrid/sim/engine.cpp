@@ -320,7 +320,11 @@ RunResult Engine::finish(OutputDir& out) {
 RunResult run_scenario(const Scenario& scenario, OutputDir& out, const RunOptions& options) {
     Engine engine(scenario, options);
     engine.start(out);
-    while (!engine.done()) engine.step();
+    while (!engine.done()) {
+        if (options.stop != nullptr && options.stop->load())
+            throw core::Interrupted(scenario.name + ": run interrupted; no outputs written");
+        engine.step();
+    }
     return engine.finish(out);
 }
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -39,6 +40,9 @@ struct RunOptions {
     bool mpc_off_thread = false;
     /// Adds sections to summary.json before it is written (the HIL figures).
     std::function<void(nlohmann::ordered_json& summary)> finish_summary;
+    /// Set (by a signal handler, say) to end the run early: run_scenario throws
+    /// core::Interrupted at the next base step, so the staged outputs are removed.
+    const std::atomic<bool>* stop = nullptr;
 };
 
 struct RunResult {

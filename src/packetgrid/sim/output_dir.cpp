@@ -11,6 +11,12 @@ namespace fs = std::filesystem;
 
 OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
     std::error_code ec;
+    // The folders this creates, innermost first: removed again if nothing is committed.
+    for (fs::path p = fs::absolute(dir_, ec); !p.empty() && !fs::exists(p, ec);
+         p = p.parent_path()) {
+        created_.push_back(p);
+        if (p == p.parent_path()) break;
+    }
     fs::create_directories(dir_, ec);
     if (ec || !fs::is_directory(dir_))
         throw core::IoError(dir_.string() + ": cannot create the output folder (" + ec.message() +
@@ -27,6 +33,8 @@ OutputDir::~OutputDir() {
     if (committed_) return;
     std::error_code ec;
     for (const auto& name : staged_) fs::remove(dir_ / ("." + name + ".tmp"), ec);
+    // fs::remove leaves a folder that is not empty (someone else's files) in place.
+    for (const auto& p : created_) fs::remove(p, ec);
 }
 
 fs::path OutputDir::stage(const std::string& name) {

@@ -9,7 +9,8 @@ namespace packetgrid::sim {
 
 /// A run's output folder, written all or nothing: files are written under temporary names
 /// and renamed into place by commit(); an exception before commit() removes them, so a
-/// failed run leaves no half-written result (and the previous run's files stay intact).
+/// failed run leaves no half-written result (and the previous run's files stay intact), nor
+/// an empty folder it created.
 class OutputDir {
   public:
     /// Creates the folder if needed; throws core::IoError if it cannot be created or written.
@@ -29,6 +30,7 @@ class OutputDir {
   private:
     std::filesystem::path dir_;
     std::vector<std::string> staged_;
+    std::vector<std::filesystem::path> created_;
     bool committed_ = false;
 };
 

@@ -1,0 +1,309 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/credentials.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <openssl/crypto.h>
+#include <openssl/evp.h>
+#include <sys/random.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/detail/sqlite.hpp"
+
+namespace packetgrid::net {
+
+namespace {
+
+void os_random(std::uint8_t* out, std::size_t n) {
+    std::size_t got = 0;
+    while (got < n) {
+        const ssize_t r = getrandom(out + got, n - got, 0);
+        if (r < 0) throw core::IoError("getrandom failed");
+        got += static_cast<std::size_t>(r);
+    }
+}
+
+std::array<std::uint8_t, 32> sha256(const std::array<std::uint8_t, 16>& salt,
+                                    const std::string& secret) {
+    std::array<std::uint8_t, 32> out{};
+    EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+    unsigned int len = 0;
+    const bool ok = ctx != nullptr && EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr) == 1 &&
+                    EVP_DigestUpdate(ctx, salt.data(), salt.size()) == 1 &&
+                    EVP_DigestUpdate(ctx, secret.data(), secret.size()) == 1 &&
+                    EVP_DigestFinal_ex(ctx, out.data(), &len) == 1;
+    EVP_MD_CTX_free(ctx);
+    if (!ok) throw core::Error("SHA-256 failed");
+    return out;
+}
+
+std::string utc_now() {
+    const std::time_t t = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    return buf;
+}
+
+template <std::size_t N>
+std::array<std::uint8_t, N> to_array(const std::vector<std::uint8_t>& v) {
+    std::array<std::uint8_t, N> a{};
+    if (v.size() == N) std::copy(v.begin(), v.end(), a.begin());
+    return a;
+}
+
+}  // namespace
+
+std::string random_token() {
+    std::array<std::uint8_t, 16> bytes{};
+    os_random(bytes.data(), bytes.size());
+    std::string hex;
+    for (std::uint8_t b : bytes) hex += fmt::format("{:02x}", b);
+    return hex;
+}
+
+SecretHash SecretHash::of(const std::string& secret) {
+    SecretHash h;
+    os_random(h.salt.data(), h.salt.size());
+    h.hash = sha256(h.salt, secret);
+    return h;
+}
+
+bool SecretHash::matches(const std::string& secret) const {
+    const auto candidate = sha256(salt, secret);
+    return CRYPTO_memcmp(candidate.data(), hash.data(), hash.size()) == 0;
+}
+
+void Credentials::add_device(const std::string& vpp,
+                             std::uint32_t id,
+                             const SecretHash& h,
+                             bool revoked) {
+    devices_[vpp][id] = DeviceEntry{h, revoked};
+}
+
+void Credentials::add_principal(const std::string& name,
+                                Role role,
+                                const SecretHash& h,
+                                bool revoked) {
+    principals_.push_back({name, role, h, revoked});
+}
+
+void Credentials::add_principal_token(const std::string& name,
+                                      Role role,
+                                      const std::string& token) {
+    if (!token.empty()) add_principal(name, role, SecretHash::of(token), false);
+}
+
+void Credentials::merge(const Credentials& other) {
+    for (const auto& [vpp, devices] : other.devices_)
+        for (const auto& [id, e] : devices) devices_[vpp][id] = e;
+    principals_.insert(principals_.end(), other.principals_.begin(), other.principals_.end());
+    open_devices |= other.open_devices;
+}
+
+Credentials::DeviceCheck Credentials::check_device(const std::string& vpp,
+                                                   std::uint32_t id,
+                                                   const std::string& token) const {
+    const auto v = devices_.find(vpp);
+    if (v != devices_.end()) {
+        const auto d = v->second.find(id);
+        if (d != v->second.end()) {
+            if (d->second.revoked) return DeviceCheck::kRevoked;
+            return d->second.hash.matches(token) ? DeviceCheck::kOk : DeviceCheck::kWrongToken;
+        }
+    }
+    return open_devices ? DeviceCheck::kOk : DeviceCheck::kUnknown;
+}
+
+bool Credentials::device_revoked(const std::string& vpp, std::uint32_t id) const {
+    const auto v = devices_.find(vpp);
+    if (v == devices_.end()) return false;
+    const auto d = v->second.find(id);
+    return d != v->second.end() && d->second.revoked;
+}
+
+std::optional<Role> Credentials::role_of(const std::string& token) const {
+    if (token.empty()) return std::nullopt;
+    // Every principal is tried (there are few), so the time does not tell which matched.
+    std::optional<Role> role;
+    for (const auto& p : principals_)
+        if (p.hash.matches(token) && !p.revoked && !role) role = p.role;
+    return role;
+}
+
+bool Credentials::has_principal_with(Role role) const {
+    for (const auto& p : principals_)
+        if (p.role == role && !p.revoked) return true;
+    return false;
+}
+
+struct CredentialStore::Impl {
+    detail::SqliteDb db;
+    explicit Impl(const std::filesystem::path& f) : db(f) {}
+};
+
+CredentialStore::CredentialStore(const std::filesystem::path& file) {
+    const bool existed = std::filesystem::exists(file);
+    impl_ = std::make_unique<Impl>(file);
+    if (!existed) ::chmod(file.c_str(), 0600);
+    impl_->db.exec(
+        "CREATE TABLE IF NOT EXISTS devices (vpp TEXT NOT NULL, id INTEGER NOT NULL, "
+        "salt BLOB NOT NULL, hash BLOB NOT NULL, revoked INTEGER NOT NULL DEFAULT 0, "
+        "created TEXT NOT NULL, PRIMARY KEY (vpp, id));"
+        "CREATE TABLE IF NOT EXISTS principals (name TEXT PRIMARY KEY, role TEXT NOT NULL, "
+        "salt BLOB NOT NULL, hash BLOB NOT NULL, revoked INTEGER NOT NULL DEFAULT 0, "
+        "created TEXT NOT NULL);");
+}
+
+CredentialStore::~CredentialStore() = default;
+
+std::vector<std::pair<std::uint32_t, std::string>> CredentialStore::add_devices(
+    const std::string& vpp, std::uint32_t first, std::uint32_t last) {
+    std::vector<std::pair<std::uint32_t, std::string>> tokens;
+    detail::SqliteTransaction tx(impl_->db);
+    auto put = impl_->db.prepare(
+        "INSERT OR REPLACE INTO devices (vpp, id, salt, hash, revoked, created) "
+        "VALUES (?, ?, ?, ?, 0, ?)");
+    const std::string now = utc_now();
+    for (std::uint64_t id = first; id <= last; ++id) {
+        std::string token = random_token();
+        const SecretHash h = SecretHash::of(token);
+        put.bind(1, vpp)
+            .bind(2, static_cast<std::int64_t>(id))
+            .bind(3, std::span<const std::uint8_t>(h.salt))
+            .bind(4, std::span<const std::uint8_t>(h.hash))
+            .bind(5, now)
+            .run();
+        tokens.emplace_back(static_cast<std::uint32_t>(id), std::move(token));
+    }
+    tx.commit();
+    return tokens;
+}
+
+std::int64_t CredentialStore::revoke_devices(const std::string& vpp,
+                                             std::uint32_t first,
+                                             std::uint32_t last) {
+    auto s =
+        impl_->db.prepare("UPDATE devices SET revoked = 1 WHERE vpp = ? AND id BETWEEN ? AND ?");
+    s.bind(1, vpp).bind(2, std::int64_t{first}).bind(3, std::int64_t{last}).run();
+    return sqlite3_changes(impl_->db.handle());
+}
+
+std::vector<DeviceCredentialRow> CredentialStore::list_devices(const std::string& vpp) const {
+    auto s = impl_->db.prepare(
+        "SELECT vpp, id, revoked, created FROM devices WHERE ? = '' OR vpp = ? ORDER BY vpp, id");
+    s.bind(1, vpp).bind(2, vpp);
+    std::vector<DeviceCredentialRow> rows;
+    while (s.step())
+        rows.push_back(
+            {s.text(0), static_cast<std::uint32_t>(s.integer(1)), s.integer(2) != 0, s.text(3)});
+    return rows;
+}
+
+std::string CredentialStore::add_principal(const std::string& name, Role role) {
+    std::string token = random_token();
+    const SecretHash h = SecretHash::of(token);
+    impl_->db
+        .prepare(
+            "INSERT OR REPLACE INTO principals (name, role, salt, hash, revoked, created) "
+            "VALUES (?, ?, ?, ?, 0, ?)")
+        .bind(1, name)
+        .bind(2, std::string(to_string(role)))
+        .bind(3, std::span<const std::uint8_t>(h.salt))
+        .bind(4, std::span<const std::uint8_t>(h.hash))
+        .bind(5, utc_now())
+        .run();
+    return token;
+}
+
+bool CredentialStore::revoke_principal(const std::string& name) {
+    impl_->db.prepare("UPDATE principals SET revoked = 1 WHERE name = ?").bind(1, name).run();
+    return sqlite3_changes(impl_->db.handle()) > 0;
+}
+
+std::vector<PrincipalRow> CredentialStore::list_principals() const {
+    auto s = impl_->db.prepare("SELECT name, role, revoked, created FROM principals ORDER BY name");
+    std::vector<PrincipalRow> rows;
+    while (s.step()) {
+        PrincipalRow r{s.text(0), Role::kViewer, s.integer(2) != 0, s.text(3)};
+        core::parse_enum<Role>(kRoleNames, s.text(1), &r.role);
+        rows.push_back(std::move(r));
+    }
+    return rows;
+}
+
+Credentials CredentialStore::load() const {
+    Credentials c;
+    auto d = impl_->db.prepare("SELECT vpp, id, salt, hash, revoked FROM devices");
+    while (d.step()) {
+        SecretHash h{to_array<16>(d.blob(2)), to_array<32>(d.blob(3))};
+        c.add_device(d.text(0), static_cast<std::uint32_t>(d.integer(1)), h, d.integer(4) != 0);
+    }
+    auto p = impl_->db.prepare("SELECT name, role, salt, hash, revoked FROM principals");
+    while (p.step()) {
+        Role role = Role::kViewer;
+        if (!core::parse_enum<Role>(kRoleNames, p.text(1), &role)) continue;
+        c.add_principal(p.text(0), role, {to_array<16>(p.blob(2)), to_array<32>(p.blob(3))},
+                        p.integer(4) != 0);
+    }
+    return c;
+}
+
+std::int64_t CredentialStore::version() const {
+    return impl_->db.data_version();
+}
+
+Credentials principals_from_environment() {
+    Credentials c;
+    for (const auto& [role, name] : kTokenVariables)
+        c.add_principal_token(std::string("env:") + name, role, token_from_environment(role));
+    return c;
+}
+
+std::string token_from_environment(Role role) {
+    for (const auto& [r, name] : kTokenVariables)
+        if (r == role)
+            if (const char* v = std::getenv(name)) return v;
+    return {};
+}
+
+void write_token_file(const std::filesystem::path& file,
+                      const std::vector<std::pair<std::uint32_t, std::string>>& tokens) {
+    // Created 0600 and never through a symbolic link: it holds secrets.
+    const int fd =
+        ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0600);
+    if (fd < 0) throw core::IoError(file.string() + ": cannot create the token file");
+    std::string text;
+    for (const auto& [id, token] : tokens) text += fmt::format("{} {}\n", id, token);
+    const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+    ::close(fd);
+    if (!ok) throw core::IoError(file.string() + ": cannot write the token file");
+}
+
+std::unordered_map<std::uint32_t, std::string> read_token_file(const std::filesystem::path& file) {
+    std::ifstream in(file);
+    if (!in) throw core::IoError(file.string() + ": cannot read the token file");
+    std::unordered_map<std::uint32_t, std::string> tokens;
+    int line_no = 0;
+    for (std::string line; std::getline(in, line);) {
+        ++line_no;
+        if (line.empty()) continue;
+        std::istringstream ss(line);
+        std::int64_t id = -1;
+        std::string token, rest;
+        if (!(ss >> id >> token) || (ss >> rest) || id < 0 || id > 0xFFFFFFFFll)
+            throw core::IoError(
+                fmt::format("{}:{}: expected 'device_id token'", file.string(), line_no));
+        tokens[static_cast<std::uint32_t>(id)] = token;
+    }
+    return tokens;
+}
+
+}  // namespace packetgrid::net

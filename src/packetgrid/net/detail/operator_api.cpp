@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/detail/operator_api.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace packetgrid::net::detail {
+
+namespace {
+
+ApiReply error(int status, std::string_view why) {
+    return {status, fmt::format("{{\"error\":{}}}\n", json_string(why))};
+}
+
+std::string_view bearer(std::string_view authorization) {
+    constexpr std::string_view kPrefix = "Bearer ";
+    if (authorization.substr(0, kPrefix.size()) != kPrefix) return {};
+    return authorization.substr(kPrefix.size());
+}
+
+// Fail closed: a route that controls the grid needs the operator role; reading the state a
+// viewer's (an operator may read too).
+std::optional<ApiReply> refuse_unless(OperatorApi& api, const ApiRequest& r, Role needed) {
+    const std::optional<Role> role = api.role_of(bearer(r.authorization));
+    if (!role || *role == Role::kGrid)
+        return error(401, "a viewer or operator token is required (Authorization: Bearer)");
+    if (needed == Role::kOperator && *role != Role::kOperator)
+        return error(403, "this token may read the state but not control the VPP");
+    return std::nullopt;
+}
+
+ApiReply post_control(OperatorApi& api, const ApiRequest& r) {
+    // An operator's command for the grid process: checked here, applied there.
+    const std::string body(r.body);
+    if (nlohmann::json::parse(body, nullptr, false).is_discarded())
+        return error(400, "the body must be JSON");
+    std::string why;
+    if (!api.check_command(body, &why)) return error(400, why);
+    const std::size_t n = api.forward_control(body);
+    if (n == 0) return error(409, "no grid process is connected");
+    return {200, fmt::format("{{\"ok\":true,\"forwarded_to\":{}}}\n", n)};
+}
+
+ApiReply post_reference(OperatorApi& api, const ApiRequest& r) {
+    std::string vpp, why;
+    double p_ref_mw = 0.0;
+    if (!parse_reference_body(r.body, &vpp, &p_ref_mw, &why)) return error(400, why);
+    if (!api.set_reference(vpp, p_ref_mw)) return error(404, "no such VPP here");
+    return {200, "{\"ok\":true}\n"};
+}
+
+}  // namespace
+
+std::string json_string(std::string_view text) {
+    return nlohmann::json(std::string(text))
+        .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+bool parse_reference_body(std::string_view body,
+                          std::string* vpp,
+                          double* p_ref_mw,
+                          std::string* why) {
+    const auto j = nlohmann::json::parse(body, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) {
+        *why = "the body must be a JSON object";
+        return false;
+    }
+    const auto p = j.find("p_ref_mw");
+    if (p == j.end() || !p->is_number() || !std::isfinite(p->get<double>()) ||
+        std::abs(p->get<double>()) > 1e5) {
+        *why = "'p_ref_mw' must be a number in [-1e5, 1e5]";
+        return false;
+    }
+    const auto v = j.find("vpp");
+    if (v != j.end() && (!v->is_string() || v->get_ref<const std::string&>().size() > 64)) {
+        *why = "'vpp' must be a string of at most 64 bytes";
+        return false;
+    }
+    *vpp = v != j.end() ? v->get<std::string>() : std::string();
+    *p_ref_mw = p->get<double>();
+    return true;
+}
+
+ApiReply handle_api(OperatorApi& api, const ApiRequest& r) {
+    try {
+        const bool get = r.method == "GET", post = r.method == "POST";
+        if (get && r.target == "/healthz") return {200, "{\"ok\":true}\n"};
+        if (get && r.target == "/api/state") {
+            if (auto refused = refuse_unless(api, r, Role::kViewer)) return *refused;
+            return {200, api.state_json()};
+        }
+        if (post && r.target == "/api/control") {
+            if (auto refused = refuse_unless(api, r, Role::kOperator)) return *refused;
+            return post_control(api, r);
+        }
+        if (post && r.target == "/api/reference") {
+            if (auto refused = refuse_unless(api, r, Role::kOperator)) return *refused;
+            return post_reference(api, r);
+        }
+        // The route is not echoed: it is the client's input, and need not even be text.
+        return error(404, "no such route");
+    } catch (const std::exception&) {
+        return error(500, "internal error");
+    }
+}
+
+}  // namespace packetgrid::net::detail

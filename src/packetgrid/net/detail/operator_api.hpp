@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Internal to the net module: the routes of the server's HTTP API, as a function of the
+// request and what the server offers them, with no socket in sight (the fuzz target and
+// the tests call it directly). Never throws; never echoes input it has not validated.
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "packetgrid/net/credentials.hpp"
+
+namespace packetgrid::net::detail {
+
+/// What the routes need from the server.
+class OperatorApi {
+  public:
+    virtual ~OperatorApi() = default;
+    /// The role of the principal whose token this is (nullopt: none).
+    virtual std::optional<Role> role_of(std::string_view token) = 0;
+    virtual std::string state_json() = 0;
+    /// False if there is no such VPP.
+    virtual bool set_reference(const std::string& vpp, double p_ref_mw) = 0;
+    /// Checks an operator command; false with `why` to refuse it.
+    virtual bool check_command(const std::string& command, std::string* why) = 0;
+    /// Forwards a command to the grid processes; how many there were.
+    virtual std::size_t forward_control(const std::string& command) = 0;
+};
+
+struct ApiRequest {
+    std::string_view method;         ///< "GET", "POST", ...
+    std::string_view target;         ///< the request target, as sent
+    std::string_view authorization;  ///< the Authorization header ("Bearer <token>")
+    std::string_view body;
+};
+struct ApiReply {
+    int status = 200;
+    std::string body;  ///< JSON
+};
+
+ApiReply handle_api(OperatorApi& api, const ApiRequest& request);
+
+/// The body of POST /api/reference: {"vpp": "pem", "p_ref_mw": 1.5}; false with `why`.
+bool parse_reference_body(std::string_view body,
+                          std::string* vpp,
+                          double* p_ref_mw,
+                          std::string* why);
+
+/// `text` as a JSON string, bytes that are not UTF-8 replaced (never an exception).
+std::string json_string(std::string_view text);
+
+}  // namespace packetgrid::net::detail
