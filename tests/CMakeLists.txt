@@ -41,7 +41,7 @@ packetgrid_test(control_tests LABEL unit
 packetgrid_test(sim_tests LABEL unit
     SOURCES sim/scenario_test.cpp sim/scenario_keys_test.cpp sim/reference_signal_test.cpp
             sim/operator_command_test.cpp sim/vpp_metrics_test.cpp sim/csv_writer_test.cpp
-            sim/vpp_port_test.cpp sim/engine_build_test.cpp
+            sim/vpp_port_test.cpp sim/engine_build_test.cpp sim/output_dir_test.cpp
     LIBS packetgrid::sim)
 packetgrid_test(sim_integration_tests LABEL integration
     SOURCES sim/run_cli_test.cpp sim/paper_agc_test.cpp sim/paper_mpc_test.cpp
@@ -52,7 +52,10 @@ packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 packetgrid_test(net_integration_tests LABEL integration
-    SOURCES net/vpp_server_test.cpp net/emulate_cli_test.cpp net/hil_cli_test.cpp
+    SOURCES net/vpp_server_test.cpp net/vpp_server_tls_test.cpp
+            net/vpp_server_security_test.cpp net/vpp_server_state_test.cpp
+            net/emulate_cli_test.cpp
+            net/hil_cli_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 
 # The install tree: `cmake --install` into a scratch prefix, then a tiny project outside the

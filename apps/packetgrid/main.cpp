@@ -172,7 +172,7 @@ int opf_command(const OpfArgs& a) {
     s["case"] = c.name;
     s["objective"] = r.objective;
     s["iterations"] = r.iterations;
-    out.write_text("summary.json", s.dump(2) + "\n");
+    out.write_json("summary.json", s);
     out.commit();
     fmt::print(stderr, "{}: DC OPF objective {:.6f} $/h ({} iterations)\n", c.name, r.objective,
                r.iterations);
@@ -317,7 +317,7 @@ int demo_command(const DemoArgs& a) {
                 panels, out.stage("comparison.png"), &err))
             fmt::print(stderr, "warning: figure comparison.png not written: {}\n", err);
     }
-    out.write_text("comparison.json", rows.dump(2) + "\n");
+    out.write_json("comparison.json", rows);
     out.write_text("comparison.md", md);
     out.commit();
     if (!a.quiet) fmt::print("{}", md);

@@ -137,3 +137,17 @@ TEST(MatpowerReader, WriterRoundTripsEveryValue) {
 }
 
 }  // namespace
+
+// D6, D7 of the security review: values a power flow cannot hold are refused at the row,
+// and a gencost count that once overflowed int (2 * n) is just a wrong count.
+TEST(MatpowerReader, RefusesValuesOutsidePhysicalRangesAndHugeCostCounts) {
+    std::string base = tiny(kBuses, kLine);
+    std::string e = error_of(tiny(kBuses, kLine, "\t1\t1e308\t0\t99\t-99\t1\t100\t1\t100\t0;\n"));
+    EXPECT_NE(e.find("Pg = 1e+308"), std::string::npos) << e;
+    std::string low = base;
+    low.replace(low.find("mpc.baseMVA = 100"), 17, "mpc.baseMVA = 1e-300");
+    e = error_of(low);
+    EXPECT_NE(e.find("baseMVA"), std::string::npos) << e;
+    e = error_of(base + "mpc.gencost = [\n\t1\t0\t0\t1500000000\t0\t0\t1\t1;\n];\n");
+    EXPECT_NE(e.find("n = 1500000000 needs 3000000000 values"), std::string::npos) << e;
+}

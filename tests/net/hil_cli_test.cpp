@@ -145,6 +145,44 @@ TEST(HilCli, AChildsCrashStopsEveryChild) {
     fs::remove_all(out);
 }
 
+// Crash recovery in a paced run: the VPP server is killed with SIGKILL mid-run; hil starts
+// it again from its state file, the emulator and the bridge reconnect, the run completes,
+// and every packet granted before or after the crash is accounted for.
+TEST(HilCli, AServerKilledMidRunIsStartedAgainFromItsState) {
+    const fs::path dir = temp_dir("pg-hil-recovery");
+    fs::create_directories(dir);
+    const fs::path out = dir / "out", state = dir / "state.db";
+    const pid_t hil = fork();
+    if (hil == 0) {
+        const std::string scenario = kScenarios + "paper-agc.toml";
+        const std::string log = (dir / "hil.log").string();
+        freopen(log.c_str(), "w", stderr);
+        execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "40", "--out",
+              out.c_str(), "--state", state.c_str(), "--set", "duration_s=900", "--set",
+              "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50",
+              static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    const auto kids = await_children(hil);
+    ASSERT_EQ(kids.size(), 4u);
+    std::this_thread::sleep_for(std::chrono::seconds(6));  // packets granted and running
+    kill(kids[0], SIGKILL);                                // the server, started first
+    int status = 0;
+    for (int i = 0; i < 1200 && waitpid(hil, &status, WNOHANG) != hil; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << slurp(dir / "hil.log");
+    const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+    const auto& net = summary["net"];
+    EXPECT_EQ(net["recovery"]["server_restarts"], 1) << slurp(dir / "hil.log");
+    EXPECT_GT(net["recovery"]["recovered_packets"].get<int>(), 0);
+    EXPECT_GT(net["recovery"]["downtime_s"].get<double>(), 0.0);
+    const auto& p = net["packets"];
+    EXPECT_EQ(net["grants"].get<int>(), p["active"].get<int>() + p["completed"].get<int>() +
+                                            p["opted_out"].get<int>() + p["lost"].get<int>());
+    EXPECT_GT(net["grants"].get<int>(), net["recovery"]["recovered_packets"].get<int>());
+    fs::remove_all(dir);
+}
+
 TEST(HilCli, CtrlCStopsEveryChild) {
     const fs::path out = temp_dir("pg-hil-sigint");
     const pid_t hil = start_hil(out);

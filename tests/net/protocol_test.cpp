@@ -230,5 +230,34 @@ TEST(GridProtocol, VppStateRoundTripsExactlyAndTheBridgeQuantizesIt) {
     EXPECT_NE(why.find("p_ref_mw"), std::string::npos);
 }
 
+// D14 of the security review: numbers are read as what they are, never wrapped or coerced.
+TEST(Protocol, StrictNumbersAndFlags) {
+    // "on" and counts are integers 0/1, not 0.5.
+    EXPECT_EQ(
+        only_error(R"({"v":1,"type":"status","device":1,"seq":2,"mode":"idle","on":0.5,"z":0.5})")
+            .code,
+        ErrorCode::kBadMessage);
+    // A version of 2^32 + 1 is not version 1.
+    EXPECT_EQ(only_error(R"({"v":4294967297,"type":"heartbeat"})").code,
+              ErrorCode::kUnsupportedVersion);
+    // An empty batch is an error (with a reply), not nothing.
+    EXPECT_EQ(only_error("[]").code, ErrorCode::kBadMessage);
+}
+
+TEST(GridProtocol, StrictVersionAndStepRange) {
+    GridMessage m;
+    std::string why;
+    EXPECT_FALSE(
+        parse_grid_message(R"({"v":4294967297,"type":"grid_hello","token":"t"})", &m, &why));
+    EXPECT_FALSE(parse_grid_message(
+        R"({"v":1,"type":"reference","vpp":"pem","step":18446744073709551615,"p_ref_mw":1})", &m,
+        &why));
+    EXPECT_NE(why.find("step"), std::string::npos) << why;
+    EXPECT_TRUE(parse_grid_message(
+        R"({"v":1,"type":"reference","vpp":"pem","step":12,"p_ref_mw":1})", &m, &why))
+        << why;
+    EXPECT_EQ(m.step, 12);
+}
+
 }  // namespace
 }  // namespace packetgrid::net

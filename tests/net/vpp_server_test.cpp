@@ -92,9 +92,10 @@ TEST(VppServer, MalformedAndUnauthenticatedMessagesGetErrorReplies) {
               ErrorCode::kBadMessage);
     EXPECT_EQ(error_of(good.ask({Request{10, 1, PacketMode::kCharge, 0.5}})),
               ErrorCode::kNotRegistered);
+    EXPECT_EQ(error_of(good.ask_raw("[]")), ErrorCode::kBadMessage);  // never silence
     expect_served(port, 100);
     const auto s = state(server);
-    EXPECT_EQ(s["vpp"]["pem"]["counters"]["errors"], 8);
+    EXPECT_EQ(s["vpp"]["pem"]["counters"]["errors"], 9);
     EXPECT_EQ(s["server"]["unauthenticated_closes"], 5);
 }
 

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
 #include "test_support.hpp"
@@ -37,6 +39,25 @@ TEST(CsvWriter, WritesFixedDecimalsAndIntegersAndReadsBack) {
 TEST(CsvWriter, AFolderThatIsNotThereIsAnIoError) {
     EXPECT_THROW(CsvWriter(testing::temp_dir("pg-csv-none") / "x" / "t.csv", {{"t_s", 3}}),
                  core::IoError);
+}
+
+// D6 of the security review: a diverged run once committed "nan" and exited 0.
+TEST(CsvWriter, ANonFiniteValueIsRefusedNamingTheColumnAndTheRow) {
+    const fs::path dir = testing::temp_dir("pg-csv-nan");
+    fs::create_directories(dir);
+    CsvWriter w(dir / ".timeseries.csv.tmp", {{"t_s", 3}, {"f_coi_hz", 6}, {"count", -1}});
+    w.write_row({0.0, 60.0, 1.0});
+    try {
+        w.write_row({2.0, std::nan(""), 1.0});
+        ADD_FAILURE() << "NaN was written";
+    } catch (const core::SolverError& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("timeseries.csv: f_coi_hz = nan in data row 2 (t_s = 2)"),
+                  std::string::npos)
+            << m;
+    }
+    EXPECT_THROW(w.write_row({4.0, 60.0, 1e300}), core::SolverError);  // no 64-bit integer
+    fs::remove_all(dir);
 }
 
 }  // namespace

@@ -76,6 +76,27 @@ TEST(RunCli, BadInputFailsWithoutWritingResults) {
     EXPECT_NE(run("run"), 0);
 }
 
+// D6, D14 of the security review: values outside physical ranges are refused at the key
+// (they once ran to NaN outputs and exit 0), and a scenario refused when the engine is
+// built leaves no empty --out folder behind.
+TEST(RunCli, ValuesOutsidePhysicalRangesAreRefusedAndLeaveNothing) {
+    const std::string scenario = (kSource / "scenarios/paper-agc.toml").string();
+    const fs::path out = scratch("ranges-out");
+    fs::remove_all(out);
+    for (const std::string set :
+         {"grid.machine[0].h_s=1e-3", "event[0].delta_mw=1e8", "vpp[1].pem.mttr_s=1e-320",
+          "vpp[0].power_mw=1e308", "event[0].area=nowhere"}) {
+        int status = 0;
+        const std::string text =
+            packetgrid::testing::run_capture(packetgrid::testing::cli() + " run " + scenario +
+                                                 " --out " + out.string() + " --set " + set,
+                                             &status);
+        EXPECT_EQ(status, 2) << set << ": " << text;
+        EXPECT_NE(text.find(set.substr(0, set.find('='))), std::string::npos) << text;
+        EXPECT_FALSE(fs::exists(out)) << set;
+    }
+}
+
 // One --speed rule for every command: a multiple of real time in (0, 1e4], a bad value
 // refused with the same message and exit status 2, never coerced.
 TEST(RunCli, EveryCommandRefusesABadSpeedAlike) {

@@ -35,8 +35,8 @@ struct AgcParticipant {
         v("ramp_mw_per_s", ramp_mw_per_s, {"MW/s", "set-point ramp limit (0: the unit's own)"});
         PG_RULE(v, unit, !unit.empty());
         PG_RULE(v, tier, tier >= 1 && tier <= 9);
-        PG_RULE(v, factor, factor > 0.0 && std::isfinite(factor));
-        PG_RULE(v, ramp_mw_per_s, ramp_mw_per_s >= 0.0 && std::isfinite(ramp_mw_per_s));
+        PG_RULE(v, factor, factor > 0.0 && factor <= 1e3);
+        PG_RULE(v, ramp_mw_per_s, ramp_mw_per_s >= 0.0 && ramp_mw_per_s <= 1e6);
     }
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };
@@ -62,7 +62,7 @@ struct AreaAgcOptions {
         v.rule("name", area, !area.empty(), "!area.empty()");
         PG_RULE(v, ki_per_s, ki_per_s >= 0.0 && ki_per_s <= 1.0);
         PG_RULE(v, kp, kp >= 0.0 && kp <= 10.0);
-        PG_RULE(v, bias_mw_per_hz, bias_mw_per_hz >= 0.0 && std::isfinite(bias_mw_per_hz));
+        PG_RULE(v, bias_mw_per_hz, bias_mw_per_hz >= 0.0 && bias_mw_per_hz <= 1e7);
     }
     bool is_valid(core::Refusal* why = nullptr) const;
 };

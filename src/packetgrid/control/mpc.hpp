@@ -81,13 +81,16 @@ struct MpcOptions {
         v("lazy_lines", lazy_lines, {"", "add line rows lazily (false: every row)"});
         v("retry_with_ipopt", retry_with_ipopt, {"", "solve a QP ours fails again with Ipopt"});
         qp.visit(v);
-        PG_RULE(v, sample_s, sample_s > 0.0 && std::isfinite(sample_s));
+        PG_RULE(v, sample_s, sample_s > 0.0 && sample_s <= 3600.0);
         PG_RULE(v, horizon_steps, horizon_steps >= 1 && horizon_steps <= 10000);
-        PG_RULE(v, balance_penalty_per_mw, balance_penalty_per_mw > 0.0);
-        PG_RULE(v, line_penalty_per_mw, line_penalty_per_mw > 0.0);
-        PG_RULE(v, soc_penalty_per_mwh, soc_penalty_per_mwh > 0.0);
-        PG_RULE(v, vpp_regularization, vpp_regularization > 0.0);
-        PG_RULE(v, throughput_cost_per_mw, throughput_cost_per_mw >= 0.0);
+        // Weights beyond 1e9 leave the QP's matrix too ill-conditioned to factor.
+        PG_RULE(v, balance_penalty_per_mw,
+                balance_penalty_per_mw > 0.0 && balance_penalty_per_mw <= 1e9);
+        PG_RULE(v, line_penalty_per_mw, line_penalty_per_mw > 0.0 && line_penalty_per_mw <= 1e9);
+        PG_RULE(v, soc_penalty_per_mwh, soc_penalty_per_mwh > 0.0 && soc_penalty_per_mwh <= 1e9);
+        PG_RULE(v, vpp_regularization, vpp_regularization > 0.0 && vpp_regularization <= 1e9);
+        PG_RULE(v, throughput_cost_per_mw,
+                throughput_cost_per_mw >= 0.0 && throughput_cost_per_mw <= 1e9);
         PG_RULE(v, lazy_margin, lazy_margin >= 0.0 && lazy_margin < 1.0);
         PG_RULE(v, max_lazy_rounds, max_lazy_rounds >= 1);
     }

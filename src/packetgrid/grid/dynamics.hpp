@@ -55,14 +55,17 @@ struct MachineParams {
         v("t2_s", t2_s, {"s", "TGOV1 turbine lead T2"});
         v("t3_s", t3_s, {"s", "TGOV1 turbine lag T3"});
         v("dt_pu", dt_pu, {"pu", "TGOV1 turbine damping Dt"});
-        PG_RULE(v, h_s, h_s > 0.0 && std::isfinite(h_s));
-        PG_RULE(v, d_pu, d_pu >= 0.0 && std::isfinite(d_pu));
-        PG_RULE(v, xd_pu, xd_pu > 0.0 && std::isfinite(xd_pu));
-        PG_RULE(v, r_pu, r_pu > 0.0 && std::isfinite(r_pu));
-        PG_RULE(v, t1_s, t1_s > 0.0 && std::isfinite(t1_s));
-        PG_RULE(v, t3_s, t3_s > 0.0 && std::isfinite(t3_s));
+        // Physical ranges, wide around real machines (H 2-10 s, R 0.03-0.1 pu): below
+        // H = 0.1 s or R = 1e-3 pu the swing and governor equations are too stiff for the
+        // explicit RK4 step (up to 0.1 s) and the run would diverge.
+        PG_RULE(v, h_s, h_s >= 0.1 && h_s <= 1e4);
+        PG_RULE(v, d_pu, d_pu >= 0.0 && d_pu <= 1e3);
+        PG_RULE(v, xd_pu, xd_pu > 0.0 && xd_pu <= 100.0);
+        PG_RULE(v, r_pu, r_pu >= 1e-3 && r_pu <= 10.0);
+        PG_RULE(v, t1_s, t1_s >= 1e-3 && t1_s <= 1e4);
+        PG_RULE(v, t3_s, t3_s >= 1e-3 && t3_s <= 1e4);
         PG_RULE(v, t2_s, t2_s >= 0.0 && t2_s <= t3_s);
-        PG_RULE(v, dt_pu, dt_pu >= 0.0 && std::isfinite(dt_pu));
+        PG_RULE(v, dt_pu, dt_pu >= 0.0 && dt_pu <= 1e3);
     }
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };

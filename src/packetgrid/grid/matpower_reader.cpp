@@ -5,6 +5,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -357,13 +358,15 @@ Case build(const Fields& f, const std::filesystem::path& name) {
             x.model = k.integer(i, 0);
             x.startup = k.real(i, 1);
             x.shutdown = k.real(i, 2);
-            const int n = k.integer(i, 3);
-            const std::size_t count = static_cast<std::size_t>(x.model == 1 ? 2 * n : n);
-            if (n < 0 || 4 + count > gc.rows[i].size())
+            // In 64 bits: a row's n may be any integer the file holds (2 * n overflowed int).
+            const std::int64_t n = k.integer(i, 3);
+            const std::int64_t count = x.model == 1 ? 2 * n : n;
+            if (n < 0 || count > static_cast<std::int64_t>(gc.rows[i].size()) - 4)
                 throw core::ConfigError(
                     fmt::format("{}: mpc.gencost row {}: n = {} needs {} values, the row has {}",
                                 c.where(k.line(i)), i + 1, n, count, gc.rows[i].size() - 4));
-            for (std::size_t j = 0; j < count; ++j) x.coefficients.push_back(k.real(i, 4 + j));
+            for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j)
+                x.coefficients.push_back(k.real(i, 4 + j));
             x.line = k.line(i);
             c.gencost.push_back(std::move(x));
         }

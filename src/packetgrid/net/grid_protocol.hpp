@@ -18,7 +18,7 @@ namespace packetgrid::net {
 struct GridMessage {
     enum class Type { kHello, kReference };
     Type type = Type::kHello;
-    std::string token;  ///< hello: the operator token
+    std::string token;  ///< hello: the grid credential (docs/security.md)
     std::string vpp;    ///< reference: the VPP it is for
     /// reference: the step whose state it answers (lockstep; the period starting there).
     std::int64_t step = -1;

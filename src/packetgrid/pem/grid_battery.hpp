@@ -38,14 +38,15 @@ struct GridBatteryOptions {
         v("eta_ch", eta_ch, {"", "charge efficiency"});
         v("eta_dis", eta_dis, {"", "discharge efficiency"});
         v("ramp_mw_per_s", ramp_mw_per_s, {"MW/s", "converter ramp rate"});
-        PG_RULE(v, power_mw, power_mw > 0.0 && std::isfinite(power_mw));
-        PG_RULE(v, capacity_mwh, capacity_mwh > 0.0 && std::isfinite(capacity_mwh));
+        // Bounded far above any battery built, so that no product of them overflows.
+        PG_RULE(v, power_mw, power_mw > 0.0 && power_mw <= 1e5);
+        PG_RULE(v, capacity_mwh, capacity_mwh > 0.0 && capacity_mwh <= 1e7);
         PG_RULE(v, soc_min, soc_min >= 0.0 && soc_min < soc_max);
         PG_RULE(v, soc_max, soc_max <= 1.0);
         PG_RULE(v, soc_initial, soc_initial >= soc_min && soc_initial <= soc_max);
         PG_RULE(v, eta_ch, eta_ch > 0.0 && eta_ch <= 1.0);
         PG_RULE(v, eta_dis, eta_dis > 0.0 && eta_dis <= 1.0);
-        PG_RULE(v, ramp_mw_per_s, ramp_mw_per_s > 0.0 && std::isfinite(ramp_mw_per_s));
+        PG_RULE(v, ramp_mw_per_s, ramp_mw_per_s > 0.0 && ramp_mw_per_s <= 1e6);
     }
     bool is_valid(core::Refusal* why = nullptr) const;
 };

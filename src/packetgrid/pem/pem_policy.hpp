@@ -45,7 +45,8 @@ struct PemOptions {
         v("reentry_margin", reentry_margin, {"", "re-entry hysteresis, fraction of the band"});
         v("lockout_s", lockout_s, {"s", "off time after a packet or a QoS exit"});
         PG_RULE(v, packet_s, packet_s > 0.0 && packet_s <= 86400.0);
-        PG_RULE(v, mttr_s, mttr_s >= 0.0 && mttr_s <= 1e6);
+        // Its inverse is a hazard rate: a subnormal mttr_s would make it infinite.
+        PG_RULE(v, mttr_s, mttr_s == 0.0 || (mttr_s >= 1e-3 && mttr_s <= 1e6));
         PG_RULE(v, reentry_margin, reentry_margin >= 0.0 && reentry_margin < 0.5);
         PG_RULE(v, lockout_s, lockout_s >= 0.0 && lockout_s <= 86400.0);
     }

@@ -26,7 +26,25 @@ CsvWriter::~CsvWriter() {
     if (file_ != nullptr) std::fclose(file_);
 }
 
+// A value that is not finite (or an integer column beyond 64 bits) means the run diverged:
+// refuse it, naming where, rather than commit an output holding "nan".
+void CsvWriter::check_row(const std::vector<double>& values) const {
+    for (std::size_t i = 0; i < columns_.size(); ++i) {
+        const double v = values[i];
+        if (std::isfinite(v) && (columns_[i].decimals >= 0 || std::abs(v) < 9.2e18)) continue;
+        // The file as the user knows it: OutputDir stages "name" as ".name.tmp".
+        std::string name = path_.filename().string();
+        if (name.size() > 5 && name.front() == '.' && name.ends_with(".tmp"))
+            name = name.substr(1, name.size() - 5);
+        throw core::SolverError(fmt::format(
+            "{}: {} = {} in data row {} ({} = {}): the values diverged; nothing was written", name,
+            columns_[i].name, v, rows_ + 1, columns_[0].name, values[0]));
+    }
+}
+
 void CsvWriter::write_row(const std::vector<double>& values) {
+    check_row(values);
+    ++rows_;
     line_.clear();
     for (std::size_t i = 0; i < columns_.size(); ++i) {
         if (i) line_ += ',';

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -24,13 +25,16 @@ class CsvWriter {
     CsvWriter(const CsvWriter&) = delete;
     CsvWriter& operator=(const CsvWriter&) = delete;
 
-    /// `values` has one entry per column.
+    /// `values` has one entry per column. Throws core::SolverError naming the column and
+    /// the row's first value (t_s) if one is NaN or infinite.
     void write_row(const std::vector<double>& values);
     /// Flushes and closes; throws core::IoError if anything failed to write.
     void close();
 
   private:
+    void check_row(const std::vector<double>& values) const;
     std::filesystem::path path_;
+    std::int64_t rows_ = 0;
     std::vector<CsvColumn> columns_;
     std::FILE* file_ = nullptr;
     std::string line_;

@@ -312,7 +312,7 @@ RunResult Engine::finish(OutputDir& out) {
     e.timeseries->close();
     e.write_summary(e.result.summary);
     if (e.options.finish_summary) e.options.finish_summary(e.result.summary);
-    out.write_text("summary.json", e.result.summary.dump(2) + "\n");
+    out.write_json("summary.json", e.result.summary);
     out.write_text("scenario.resolved.toml", resolved_toml(e.sc));
     return e.result;
 }

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/sim/output_dir.hpp"
 
+#include <fmt/format.h>
+
+#include <cmath>
 #include <fstream>
 
 #include "packetgrid/core/errors.hpp"
@@ -47,6 +50,35 @@ void OutputDir::write_text(const std::string& name, const std::string& text) {
     std::ofstream out(p, std::ios::binary);
     out << text;
     if (!out.flush()) throw core::IoError(p.string() + ": write failed");
+}
+
+namespace {
+
+// The path ("vpp.pem.soc_min") of the first number in `j` that is not finite; "" if none.
+std::string first_non_finite(const nlohmann::ordered_json& j, const std::string& at) {
+    if (j.is_number_float() && !std::isfinite(j.get<double>())) return at.empty() ? "(top)" : at;
+    if (j.is_object()) {
+        for (const auto& [key, v] : j.items()) {
+            const std::string found = first_non_finite(v, at.empty() ? key : at + "." + key);
+            if (!found.empty()) return found;
+        }
+    } else if (j.is_array()) {
+        for (std::size_t i = 0; i < j.size(); ++i) {
+            const std::string found = first_non_finite(j[i], at + "[" + std::to_string(i) + "]");
+            if (!found.empty()) return found;
+        }
+    }
+    return {};
+}
+
+}  // namespace
+
+void OutputDir::write_json(const std::string& name, const nlohmann::ordered_json& j) {
+    const std::string bad = first_non_finite(j, "");
+    if (!bad.empty())
+        throw core::SolverError(fmt::format(
+            "{}: {} is not a finite number: the values diverged; nothing was written", name, bad));
+    write_text(name, j.dump(2) + "\n");
 }
 
 void OutputDir::commit() {

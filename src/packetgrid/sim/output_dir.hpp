@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,9 @@ class OutputDir {
     std::filesystem::path stage(const std::string& name);
     /// Writes `text` to the staged file `name`.
     void write_text(const std::string& name, const std::string& text);
+    /// Writes `j` (indented) to the staged file `name`; throws core::SolverError naming the
+    /// key of the first number that is NaN or infinite (JSON has no such numbers).
+    void write_json(const std::string& name, const nlohmann::ordered_json& j);
     /// Renames every staged file into place.
     void commit();
     const std::filesystem::path& dir() const { return dir_; }

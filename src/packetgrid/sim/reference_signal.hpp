@@ -39,8 +39,11 @@ struct ReferenceOptions {
                "rows [t_s, p_mw] with t_s non-decreasing and |p_mw| < 1e6");
         PG_RULE(v, regulation_mw, regulation_mw >= 0.0 && regulation_mw < 1e6);
         PG_RULE(v, regulation_end_s, regulation_end_s >= regulation_start_s);
-        PG_RULE(v, regulation_min_period_s, regulation_min_period_s > 0.0);
-        PG_RULE(v, regulation_max_period_s, regulation_max_period_s >= regulation_min_period_s);
+        PG_RULE(v, regulation_min_period_s,
+                regulation_min_period_s >= 1e-3 && regulation_min_period_s <= 1e7);
+        PG_RULE(
+            v, regulation_max_period_s,
+            regulation_max_period_s >= regulation_min_period_s && regulation_max_period_s <= 1e7);
     }
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
     static bool points_are_valid(const std::vector<std::vector<double>>& points);

@@ -177,6 +177,8 @@ struct EventSpec {
                "a machine_trip names its unit");
         v.rule("branch", branch, kind != EventKind::kBranchTrip || branch >= 1,
                "a branch_trip names a row >= 1");
+        // 100 GW: above any interconnection's largest credible contingency by far.
+        PG_RULE(v, delta_mw, delta_mw >= -1e5 && delta_mw <= 1e5);
     }
 };
 
