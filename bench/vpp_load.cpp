@@ -10,6 +10,10 @@
 //     connection sends its next request when the last is answered): achieved rate and
 //     request-to-decision latency percentiles.
 //
+// `--tls-ca FILE` speaks wss to a server started with --tls-cert (verifying its certificate
+// against FILE and `--host`); `--tokens FILE` presents each device's own credential ('id
+// token' lines, as `packetgrid devices add --tokens-out` writes them) to a server with --db.
+//
 // One network thread drives every connection (Beast, asynchronous), so the generator's
 // own cost is small next to the server's; both share the machine's cores.
 #include <fmt/format.h>
@@ -19,9 +23,14 @@
 #include <algorithm>
 #include <chrono>
 #include <deque>
+#include <fstream>
 #include <memory>
+#include <optional>
 #include <random>
+#include <sstream>
 #include <string>
+#include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 // A client of the server's public protocol, so Beast directly (the net module keeps its own
@@ -35,6 +44,7 @@
 // clang-format on
 
 #include "packetgrid/core/percentile.hpp"
+#include "packetgrid/net/detail/tls.hpp"
 #include "packetgrid/net/protocol.hpp"
 
 // GCC 12 reports Hello::kind "maybe uninitialized" inside std::variant's copy when vectors
@@ -61,17 +71,23 @@ struct Config {
     double rate = 10000.0;
     double seconds = 10.0;
     int window = 4;
-    std::string token;
+    std::string tls_ca;  // empty: plaintext ws
+    std::unordered_map<std::uint32_t, std::string> tokens;
 };
+
+using PlainWs = websocket::stream<beast::tcp_stream>;
+using TlsWs = websocket::stream<beast::ssl_stream<beast::tcp_stream>>;
 
 struct Totals {
     std::int64_t sent = 0, decided = 0, errors = 0, failed_connections = 0;
     std::vector<double> latency_ms;
 };
 
-class Session : public std::enable_shared_from_this<Session> {
+template <class Ws>
+class Session : public std::enable_shared_from_this<Session<Ws>> {
   public:
     Session(asio::io_context& ioc,
+            std::optional<packetgrid::net::ssl::context>& tls,
             const Config& c,
             Totals& t,
             std::uint32_t first_device,
@@ -82,7 +98,7 @@ class Session : public std::enable_shared_from_this<Session> {
         : ioc_(ioc),
           c_(c),
           t_(t),
-          ws_(ioc),
+          ws_(make_stream(ioc, tls)),
           timer_(ioc),
           first_(first_device),
           devices_(devices),
@@ -98,19 +114,40 @@ class Session : public std::enable_shared_from_this<Session> {
     void run() {
         beast::error_code ec;
         const auto address = asio::ip::make_address(c_.host, ec);
-        ws_.next_layer().async_connect(
-            tcp::endpoint(address, c_.port), [self = shared_from_this()](auto e) {
+        beast::get_lowest_layer(ws_).async_connect(
+            tcp::endpoint(address, c_.port), [self = this->shared_from_this()](auto e) {
                 if (e) return self->fail();
-                self->ws_.next_layer().set_option(tcp::no_delay(true));
-                self->ws_.async_handshake(self->c_.host, "/ws/device", [self](auto h) {
-                    if (h) return self->fail();
-                    self->ws_.text(true);
-                    self->hello();
-                });
+                beast::get_lowest_layer(self->ws_).socket().set_option(tcp::no_delay(true));
+                if constexpr (std::is_same_v<Ws, TlsWs>) {
+                    if (!packetgrid::net::detail::set_server_name(
+                            self->ws_.next_layer().native_handle(), self->c_.host))
+                        return self->fail();
+                    self->ws_.next_layer().async_handshake(
+                        packetgrid::net::ssl::stream_base::client, [self](auto h) {
+                            if (h) return self->fail();
+                            self->upgrade();
+                        });
+                } else {
+                    self->upgrade();
+                }
             });
     }
 
   private:
+    static Ws make_stream(asio::io_context& ioc,
+                          std::optional<packetgrid::net::ssl::context>& tls) {
+        if constexpr (std::is_same_v<Ws, TlsWs>)
+            return Ws(ioc, *tls);
+        else
+            return Ws(ioc);
+    }
+    void upgrade() {
+        ws_.async_handshake(c_.host, "/ws/device", [self = this->shared_from_this()](auto h) {
+            if (h) return self->fail();
+            self->ws_.text(true);
+            self->hello();
+        });
+    }
     bool batched() const { return c_.mode == "batched"; }
     void hello() {
         std::vector<pn::DeviceMessage> hellos;
@@ -119,7 +156,8 @@ class Session : public std::enable_shared_from_this<Session> {
             h.device = first_ + d;
             h.kind = pn::DeviceKind::kWaterHeater;
             h.rating_kw = 4.5;
-            h.token = c_.token;
+            if (const auto it = c_.tokens.find(h.device); it != c_.tokens.end())
+                h.token = it->second;
             hellos.emplace_back(h);
         }
         // Hello frames of at most 2,000, each answered by one frame.
@@ -149,7 +187,7 @@ class Session : public std::enable_shared_from_this<Session> {
     void schedule() {
         if (next_ >= end_) return;
         timer_.expires_at(next_);
-        timer_.async_wait([self = shared_from_this()](auto e) {
+        timer_.async_wait([self = this->shared_from_this()](auto e) {
             if (e) return;
             self->send_one();
             self->next_ += std::chrono::duration_cast<clock_type::duration>(
@@ -176,7 +214,7 @@ class Session : public std::enable_shared_from_this<Session> {
         enqueue(pn::encode_device_frame(reqs, true));
     }
     void read() {
-        ws_.async_read(buffer_, [self = shared_from_this()](auto e, std::size_t) {
+        ws_.async_read(buffer_, [self = this->shared_from_this()](auto e, std::size_t) {
             if (e) return;  // closed at the end, or broken (counted by the server)
             self->on_reply();
             self->read();
@@ -220,7 +258,7 @@ class Session : public std::enable_shared_from_this<Session> {
     void write() {
         writing_ = true;
         ws_.async_write(asio::buffer(queue_.front()),
-                        [self = shared_from_this()](auto e, std::size_t) {
+                        [self = this->shared_from_this()](auto e, std::size_t) {
                             self->writing_ = false;
                             if (e) return self->fail();
                             self->queue_.pop_front();
@@ -236,7 +274,7 @@ class Session : public std::enable_shared_from_this<Session> {
     asio::io_context& ioc_;
     const Config& c_;
     Totals& t_;
-    websocket::stream<tcp::socket> ws_;
+    Ws ws_;
     steady_timer timer_;
     beast::flat_buffer buffer_;
     std::deque<std::string> queue_;
@@ -248,6 +286,25 @@ class Session : public std::enable_shared_from_this<Session> {
     double interval_s_;
     clock_type::time_point start_, end_, next_;
 };
+
+// 'id token' lines (packetgrid devices add --tokens-out); exits naming a bad line.
+std::unordered_map<std::uint32_t, std::string> read_tokens(const std::string& path) {
+    std::unordered_map<std::uint32_t, std::string> out;
+    std::ifstream in(path);
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n) {
+        if (line.empty()) continue;
+        std::istringstream fields(line);
+        std::int64_t id = -1;
+        std::string token;
+        if (!(fields >> id >> token) || id < 0 || id > UINT32_MAX) {
+            fmt::print(stderr, "{}:{}: expected 'id token'\n", path, n);
+            std::exit(2);
+        }
+        out[static_cast<std::uint32_t>(id)] = token;
+    }
+    return out;
+}
 
 }  // namespace
 
@@ -266,8 +323,15 @@ int main(int argc, char** argv) {
     app.add_option("--seconds", c.seconds)->check(CLI::Range(1.0, 120.0));
     app.add_option("--window", c.window, "batched: frames in flight per connection")
         ->check(CLI::Range(1, 64));
-    app.add_option("--token", c.token, "device token");
+    std::string tokens_file;
+    app.add_option("--tls-ca", c.tls_ca, "CA certificate: speak wss, verifying the server")
+        ->check(CLI::ExistingFile);
+    app.add_option("--tokens", tokens_file, "'id token' lines: each device's credential")
+        ->check(CLI::ExistingFile);
     CLI11_PARSE(app, argc, argv);
+    if (!tokens_file.empty()) c.tokens = read_tokens(tokens_file);
+    std::optional<packetgrid::net::ssl::context> tls;
+    if (!c.tls_ca.empty()) tls.emplace(packetgrid::net::detail::client_tls_context(c.tls_ca));
     // Thousands of sockets: lift the soft open-file limit to the hard one.
     rlimit lim{};
     if (getrlimit(RLIMIT_NOFILE, &lim) == 0) {
@@ -288,7 +352,14 @@ int main(int argc, char** argv) {
         const auto first = static_cast<std::uint32_t>(std::int64_t{devices} * k / c.connections);
         const auto last =
             static_cast<std::uint32_t>(std::int64_t{devices} * (k + 1) / c.connections);
-        std::make_shared<Session>(ioc, c, t, first, last - first, interval_s, start, end)->run();
+        if (tls)
+            std::make_shared<Session<TlsWs>>(ioc, tls, c, t, first, last - first, interval_s, start,
+                                             end)
+                ->run();
+        else
+            std::make_shared<Session<PlainWs>>(ioc, tls, c, t, first, last - first, interval_s,
+                                               start, end)
+                ->run();
     }
     ioc.run_until(end + std::chrono::milliseconds(500));
     const double measured_s = c.seconds;

@@ -16,7 +16,8 @@ functions=$(git ls-files 'src/packetgrid/sim/*.cpp' 'src/packetgrid/sim/*.hpp' \
     xargs ctags -x --_xformat='%e %n %F %N' --kinds-c++=f --fields=+ne --language-force=C++ -o - |
     awk '$1 != "" && $2 != "" { print $1 - $2 + 1, $3 ":" $2, $4 }' | sort -rn)
 echo "longest functions in sim, net and apps (lines, where, name):"
-echo "$functions" | head -5 | sed 's/^/  /'
+# awk reads to the end (head would close the pipe early: SIGPIPE under pipefail).
+awk 'NR <= 5' <<<"$functions" | sed 's/^/  /'
 long=$(echo "$functions" | awk -v max=$MAX_FUNCTION_LINES '$1 > max')
 if [[ -n "$long" ]]; then
     echo "functions over $MAX_FUNCTION_LINES lines:"
@@ -26,7 +27,7 @@ fi
 
 echo "longest source files (lines):"
 git ls-files 'src/*.cpp' 'src/*.hpp' 'apps/*.cpp' 'apps/*.hpp' | xargs wc -l | grep -v ' total$' |
-    sort -rn | head -5 | sed 's/^/  /'
+    sort -rn | awk 'NR <= 5' | sed 's/^/  /'
 while read -r lines file; do
     if ((lines > MAX_FILE_LINES)) && ! grep -q '^// size-exception:' "$file"; then
         echo "$file has $lines lines (over $MAX_FILE_LINES) and no size-exception comment"

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -209,7 +210,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     const fs::path token_file = out.string() + ".token";
     {
         std::ofstream t(token_file);
-        t << "op\n";
+        t << "op-token-5f3c9a1e7b2d\n";
     }
     fs::permissions(token_file, fs::perms::owner_read | fs::perms::owner_write);
     const pid_t hil = fork();
@@ -228,7 +229,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     post.method = "POST";
     post.target = "/api/control";
     post.body = step;
-    post.bearer_token = "op";
+    post.bearer_token = "op-token-5f3c9a1e7b2d";
     HttpResponse res;
     // Until the grid process is connected the server answers 409 (or is not up yet).
     for (int i = 0; i < 600 && res.status != 200; ++i) {
@@ -240,6 +241,13 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
         }
     }
     ASSERT_EQ(res.status, 200) << res.body;
+    // D3 of docs/security.md: while the run goes on, no process's command line (which every
+    // user of the host may read) holds the token.
+    for (const auto& entry : fs::directory_iterator("/proc")) {
+        std::ifstream cmdline(entry.path() / "cmdline", std::ios::binary);
+        const std::string args((std::istreambuf_iterator<char>(cmdline)), {});
+        EXPECT_EQ(args.find("op-token-5f3c9a1e7b2d"), std::string::npos) << entry.path();
+    }
     HttpRequest anonymous = post;
     anonymous.bearer_token.clear();
     EXPECT_EQ(http_request(anonymous).status, 401);

@@ -230,6 +230,35 @@ TEST(GridProtocol, VppStateRoundTripsExactlyAndTheBridgeQuantizesIt) {
     EXPECT_NE(why.find("p_ref_mw"), std::string::npos);
 }
 
+// Found by grid_message_fuzz: the bridge quantizes whatever the grid side sends, so a "type"
+// that is not a string, or a value whose quantum count overflows, must pass unchanged rather
+// than throw (which ended the bridge) or turn into null.
+TEST(GridProtocol, TheQuantizerPassesOnWhatItCannotRound) {
+    const std::string odd_type = R"({"v":1,"type":1,"vpp":"pem","p_ref_mw":-1.65})";
+    EXPECT_EQ(quantize_grid_message(odd_type, 0.01), odd_type);
+    const std::string huge = R"({"v":1,"type":"reference","vpp":"pem","p_ref_mw":1e308})";
+    EXPECT_NE(quantize_grid_message(huge, 1e-300).find("1e+308"), std::string::npos);
+}
+
+// Found by grid_message_fuzz (UBSan): a step written as 7e103 was converted to a 64-bit
+// integer (undefined behaviour). Counts and steps are integers, report values finite numbers.
+TEST(GridProtocol, AVppStateReadsIntegersAsIntegers) {
+    pem::VirtualBatteryReport r;
+    GridServerMessage m;
+    std::string why;
+    std::string text = encode_vpp_state("pem", 42, r);
+    ASSERT_TRUE(parse_grid_server_message(text, &m, &why)) << why;
+    const auto at = text.find("\"step\":42");
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_FALSE(parse_grid_server_message(text.replace(at, 9, "\"step\":7e103"), &m, &why));
+    EXPECT_NE(why.find("'step'"), std::string::npos) << why;
+    text = encode_vpp_state("pem", 42, r);
+    const auto req = text.find("\"requests\":0");
+    ASSERT_NE(req, std::string::npos);
+    EXPECT_FALSE(parse_grid_server_message(text.replace(req, 12, "\"requests\":0.5"), &m, &why));
+    EXPECT_NE(why.find("'requests'"), std::string::npos) << why;
+}
+
 // D14 of the security review: numbers are read as what they are, never wrapped or coerced.
 TEST(Protocol, StrictNumbersAndFlags) {
     // "on" and counts are integers 0/1, not 0.5.

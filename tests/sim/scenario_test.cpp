@@ -59,6 +59,19 @@ TEST(Scenario, LoadsAndResolves) {
     EXPECT_EQ(again.substr(again.find('\n')), resolved.substr(resolved.find('\n')));
 }
 
+// Found by scenario_fuzz: a scenario without VPPs (a grid alone) resolves to `vpp = []`,
+// which must read back as no VPPs rather than be refused as "not an array of tables".
+TEST(Scenario, AScenarioWithoutVppsReadsBackFromItsResolvedText) {
+    const Scenario sc = parse_scenario(
+        "name = \"grid-only\"\nduration_s = 60.0\ncontroller = \"droop\"\n[grid]\ncase = "
+        "\"grid.m\"\n",
+        "case.toml");
+    ASSERT_TRUE(sc.vpps.empty());
+    const std::string resolved = resolved_toml(sc);
+    ASSERT_NE(resolved.find("vpp = []"), std::string::npos) << resolved;
+    EXPECT_EQ(resolved_toml(parse_scenario(resolved, "case.toml")), resolved);
+}
+
 TEST(Scenario, RefusesANegativePacketLength) {
     expect_refused(replace(kBase, "packet_s = 180.0", "packet_s = -180.0"),
                    {"case.toml:9:", "vpp[0].pem.packet_s = -180", "packet_s > 0"});

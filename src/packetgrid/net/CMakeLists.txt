@@ -6,7 +6,7 @@ packetgrid_module(net
     SOURCES protocol.cpp grid_protocol.cpp device_hub.cpp vpp_server.cpp ws_client.cpp
             emulator.cpp grid_link.cpp bridge.cpp layout.cpp credentials.cpp endpoint.cpp
             detail/flat_json.cpp detail/sqlite.cpp detail/tls.cpp detail/state_store.cpp
-            detail/operator_api.cpp detail/server_core.cpp
+            detail/operator_api.cpp detail/server_core.cpp detail/hub_registry.cpp
     PUBLIC packetgrid::pem packetgrid::sim
     PRIVATE Boost::headers Threads::Threads nlohmann_json::nlohmann_json fmt::fmt
             OpenSSL::SSL OpenSSL::Crypto SQLite::SQLite3)

@@ -31,9 +31,17 @@ std::string quantize_grid_message(const std::string& text, double quantum_mw) {
     auto j = nlohmann::json::parse(text, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return text;
     auto round = [&](nlohmann::json& v) {
-        if (v.is_number_float()) v = std::round(v.get<double>() / quantum_mw) * quantum_mw;
+        if (!v.is_number_float()) return;
+        // A value so large that its quantum count overflows passes unchanged: infinity would
+        // serialize as null and turn a readable message into an unreadable one.
+        const double rounded = std::round(v.get<double>() / quantum_mw) * quantum_mw;
+        if (std::isfinite(rounded)) v = rounded;
     };
-    const std::string type = j.value("type", "");
+    // Any JSON may come from the grid side: a "type" that is not a string is passed on for
+    // the server to refuse, never thrown from here (a throw would end the bridge).
+    const auto type_it = j.find("type");
+    if (type_it == j.end() || !type_it->is_string()) return text;
+    const std::string& type = type_it->get_ref<const std::string&>();
     if (type == "reference" && j.contains("p_ref_mw")) {
         round(j["p_ref_mw"]);
     } else if (type == "vpp_state" && j.contains("report") && j["report"].is_object()) {

@@ -12,6 +12,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
+#include "packetgrid/net/detail/hub_registry.hpp"
 #include "packetgrid/pem/fleet.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 
@@ -30,199 +31,9 @@ bool DeviceHubOptions::is_valid(core::Refusal* why) const {
 
 namespace {
 
-int packet_steps(const DeviceHubOptions& o) {
-    return static_cast<int>(std::lround(o.packet_s / o.step_s));
-}
-
-struct Device {
-    std::uint32_t id = 0;
-    DeviceKind kind = DeviceKind::kWaterHeater;
-    double rating_kw = 0.0;
-    double e_cap_j = 0.0;  // registered at the first hello (0: not given)
-    bool registered = false;
-    ConnectionId connection = 0;
-    bool online = false;
-    std::uint64_t last_seq = 0;
-    bool has_seq = false;
-    // Per-device token bucket (rate limit); full at the device's first message.
-    double tokens = -1.0, last_refill_s = 0.0;
-    // Last status report.
-    bool reported = false;
-    double last_report_s = 0.0;  // server time of the last report
-    Status status;
-    bool has_ahead = false;  // lockstep: a report of the step after the one collected
-    Status ahead;
-    // The packet the server granted, if running: its direction, start and end.
-    bool packet = false;
-    PacketMode packet_mode = PacketMode::kCharge;
-    double packet_start_s = 0.0, packet_end_s = 0.0;
-};
-
-// A decision period: the reference it follows (the one its report carries), the target the
-// coordinator aims at, and its decisions.
-struct Period {
-    double p_ref_mw = 0.0;
-    double p_target_mw = 0.0;
-    std::int64_t requests = 0, grants = 0;
-};
-
-// What a device stands for in a sum when its report is missing: its last report, or, if it
-// never reported, its ledger entry (a running packet's power).
-pem::StepSums expected_terms(const Device& d) {
-    if (d.reported) return step_terms(d.status);
-    pem::StepSums t;
-    if (d.packet) {
-        t.p_w = (d.packet_mode == PacketMode::kCharge ? 1e3 : -1e3) * d.rating_kw;
-        t.devices_on = 1;
-    }
-    return t;
-}
-
-// Whether a report stays inside what the device registered (D2, D11 of docs/security.md):
-// powers within its rating (a water heater never discharges), ramps within a rating per
-// step, its capacity the one it registered, its energy within ten capacities of the band.
-bool plausible(const Device& d, const Status& s, double step_s, std::string* why) {
-    const double w = d.rating_kw * 1e3 * (1.0 + 1e-9);
-    const bool battery = d.kind == DeviceKind::kBattery;
-    const double lo = battery ? -w : -1e-9 * w;
-    auto fail = [&](const char* what) {
-        *why = fmt::format("device {}: {} outside what it registered ({} kW {})", d.id, what,
-                           d.rating_kw, to_string(d.kind));
-        return false;
-    };
-    if (!battery && s.mode == DeviceMode::kDischarging) return fail("discharging");
-    if (s.p_w < lo || s.p_w > w) return fail("p_w");
-    if (s.p_max_w < lo || s.p_max_w > w || s.p_min_w < -w || s.p_min_w > w) return fail("a limit");
-    if (std::abs(s.p_base_w) > 10.0 * w) return fail("p_base_w");
-    if (s.ramp_up_w_per_s > w / step_s || s.ramp_down_w_per_s > w / step_s) return fail("a ramp");
-    if (d.e_cap_j > 0.0 && std::abs(s.e_cap_j - d.e_cap_j) > 1e-9 * d.e_cap_j)
-        return fail("e_cap_j");
-    const double cap = std::max(d.e_cap_j, s.e_cap_j);
-    if (std::abs(s.e_j) > 10.0 * cap + 1e-9) return fail("e_j");
-    return true;
-}
-
-// What both policies share: the devices, their packets, the coordinator, the counters and
-// the reports of finished periods.
-struct Registry {
-    DeviceHubOptions options;
-    pem::Coordinator coordinator;
-    std::shared_ptr<const Credentials> credentials;
-    std::vector<Device> devices;  // in registration order; never removed
-    std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
-    std::vector<std::uint32_t> order;  // online slots in the fleet's summation order
-    bool order_dirty = false;
-    std::int64_t online = 0;
-    HubCounters counters;
-    std::vector<PublishedState> published;
-    // The statistics the period in progress was built on (its report's "before").
-    pem::FleetStepStats before;
-    bool has_before = false;
-    std::unordered_set<std::uint32_t> dirty;  // slots whose durable part changed
-
-    explicit Registry(const DeviceHubOptions& o)
-        : options(core::require_valid(o, "vpp server")),
-          coordinator(o.coordinator, o.seed, packet_steps(o), o.step_s),
-          credentials(o.credentials) {}
-
-    void refuse(const ProtocolError& e, std::vector<ServerMessage>& replies) {
-        ++counters.errors;
-        ++counters.errors_by_code[static_cast<int>(e.code)];
-        replies.emplace_back(e);
-    }
-    void end_packet(Device& d, std::int64_t HubCounters::*outcome) {
-        if (!d.packet) return;
-        d.packet = false;
-        --counters.packets_active;
-        ++(counters.*outcome);
-        dirty.insert(slot_of[d.id]);
-    }
-    Grant grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s) {
-        ++counters.grants;
-        ++counters.packets_active;
-        d.packet = true;
-        d.packet_mode = mode;
-        d.packet_start_s = t_s;
-        d.packet_end_s = t_s + options.packet_s;
-        dirty.insert(slot_of[d.id]);
-        return Grant{d.id, seq, mode, options.packet_s};
-    }
-    void expire_packets(double t_s) {
-        for (auto& d : devices)
-            if (d.packet && t_s >= d.packet_end_s) end_packet(d, &HubCounters::packets_completed);
-    }
-    // The packet a status report ends (an opt-out, or idle before its end).
-    void settle_packet(Device& d, const Status& s, double t_s) {
-        if (!d.packet) return;
-        if (s.mode == DeviceMode::kOptedOut)
-            end_packet(d, &HubCounters::packets_opted_out);
-        else if (s.mode == DeviceMode::kIdle)
-            // Idle before its end (a tank that left its band, a lost packet on the device's
-            // side) counts as cut short, like an opt-out.
-            end_packet(d, t_s >= d.packet_end_s - 0.5 * options.step_s
-                              ? &HubCounters::packets_completed
-                              : &HubCounters::packets_opted_out);
-    }
-    bool admit(Device& d, double t_s) {
-        const double rate = options.max_messages_per_device_s;
-        const double burst = std::max(rate, 4.0);
-        if (d.tokens < 0.0) d.tokens = burst, d.last_refill_s = t_s;
-        d.tokens = std::min(burst, d.tokens + rate * std::max(0.0, t_s - d.last_refill_s));
-        d.last_refill_s = t_s;
-        if (d.tokens < 1.0) return false;
-        d.tokens -= 1.0;
-        return true;
-    }
-    void sort_order() {
-        if (!order_dirty) return;
-        order.clear();
-        for (std::uint32_t i = 0; i < devices.size(); ++i)
-            if (devices[i].online) order.push_back(i);
-        std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-            return std::pair(devices[a].kind, devices[a].id) <
-                   std::pair(devices[b].kind, devices[b].id);
-        });
-        order_dirty = false;
-    }
-    // The fleet's statistics from the online devices' reports, summed in the fleet's order
-    // (pem::OrderedFleetSum). A device for which `fresh` is false stands in with its last
-    // report or the ledger's expectation and is counted in `missing`.
-    template <typename Fresh>
-    pem::FleetStepStats aggregate(Fresh fresh, std::int64_t* missing) {
-        sort_order();
-        pem::OrderedFleetSum sum;
-        double e_cap_j = 0.0;
-        std::int64_t absent = 0;
-        for (const std::uint32_t slot : order) {
-            const Device& d = devices[slot];
-            const bool ok = fresh(d);
-            absent += !ok;
-            sum.add_device(d.kind == DeviceKind::kBattery,
-                           ok ? step_terms(d.status) : expected_terms(d));
-            e_cap_j += d.reported ? d.status.e_cap_j : d.e_cap_j;
-        }
-        if (missing) *missing = absent;
-        pem::FleetStepStats stats;
-        pem::set_stats_from_sums(sum.total(), &stats);
-        stats.e_capacity_mwh = e_cap_j / 3.6e9;
-        return stats;
-    }
-    // Publishes the report of `period`, which ended at `step` with the statistics `after`.
-    void publish(std::int64_t step,
-                 const Period& period,
-                 const pem::FleetStepStats& after,
-                 std::int64_t missing) {
-        published.push_back({step,
-                             pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw,
-                                               period.requests, period.grants),
-                             missing});
-        ++counters.steps_published;
-        if (missing > 0) {
-            ++counters.steps_incomplete;
-            counters.reports_missing += missing;
-        }
-    }
-};
+using detail::Device;
+using detail::Period;
+using detail::Registry;
 
 // Online: the server's clock starts each period; a request is decided as it is read,
 // against the coordinator's running estimate of the period.
@@ -485,7 +296,7 @@ bool DeviceHub::Impl::check_sequence(Device& d,
     }
     d.last_seq = seq;
     d.has_seq = true;
-    reg.dirty.insert(reg.slot_of[d.id]);
+    reg.seq_dirty.insert(reg.slot_of[d.id]);
     return true;
 }
 
@@ -567,7 +378,7 @@ void DeviceHub::Impl::status(Device& d,
                              double t_s,
                              std::vector<ServerMessage>& replies) {
     std::string why;
-    if (!plausible(d, s, reg.options.step_s, &why)) {
+    if (!detail::plausible(d, s, reg.options.step_s, &why)) {
         reg.refuse({ErrorCode::kImplausible, why, d.id, static_cast<std::int64_t>(s.seq)}, replies);
         return;
     }
@@ -760,16 +571,29 @@ const DeviceHubOptions& DeviceHub::options() const {
     return impl_->reg.options;
 }
 
-DurableHub DeviceHub::take_changes() {
+bool DeviceHub::has_ledger_changes() const {
+    return !impl_->reg.dirty.empty();
+}
+
+DurableHub DeviceHub::take_changes(bool with_sequences) {
     Registry& reg = impl_->reg;
     DurableHub out;
-    for (const std::uint32_t slot : reg.dirty) {
+    auto add = [&](std::uint32_t slot) {
         const Device& d = reg.devices[slot];
         out.devices.push_back({d.id, d.kind, d.rating_kw, d.e_cap_j, d.last_seq, d.has_seq,
                                d.packet, d.packet_mode, d.packet_start_s, d.packet_end_s});
+    };
+    for (const std::uint32_t slot : reg.dirty) {
+        add(slot);
+        if (!with_sequences) reg.seq_dirty.erase(slot);  // its row carries its mark
+    }
+    if (with_sequences) {
+        for (const std::uint32_t slot : reg.seq_dirty)
+            if (!reg.dirty.count(slot)) add(slot);
+        reg.seq_dirty.clear();
     }
     reg.dirty.clear();
-    out.p_ref_mw = state(0.0).p_ref_mw;
+    out.p_ref_mw = std::visit([](const auto& p) { return p.reference_mw(); }, impl_->policy);
     out.counters = reg.counters;
     return out;
 }
@@ -801,6 +625,7 @@ void DeviceHub::restore(const DurableHub& saved, double t_s) {
     reg.counters.recovered_packets = reg.counters.packets_active;
     set_reference_mw(saved.p_ref_mw);
     reg.dirty.clear();
+    reg.seq_dirty.clear();
 }
 
 }  // namespace packetgrid::net

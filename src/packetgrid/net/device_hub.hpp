@@ -194,9 +194,13 @@ class DeviceHub {
     /// its connection.
     void set_credentials(std::shared_ptr<const Credentials> credentials);
 
-    /// The devices whose durable part changed since the last call, with the reference and
+    /// Whether a registration or a packet changed since the last take_changes: the server
+    /// must then commit before it sends the replies that follow.
+    bool has_ledger_changes() const;
+    /// The devices whose registration or packet changed since the last call (and, with
+    /// `with_sequences`, those whose sequence mark alone advanced), with the reference and
     /// the counters: what the state store writes in one transaction.
-    DurableHub take_changes();
+    DurableHub take_changes(bool with_sequences = true);
     /// Starts from a saved state at server time `t_s`: packets whose end has passed
     /// complete, the others keep running (counted in recovered_packets); the devices are
     /// offline until they say hello again.

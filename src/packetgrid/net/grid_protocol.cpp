@@ -2,6 +2,7 @@
 #include "packetgrid/net/grid_protocol.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <nlohmann/json.hpp>
 
 #include "packetgrid/net/protocol.hpp"
@@ -33,6 +34,25 @@ void for_each_field(Report& r, F f) {
     f("optout_events", r.optout_events);
     f("qos_violations", r.qos_violations);
     f("draw_excursions", r.draw_excursions);
+}
+
+// A field read as exactly what it is: an integer field from a JSON integer that fits, a
+// number from any finite JSON number. nlohmann's own get<std::int64_t>() would convert a
+// float (7e103 is undefined behaviour; grid_message_fuzz found it).
+struct WrongField {
+    std::string key;
+};
+void read_field(const json& j, const char* key, std::int64_t& out) {
+    const json& v = j.at(key);
+    if (!v.is_number_integer() ||
+        (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(INT64_MAX)))
+        throw WrongField{key};
+    out = v.get<std::int64_t>();
+}
+void read_field(const json& j, const char* key, double& out) {
+    const json& v = j.at(key);
+    if (!v.is_number() || !std::isfinite(v.get<double>())) throw WrongField{key};
+    out = v.get<double>();
 }
 
 bool versioned(const json& j, std::string* why) {
@@ -130,12 +150,12 @@ bool parse_grid_server_message(std::string_view text, GridServerMessage* out, st
         } else if (type == "vpp_state") {
             out->type = GridServerMessage::Type::kVppState;
             out->vpp = j.at("vpp").get<std::string>();
-            out->step = j.at("step").get<std::int64_t>();
-            out->missing = j.value("missing", std::int64_t{0});
+            read_field(j, "step", out->step);
+            out->missing = 0;
+            if (j.contains("missing")) read_field(j, "missing", out->missing);
             const json& r = j.at("report");
-            for_each_field(out->report, [&](const char* key, auto& field) {
-                field = r.at(key).get<std::decay_t<decltype(field)>>();
-            });
+            for_each_field(out->report,
+                           [&](const char* key, auto& field) { read_field(r, key, field); });
         } else if (type == "control") {
             out->type = GridServerMessage::Type::kControl;
             out->text = j.at("command").dump();
@@ -148,6 +168,9 @@ bool parse_grid_server_message(std::string_view text, GridServerMessage* out, st
         }
     } catch (const json::exception& e) {
         *why = std::string("a field is missing or of the wrong type: ") + e.what();
+        return false;
+    } catch (const WrongField& e) {
+        *why = "'" + e.key + "' must be a finite number (an integer for a count or a step)";
         return false;
     }
     return true;

@@ -176,7 +176,7 @@ void ServerCore::schedule_period(std::size_t hub, std::int64_t period) {
         if (ec) return;
         hubs[hub]->begin_period(now_s());
         publish();
-        flush();  // one transaction per period: the packets it completed, the counters
+        flush(true);  // one transaction per period: packets completed, marks, counters
         schedule_period(hub, period + 1);
     });
 }
@@ -265,7 +265,7 @@ void VppServer::stop() {
         c.tick_timer.cancel();
         c.credential_timer.cancel();
         c.accept_retry.cancel();
-        if (c.state) c.flush();  // what the last frames changed
+        if (c.state) c.flush(true);  // everything the last frames changed
         for (auto& [id, s] : c.sessions)
             if (auto p = s.lock()) p->close();
         // HTTP sessions still waiting for a request are not tracked: stop the loop rather

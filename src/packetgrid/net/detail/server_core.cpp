@@ -178,14 +178,19 @@ void ServerCore::deliver(const std::shared_ptr<Session>& s,
     }
 }
 
-void ServerCore::flush() {
+void ServerCore::flush(bool full) {
     flush_posted_ = false;
-    if (state) {
+    const double now_wall_s = wall_now_s();
+    full = full || now_wall_s - full_write_wall_s_ >= 1.0;
+    bool ledger = false;
+    for (const auto& h : hubs) ledger = ledger || h->has_ledger_changes();
+    if (state && (full || ledger)) {
         std::vector<std::pair<std::string, DurableHub>> changes;
-        for (auto& h : hubs) changes.emplace_back(h->options().vpp, h->take_changes());
+        for (auto& h : hubs) changes.emplace_back(h->options().vpp, h->take_changes(full));
         try {
-            state->write(changes, base, wall_now_s());
+            state->write(changes, base, now_wall_s);
             ++counters.state_commits;
+            if (full) full_write_wall_s_ = now_wall_s;
         } catch (const core::Error& e) {
             // A server that cannot keep its ledger stops before granting more.
             return fail(std::string("the state cannot be written: ") + e.what());

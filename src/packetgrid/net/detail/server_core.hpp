@@ -98,7 +98,10 @@ class ServerCore final : public OperatorApi {
                  bool durable,
                  bool then_close);
     /// Writes what changed to the state (one transaction) and sends the frames held for it.
-    void flush();
+    /// A registration or packet change is always written first; sequence marks alone and
+    /// the counters wait for a `full` write (each period, at stop) or one second, so that a
+    /// batch of denies costs no transaction.
+    void flush(bool full = false);
     void dispatch(AddressedReplies& replies);
     void publish();
     void send_to_grid(const std::string& frame);
@@ -126,6 +129,7 @@ class ServerCore final : public OperatorApi {
     };
     std::vector<Held> held_;
     bool flush_posted_ = false;
+    double full_write_wall_s_ = 0.0;      // wall time of the last write with sequence marks
     std::vector<ServerMessage> replies_;  // reused per frame
     std::int64_t incomplete_unlogged_ = 0;
     double incomplete_logged_wall_s_ = -1e300;

@@ -26,16 +26,16 @@ HubCounters counters_from(const std::string& text) {
     if (j.contains("errors_by_code") && j["errors_by_code"].is_array())
         for (int e = 0; e < kErrorCodeCount && e < static_cast<int>(j["errors_by_code"].size());
              ++e)
-            c.errors_by_code[e] =
-                j["errors_by_code"][static_cast<std::size_t>(e)].get<std::int64_t>();
+            if (const auto& n = j["errors_by_code"][static_cast<std::size_t>(e)];
+                n.is_number_integer())
+                c.errors_by_code[e] = n.get<std::int64_t>();
     return c;
 }
 
-}  // namespace
-
-StateStore::StateStore(const std::filesystem::path& file) : db_(file) {
+// The tables, made before the statements that write them are prepared.
+SqliteDb& with_tables(SqliteDb& db, const std::filesystem::path& file) {
     ::chmod(file.c_str(), 0600);
-    db_.exec(
+    db.exec(
         "CREATE TABLE IF NOT EXISTS devices (vpp TEXT NOT NULL, id INTEGER NOT NULL, "
         "kind INTEGER NOT NULL, rating_kw REAL NOT NULL, e_cap_j REAL NOT NULL, "
         "last_seq INTEGER NOT NULL, has_seq INTEGER NOT NULL, packet INTEGER NOT NULL, "
@@ -43,7 +43,20 @@ StateStore::StateStore(const std::filesystem::path& file) : db_(file) {
         "packet_end_wall REAL NOT NULL, PRIMARY KEY (vpp, id));"
         "CREATE TABLE IF NOT EXISTS hubs (vpp TEXT PRIMARY KEY, p_ref_mw REAL NOT NULL, "
         "counters TEXT NOT NULL, saved_at_wall REAL NOT NULL);");
+    return db;
 }
+
+}  // namespace
+
+StateStore::StateStore(const std::filesystem::path& file)
+    : db_(file),
+      put_device_(with_tables(db_, file),
+                  "INSERT OR REPLACE INTO devices (vpp, id, kind, rating_kw, e_cap_j, last_seq, "
+                  "has_seq, packet, packet_mode, packet_start_wall, packet_end_wall) "
+                  "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
+      put_hub_(db_,
+               "INSERT OR REPLACE INTO hubs (vpp, p_ref_mw, counters, saved_at_wall) "
+               "VALUES (?, ?, ?, ?)") {}
 
 StateStore::Saved StateStore::load(const TimeBase& base) {
     Saved saved;
@@ -78,12 +91,8 @@ void StateStore::write(const std::vector<std::pair<std::string, DurableHub>>& ch
                        const TimeBase& base,
                        double now_wall_s) {
     SqliteTransaction tx(db_);
-    auto put = db_.prepare(
-        "INSERT OR REPLACE INTO devices (vpp, id, kind, rating_kw, e_cap_j, last_seq, has_seq, "
-        "packet, packet_mode, packet_start_wall, packet_end_wall) "
-        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-    auto hub = db_.prepare(
-        "INSERT OR REPLACE INTO hubs (vpp, p_ref_mw, counters, saved_at_wall) VALUES (?, ?, ?, ?)");
+    auto& put = put_device_;
+    auto& hub = put_hub_;
     for (const auto& [vpp, c] : changes) {
         for (const DurableDevice& x : c.devices)
             put.bind(1, vpp)

@@ -43,6 +43,7 @@ class StateStore {
 
   private:
     SqliteDb db_;
+    SqliteStatement put_device_, put_hub_;  // prepared once
 };
 
 }  // namespace packetgrid::net::detail

@@ -103,9 +103,10 @@ MpcLoop::MpcLoop(const Scenario& sc,
         s.machines.push_back(m);
         opf_generator.push_back(gi);
     }
-    for (const auto& [name, c] : sc.mpc.deviation_cost)
-        if (std::none_of(gens.begin(), gens.end(), [&](const auto& x) { return x.name == name; }))
-            sc.refuse("mpc.deviation_cost", name, core::value_text(c),
+    for (const auto& entry : sc.mpc.deviation_cost)
+        if (std::none_of(gens.begin(), gens.end(),
+                         [&](const auto& x) { return x.name == entry.first; }))
+            sc.refuse("mpc.deviation_cost", entry.first, core::value_text(entry.second),
                       "a machine the MPC dispatches (in its area)");
     // The schedule P_G^r (docs/mpc.md): the case's DC OPF with its own costs. A case without
     // costs (deviation costs from the scenario) keeps its initial dispatch.

@@ -197,7 +197,10 @@ std::vector<const toml::table*> TomlReader::array_of_tables(const char* key) {
     const toml::node* n = find(key);
     std::vector<const toml::table*> out;
     if (n == nullptr) return out;
-    if (const toml::array* a = n->as_array(); a != nullptr && a->is_array_of_tables()) {
+    // `key = []` is an empty array of tables (toml++ does not call it one): the resolved
+    // TOML writes a scenario without VPPs so, and must read it back (scenario_fuzz).
+    if (const toml::array* a = n->as_array();
+        a != nullptr && (a->empty() || a->is_array_of_tables())) {
         for (const auto& e : *a) out.push_back(e.as_table());
         return out;
     }

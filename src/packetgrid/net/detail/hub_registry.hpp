@@ -1,0 +1,131 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Internal to the net module: what the VPP server's hub knows of its devices: each device's
+// registration, sequence mark, rate bucket, last report and running packet; the
+// coordinator; the counters; the reports of finished periods. The online and lockstep
+// policies of device_hub.cpp decide on top of it.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/pem/coordinator.hpp"
+#include "packetgrid/pem/fleet_vpp.hpp"
+#include "packetgrid/pem/step_sums.hpp"
+
+namespace packetgrid::net::detail {
+
+int packet_steps(const DeviceHubOptions& o);
+
+struct Device {
+    std::uint32_t id = 0;
+    DeviceKind kind = DeviceKind::kWaterHeater;
+    double rating_kw = 0.0;
+    double e_cap_j = 0.0;  // registered at the first hello (0: not given)
+    bool registered = false;
+    ConnectionId connection = 0;
+    bool online = false;
+    std::uint64_t last_seq = 0;
+    bool has_seq = false;
+    // Per-device token bucket (rate limit); full at the device's first message.
+    double tokens = -1.0, last_refill_s = 0.0;
+    // Last status report.
+    bool reported = false;
+    double last_report_s = 0.0;  // server time of the last report
+    Status status;
+    bool has_ahead = false;  // lockstep: a report of the step after the one collected
+    Status ahead;
+    // The packet the server granted, if running: its direction, start and end.
+    bool packet = false;
+    PacketMode packet_mode = PacketMode::kCharge;
+    double packet_start_s = 0.0, packet_end_s = 0.0;
+};
+
+// A decision period: the reference it follows (the one its report carries), the target the
+// coordinator aims at, and its decisions.
+struct Period {
+    double p_ref_mw = 0.0;
+    double p_target_mw = 0.0;
+    std::int64_t requests = 0, grants = 0;
+};
+
+// What a device stands for in a sum when its report is missing: its last report, or, if it
+// never reported, its ledger entry (a running packet's power).
+pem::StepSums expected_terms(const Device& d);
+
+// Whether a report stays inside what the device registered (D2, D11 of docs/security.md):
+// powers within its rating (a water heater never discharges), ramps within a rating per
+// step, its capacity the one it registered, its energy within ten capacities of the band.
+bool plausible(const Device& d, const Status& s, double step_s, std::string* why);
+
+// What both policies share: the devices, their packets, the coordinator, the counters and
+// the reports of finished periods.
+struct Registry {
+    DeviceHubOptions options;
+    pem::Coordinator coordinator;
+    std::shared_ptr<const Credentials> credentials;
+    std::vector<Device> devices;  // in registration order; never removed
+    std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
+    std::vector<std::uint32_t> order;  // online slots in the fleet's summation order
+    bool order_dirty = false;
+    std::int64_t online = 0;
+    HubCounters counters;
+    std::vector<PublishedState> published;
+    // The statistics the period in progress was built on (its report's "before").
+    pem::FleetStepStats before;
+    bool has_before = false;
+    // Slots whose registration or packet changed: written before the replies that follow.
+    std::unordered_set<std::uint32_t> dirty;
+    // Slots whose sequence mark alone advanced: written with the next transaction that
+    // writes everything (docs/security.md, "Durable state").
+    std::unordered_set<std::uint32_t> seq_dirty;
+
+    explicit Registry(const DeviceHubOptions& o);
+
+    void refuse(const ProtocolError& e, std::vector<ServerMessage>& replies);
+    void end_packet(Device& d, std::int64_t HubCounters::*outcome);
+    Grant grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s);
+    void expire_packets(double t_s);
+    // The packet a status report ends (an opt-out, or idle before its end).
+    void settle_packet(Device& d, const Status& s, double t_s);
+    // The device's token bucket: false when it has sent more than its rate allows.
+    bool admit(Device& d, double t_s);
+    void sort_order();
+    // The fleet's statistics from the online devices' reports, summed in the fleet's order
+    // (pem::OrderedFleetSum). A device for which `fresh` is false stands in with its last
+    // report or the ledger's expectation and is counted in `missing`.
+    template <typename Fresh>
+    pem::FleetStepStats aggregate(Fresh fresh, std::int64_t* missing);
+    // Publishes the report of `period`, which ended at `step` with the statistics `after`.
+    void publish(std::int64_t step,
+                 const Period& period,
+                 const pem::FleetStepStats& after,
+                 std::int64_t missing);
+};
+
+template <typename Fresh>
+pem::FleetStepStats Registry::aggregate(Fresh fresh, std::int64_t* missing) {
+    sort_order();
+    pem::OrderedFleetSum sum;
+    double e_cap_j = 0.0;
+    std::int64_t absent = 0;
+    for (const std::uint32_t slot : order) {
+        const Device& d = devices[slot];
+        const bool ok = fresh(d);
+        absent += !ok;
+        sum.add_device(d.kind == DeviceKind::kBattery,
+                       ok ? step_terms(d.status) : expected_terms(d));
+        e_cap_j += d.reported ? d.status.e_cap_j : d.e_cap_j;
+    }
+    if (missing) *missing = absent;
+    pem::FleetStepStats stats;
+    pem::set_stats_from_sums(sum.total(), &stats);
+    stats.e_capacity_mwh = e_cap_j / 3.6e9;
+    return stats;
+}
+
+}  // namespace packetgrid::net::detail

@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: MIT
+// The operator API's routes and bodies (docs/protocol.md, "Endpoints"): any method,
+// target, token and body get a status and a JSON body, never an exception; the reference
+// and command parsers take any bytes.
+#include <cmath>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+#include "fuzz_check.hpp"
+#include "packetgrid/net/detail/operator_api.hpp"
+#include "packetgrid/sim/operator_command.hpp"
+
+using namespace packetgrid;
+
+namespace {
+
+// A server with one VPP, an operator "op" and a viewer "view"; commands are checked by the
+// real command parser.
+class FakeServer final : public net::detail::OperatorApi {
+  public:
+    std::optional<net::Role> role_of(std::string_view token) override {
+        if (token == "op") return net::Role::kOperator;
+        if (token == "view") return net::Role::kViewer;
+        return std::nullopt;
+    }
+    std::string state_json() override { return "{\"vpp\":{}}\n"; }
+    bool set_reference(const std::string& vpp, double) override {
+        return vpp.empty() || vpp == "pem";
+    }
+    bool check_command(const std::string& command, std::string* why) override {
+        sim::OperatorCommand c;
+        return sim::parse_operator_command(command, &c, why);
+    }
+    std::size_t forward_control(const std::string&) override { return 1; }
+};
+
+// The input as "method\ntarget\nauthorization\nbody" (missing parts empty).
+std::string_view next_part(std::string_view* rest) {
+    const auto nl = rest->find('\n');
+    const std::string_view part = rest->substr(0, nl);
+    *rest = nl == std::string_view::npos ? std::string_view() : rest->substr(nl + 1);
+    return part;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    std::string_view rest(reinterpret_cast<const char*>(data), size);
+    net::detail::ApiRequest r;
+    r.method = next_part(&rest);
+    r.target = next_part(&rest);
+    r.authorization = next_part(&rest);
+    r.body = rest;
+    FakeServer server;
+    const net::detail::ApiReply reply = net::detail::handle_api(server, r);
+    PG_FUZZ_CHECK(reply.status >= 200 && reply.status < 600, "an HTTP status");
+    PG_FUZZ_CHECK(!nlohmann::json::parse(reply.body, nullptr, false).is_discarded(),
+                  "the reply is JSON");
+    std::string vpp, why;
+    double p = 0.0;
+    if (net::detail::parse_reference_body(r.body, &vpp, &p, &why))
+        PG_FUZZ_CHECK(std::isfinite(p) && std::abs(p) <= 1e5, "a reference in range");
+    sim::OperatorCommand c;
+    (void)sim::parse_operator_command(r.body, &c, &why);
+    return 0;
+}
