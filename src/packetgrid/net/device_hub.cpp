@@ -579,9 +579,7 @@ DurableHub DeviceHub::take_changes(bool with_sequences) {
     Registry& reg = impl_->reg;
     DurableHub out;
     auto add = [&](std::uint32_t slot) {
-        const Device& d = reg.devices[slot];
-        out.devices.push_back({d.id, d.kind, d.rating_kw, d.e_cap_j, d.last_seq, d.has_seq,
-                               d.packet, d.packet_mode, d.packet_start_s, d.packet_end_s});
+        out.devices.push_back(static_cast<const DurableDevice&>(reg.devices[slot]));
     };
     for (const std::uint32_t slot : reg.dirty) {
         add(slot);
@@ -607,17 +605,8 @@ void DeviceHub::restore(const DurableHub& saved, double t_s) {
             reg.slot_of.emplace(s.id, static_cast<std::uint32_t>(reg.devices.size()));
         if (fresh) reg.devices.emplace_back();
         Device& d = reg.devices[it->second];
-        d.id = s.id;
+        static_cast<DurableDevice&>(d) = s;
         d.registered = true;
-        d.kind = s.kind;
-        d.rating_kw = s.rating_kw;
-        d.e_cap_j = s.e_cap_j;
-        d.last_seq = s.last_seq;
-        d.has_seq = s.has_seq;
-        d.packet = s.packet;
-        d.packet_mode = s.packet_mode;
-        d.packet_start_s = s.packet_start_s;
-        d.packet_end_s = s.packet_end_s;
         if (d.packet) ++reg.counters.packets_active;
     }
     // Packets that ended while the server was down complete now; the others keep running.

@@ -21,16 +21,13 @@ namespace packetgrid::net::detail {
 
 int packet_steps(const DeviceHubOptions& o);
 
-struct Device {
-    std::uint32_t id = 0;
-    DeviceKind kind = DeviceKind::kWaterHeater;
-    double rating_kw = 0.0;
-    double e_cap_j = 0.0;  // registered at the first hello (0: not given)
+// A device: what the durable state keeps of it (its registration, e_cap_j 0 if not given;
+// its sequence mark; the packet the server granted, if running, with its direction, start
+// and end), and what lives only as long as the server.
+struct Device : DurableDevice {
     bool registered = false;
     ConnectionId connection = 0;
     bool online = false;
-    std::uint64_t last_seq = 0;
-    bool has_seq = false;
     // Per-device token bucket (rate limit); full at the device's first message.
     double tokens = -1.0, last_refill_s = 0.0;
     // Last status report.
@@ -39,10 +36,6 @@ struct Device {
     Status status;
     bool has_ahead = false;  // lockstep: a report of the step after the one collected
     Status ahead;
-    // The packet the server granted, if running: its direction, start and end.
-    bool packet = false;
-    PacketMode packet_mode = PacketMode::kCharge;
-    double packet_start_s = 0.0, packet_end_s = 0.0;
 };
 
 // A decision period: the reference it follows (the one its report carries), the target the
