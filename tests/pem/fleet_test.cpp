@@ -171,8 +171,8 @@ TEST(Fleet, ResultsAreIdenticalForAnyThreadCount) {
 }
 
 // The emulator's status reports are the devices' records: recording must not change the
-// fleet, and the records summed in the fleet's order (4096-device blocks, water heaters
-// first) must give its statistics bit for bit, which is what the VPP server does.
+// fleet, and the records summed in any order and split must give its statistics bit for
+// bit, which is what the VPP server and its shards do.
 TEST(Fleet, DeviceRecordsSumToTheFleetsStatisticsBitForBit) {
     FleetVppOptions o;
     o.fleet = small_fleet(5000, 300);  // two water-heater blocks, one battery block
@@ -188,13 +188,14 @@ TEST(Fleet, DeviceRecordsSumToTheFleetsStatisticsBitForBit) {
         const auto a = plain.step(p_ref), b = recorded.step(p_ref);
         ASSERT_EQ(a.p_total_mw, b.p_total_mw) << k;
         ASSERT_EQ(a.p_ch_max_mw, b.p_ch_max_mw) << k;
-        // The devices' records added in the fleet's order (the VPP server's sum) give the
-        // fleet's own statistics bit for bit.
-        OrderedFleetSum sum;
-        for (std::int64_t d = 0; d < f.size(); ++d)
-            sum.add_device(d >= f.water_heater_count(),
-                           f.device_records()[static_cast<std::size_t>(d)]);
-        const StepSums total = sum.total();
+        // The devices' records added in reverse order, split in two halves summed apart
+        // (as shards would), give the fleet's own statistics bit for bit: the sums are
+        // integers.
+        StepSums low, high;
+        for (std::int64_t d = f.size() - 1; d >= 0; --d)
+            (d % 2 == 0 ? low : high).add(f.device_records()[static_cast<std::size_t>(d)]);
+        StepSums total = high;
+        total.add(low);
         FleetStepStats s;
         set_stats_from_sums(total, &s);
         const FleetStepStats& want = f.last_stats();

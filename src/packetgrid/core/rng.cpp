@@ -8,17 +8,6 @@ namespace packetgrid::core {
 
 namespace {
 
-constexpr std::uint32_t kPhiloxM0 = 0xD2511F53u;
-constexpr std::uint32_t kPhiloxM1 = 0xCD9E8D57u;
-constexpr std::uint32_t kPhiloxW0 = 0x9E3779B9u;  // golden ratio
-constexpr std::uint32_t kPhiloxW1 = 0xBB67AE85u;  // sqrt(3) - 1
-
-inline void mulhilo(std::uint32_t a, std::uint32_t b, std::uint32_t& hi, std::uint32_t& lo) {
-    const std::uint64_t p = static_cast<std::uint64_t>(a) * b;
-    hi = static_cast<std::uint32_t>(p >> 32);
-    lo = static_cast<std::uint32_t>(p);
-}
-
 // SplitMix64 finalizer: spreads a user seed (often small: 1, 42) over all key bits.
 inline std::uint64_t mix64(std::uint64_t z) {
     z += 0x9E3779B97F4A7C15ull;
@@ -27,33 +16,31 @@ inline std::uint64_t mix64(std::uint64_t z) {
     return z ^ (z >> 31);
 }
 
-}  // namespace
-
-std::array<std::uint32_t, 4> philox4x32_10(std::array<std::uint32_t, 4> c,
-                                           std::array<std::uint32_t, 2> k) {
-    for (int round = 0; round < 10; ++round) {
-        std::uint32_t hi0, lo0, hi1, lo1;
-        mulhilo(kPhiloxM0, c[0], hi0, lo0);
-        mulhilo(kPhiloxM1, c[2], hi1, lo1);
-        c = {hi1 ^ c[1] ^ k[0], lo1, hi0 ^ c[3] ^ k[1], lo0};
-        k[0] += kPhiloxW0;
-        k[1] += kPhiloxW1;
-    }
-    return c;
+// Counter words: [0] draw index within a stream, [1] entity, [2] step (low 32 bits), [3]
+// step (high 16 bits) and purpose. Steps up to 2^48 (9 years at 1 us) are distinct.
+inline std::uint32_t step_hi_purpose(std::uint64_t step, RngPurpose purpose) {
+    return static_cast<std::uint32_t>((step >> 32) & 0xFFFFu) |
+           (static_cast<std::uint32_t>(purpose) << 16);
 }
+
+inline std::array<std::uint32_t, 2> philox_key(std::uint64_t seed) {
+    const std::uint64_t key = mix64(seed);
+    return {static_cast<std::uint32_t>(key), static_cast<std::uint32_t>(key >> 32)};
+}
+
+}  // namespace
 
 RandomStream::RandomStream(std::uint64_t seed,
                            std::uint32_t entity,
                            std::uint64_t step,
-                           RngPurpose purpose) {
-    const std::uint64_t key = mix64(seed);
-    key_ = {static_cast<std::uint32_t>(key), static_cast<std::uint32_t>(key >> 32)};
-    // Counter words: [0] draw index within this stream, [1] entity, [2] step (low 32 bits),
-    // [3] step (high 16 bits) and purpose. Steps up to 2^48 (9 years at 1 us) are distinct.
-    counter_ = {0u, entity, static_cast<std::uint32_t>(step),
-                static_cast<std::uint32_t>((step >> 32) & 0xFFFFu) |
-                    (static_cast<std::uint32_t>(purpose) << 16)};
-}
+                           RngPurpose purpose)
+    : key_(philox_key(seed)),
+      counter_{0u, entity, static_cast<std::uint32_t>(step), step_hi_purpose(step, purpose)} {}
+
+StreamHead::StreamHead(std::uint64_t seed, std::uint64_t step, RngPurpose purpose)
+    : key_(philox_key(seed)),
+      step_lo_(static_cast<std::uint32_t>(step)),
+      step_hi_purpose_(step_hi_purpose(step, purpose)) {}
 
 std::uint32_t RandomStream::next_u32() {
     if (used_ == 4) {
@@ -69,6 +56,11 @@ double RandomStream::uniform() {
     const std::uint64_t lo = next_u32();
     const std::uint64_t bits53 = ((hi << 32) | lo) >> 11;
     return (static_cast<double>(bits53) + 0.5) * 0x1.0p-53;  // never 0, never 1
+}
+
+std::uint64_t RandomStream::bits64() {
+    const std::uint64_t hi = next_u32();
+    return (hi << 32) | next_u32();
 }
 
 double RandomStream::exponential() {

@@ -8,9 +8,23 @@ namespace packetgrid::core {
 
 /// Philox4x32-10 (Salmon et al., "Parallel random numbers: as easy as 1, 2, 3", SC 2011):
 /// a counter-based generator, a keyed bijection of a 128-bit counter. Checked against the
-/// Random123 known-answer vectors in tests/core.
-std::array<std::uint32_t, 4> philox4x32_10(std::array<std::uint32_t, 4> counter,
-                                           std::array<std::uint32_t, 2> key);
+/// Random123 known-answer vectors in tests/core. Inline: the coordinator keys every request
+/// with one block, and a loop of inlined blocks overlaps their ten dependent rounds.
+inline std::array<std::uint32_t, 4> philox4x32_10(std::array<std::uint32_t, 4> c,
+                                                  std::array<std::uint32_t, 2> k) {
+    constexpr std::uint32_t kM0 = 0xD2511F53u, kM1 = 0xCD9E8D57u;
+    constexpr std::uint32_t kW0 = 0x9E3779B9u;  // golden ratio
+    constexpr std::uint32_t kW1 = 0xBB67AE85u;  // sqrt(3) - 1
+    for (int round = 0; round < 10; ++round) {
+        const std::uint64_t p0 = static_cast<std::uint64_t>(kM0) * c[0];
+        const std::uint64_t p1 = static_cast<std::uint64_t>(kM1) * c[2];
+        c = {static_cast<std::uint32_t>(p1 >> 32) ^ c[1] ^ k[0], static_cast<std::uint32_t>(p1),
+             static_cast<std::uint32_t>(p0 >> 32) ^ c[3] ^ k[1], static_cast<std::uint32_t>(p0)};
+        k[0] += kW0;
+        k[1] += kW1;
+    }
+    return c;
+}
 
 /// What a draw is for. Part of the counter, so the draws of one entity at one step for
 /// different purposes never overlap, whatever order the code asks for them in.
@@ -21,6 +35,7 @@ enum class RngPurpose : std::uint16_t {
     kCoordinator = 4,
     kReference = 5,
     kSyntheticCase = 6,
+    kPriority = 7,
     kTest = 100,
 };
 
@@ -50,6 +65,8 @@ class RandomStream {
     std::int64_t poisson(double lambda);
     /// Uniform integer in [0, n), n > 0 (Lemire's multiply-shift with rejection).
     std::uint32_t below(std::uint32_t n);
+    /// 64 uniform random bits.
+    std::uint64_t bits64();
 
   private:
     std::uint32_t next_u32();
@@ -60,6 +77,22 @@ class RandomStream {
     int used_ = 4;
     bool has_spare_normal_ = false;
     double spare_normal_ = 0.0;
+};
+
+/// The first 64 bits of the streams of many entities at one step: head.bits64(entity) is
+/// RandomStream(seed, entity, step, purpose).bits64() without building the stream, the seed
+/// mixed once (for one draw per entity, as the coordinator's priority keys).
+class StreamHead {
+  public:
+    StreamHead(std::uint64_t seed, std::uint64_t step, RngPurpose purpose);
+    std::uint64_t bits64(std::uint32_t entity) const {
+        const auto b = philox4x32_10({0u, entity, step_lo_, step_hi_purpose_}, key_);
+        return (static_cast<std::uint64_t>(b[0]) << 32) | b[1];
+    }
+
+  private:
+    std::array<std::uint32_t, 2> key_;
+    std::uint32_t step_lo_, step_hi_purpose_;
 };
 
 }  // namespace packetgrid::core

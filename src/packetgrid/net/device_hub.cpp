@@ -365,7 +365,6 @@ void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMe
         d.e_cap_j = h.e_cap_j;
         reg.dirty.insert(it->second);
     }
-    reg.order_dirty |= !d.online;
     if (!d.online) ++reg.online;
     d.connection = c;
     d.online = true;
@@ -476,7 +475,6 @@ void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
         if (d.connection != c || !d.online) continue;
         d.online = false;
         --reg.online;
-        reg.order_dirty = true;
         if (auto* l = im.lockstep()) l->device_offline(d);
         d.reported = false;
         d.has_ahead = false;

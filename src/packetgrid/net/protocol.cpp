@@ -44,7 +44,7 @@ const char* to_string(ErrorCode code) {
     return "?";
 }
 
-void set_step_terms(const pem::StepSums& r, Status* s) {
+void set_step_terms(const pem::StepTerms& r, Status* s) {
     s->on = r.devices_on != 0;
     s->p_w = r.p_w;
     s->p_base_w = r.p_base_w;
@@ -58,8 +58,8 @@ void set_step_terms(const pem::StepSums& r, Status* s) {
     s->draw_excursions = r.draw_excursions;
 }
 
-pem::StepSums step_terms(const Status& s) {
-    pem::StepSums t;
+pem::StepTerms step_terms(const Status& s) {
+    pem::StepTerms t;
     t.p_w = s.p_w;
     t.p_base_w = s.p_base_w;
     t.e_j = s.e_j;

@@ -66,9 +66,9 @@ struct Request {
 };
 /// A device's own report of the step it just ran: the server sums these (not its grant
 /// ledger) into the VPP's power, energy and flexibility. The terms are the device's own
-/// terms of the fleet's step sums (pem::StepSums), in W and J and sent with round-trip
-/// precision, so a server that adds them in the fleet's order gets the in-process numbers
-/// bit for bit (docs/protocol.md).
+/// terms of the fleet's step sums (pem::StepTerms), in W and J and sent with round-trip
+/// precision, so a server that rounds and adds them as the fleet does (pem::StepSums, in any
+/// order) gets the in-process numbers bit for bit (docs/protocol.md).
 struct Status {
     std::uint32_t device = 0;
     std::uint64_t seq = 0;
@@ -89,11 +89,11 @@ struct Status {
     double ramp_up_w_per_s = 0.0, ramp_down_w_per_s = 0.0;
     std::int64_t optout_events = 0, qos_violations = 0, draw_excursions = 0;
 };
-/// A device's terms of the step's sums (its pem::StepSums record) into its status, and back
+/// A device's terms of the step's sums (its pem::StepTerms record) into its status, and back
 /// at the server: the one place that lists which travel. `mode` is the caller's; the
 /// record's opt-out count follows it.
-void set_step_terms(const pem::StepSums& record, Status* status);
-pem::StepSums step_terms(const Status& status);
+void set_step_terms(const pem::StepTerms& record, Status* status);
+pem::StepTerms step_terms(const Status& status);
 
 struct Heartbeat {};
 

@@ -3,11 +3,16 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
-#include "packetgrid/core/rng.hpp"
+#include "packetgrid/pem/step_sums.hpp"
 
 namespace packetgrid::pem {
+
+namespace {
+double uw_to_mw(std::int64_t uw) {
+    return static_cast<double>(uw) / (1e6 * kFixedPerW);
+}
+}  // namespace
 
 DecisionInput period_input(std::uint64_t step, const FleetStepStats& before, double p_ref_mw) {
     DecisionInput in;
@@ -24,16 +29,16 @@ Coordinator::Coordinator(const CoordinatorOptions& options,
     : options_(options),
       seed_(seed),
       decision_period_s_(decision_period_s),
-      ledger_mw_(static_cast<std::size_t>(std::max(packet_steps, 1)), 0.0) {}
+      ledger_uw_(static_cast<std::size_t>(std::max(packet_steps, 1)), 0) {}
 
 void Coordinator::begin_period(const DecisionInput& in) {
     period_ = in;
     // The ledger slot of this decision holds the grants of one packet length ago: exactly the
     // packets that were on during the period just metered and are off in the next one.
-    double& slot = ledger_mw_[in.step % ledger_mw_.size()];
+    std::int64_t& slot = ledger_uw_[in.step % ledger_uw_.size()];
     estimate_mw_ = in.p_measured_mw;
-    if (options_.rule == CoordinatorRule::kPredictive) estimate_mw_ -= slot;
-    slot = 0.0;
+    if (options_.rule == CoordinatorRule::kPredictive) estimate_mw_ -= uw_to_mw(slot);
+    slot = 0;
     granted_abs_mw_ = 0.0;
     period_grants_ = 0;
     max_grants_ = options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
@@ -67,7 +72,7 @@ bool Coordinator::decide_one(const PacketRequest& request) {
         estimate_mw_ += p;
         granted_abs_mw_ += std::abs(p);
         ++period_grants_;
-        ledger_mw_[period_.step % ledger_mw_.size()] += p;
+        ledger_uw_[period_.step % ledger_uw_.size()] += request_power_uw(request.power_kw);
     }
     return grant;
 }
@@ -82,49 +87,60 @@ DecisionResult Coordinator::decide(const DecisionInput& in,
         std::fill(granted.begin(), granted.end(), 0);
         return r;
     }
-    r.p_expiring_mw = ledger_mw_[in.step % ledger_mw_.size()];
+    r.p_expiring_mw = uw_to_mw(ledger_uw_[in.step % ledger_uw_.size()]);
     begin_period(in);
 
-    const auto n = static_cast<std::uint32_t>(requests.size());
-    order_.resize(n);
-    std::iota(order_.begin(), order_.end(), 0u);
-    // Sort by device so the visit order is a function of the request set, not its arrival
-    // order (the fleet already emits them sorted; network arrivals are not).
-    if (!std::is_sorted(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
-            return requests[a].device < requests[b].device;
-        })) {
-        std::sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
-            return requests[a].device < requests[b].device;
-        });
+    // The one-holder case of the sharded decision (grant_cutoff.hpp): key the requests,
+    // total them by bucket, find the cutoff's bucket, resolve it from that bucket's
+    // requests, grant everything before it.
+    const PriorityKeys key(seed_, in.step);
+    keyed_.resize(requests.size());
+    for (std::size_t i = 0; i < requests.size(); ++i) {
+        const PacketRequest& q = requests[i];
+        keyed_[i] = {key(q.device), q.device, request_power_uw(q.power_kw)};
     }
-    core::RandomStream rng(seed_, 0, in.step, core::RngPurpose::kCoordinator);
-    for (std::uint32_t i = n; i > 1; --i) std::swap(order_[i - 1], order_[rng.below(i)]);
+    totals_.clear();
+    for (const KeyedRequest& q : keyed_) totals_.add(q);
+    const CutoffRule rule = cutoff_rule(in);
+    const CutoffSearch search = find_cutoff_bucket(rule, totals_);
+    const GrantCutoff cutoff = resolve_cutoff(rule, search, bucket_requests(keyed_, rule, search));
+    return apply_cutoff(cutoff, granted, r);
+}
 
-    // decide_one's steps on locals: this loop is the hot path (docs/benchmarks.md).
-    const CoordinatorRule rule = in.grant_all ? CoordinatorRule::kGrantAll : options_.rule;
-    double estimate = estimate_mw_, granted_mw = 0.0, granted_abs_mw = 0.0;
-    std::int64_t grants = 0;
-    for (std::uint32_t k : order_) {
-        const double p = requests[k].power_kw * 1e-3;
-        const bool grant = in.grant_all || (grants < max_grants_ &&
-                                            granted_abs_mw + std::abs(p) <= max_mw_ + 1e-9 &&
-                                            rule_grants(rule, estimate, p, in.p_target_mw));
-        granted[k] = grant ? 1 : 0;
-        (p > 0 ? r.charge_requests : r.discharge_requests)++;
+CutoffRule Coordinator::cutoff_rule(const DecisionInput& in) const {
+    const bool closest = options_.rule != CoordinatorRule::kThreshold;
+    const bool all = in.grant_all || options_.rule == CoordinatorRule::kGrantAll;
+    return make_cutoff_rule(closest, in.p_target_mw - estimate_mw_, options_.max_grants_per_step,
+                            max_mw_, all);
+}
+
+void Coordinator::record_grants(std::int64_t granted_uw, std::int64_t grants) {
+    estimate_mw_ += uw_to_mw(granted_uw);
+    period_grants_ += grants;
+    ledger_uw_[period_.step % ledger_uw_.size()] += granted_uw;
+}
+
+DecisionResult Coordinator::apply_cutoff(const GrantCutoff& cutoff,
+                                         std::span<std::uint8_t> granted,
+                                         DecisionResult r) {
+    std::int64_t granted_uw = 0, granted_abs_uw = 0;
+    for (std::size_t i = 0; i < keyed_.size(); ++i) {
+        const KeyedRequest& q = keyed_[i];
+        const bool grant = cutoff.grants(q);
+        granted[i] = grant ? 1 : 0;
+        (q.charge() ? r.charge_requests : r.discharge_requests)++;
         if (grant) {
-            estimate += p;
-            granted_mw += p;
-            granted_abs_mw += std::abs(p);
-            ++grants;
-            (p > 0 ? r.charge_grants : r.discharge_grants)++;
+            granted_uw += q.power_uw;
+            granted_abs_uw += q.charge() ? q.power_uw : -q.power_uw;
+            (q.charge() ? r.charge_grants : r.discharge_grants)++;
         }
     }
-    estimate_mw_ = estimate;
-    granted_abs_mw_ = granted_abs_mw;
-    period_grants_ = grants;
-    ledger_mw_[in.step % ledger_mw_.size()] = granted_mw;
-    r.requests = n;
-    r.grants = period_grants_;
+    r.requests = static_cast<std::int64_t>(keyed_.size());
+    r.grants = r.charge_grants + r.discharge_grants;
+    estimate_mw_ += uw_to_mw(granted_uw);
+    granted_abs_mw_ = uw_to_mw(granted_abs_uw);
+    period_grants_ = r.grants;
+    ledger_uw_[period_.step % ledger_uw_.size()] = granted_uw;
     r.p_estimate_mw = estimate_mw_;
     return r;
 }

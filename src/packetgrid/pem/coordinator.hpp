@@ -11,6 +11,7 @@
 
 #include "packetgrid/core/fields.hpp"
 #include "packetgrid/pem/fleet.hpp"
+#include "packetgrid/pem/grant_cutoff.hpp"
 
 namespace packetgrid::pem {
 
@@ -100,9 +101,10 @@ class Coordinator {
                 int packet_steps,
                 double decision_period_s);
 
-    /// Decides on `requests` (in any order; they are visited in a random order drawn from
-    /// (seed, step), after sorting by device so the arrival order does not matter) and
-    /// writes granted[i] = 1 or 0. `granted` must have requests.size() entries.
+    /// Decides on `requests` (in any order) and writes granted[i] = 1 or 0. The rule grants
+    /// in the order of the requests' priority keys (grant_cutoff.hpp), so the result depends
+    /// on the set of requests only, not on their order or on how a sharded server splits
+    /// them. `granted` must have requests.size() entries.
     DecisionResult decide(const DecisionInput& in,
                           std::span<const PacketRequest> requests,
                           std::span<std::uint8_t> granted);
@@ -110,7 +112,7 @@ class Coordinator {
     /// Online use (a live server deciding each request as it arrives): begin_period() starts
     /// a decision period from the metered power and the target, as decide() does, and
     /// decide_one() then decides requests in arrival order against the running estimate,
-    /// with the same rule and caps. decide() is begin_period() plus a shuffled visit.
+    /// with the same rule and caps (arrival order, not key order: a single-process mode).
     void begin_period(const DecisionInput& in);
     bool decide_one(const PacketRequest& request);
     /// The running estimate of the period's power after the grants so far, MW.
@@ -118,13 +120,26 @@ class Coordinator {
 
     const CoordinatorOptions& options() const { return options_; }
 
+    /// The sharded server's pieces of decide(): after begin_period(), the rule the
+    /// aggregator runs the cutoff search with; and record_grants() books the power a
+    /// cutoff granted (uW, signed, summed over the shards) into the expiry ledger and the
+    /// running estimate.
+    CutoffRule cutoff_rule(const DecisionInput& in) const;
+    void record_grants(std::int64_t granted_uw, std::int64_t grants);
+
   private:
+    DecisionResult apply_cutoff(const GrantCutoff& cutoff,
+                                std::span<std::uint8_t> granted,
+                                DecisionResult r);
+
     CoordinatorOptions options_;
     std::uint64_t seed_;
     double decision_period_s_;
-    std::vector<double>
-        ledger_mw_;  // signed power granted at each of the last packet_steps decisions
-    std::vector<std::uint32_t> order_;
+    // Signed power granted at each of the last packet_steps decisions, uW (integers, so a
+    // sum over shards is exact).
+    std::vector<std::int64_t> ledger_uw_;
+    std::vector<KeyedRequest> keyed_;
+    BucketTotals totals_;
     // The period in progress.
     DecisionInput period_;
     double estimate_mw_ = 0.0;

@@ -18,9 +18,17 @@ namespace packetgrid::pem {
 
 namespace {
 
-// Devices per parallel task. Fixed, so block boundaries (and the order of floating-point
-// sums) never depend on the thread count.
+// Devices per parallel task (the sums are integers, so any split gives the same bits).
 constexpr std::int64_t kBlock = kFleetBlockDevices;
+
+// Where a device's terms are written: its record, or the block's sums (the same field names).
+template <bool kRecord>
+auto& term_sink(StepTerms& record, StepSums& sums) {
+    if constexpr (kRecord)
+        return record;
+    else
+        return sums;
+}
 
 bool is_on(Mode m) {
     return m == Mode::kCharge || m == Mode::kOptOutOn;
@@ -100,7 +108,7 @@ struct Fleet::Impl {
     std::vector<DrawModel> draw_models;
     std::vector<StepSums> block_sums;
     bool record = false;
-    std::vector<StepSums> records;  // per device, when recording
+    std::vector<StepTerms> records;  // per device, when recording
     std::vector<std::vector<PacketRequest>> block_requests;
     std::vector<PacketRequest> requests;
     FleetStepStats stats;
@@ -191,6 +199,25 @@ bool FleetOptions::is_valid(core::Refusal* why) const {
         if (!g.is_valid(why)) return false;
     for (const auto& g : batteries)
         if (!g.is_valid(why)) return false;
+    // The step sums are int64 in uW and mJ (step_sums.hpp). Bound the rated power and the
+    // band energy so that every sum keeps a factor of 9 of headroom (a baseline forecast or
+    // an energy beyond its band stays within it).
+    double rated_w = 0.0, band_j = 0.0;
+    for (const auto& g : water_heaters) {
+        rated_w += static_cast<double>(g.count) * g.power_kw * 1e3;
+        band_j += static_cast<double>(g.count) * gallons_to_heat_capacity_j_per_k(g.tank_gal) *
+                  fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
+    }
+    for (const auto& g : batteries) {
+        rated_w += static_cast<double>(g.count) * g.power_kw * 1e3;
+        band_j += static_cast<double>(g.count) * g.capacity_kwh * 3.6e6;
+    }
+    if (rated_w * kFixedPerW > 1e18)
+        return core::refuse(why, "devices", rated_w * 1e-9,
+                            "at most 1,000 GW of rated power per fleet (GW given)");
+    if (band_j * kFixedPerJ > 1e18)
+        return core::refuse(why, "devices", band_j / 3.6e12,
+                            "at most 278 GWh of band energy per fleet (GWh given)");
     return true;
 }
 
@@ -328,12 +355,17 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
     auto* __restrict w_tol_k = wh.tol_k.data();
     auto* __restrict w_ua_w_per_k = wh.ua_w_per_k.data();
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
+    // The block's sums on the stack: written to `block` (shared with the other workers'
+    // blocks in one vector) once, not once per device.
+    StepSums sums;
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
-        // Recording, a device sums into its own record first (each field gets at most one
-        // term per device, so 0 + x = x and the block's sums are bit-identical).
-        StepSums device_sums;
-        StepSums& s = kRecord ? device_sums : block;
+        // Recording, the device's terms go to its record first (what its status report
+        // carries) and are rounded into the sums at its end; else straight into the sums,
+        // each rounded as it is added. Each field gets at most one term per device, so
+        // both round the same numbers.
+        StepTerms terms;
+        auto& s = term_sink<kRecord>(terms, sums);
         // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
         // advanced by comparing the profile's integral with the device's next threshold).
         if (w_draw_next[u] < f_end) {
@@ -438,10 +470,11 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         s.p_base_w += tank_baseline_w(w_ua_w_per_k[u], t1, w_ambient_c[u], f_next,
                                       w_mean_draw_w_per_k[u], w_inlet_c[u]);
         if constexpr (kRecord) {
-            block.add(device_sums);
-            records[static_cast<std::size_t>(i)] = device_sums;
+            sums.add(terms);
+            records[static_cast<std::size_t>(i)] = terms;
         }
     }
+    block = sums;
 }
 
 template <bool kRecord>
@@ -449,12 +482,15 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
                                  std::int64_t hi,
                                  StepSums& block,
                                  std::vector<PacketRequest>& out) {
+    StepSums sums;  // on the stack, as for the water heaters
     for (std::int64_t j = lo; j < hi; ++j) {
         const auto u = static_cast<std::size_t>(j);
-        // Recording, a device sums into its own record first (each field gets at most one
-        // term per device, so 0 + x = x and the block's sums are bit-identical).
-        StepSums device_sums;
-        StepSums& s = kRecord ? device_sums : block;
+        // Recording, the device's terms go to its record first (what its status report
+        // carries) and are rounded into the sums at its end; else straight into the sums,
+        // each rounded as it is added. Each field gets at most one term per device, so
+        // both round the same numbers.
+        StepTerms terms;
+        auto& s = term_sink<kRecord>(terms, sums);
         Mode m = bat.mode[u];
         const double p_kw =
             is_on(m) ? bat.power_kw[u] : (m == Mode::kDischarge ? -bat.power_kw[u] : 0.0);
@@ -540,10 +576,11 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
         }
         s.e_j += (e1 - bat.e_min_kwh[u]) * 3.6e6;
         if constexpr (kRecord) {
-            block.add(device_sums);
-            records[static_cast<std::size_t>(nw + j)] = device_sums;
+            sums.add(terms);
+            records[static_cast<std::size_t>(nw + j)] = terms;
         }
     }
+    block = sums;
 }
 
 void Fleet::Impl::run_block(std::int64_t b, double f_end, double f_next) {
@@ -578,20 +615,19 @@ const FleetStepStats& Fleet::Impl::advance() {
     } else {
         for (std::size_t b = 0; b < nblocks; ++b) task(b);
     }
-    OrderedFleetSum sum;
+    StepSums t;
     requests.clear();
     for (std::size_t b = 0; b < nblocks; ++b) {
-        sum.add_block(block_sums[b]);
+        t.add(block_sums[b]);
         requests.insert(requests.end(), block_requests[b].begin(), block_requests[b].end());
     }
-    const StepSums t = sum.total();
     ++step;
     set_stats_from_sums(t, &stats);
     stats.requests = static_cast<std::int64_t>(requests.size());
-    ledger.grid_in_mwh += t.grid_in_j / 3.6e9;
-    ledger.standby_loss_mwh += t.standby_j / 3.6e9;
-    ledger.draw_mwh += t.draw_j / 3.6e9;
-    ledger.conversion_loss_mwh += t.conversion_j / 3.6e9;
+    ledger.grid_in_mwh += t.grid_in_j.mwh();
+    ledger.standby_loss_mwh += t.standby_j.mwh();
+    ledger.draw_mwh += t.draw_j.mwh();
+    ledger.conversion_loss_mwh += t.conversion_j.mwh();
     return stats;
 }
 
@@ -603,19 +639,20 @@ Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* 
     impl_->init_batteries();
     impl_->block_sums.resize(static_cast<std::size_t>(impl_->blocks()));
     impl_->block_requests.resize(static_cast<std::size_t>(impl_->blocks()));
-    double e_cap_j = 0.0;
-    for (std::int64_t d = 0; d < size(); ++d) e_cap_j += e_capacity_j(d);
-    impl_->stats.e_capacity_mwh = e_cap_j / 3.6e9;
-    double e_j = 0.0;
+    // Rounded per device like the step sums, so that a server summing the same capacities
+    // from its devices' reports gets the same bits.
+    FixedEnergy e_cap, e;
+    for (std::int64_t d = 0; d < size(); ++d) e_cap += e_capacity_j(d);
+    impl_->stats.e_capacity_mwh = e_cap.mwh();
     for (std::int64_t i = 0; i < impl_->nw; ++i) {
         const auto u = static_cast<std::size_t>(i);
-        e_j += impl_->wh.capacity_j_per_k[u] * (impl_->wh.temp_c[u] - impl_->wh.t_min_c[u]);
+        e += impl_->wh.capacity_j_per_k[u] * (impl_->wh.temp_c[u] - impl_->wh.t_min_c[u]);
     }
     for (std::int64_t j = 0; j < impl_->nb; ++j) {
         const auto u = static_cast<std::size_t>(j);
-        e_j += (impl_->bat.e_kwh[u] - impl_->bat.e_min_kwh[u]) * 3.6e6;
+        e += (impl_->bat.e_kwh[u] - impl_->bat.e_min_kwh[u]) * 3.6e6;
     }
-    impl_->stats.e_mwh = e_j / 3.6e9;  // the initial state, before any step
+    impl_->stats.e_mwh = e.mwh();  // the initial state, before any step
 }
 
 Fleet::~Fleet() = default;
@@ -628,10 +665,10 @@ const FleetStepStats& Fleet::advance() {
 
 void Fleet::record_devices(bool on) {
     impl_->record = on;
-    impl_->records.assign(on ? static_cast<std::size_t>(size()) : 0, StepSums{});
+    impl_->records.assign(on ? static_cast<std::size_t>(size()) : 0, StepTerms{});
 }
 
-std::span<const StepSums> Fleet::device_records() const {
+std::span<const StepTerms> Fleet::device_records() const {
     return impl_->records;
 }
 

@@ -101,7 +101,7 @@ struct EnergyLedger {
 };
 
 /// What a device says of itself when it registers (the network emulator's hello); its
-/// reports of each step are its StepSums record.
+/// reports of each step are its StepTerms record.
 struct DeviceReading {
     bool battery = false;
     double rating_kw = 0.0;  ///< packet power
@@ -109,9 +109,9 @@ struct DeviceReading {
 
 /// A fleet of packetized water heaters and batteries as a structure of arrays.
 ///
-/// Stepping is data-parallel over fixed blocks of devices; each block's sums are reduced in
-/// block order and every random draw is keyed by (seed, device, step), so the results are
-/// bit-identical for any thread count.
+/// Stepping is data-parallel over blocks of devices; the sums are integers (StepSums) and
+/// every random draw is keyed by (seed, device, step), so the results are bit-identical for
+/// any thread count or split of the devices.
 class Fleet {
   public:
     /// Validates the options (throws core::ConfigError) and draws each device's parameters
@@ -144,12 +144,12 @@ class Fleet {
     const FleetStepStats& last_stats() const;
     const EnergyLedger& energy() const;
 
-    /// Keeps each device's own terms of the step sums (its StepSums record) from the next
+    /// Keeps each device's own terms of the step sums (its StepTerms record) from the next
     /// advance() on, for the network emulator's status reports; the fleet's results do not
     /// change.
     void record_devices(bool on);
     /// Per device, the terms of the last advance() (empty unless recording).
-    std::span<const StepSums> device_records() const;
+    std::span<const StepTerms> device_records() const;
     /// A device's stored energy at its band ceiling, J (the fleet's capacity sums it).
     double e_capacity_j(std::int64_t device) const;
 

@@ -15,9 +15,9 @@ int packet_steps(const DeviceHubOptions& o) {
     return static_cast<int>(std::lround(o.packet_s / o.step_s));
 }
 
-pem::StepSums expected_terms(const Device& d) {
+pem::StepTerms expected_terms(const Device& d) {
     if (d.reported) return step_terms(d.status);
-    pem::StepSums t;
+    pem::StepTerms t;
     if (d.packet) {
         t.p_w = (d.packet_mode == PacketMode::kCharge ? 1e3 : -1e3) * d.rating_kw;
         t.devices_on = 1;
@@ -102,18 +102,6 @@ bool Registry::admit(Device& d, double t_s) {
     if (d.tokens < 1.0) return false;
     d.tokens -= 1.0;
     return true;
-}
-
-void Registry::sort_order() {
-    if (!order_dirty) return;
-    order.clear();
-    for (std::uint32_t i = 0; i < devices.size(); ++i)
-        if (devices[i].online) order.push_back(i);
-    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-        return std::pair(devices[a].kind, devices[a].id) <
-               std::pair(devices[b].kind, devices[b].id);
-    });
-    order_dirty = false;
 }
 
 void Registry::publish(std::int64_t step,

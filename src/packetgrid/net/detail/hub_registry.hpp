@@ -48,7 +48,7 @@ struct Period {
 
 // What a device stands for in a sum when its report is missing: its last report, or, if it
 // never reported, its ledger entry (a running packet's power).
-pem::StepSums expected_terms(const Device& d);
+pem::StepTerms expected_terms(const Device& d);
 
 // Whether a report stays inside what the device registered (D2, D11 of docs/security.md):
 // powers within its rating (a water heater never discharges), ramps within a rating per
@@ -63,8 +63,6 @@ struct Registry {
     std::shared_ptr<const Credentials> credentials;
     std::vector<Device> devices;  // in registration order; never removed
     std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
-    std::vector<std::uint32_t> order;  // online slots in the fleet's summation order
-    bool order_dirty = false;
     std::int64_t online = 0;
     HubCounters counters;
     std::vector<PublishedState> published;
@@ -87,10 +85,9 @@ struct Registry {
     void settle_packet(Device& d, const Status& s, double t_s);
     // The device's token bucket: false when it has sent more than its rate allows.
     bool admit(Device& d, double t_s);
-    void sort_order();
-    // The fleet's statistics from the online devices' reports, summed in the fleet's order
-    // (pem::OrderedFleetSum). A device for which `fresh` is false stands in with its last
-    // report or the ledger's expectation and is counted in `missing`.
+    // The fleet's statistics from the online devices' reports (integer sums: in any order,
+    // the in-process fleet's bits). A device for which `fresh` is false stands in with its
+    // last report or the ledger's expectation and is counted in `missing`.
     template <typename Fresh>
     pem::FleetStepStats aggregate(Fresh fresh, std::int64_t* missing);
     // Publishes the report of `period`, which ended at `step` with the statistics `after`.
@@ -102,22 +99,20 @@ struct Registry {
 
 template <typename Fresh>
 pem::FleetStepStats Registry::aggregate(Fresh fresh, std::int64_t* missing) {
-    sort_order();
-    pem::OrderedFleetSum sum;
-    double e_cap_j = 0.0;
+    pem::StepSums sum;
+    pem::FixedEnergy e_cap;
     std::int64_t absent = 0;
-    for (const std::uint32_t slot : order) {
-        const Device& d = devices[slot];
+    for (const Device& d : devices) {
+        if (!d.online) continue;
         const bool ok = fresh(d);
         absent += !ok;
-        sum.add_device(d.kind == DeviceKind::kBattery,
-                       ok ? step_terms(d.status) : expected_terms(d));
-        e_cap_j += d.reported ? d.status.e_cap_j : d.e_cap_j;
+        sum.add(ok ? step_terms(d.status) : expected_terms(d));
+        e_cap += d.reported ? d.status.e_cap_j : d.e_cap_j;
     }
     if (missing) *missing = absent;
     pem::FleetStepStats stats;
-    pem::set_stats_from_sums(sum.total(), &stats);
-    stats.e_capacity_mwh = e_cap_j / 3.6e9;
+    pem::set_stats_from_sums(sum, &stats);
+    stats.e_capacity_mwh = e_cap.mwh();
     return stats;
 }
 
