@@ -13,6 +13,10 @@ find_package(SQLite3 REQUIRED)
 # Ipopt (coinor-libipopt-dev) ships a pkg-config file, no CMake package.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# The sharded VPP's coordination plane: NATS (libnats-dev; the tests start Debian's
+# nats-server). Through pkg-config: the package's CMake file names a static library Debian
+# does not ship, and refuses to load.
+pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)
 if(PACKETGRID_BUILD_TESTS)
     find_package(GTest REQUIRED)
 endif()

@@ -51,12 +51,13 @@ packetgrid_test(sim_integration_tests LABEL integration
 packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp LIBS packetgrid::core)
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
+            net/shard_protocol_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 packetgrid_test(net_integration_tests LABEL integration
     SOURCES net/vpp_server_test.cpp net/vpp_server_tls_test.cpp
             net/vpp_server_security_test.cpp net/vpp_server_state_test.cpp
             net/emulate_cli_test.cpp
-            net/hil_cli_test.cpp
+            net/hil_cli_test.cpp net/nats_connection_test.cpp net/shard_cutoff_nats_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 
 # The install tree: `cmake --install` into a scratch prefix, then a tiny project outside the

@@ -1,0 +1,159 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/nats_connection.hpp"
+
+#include <fmt/format.h>
+#include <nats/nats.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <vector>
+
+#include "packetgrid/core/options.hpp"
+
+namespace packetgrid::net {
+
+namespace {
+
+std::int64_t to_ms(double s) {
+    return static_cast<std::int64_t>(s * 1e3 + 0.5);
+}
+
+// libnats's own words for a failure, with the calling thread's last error if it has one.
+std::string nats_text(natsStatus s) {
+    const char* last = nats_GetLastError(nullptr);
+    return last != nullptr && *last != '\0' ? fmt::format("{} ({})", natsStatus_GetText(s), last)
+                                            : std::string(natsStatus_GetText(s));
+}
+
+std::vector<std::string> split_urls(const std::string& urls) {
+    std::vector<std::string> out;
+    std::size_t start = 0;
+    while (start <= urls.size()) {
+        const std::size_t comma = std::min(urls.find(',', start), urls.size());
+        if (comma > start) out.push_back(urls.substr(start, comma - start));
+        start = comma + 1;
+    }
+    return out;
+}
+
+}  // namespace
+
+struct NatsConnection::Impl {
+    NatsOptions options;
+    natsOptions* opts = nullptr;
+    natsConnection* conn = nullptr;
+    std::vector<natsSubscription*> subs;
+    std::mutex mutex;
+    std::condition_variable ready;
+    std::deque<BrokerMessage> queue;
+
+    // On libnats's delivery thread: copy and queue (the message is ours to destroy).
+    static void on_message(natsConnection*, natsSubscription*, natsMsg* msg, void* closure) {
+        auto* im = static_cast<Impl*>(closure);
+        BrokerMessage m{natsMsg_GetSubject(msg),
+                        std::string(natsMsg_GetData(msg),
+                                    static_cast<std::size_t>(natsMsg_GetDataLength(msg)))};
+        natsMsg_Destroy(msg);
+        {
+            std::lock_guard<std::mutex> lock(im->mutex);
+            im->queue.push_back(std::move(m));
+        }
+        im->ready.notify_one();
+    }
+
+    void check(natsStatus s, const char* what) const {
+        if (s != NATS_OK)
+            throw BrokerError(fmt::format("NATS {} at {}: {}", what, options.url, nats_text(s)));
+    }
+
+    ~Impl() {
+        for (natsSubscription* s : subs) natsSubscription_Destroy(s);
+        if (conn != nullptr) {
+            natsConnection_Close(conn);
+            natsConnection_Destroy(conn);
+        }
+        if (opts != nullptr) natsOptions_Destroy(opts);
+    }
+};
+
+NatsConnection::NatsConnection(const NatsOptions& options) : impl_(std::make_unique<Impl>()) {
+    Impl& im = *impl_;
+    im.options = core::require_valid(options, "nats");
+    const std::vector<std::string> urls = split_urls(options.url);
+    std::vector<const char*> servers;
+    for (const auto& u : urls) servers.push_back(u.c_str());
+    im.check(natsOptions_Create(&im.opts), "options");
+    im.check(natsOptions_SetServers(im.opts, servers.data(), static_cast<int>(servers.size())),
+             "server list");
+    im.check(natsOptions_SetName(im.opts, options.name.c_str()), "name");
+    im.check(natsOptions_SetTimeout(im.opts, to_ms(options.connect_timeout_s)), "timeout");
+    im.check(natsOptions_SetMaxReconnect(im.opts, options.max_reconnects), "reconnects");
+    im.check(natsOptions_SetReconnectWait(im.opts, to_ms(options.reconnect_wait_s)),
+             "reconnect wait");
+    // The servers in the order given: the first is the one a test or an operator expects.
+    im.check(natsOptions_SetNoRandomize(im.opts, true), "server order");
+    const natsStatus s = natsConnection_Connect(&im.conn, im.opts);
+    if (s != NATS_OK) {
+        im.conn = nullptr;
+        throw BrokerError(
+            fmt::format("cannot connect to the NATS server at {}: {}", options.url, nats_text(s)));
+    }
+}
+
+NatsConnection::~NatsConnection() = default;
+
+void NatsConnection::publish(std::string_view subject, std::string_view payload) {
+    const std::string subj(subject);
+    impl_->check(natsConnection_Publish(impl_->conn, subj.c_str(), payload.data(),
+                                        static_cast<int>(payload.size())),
+                 "publish");
+}
+
+void NatsConnection::subscribe(std::string_view subject) {
+    natsSubscription* sub = nullptr;
+    const std::string subj(subject);
+    impl_->check(
+        natsConnection_Subscribe(&sub, impl_->conn, subj.c_str(), &Impl::on_message, impl_.get()),
+        "subscribe");
+    impl_->subs.push_back(sub);
+}
+
+bool NatsConnection::wait(BrokerMessage* out, double timeout_s) {
+    Impl& im = *impl_;
+    std::unique_lock<std::mutex> lock(im.mutex);
+    if (!im.ready.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                           [&] { return !im.queue.empty(); }))
+        return false;
+    *out = std::move(im.queue.front());
+    im.queue.pop_front();
+    return true;
+}
+
+void NatsConnection::flush(double timeout_s) {
+    impl_->check(natsConnection_FlushTimeout(impl_->conn, to_ms(timeout_s)), "flush");
+}
+
+bool NatsConnection::connected() const {
+    return natsConnection_Status(impl_->conn) == NATS_CONN_STATUS_CONNECTED;
+}
+
+BrokerCounters NatsConnection::counters() const {
+    BrokerCounters c;
+    natsStatistics* stats = nullptr;
+    if (natsStatistics_Create(&stats) != NATS_OK) return c;
+    if (natsConnection_GetStats(impl_->conn, stats) == NATS_OK) {
+        std::uint64_t in = 0, in_bytes = 0, out = 0, out_bytes = 0, reconnects = 0;
+        natsStatistics_GetCounts(stats, &in, &in_bytes, &out, &out_bytes, &reconnects);
+        c = {in, out, in_bytes, out_bytes, reconnects};
+    }
+    natsStatistics_Destroy(stats);
+    return c;
+}
+
+const std::string& NatsConnection::url() const {
+    return impl_->options.url;
+}
+
+}  // namespace packetgrid::net
