@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/shard_reports.hpp"
+
+#include <algorithm>
+
+namespace packetgrid::net {
+
+ShardReports::ShardReports(int shards) : shards_(shards) {}
+
+ShardReports::Outcome ShardReports::add(const ShardReport& r) {
+    if (r.shards != shards_ || r.shard < 0 || r.shard >= shards_) {
+        ++counters_.refused;
+        return Outcome::kRefused;
+    }
+    if (r.step <= closed_through_) {
+        ++counters_.late;
+        return Outcome::kLate;
+    }
+    auto& seen = seen_[r.step];
+    seen.resize(static_cast<std::size_t>(shards_), false);
+    if (seen[static_cast<std::size_t>(r.shard)]) {
+        ++counters_.duplicates;
+        return Outcome::kDuplicate;
+    }
+    seen[static_cast<std::size_t>(r.shard)] = true;
+    open_[r.step].push_back(r);
+    ++counters_.accepted;
+    return Outcome::kAccepted;
+}
+
+bool ShardReports::complete(std::int64_t step) const {
+    const auto it = open_.find(step);
+    return it != open_.end() && static_cast<int>(it->second.size()) == shards_;
+}
+
+CombinedStep ShardReports::close(std::int64_t step) {
+    CombinedStep c;
+    c.step = step;
+    const auto it = open_.find(step);
+    std::vector<bool> seen(static_cast<std::size_t>(shards_), false);
+    if (it != open_.end()) {
+        for (const ShardReport& r : it->second) {
+            c.sums.add(r.sums);
+            c.e_cap += r.e_cap;
+            c.devices += r.devices;
+            c.missing += r.missing;
+            c.totals.add(r.totals);
+            seen[static_cast<std::size_t>(r.shard)] = true;
+        }
+    }
+    for (int s = 0; s < shards_; ++s)
+        if (!seen[static_cast<std::size_t>(s)]) c.absent.push_back(s);
+    // Everything up to this step is closed: drop what is still open of it and before.
+    closed_through_ = std::max(closed_through_, step);
+    open_.erase(open_.begin(), open_.upper_bound(step));
+    seen_.erase(seen_.begin(), seen_.upper_bound(step));
+    return c;
+}
+
+BucketRound::BucketRound(int shards, std::int64_t step)
+    : shards_(shards), step_(step), seen_(static_cast<std::size_t>(shards), false) {}
+
+ShardReports::Outcome BucketRound::add(const BucketEntries& e) {
+    // A round for a step after this one cannot exist: no query asked for it.
+    if (e.shard < 0 || e.shard >= shards_ || e.step > step_) {
+        ++counters_.refused;
+        return ShardReports::Outcome::kRefused;
+    }
+    if (e.step < step_) {
+        ++counters_.late;
+        return ShardReports::Outcome::kLate;
+    }
+    if (seen_[static_cast<std::size_t>(e.shard)]) {
+        ++counters_.duplicates;
+        return ShardReports::Outcome::kDuplicate;
+    }
+    seen_[static_cast<std::size_t>(e.shard)] = true;
+    ++received_;
+    requests_.insert(requests_.end(), e.requests.begin(), e.requests.end());
+    ++counters_.accepted;
+    return ShardReports::Outcome::kAccepted;
+}
+
+}  // namespace packetgrid::net
