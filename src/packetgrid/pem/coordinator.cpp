@@ -114,12 +114,6 @@ CutoffRule Coordinator::cutoff_rule(const DecisionInput& in) const {
                             max_mw_, all);
 }
 
-void Coordinator::record_grants(std::int64_t granted_uw, std::int64_t grants) {
-    estimate_mw_ += uw_to_mw(granted_uw);
-    period_grants_ += grants;
-    ledger_uw_[period_.step % ledger_uw_.size()] += granted_uw;
-}
-
 DecisionResult Coordinator::apply_cutoff(const GrantCutoff& cutoff,
                                          std::span<std::uint8_t> granted,
                                          DecisionResult r) {

@@ -120,12 +120,10 @@ class Coordinator {
 
     const CoordinatorOptions& options() const { return options_; }
 
-    /// The sharded server's pieces of decide(): after begin_period(), the rule the
-    /// aggregator runs the cutoff search with; and record_grants() books the power a
-    /// cutoff granted (uW, signed, summed over the shards) into the expiry ledger and the
-    /// running estimate.
+    /// After begin_period(), the rule decide() runs the cutoff search with (and an
+    /// aggregator of shards will): the gap from the running estimate to the target, the
+    /// caps, grant-all.
     CutoffRule cutoff_rule(const DecisionInput& in) const;
-    void record_grants(std::int64_t granted_uw, std::int64_t grants);
 
   private:
     DecisionResult apply_cutoff(const GrantCutoff& cutoff,
