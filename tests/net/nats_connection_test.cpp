@@ -74,6 +74,37 @@ TEST(NatsConnection, ReconnectsWhenItsServerComesBack) {
     EXPECT_GE(a.counters().reconnects, 1u);
 }
 
+// One node of a three-node cluster killed: clients given the node list fail over to the
+// others, and subscribers elsewhere in the cluster keep receiving.
+TEST(NatsConnection, FailsOverWhenOneNodeOfAThreeNodeClusterDies) {
+    testing::NatsServer n1(24321, 24331, {24332, 24333}), n2(24322, 24332, {24331, 24333}),
+        n3(24323, 24333, {24331, 24332});
+    NatsOptions o = options_for(24321);
+    o.url =
+        testing::nats_url(24321) + "," + testing::nats_url(24322) + "," + testing::nats_url(24323);
+    NatsOptions on3 = options_for(24323);
+    NatsConnection publisher(o), subscriber(on3);
+    subscriber.subscribe("pg.v1.cluster");
+    subscriber.flush(2.0);
+    // Routes form asynchronously: publish until the first message crosses the cluster.
+    BrokerMessage m;
+    bool crossed = false;
+    for (int i = 0; i < 200 && !crossed; ++i) {
+        publisher.publish("pg.v1.cluster", "before");
+        crossed = subscriber.wait(&m, 0.025);
+    }
+    ASSERT_TRUE(crossed) << "the cluster did not form";
+    n1.stop();  // the publisher's node
+    bool after = false;
+    for (int i = 0; i < 200 && !after; ++i) {
+        publisher.publish("pg.v1.cluster", "after");
+        after = subscriber.wait(&m, 0.025) && m.payload == "after";
+    }
+    ASSERT_TRUE(after) << "no message after the node died";
+    EXPECT_TRUE(publisher.connected());
+    EXPECT_GE(publisher.counters().reconnects, 1u);
+}
+
 TEST(NatsOptions, RefuseAUrlThatIsNotNats) {
     NatsOptions o;
     o.url = "http://127.0.0.1:4222";

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "packetgrid/net/nats_connection.hpp"
 
@@ -29,15 +30,33 @@ inline std::string nats_url(int port) {
 // One nats-server process on a loopback port.
 class NatsServer {
   public:
-    explicit NatsServer(int port) : port_(port) { start(); }
+    /// `cluster_port` > 0: also a cluster listener there, with routes to `routes` (other
+    /// nodes' cluster ports), one node of a loopback cluster.
+    explicit NatsServer(int port, int cluster_port = 0, std::vector<int> routes = {})
+        : port_(port), cluster_port_(cluster_port), routes_(std::move(routes)) {
+        start();
+    }
     ~NatsServer() { stop(); }
     void start() {
-        const std::string bin = nats_server_binary(), p = std::to_string(port_);
+        const std::string bin = nats_server_binary();
+        std::vector<std::string> args = {bin, "-a", "127.0.0.1", "-p", std::to_string(port_)};
+        if (cluster_port_ > 0) {
+            std::string routes;
+            for (int r : routes_) {
+                if (!routes.empty()) routes.push_back(',');
+                routes.append("nats://127.0.0.1:").append(std::to_string(r));
+            }
+            args.insert(args.end(),
+                        {"--cluster_name", "pg", "--cluster",
+                         "nats://127.0.0.1:" + std::to_string(cluster_port_), "--routes", routes});
+        }
         pid_ = fork();
         if (pid_ == 0) {
             freopen("/dev/null", "w", stderr);
-            execl(bin.c_str(), bin.c_str(), "-a", "127.0.0.1", "-p", p.c_str(),
-                  static_cast<char*>(nullptr));
+            std::vector<char*> argv;
+            for (auto& a : args) argv.push_back(a.data());
+            argv.push_back(nullptr);
+            execv(bin.c_str(), argv.data());
             _exit(127);
         }
         // Ready once a client connects (the server needs some 10-100 ms).
@@ -62,7 +81,8 @@ class NatsServer {
     }
 
   private:
-    int port_;
+    int port_, cluster_port_;
+    std::vector<int> routes_;
     pid_t pid_ = -1;
 };
 
