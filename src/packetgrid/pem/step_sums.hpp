@@ -32,8 +32,10 @@ struct StepTerms {
 /// refuses a fleet whose sums could leave int64 (FleetOptions::is_valid); sums of reports
 /// wrap modulo 2^64 rather than overflow (still order-free), which only a hub with more than
 /// 10^5 devices reporting 10 MW each could reach.
-inline constexpr double kFixedPerW = 1e6;
-inline constexpr double kFixedPerJ = 1e3;
+inline constexpr std::int64_t kFixedUnitsPerW = 1000000;
+inline constexpr std::int64_t kFixedUnitsPerJ = 1000;
+inline constexpr double kFixedPerW = static_cast<double>(kFixedUnitsPerW);
+inline constexpr double kFixedPerJ = static_cast<double>(kFixedUnitsPerJ);
 
 /// x rounded to the nearest integer (ties to even), for |x| < 2^51. Adding 1.5 * 2^52 puts
 /// x where doubles are spaced 1 apart, so the addition itself rounds; it is branch-free and
@@ -55,22 +57,25 @@ inline std::int64_t wrapping_add(std::int64_t sum, std::int64_t x) {
 /// A sum of real terms held as an integer count of 1/kUnitsPerSi of the SI unit: each term
 /// is rounded once as it is added (to_fixed), and sums add as integers. The fleet's loops
 /// write `sums.p_w += x` alike into a StepTerms (doubles) and a StepSums (these).
-template <double kUnitsPerSi>
+// (An integer template argument: clang 14, the sanitizer build's compiler, has no
+// floating-point ones.)
+template <std::int64_t kUnitsPerSi>
 struct Fixed {
+    static constexpr double kScale = static_cast<double>(kUnitsPerSi);
     std::int64_t units = 0;
-    void operator+=(double x) { units = wrapping_add(units, to_fixed(x * kUnitsPerSi)); }
+    void operator+=(double x) { units = wrapping_add(units, to_fixed(x * kScale)); }
     // -x * k is -(x * k) exactly and the rounding is symmetric, so a term subtracted here
     // and one added as -x to a StepTerms round to the same integer.
-    void operator-=(double x) { units = wrapping_add(units, to_fixed(-x * kUnitsPerSi)); }
+    void operator-=(double x) { units = wrapping_add(units, to_fixed(-x * kScale)); }
     void operator+=(Fixed other) { units = wrapping_add(units, other.units); }
     /// The sum in millions of the SI unit (MW), and an energy in MWh; one correctly rounded
     /// division each.
-    double mega() const { return static_cast<double>(units) / (kUnitsPerSi * 1e6); }
-    double mwh() const { return static_cast<double>(units) / (kUnitsPerSi * 3.6e9); }
+    double mega() const { return static_cast<double>(units) / (kScale * 1e6); }
+    double mwh() const { return static_cast<double>(units) / (kScale * 3.6e9); }
     bool operator==(const Fixed&) const = default;
 };
-using FixedPower = Fixed<kFixedPerW>;   ///< W, as an integer count of uW
-using FixedEnergy = Fixed<kFixedPerJ>;  ///< J, as an integer count of mJ
+using FixedPower = Fixed<kFixedUnitsPerW>;   ///< W, as an integer count of uW
+using FixedEnergy = Fixed<kFixedUnitsPerJ>;  ///< J, as an integer count of mJ
 
 /// One step's sums over devices: the fields of StepTerms, the real ones in fixed units.
 struct StepSums {
