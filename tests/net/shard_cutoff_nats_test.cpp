@@ -88,7 +88,7 @@ std::vector<bool> decide_over_nats(const pem::CutoffRule& rule,
         }
         cutoff = pem::resolve_cutoff(rule, search, bucket);
     }
-    aggregator.publish(cutoff_subject("pem"), encode(CutoffDecision{"pem", 5, cutoff}));
+    aggregator.publish(cutoff_subject("pem"), encode(CutoffDecision{"pem", 5, cutoff, {}}));
     std::vector<pem::GrantCutoff> seen(static_cast<std::size_t>(shards));
     for (int s = 0; s < shards; ++s) {
         CutoffDecision d;

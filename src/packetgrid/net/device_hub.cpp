@@ -12,7 +12,10 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
+#include "packetgrid/net/detail/aggregator_policy.hpp"
 #include "packetgrid/net/detail/hub_registry.hpp"
+#include "packetgrid/net/detail/lockstep_policy.hpp"
+#include "packetgrid/net/shard_protocol.hpp"
 #include "packetgrid/pem/fleet.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 
@@ -26,12 +29,18 @@ bool DeviceHubOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, max_messages_per_device_s, max_messages_per_device_s > 0.0);
     PG_CHECK_OPTION(why, report_deadline_s, report_deadline_s > 0.0 && report_deadline_s <= 3600.0);
     PG_CHECK_OPTION(why, offer_mw, offer_mw >= 0.0 && offer_mw < 1e6);
+    PG_CHECK_OPTION(why, shards, shards >= 1 && shards <= 1024);
+    PG_CHECK_OPTION(why, shard, shard >= 0 && shard < shards);
+    const bool sharded = role != HubRole::kWhole;
+    PG_CHECK_OPTION(why, lockstep, lockstep || !sharded);
     return coordinator.is_valid(why);
 }
 
 namespace {
 
+using detail::AggregatorPolicy;
 using detail::Device;
+using detail::LockstepPolicy;
 using detail::Period;
 using detail::Registry;
 
@@ -100,177 +109,29 @@ class OnlinePolicy {
     double deadline_ = 10.0, last_published_s_ = 0.0;
 };
 
-// Lockstep: requests wait for the grid's reference of their step and are decided together;
-// a step's state is published once every online device has reported it, or at its deadline.
-class LockstepPolicy {
-  public:
-    void request(std::uint32_t slot, std::uint64_t seq, PacketMode mode, double t_s) {
-        pending_.push_back({slot, seq, mode, t_s});
-    }
-    // Stores a report; `counts` says whether it completes a device's report of the step
-    // being collected.
-    void status(Device& d, const Status& s, bool* counts) {
-        *counts = s.step == collecting_ && (!d.reported || d.status.step != collecting_);
-        if (d.reported && d.status.step == collecting_ && s.step == collecting_ + 1) {
-            // A report of the next step before this one is complete (the devices' first two
-            // come together): it waits its turn.
-            d.ahead = s;
-            d.has_ahead = true;
-        } else {
-            d.reported = true;
-            d.status = s;
-        }
-    }
-    void counted(Registry& reg) {
-        ++reported_;
-        complete_steps(reg, false);
-    }
-    void device_offline(const Device& d) {
-        if (d.reported && d.status.step == collecting_) --reported_;
-    }
-    void connections_closed(Registry& reg) {
-        // The pending requests of devices gone offline go with them.
-        std::erase_if(pending_, [&](const Pending& p) { return !reg.devices[p.slot].online; });
-        complete_steps(reg, false);
-    }
-    void tick(Registry& reg, double t_s) {
-        if (reg.online > 0 && reported_ < reg.online && t_s - collecting_since_s_ >= deadline_) {
-            complete_steps(reg, true);
-            collecting_since_s_ = t_s;
-        }
-    }
-    bool reference(
-        Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies);
-    void flush(Registry& reg, double t_s, AddressedReplies& replies) {
-        if (!waiting_ || waiting_->first != collecting_ - 1) return;
-        const auto [step, p_ref] = *waiting_;
-        waiting_.reset();
-        reference(reg, step, p_ref, t_s, replies);
-    }
-    void set_deadline(double s) { deadline_ = s; }
-    double reference_mw() const { return period_.p_ref_mw; }
-    double target_mw() const { return period_.p_target_mw; }
-    const std::vector<double>& latency_ms() const { return latency_ms_; }
-
-  private:
-    struct Pending {
-        std::uint32_t slot;
-        std::uint64_t seq;
-        PacketMode mode;
-        double t_s;
-    };
-    void complete_steps(Registry& reg, bool deadline);
-    void note_latency(double ms);
-
-    Period period_;                // the step decided last
-    std::int64_t collecting_ = 0;  // the step whose reports are awaited
-    std::int64_t reported_ = 0;    // online devices that reported it
-    std::int64_t decided_ = -1;    // the last step decided
-    double deadline_ = 10.0, collecting_since_s_ = 0.0;
-    std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
-    std::vector<Pending> pending_;
-    std::vector<pem::PacketRequest> batch_;
-    std::vector<std::uint8_t> granted_;
-    std::vector<double> latency_ms_;
-    std::uint64_t latency_seen_ = 0;
-};
-
-// Closes the step being collected once every online device reported it, or (`deadline`)
-// with those missing standing in; then any step the devices already reported after it.
-void LockstepPolicy::complete_steps(Registry& reg, bool deadline) {
-    while (reg.online > 0 && (reported_ == reg.online || deadline)) {
-        deadline = false;
-        std::int64_t missing = 0;
-        const std::int64_t step = collecting_;
-        const pem::FleetStepStats stats = reg.aggregate(
-            [&](const Device& d) { return d.reported && d.status.step == step; }, &missing);
-        if (reg.has_before) reg.publish(collecting_, period_, stats, missing);
-        reg.before = stats;
-        reg.has_before = true;
-        ++collecting_;
-        reported_ = 0;
-        for (auto& d : reg.devices) {
-            if (d.has_ahead) {
-                d.status = d.ahead;
-                d.has_ahead = false;
-            }
-            reported_ += d.online && d.reported && d.status.step == collecting_;
-        }
-    }
-}
-
-void LockstepPolicy::note_latency(double ms) {
-    // A bounded sample: the first 100k, then every k-th so the sample spans the run.
-    constexpr std::size_t kMax = 100000;
-    const std::uint64_t n = ++latency_seen_;
-    if (latency_ms_.size() < kMax)
-        latency_ms_.push_back(ms);
-    else if (n % (n / kMax + 1) == 0)
-        latency_ms_[n % kMax] = ms;
-}
-
-bool LockstepPolicy::reference(
-    Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies) {
-    if (step <= decided_) return false;
-    if (step == collecting_) {  // its reports are still coming
-        waiting_ = std::pair(step, p_ref_mw);
-        return true;
-    }
-    if (step != collecting_ - 1) return false;
-    // The step's requests in (device, sequence) order, decided together as in-process.
-    std::sort(pending_.begin(), pending_.end(), [&](const Pending& a, const Pending& b) {
-        return std::pair(reg.devices[a.slot].id, a.seq) < std::pair(reg.devices[b.slot].id, b.seq);
-    });
-    batch_.clear();
-    for (const auto& p : pending_) {
-        const Device& d = reg.devices[p.slot];
-        batch_.push_back(
-            {d.id, static_cast<float>(p.mode == PacketMode::kCharge ? d.rating_kw : -d.rating_kw)});
-    }
-    granted_.assign(batch_.size(), 0);
-    const pem::DecisionInput in = pem::period_input(
-        reg.options.step_offset + static_cast<std::uint64_t>(step), reg.before, p_ref_mw);
-    const pem::DecisionResult r = reg.coordinator.decide(in, batch_, granted_);
-    period_ = Period{p_ref_mw, in.p_target_mw, r.requests, 0};
-    reg.counters.requests_decided += r.requests;
-    for (std::size_t i = 0; i < pending_.size(); ++i) {
-        Device& d = reg.devices[pending_[i].slot];
-        ServerMessage reply;
-        if (granted_[i] != 0) {
-            reply = reg.grant(d, pending_[i].seq, pending_[i].mode, t_s);
-            ++period_.grants;
-        } else {
-            ++reg.counters.denies;
-            reply = Deny{d.id, pending_[i].seq};
-        }
-        note_latency(1e3 * (t_s - pending_[i].t_s));
-        replies.emplace_back(d.connection, reply);
-    }
-    pending_.clear();
-    std::vector<ConnectionId> connections;
-    for (const auto& d : reg.devices)
-        if (d.online) connections.push_back(d.connection);
-    std::sort(connections.begin(), connections.end());
-    connections.erase(std::unique(connections.begin(), connections.end()), connections.end());
-    for (const ConnectionId c : connections) replies.emplace_back(c, StepGo{step + 1});
-    decided_ = step;
-    collecting_since_s_ = t_s;  // the devices run the next step from now
-    ++reg.counters.periods;
-    return true;
-}
-
 }  // namespace
 
 struct DeviceHub::Impl {
     Registry reg;
-    std::variant<OnlinePolicy, LockstepPolicy> policy;
+    std::variant<OnlinePolicy, LockstepPolicy, AggregatorPolicy> policy;
 
     explicit Impl(const DeviceHubOptions& o) : reg(o) {
-        if (o.lockstep) policy.emplace<LockstepPolicy>();
+        if (o.role == HubRole::kAggregator)
+            policy.emplace<AggregatorPolicy>(reg.options);
+        else if (o.lockstep)
+            policy.emplace<LockstepPolicy>();
         std::visit([&](auto& p) { p.set_deadline(o.report_deadline_s); }, policy);
     }
     LockstepPolicy* lockstep() { return std::get_if<LockstepPolicy>(&policy); }
     OnlinePolicy* online() { return std::get_if<OnlinePolicy>(&policy); }
+    AggregatorPolicy* aggregator() { return std::get_if<AggregatorPolicy>(&policy); }
+
+    bool check_shard(const Hello& h, std::vector<ServerMessage>& replies);
+    bool shard_message(const BrokerMessage& m,
+                       double t_s,
+                       AddressedReplies& replies,
+                       std::string* why);
+    bool aggregator_message(const BrokerMessage& m, double t_s, std::string* why);
 
     bool check_sequence(Device& d, std::uint64_t seq, std::vector<ServerMessage>& replies);
     bool check_credential(const Hello& h, std::vector<ServerMessage>& replies);
@@ -332,9 +193,28 @@ bool DeviceHub::Impl::check_registration(const Device& d,
     return false;
 }
 
+// Scale-out: an aggregator serves no device, a shard only those enrolled in it.
+bool DeviceHub::Impl::check_shard(const Hello& h, std::vector<ServerMessage>& replies) {
+    const DeviceHubOptions& o = reg.options;
+    if (o.role == HubRole::kWhole) return true;
+    const int home = shard_of_device(h.device, o.shards);
+    if (o.role == HubRole::kShard && home == o.shard) return true;
+    reg.refuse({ErrorCode::kWrongShard,
+                o.role == HubRole::kAggregator
+                    ? fmt::format("this is VPP {}'s aggregator; device {} connects to shard {} "
+                                  "of {}",
+                                  o.vpp, h.device, home, o.shards)
+                    : fmt::format("device {} is enrolled in shard {} of {}, not in this shard "
+                                  "({})",
+                                  h.device, home, o.shards, o.shard),
+                h.device},
+               replies);
+    return false;
+}
+
 void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMessage>& replies) {
     ++reg.counters.hellos;
-    if (!check_credential(h, replies)) return;
+    if (!check_credential(h, replies) || !check_shard(h, replies)) return;
     auto it = reg.slot_of.find(h.device);
     if (it != reg.slot_of.end() && reg.devices[it->second].online &&
         reg.devices[it->second].connection != c) {
@@ -463,7 +343,7 @@ void DeviceHub::handle(ConnectionId c,
         return;
     }
     if (auto* l = im.lockstep())
-        l->request(reg.slot_of[id], seq, q->mode, t_s);  // decided with the rest of its step
+        l->request(reg, reg.slot_of[id], seq, q->mode, t_s);  // decided with its step's
     else
         im.online()->request(reg, *d, seq, q->mode, t_s, replies);
 }
@@ -496,16 +376,104 @@ bool DeviceHub::lockstep_reference(std::int64_t step,
                                    double p_ref_mw,
                                    double t_s,
                                    AddressedReplies& replies) {
+    if (auto* a = impl_->aggregator()) return a->reference(impl_->reg, step, p_ref_mw, t_s);
     auto* l = impl_->lockstep();
-    return l != nullptr && l->reference(impl_->reg, step, p_ref_mw, t_s, replies);
+    return l != nullptr && impl_->reg.options.role == HubRole::kWhole &&
+           l->reference(impl_->reg, step, p_ref_mw, t_s, replies);
 }
 
 void DeviceHub::flush_waiting_reference(double t_s, AddressedReplies& replies) {
     if (auto* l = impl_->lockstep()) l->flush(impl_->reg, t_s, replies);
+    if (auto* a = impl_->aggregator()) a->flush(impl_->reg, t_s);
 }
 
 void DeviceHub::tick(double t_s) {
     if (auto* l = impl_->lockstep()) l->tick(impl_->reg, t_s);
+    if (auto* a = impl_->aggregator()) a->tick(impl_->reg, t_s);
+}
+
+std::vector<BrokerMessage> DeviceHub::take_broker_messages() {
+    std::vector<BrokerMessage> out;
+    out.swap(impl_->reg.broker_out);
+    return out;
+}
+
+namespace {
+// Counts a shard message's outcome; true unless it was refused.
+bool counted(HubCounters& k, ShardReports::Outcome o, std::string* why) {
+    switch (o) {
+        case ShardReports::Outcome::kAccepted:
+            return true;
+        case ShardReports::Outcome::kDuplicate:
+            ++k.broker_duplicates;
+            return true;
+        case ShardReports::Outcome::kLate:
+            ++k.broker_late;
+            return true;
+        case ShardReports::Outcome::kRefused:
+            *why = "a shard index or count that is not this VPP's, or a step not asked for";
+            return false;
+    }
+    return false;
+}
+}  // namespace
+
+bool DeviceHub::Impl::shard_message(const BrokerMessage& m,
+                                    double t_s,
+                                    AddressedReplies& replies,
+                                    std::string* why) {
+    const std::string& vpp = reg.options.vpp;
+    if (m.subject == query_subject(vpp)) {
+        CutoffQuery q;
+        return parse_cutoff_query(m.payload, &q, why) && q.vpp == vpp &&
+               lockstep()->query(reg, q, why);
+    }
+    if (m.subject == cutoff_subject(vpp)) {
+        CutoffDecision d;
+        return parse_cutoff_decision(m.payload, &d, why) && d.vpp == vpp &&
+               lockstep()->cutoff(reg, d, t_s, replies, why);
+    }
+    *why = "a subject a shard does not take";
+    return false;
+}
+
+bool DeviceHub::Impl::aggregator_message(const BrokerMessage& m, double t_s, std::string* why) {
+    const std::string& vpp = reg.options.vpp;
+    const bool report = m.subject.ends_with(".report"), entries = m.subject.ends_with(".entries");
+    if (report) {
+        ShardReport r;
+        if (!parse_shard_report(m.payload, &r, why)) return false;
+        if (r.vpp != vpp || m.subject != shard_report_subject(vpp, r.shard))
+            return *why = "a report on another VPP's or shard's subject", false;
+        return counted(reg.counters, aggregator()->report(reg, r, t_s), why);
+    }
+    if (entries) {
+        BucketEntries e;
+        if (!parse_bucket_entries(m.payload, &e, why)) return false;
+        if (e.vpp != vpp || m.subject != shard_entries_subject(vpp, e.shard))
+            return *why = "entries on another VPP's or shard's subject", false;
+        return counted(reg.counters, aggregator()->entries(reg, e), why);
+    }
+    *why = "a subject the aggregator does not take";
+    return false;
+}
+
+bool DeviceHub::handle_broker_message(const BrokerMessage& m,
+                                      double t_s,
+                                      AddressedReplies& replies,
+                                      std::string* why) {
+    Impl& im = *impl_;
+    ++im.reg.counters.broker_messages;
+    const HubRole role = im.reg.options.role;
+    bool ok = false;
+    if (role == HubRole::kShard)
+        ok = im.shard_message(m, t_s, replies, why);
+    else if (role == HubRole::kAggregator)
+        ok = im.aggregator_message(m, t_s, why);
+    else
+        *why = "this hub is not part of a sharded VPP";
+    if (!ok) ++im.reg.counters.broker_refused;
+    return ok;
 }
 
 void DeviceHub::set_credentials(std::shared_ptr<const Credentials> credentials) {
@@ -528,6 +496,10 @@ HubState DeviceHub::state(double t_s) const {
             s.p_target_mw = p.target_mw();
         },
         im.policy);
+    if (const auto* a = std::get_if<AggregatorPolicy>(&im.policy)) {
+        a->fill(&s);
+        return s;
+    }
     s.devices = static_cast<std::int64_t>(im.reg.devices.size());
     for (const auto& d : im.reg.devices) {
         const double packet_mw =

@@ -18,6 +18,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/credentials.hpp"
+#include "packetgrid/net/nats_connection.hpp"
 #include "packetgrid/net/protocol.hpp"
 #include "packetgrid/pem/coordinator.hpp"
 #include "packetgrid/pem/virtual_battery.hpp"
@@ -25,6 +26,13 @@
 namespace packetgrid::net {
 
 using ConnectionId = std::uint64_t;
+
+/// A hub's place in the scale-out layout (docs/scale-out.md).
+enum class HubRole : std::uint8_t {
+    kWhole,       ///< every device of the VPP, and its state to the grid side
+    kShard,       ///< the devices of one shard; each step's sums and requests to the broker
+    kAggregator,  ///< no devices; the shards' reports combined into the VPP the grid sees
+};
 
 struct DeviceHubOptions {
     std::string vpp = "pem";
@@ -58,6 +66,11 @@ struct DeviceHubOptions {
     /// Decision index of t = 0 (the burn-in's length in periods), so that the coordinator's
     /// random draws line up with the in-process coordinator's.
     std::uint64_t step_offset = 0;
+    /// Scale-out (lockstep only): a shard serves the devices whose shard_of_device() is
+    /// `shard` of `shards` and refuses the others (wrong_shard); an aggregator expects a
+    /// report from each of the `shards` every step.
+    HubRole role = HubRole::kWhole;
+    int shard = 0, shards = 1;
     bool is_valid(core::Refusal* why = nullptr) const;
 };
 
@@ -93,6 +106,11 @@ struct HubCounters {
     std::int64_t steps_incomplete = 0, reports_missing = 0;
     /// Packets restored running from the durable state after a restart.
     std::int64_t recovered_packets = 0;
+    /// Scale-out: broker messages taken, refused (malformed, for another shard count),
+    /// duplicated and late; aggregator steps closed with shards absent, and cutoff rounds
+    /// (round 2 queries) run.
+    std::int64_t broker_messages = 0, broker_refused = 0, broker_duplicates = 0, broker_late = 0;
+    std::int64_t steps_shards_absent = 0, cutoff_queries = 0;
 
     /// Every counter but errors_by_code, by name (/api/state, the durable state).
     template <class F>
@@ -113,6 +131,12 @@ struct HubCounters {
         f("packets_opted_out", packets_opted_out);
         f("packets_lost", packets_lost);
         f("recovered_packets", recovered_packets);
+        f("broker_messages", broker_messages);
+        f("broker_refused", broker_refused);
+        f("broker_duplicates", broker_duplicates);
+        f("broker_late", broker_late);
+        f("steps_shards_absent", steps_shards_absent);
+        f("cutoff_queries", cutoff_queries);
     }
 };
 
@@ -205,6 +229,18 @@ class DeviceHub {
     /// complete, the others keep running (counted in recovered_packets); the devices are
     /// offline until they say hello again.
     void restore(const DurableHub& saved, double t_s);
+
+    /// Scale-out: the messages for the broker since the last call (a shard's reports and
+    /// bucket entries, an aggregator's queries and cutoffs), in order.
+    std::vector<BrokerMessage> take_broker_messages();
+    /// Scale-out: a message the broker delivered for this hub's VPP. A shard answers a query
+    /// and applies a cutoff (its grants, denies and StepGo in `replies`); an aggregator
+    /// adds a shard's report or bucket entries. False, with `why`, for a message that does
+    /// not parse or does not belong (counted; never a crash).
+    bool handle_broker_message(const BrokerMessage& m,
+                               double t_s,
+                               AddressedReplies& replies,
+                               std::string* why);
 
     /// States ready for the grid side since the last call (oldest first).
     std::vector<PublishedState> take_published();

@@ -40,6 +40,8 @@ const char* to_string(ErrorCode code) {
             return "revoked";
         case ErrorCode::kImplausible:
             return "implausible_report";
+        case ErrorCode::kWrongShard:
+            return "wrong_shard";
     }
     return "?";
 }

@@ -35,8 +35,9 @@ enum class ErrorCode {
     kUnknownVpp,          ///< hello names a VPP the server does not run
     kRevoked,             ///< the device's credential was revoked (the connection is closed)
     kImplausible,         ///< a report outside what the device registered (kind, rating, capacity)
+    kWrongShard,          ///< hello at a shard that does not serve the device (scale-out)
 };
-inline constexpr int kErrorCodeCount = static_cast<int>(ErrorCode::kImplausible) + 1;
+inline constexpr int kErrorCodeCount = static_cast<int>(ErrorCode::kWrongShard) + 1;
 const char* to_string(ErrorCode code);
 
 enum class DeviceKind : std::uint8_t { kWaterHeater, kBattery };

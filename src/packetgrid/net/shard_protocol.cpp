@@ -98,6 +98,15 @@ json requests_json(const std::vector<pem::KeyedRequest>& rs) {
 
 }  // namespace
 
+int shard_of_device(std::uint32_t device, int shards) {
+    // splitmix64's finalizer: consecutive ids land on shards independently of each other.
+    std::uint64_t z = std::uint64_t{device} + 0x9e3779b97f4a7c15ULL;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return static_cast<int>(z % static_cast<std::uint64_t>(shards));
+}
+
 std::string shard_report_subject(const std::string& vpp, int shard) {
     return fmt::format("pg.v1.{}.shard.{}.report", vpp, shard);
 }
@@ -154,7 +163,8 @@ std::string encode(const CutoffDecision& m) {
     return json{{"type", "cutoff"},   {"vpp", m.vpp},
                 {"step", m.step},     {"kind", static_cast<int>(c.kind)},
                 {"charge", c.charge}, {"everything", c.everything},
-                {"key", c.key},       {"device", c.device}}
+                {"key", c.key},       {"device", c.device},
+                {"absent", m.absent}}
         .dump();
 }
 
@@ -246,7 +256,16 @@ bool parse_cutoff_decision(std::string_view text, CutoffDecision* out, std::stri
             r.fail(fmt::format("'{}' not a bool", k));
     if (r.ok() && (!r.has("key") || !r.at("key").is_number_unsigned()))
         r.fail("'key' not an unsigned integer");
+    if (r.ok() && (!r.has("absent") || !r.at("absent").is_array() ||
+                   r.at("absent").size() > static_cast<std::size_t>(kMaxShards)))
+        r.fail("'absent' not an array of shards");
     if (!r.ok()) return false;
+    for (const json& e : r.at("absent")) {
+        if (!e.is_number_integer() || e.get<std::int64_t>() < 0 ||
+            e.get<std::int64_t>() >= kMaxShards)
+            return r.fail("an 'absent' entry is not a shard index"), false;
+        m.absent.push_back(e.get<int>());
+    }
     m.cutoff.kind = static_cast<pem::CutoffRule::Kind>(kind);
     m.cutoff.charge = r.at("charge").get<bool>();
     m.cutoff.everything = r.at("everything").get<bool>();

@@ -48,7 +48,14 @@ struct CutoffDecision {
     std::string vpp;
     std::int64_t step = 0;
     pem::GrantCutoff cutoff;
+    /// Shards whose requests the decision did not count (their report or bucket entries
+    /// came too late): they deny all their requests of the step.
+    std::vector<int> absent;
 };
+
+/// The shard a device is enrolled in: a stable hash of its id (the same on every machine
+/// and in every release of protocol v1), spread evenly over `shards`.
+int shard_of_device(std::uint32_t device, int shards);
 
 std::string shard_report_subject(const std::string& vpp, int shard);
 std::string shard_entries_subject(const std::string& vpp, int shard);

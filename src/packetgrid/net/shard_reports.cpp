@@ -33,6 +33,11 @@ bool ShardReports::complete(std::int64_t step) const {
     return it != open_.end() && static_cast<int>(it->second.size()) == shards_;
 }
 
+int ShardReports::received(std::int64_t step) const {
+    const auto it = open_.find(step);
+    return it == open_.end() ? 0 : static_cast<int>(it->second.size());
+}
+
 CombinedStep ShardReports::close(std::int64_t step) {
     CombinedStep c;
     c.step = step;
@@ -47,6 +52,7 @@ CombinedStep ShardReports::close(std::int64_t step) {
             c.totals.add(r.totals);
             seen[static_cast<std::size_t>(r.shard)] = true;
         }
+        c.reports = std::move(it->second);
     }
     for (int s = 0; s < shards_; ++s)
         if (!seen[static_cast<std::size_t>(s)]) c.absent.push_back(s);
@@ -57,12 +63,28 @@ CombinedStep ShardReports::close(std::int64_t step) {
     return c;
 }
 
-BucketRound::BucketRound(int shards, std::int64_t step)
-    : shards_(shards), step_(step), seen_(static_cast<std::size_t>(shards), false) {}
+BucketRound::BucketRound(int shards, std::int64_t step, const std::vector<int>& expected)
+    : shards_(shards),
+      step_(step),
+      seen_(static_cast<std::size_t>(shards), false),
+      expected_(static_cast<std::size_t>(shards), expected.empty()) {
+    for (const int s : expected)
+        if (s >= 0 && s < shards) expected_[static_cast<std::size_t>(s)] = true;
+    expected_count_ = static_cast<int>(std::count(expected_.begin(), expected_.end(), true));
+}
+
+std::vector<int> BucketRound::missing() const {
+    std::vector<int> out;
+    for (int s = 0; s < shards_; ++s)
+        if (expected_[static_cast<std::size_t>(s)] && !seen_[static_cast<std::size_t>(s)])
+            out.push_back(s);
+    return out;
+}
 
 ShardReports::Outcome BucketRound::add(const BucketEntries& e) {
     // A round for a step after this one cannot exist: no query asked for it.
-    if (e.shard < 0 || e.shard >= shards_ || e.step > step_) {
+    if (e.shard < 0 || e.shard >= shards_ || e.step > step_ ||
+        (e.step == step_ && !expected_[static_cast<std::size_t>(e.shard)])) {
         ++counters_.refused;
         return ShardReports::Outcome::kRefused;
     }

@@ -22,8 +22,10 @@ struct CombinedStep {
     pem::FixedEnergy e_cap;
     std::int64_t devices = 0, missing = 0;
     pem::BucketTotals totals;
-    /// Shards whose report was not there when the step was closed (close_incomplete).
+    /// Shards whose report was not there when the step was closed.
     std::vector<int> absent;
+    /// The reports combined, in arrival order (the aggregator's round 2 may leave one out).
+    std::vector<ShardReport> reports;
 };
 
 struct ShardMessageCounters {
@@ -37,8 +39,9 @@ class ShardReports {
     enum class Outcome { kAccepted, kDuplicate, kLate, kRefused };
     /// Adds a report (kRefused: another shard count or a shard outside [0, N)).
     Outcome add(const ShardReport& report);
-    /// Whether every shard has reported `step`.
+    /// Whether every shard has reported `step`; how many have.
     bool complete(std::int64_t step) const;
+    int received(std::int64_t step) const;
     /// The sums of `step` from the shards that reported it, closing the step: later reports
     /// of it and of every earlier step are late. `absent` lists the shards that had not.
     CombinedStep close(std::int64_t step);
@@ -55,9 +58,13 @@ class ShardReports {
 /// Round 2 of one step's cutoff: the queried bucket's requests from each shard.
 class BucketRound {
   public:
-    BucketRound(int shards, std::int64_t step);
+    /// `expected`: the shards whose entries the round waits for (empty: all of them).
+    BucketRound(int shards, std::int64_t step, const std::vector<int>& expected = {});
     ShardReports::Outcome add(const BucketEntries& entries);
-    bool complete() const { return received_ == shards_; }
+    bool complete() const { return received_ == expected_count_; }
+    std::int64_t step() const { return step_; }
+    /// The expected shards that have not answered.
+    std::vector<int> missing() const;
     /// The requests received so far, in arrival order (resolve_cutoff sorts them).
     const std::vector<pem::KeyedRequest>& requests() const { return requests_; }
     const ShardMessageCounters& counters() const { return counters_; }
@@ -65,8 +72,8 @@ class BucketRound {
   private:
     int shards_;
     std::int64_t step_;
-    int received_ = 0;
-    std::vector<bool> seen_;
+    int received_ = 0, expected_count_ = 0;
+    std::vector<bool> seen_, expected_;
     std::vector<pem::KeyedRequest> requests_;
     ShardMessageCounters counters_;
 };

@@ -117,26 +117,32 @@ CutoffRule Coordinator::cutoff_rule(const DecisionInput& in) const {
 DecisionResult Coordinator::apply_cutoff(const GrantCutoff& cutoff,
                                          std::span<std::uint8_t> granted,
                                          DecisionResult r) {
-    std::int64_t granted_uw = 0, granted_abs_uw = 0;
+    GrantedTotals g;
     for (std::size_t i = 0; i < keyed_.size(); ++i) {
         const KeyedRequest& q = keyed_[i];
         const bool grant = cutoff.grants(q);
         granted[i] = grant ? 1 : 0;
         (q.charge() ? r.charge_requests : r.discharge_requests)++;
         if (grant) {
-            granted_uw += q.power_uw;
-            granted_abs_uw += q.charge() ? q.power_uw : -q.power_uw;
-            (q.charge() ? r.charge_grants : r.discharge_grants)++;
+            g.power_uw += q.power_uw;
+            g.abs_power_uw += q.charge() ? q.power_uw : -q.power_uw;
+            (q.charge() ? g.charge_grants : g.discharge_grants)++;
         }
     }
+    record_grants(g);
     r.requests = static_cast<std::int64_t>(keyed_.size());
-    r.grants = r.charge_grants + r.discharge_grants;
-    estimate_mw_ += uw_to_mw(granted_uw);
-    granted_abs_mw_ = uw_to_mw(granted_abs_uw);
-    period_grants_ = r.grants;
-    ledger_uw_[period_.step % ledger_uw_.size()] = granted_uw;
+    r.charge_grants = g.charge_grants;
+    r.discharge_grants = g.discharge_grants;
+    r.grants = g.grants();
     r.p_estimate_mw = estimate_mw_;
     return r;
+}
+
+void Coordinator::record_grants(const GrantedTotals& g) {
+    estimate_mw_ += uw_to_mw(g.power_uw);
+    granted_abs_mw_ = uw_to_mw(g.abs_power_uw);
+    period_grants_ = g.grants();
+    ledger_uw_[period_.step % ledger_uw_.size()] = g.power_uw;
 }
 
 }  // namespace packetgrid::pem

@@ -125,6 +125,10 @@ class Coordinator {
     /// caps, grant-all.
     CutoffRule cutoff_rule(const DecisionInput& in) const;
 
+    /// After begin_period(), what an aggregator of shards granted (granted_totals): the
+    /// running estimate, the caps' use and the expiry ledger take it as decide() does.
+    void record_grants(const GrantedTotals& granted);
+
   private:
     DecisionResult apply_cutoff(const GrantCutoff& cutoff,
                                 std::span<std::uint8_t> granted,

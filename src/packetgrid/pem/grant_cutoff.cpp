@@ -167,6 +167,39 @@ GrantCutoff resolve_cutoff(const CutoffRule& rule,
     return c;
 }
 
+GrantedTotals granted_totals(const BucketTotals& totals,
+                             const CutoffSearch& search,
+                             const GrantCutoff& cutoff,
+                             std::span<const KeyedRequest> bucket_entries) {
+    GrantedTotals g;
+    std::int64_t count[2] = {0, 0}, power[2] = {0, 0};  // [direction]
+    auto whole_direction = [&](bool charge) {
+        const auto base = static_cast<std::size_t>(direction_index(charge) * kPriorityBuckets);
+        for (int b = 0; b < kPriorityBuckets; ++b) {
+            count[direction_index(charge)] += totals.count[base + static_cast<std::size_t>(b)];
+            power[direction_index(charge)] += totals.power_uw[base + static_cast<std::size_t>(b)];
+        }
+    };
+    if (cutoff.kind == CutoffRule::Kind::kAll) {
+        whole_direction(true);
+        whole_direction(false);
+    } else if (cutoff.kind != CutoffRule::Kind::kNone && cutoff.everything) {
+        whole_direction(cutoff.charge);
+    } else if (cutoff.kind != CutoffRule::Kind::kNone) {
+        // The buckets before the cutoff's, then its granted entries.
+        const int d = direction_index(cutoff.charge);
+        count[d] = search.count_before;
+        power[d] = search.power_before_uw;
+        for (const KeyedRequest& r : bucket_entries)
+            if (cutoff.grants(r)) ++count[d], power[d] += magnitude(r.power_uw);
+    }
+    g.charge_grants = count[0];
+    g.discharge_grants = count[1];
+    g.power_uw = power[0] - power[1];
+    g.abs_power_uw = power[0] + power[1];
+    return g;
+}
+
 std::vector<KeyedRequest> bucket_requests(std::span<const KeyedRequest> requests,
                                           const CutoffRule& rule,
                                           const CutoffSearch& search) {

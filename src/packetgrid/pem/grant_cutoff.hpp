@@ -124,6 +124,19 @@ GrantCutoff resolve_cutoff(const CutoffRule& rule,
                            const CutoffSearch& search,
                            std::vector<KeyedRequest> bucket_requests);
 
+/// What a cutoff grants, from the totals of round 1 and the entries of round 2 alone (an
+/// aggregator never sees the other requests): the grants, per direction, and their signed
+/// power (uW, + charge).
+struct GrantedTotals {
+    std::int64_t charge_grants = 0, discharge_grants = 0;
+    std::int64_t power_uw = 0, abs_power_uw = 0;
+    std::int64_t grants() const { return charge_grants + discharge_grants; }
+};
+GrantedTotals granted_totals(const BucketTotals& totals,
+                             const CutoffSearch& search,
+                             const GrantCutoff& cutoff,
+                             std::span<const KeyedRequest> bucket_entries);
+
 /// A holder's requests of the search's bucket and direction (round 2's message).
 std::vector<KeyedRequest> bucket_requests(std::span<const KeyedRequest> requests,
                                           const CutoffRule& rule,

@@ -25,6 +25,13 @@ pem::StepTerms expected_terms(const Device& d) {
     return t;
 }
 
+pem::FleetStepStats stats_of(const HubSums& s) {
+    pem::FleetStepStats stats;
+    pem::set_stats_from_sums(s.sums, &stats);
+    stats.e_capacity_mwh = s.e_cap.mwh();
+    return stats;
+}
+
 bool plausible(const Device& d, const Status& s, double step_s, std::string* why) {
     const double w = d.rating_kw * 1e3 * (1.0 + 1e-9);
     const bool battery = d.kind == DeviceKind::kBattery;

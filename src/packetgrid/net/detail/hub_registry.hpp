@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/net/nats_connection.hpp"
 #include "packetgrid/pem/coordinator.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 #include "packetgrid/pem/step_sums.hpp"
@@ -55,6 +56,15 @@ pem::StepTerms expected_terms(const Device& d);
 // step, its capacity the one it registered, its energy within ten capacities of the band.
 bool plausible(const Device& d, const Status& s, double step_s, std::string* why);
 
+// The integer sums of the online devices' reports, before they become statistics (a shard
+// sends them as they are).
+struct HubSums {
+    pem::StepSums sums;
+    pem::FixedEnergy e_cap;
+    std::int64_t online = 0, missing = 0;
+};
+pem::FleetStepStats stats_of(const HubSums& s);
+
 // What both policies share: the devices, their packets, the coordinator, the counters and
 // the reports of finished periods.
 struct Registry {
@@ -66,6 +76,8 @@ struct Registry {
     std::int64_t online = 0;
     HubCounters counters;
     std::vector<PublishedState> published;
+    // Scale-out: messages for the broker, in order (the server publishes them).
+    std::vector<BrokerMessage> broker_out;
     // The statistics the period in progress was built on (its report's "before").
     pem::FleetStepStats before;
     bool has_before = false;
@@ -90,6 +102,8 @@ struct Registry {
     // last report or the ledger's expectation and is counted in `missing`.
     template <typename Fresh>
     pem::FleetStepStats aggregate(Fresh fresh, std::int64_t* missing);
+    template <typename Fresh>
+    HubSums sum(Fresh fresh) const;
     // Publishes the report of `period`, which ended at `step` with the statistics `after`.
     void publish(std::int64_t step,
                  const Period& period,
@@ -98,22 +112,24 @@ struct Registry {
 };
 
 template <typename Fresh>
-pem::FleetStepStats Registry::aggregate(Fresh fresh, std::int64_t* missing) {
-    pem::StepSums sum;
-    pem::FixedEnergy e_cap;
-    std::int64_t absent = 0;
+HubSums Registry::sum(Fresh fresh) const {
+    HubSums s;
     for (const Device& d : devices) {
         if (!d.online) continue;
         const bool ok = fresh(d);
-        absent += !ok;
-        sum.add(ok ? step_terms(d.status) : expected_terms(d));
-        e_cap += d.reported ? d.status.e_cap_j : d.e_cap_j;
+        ++s.online;
+        s.missing += !ok;
+        s.sums.add(ok ? step_terms(d.status) : expected_terms(d));
+        s.e_cap += d.reported ? d.status.e_cap_j : d.e_cap_j;
     }
-    if (missing) *missing = absent;
-    pem::FleetStepStats stats;
-    pem::set_stats_from_sums(sum, &stats);
-    stats.e_capacity_mwh = e_cap.mwh();
-    return stats;
+    return s;
+}
+
+template <typename Fresh>
+pem::FleetStepStats Registry::aggregate(Fresh fresh, std::int64_t* missing) {
+    const HubSums s = sum(fresh);
+    if (missing) *missing = s.missing;
+    return stats_of(s);
 }
 
 }  // namespace packetgrid::net::detail

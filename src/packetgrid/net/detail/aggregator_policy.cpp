@@ -1,0 +1,177 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/net/detail/aggregator_policy.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstdio>
+
+namespace packetgrid::net::detail {
+
+AggregatorPolicy::AggregatorPolicy(const DeviceHubOptions& o)
+    : shards_(o.shards), reports_(o.shards), last_(static_cast<std::size_t>(o.shards)) {}
+
+ShardReports::Outcome AggregatorPolicy::report(Registry& reg, const ShardReport& r, double t_s) {
+    if (r.step == collecting_ && reports_.received(collecting_) == 0) opened_s_ = t_s;
+    const ShardReports::Outcome out = reports_.add(r);
+    // A report of a step after the one collected waits its turn; steps that are complete
+    // close in order (the first two come together, as from the devices to a whole hub).
+    while (out == ShardReports::Outcome::kAccepted && reports_.complete(collecting_)) {
+        close_step(reg, collecting_, t_s);
+        if (reports_.received(collecting_) > 0) opened_s_ = t_s;
+    }
+    return out;
+}
+
+// The VPP's statistics of `step` from the shards' sums, a shard absent standing in with its
+// last report (its devices counted missing), published as a whole hub publishes its own.
+void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) {
+    CombinedStep c = reports_.close(step);
+    for (const ShardReport& r : c.reports) last_[static_cast<std::size_t>(r.shard)] = r;
+    HubSums sums{c.sums, c.e_cap, c.devices, c.missing};
+    for (const int s : c.absent) {
+        const auto& last = last_[static_cast<std::size_t>(s)];
+        if (!last) continue;
+        sums.sums.add(last->sums);
+        sums.e_cap += last->e_cap;
+        sums.online += last->devices;
+        sums.missing += last->devices;
+    }
+    if (!c.absent.empty()) {
+        ++reg.counters.steps_shards_absent;
+        // The first, then one line in a hundred: a dead shard would flood the log.
+        if (absent_logged_++ % 100 == 0)
+            std::fprintf(stderr,
+                         "aggregator: %s: step %lld closed at its deadline without %zu of %d "
+                         "shard(s); their last reports stand in, their requests are denied "
+                         "(%lld such steps)\n",
+                         reg.options.vpp.c_str(), static_cast<long long>(step), c.absent.size(),
+                         shards_, static_cast<long long>(reg.counters.steps_shards_absent));
+    }
+    const pem::FleetStepStats stats = stats_of(sums);
+    if (reg.has_before) reg.publish(step, period_, stats, sums.missing);
+    reg.before = stats;
+    reg.has_before = true;
+    closed_ = std::move(c);
+    closed_stats_ = stats;
+    closed_missing_ = sums.missing;
+    closed_.devices = sums.online;
+    collecting_ = step + 1;
+    (void)t_s;
+}
+
+std::int64_t AggregatorPolicy::count_requests(const pem::BucketTotals& totals) const {
+    std::int64_t n = 0;
+    for (const std::int64_t k : totals.count) n += k;
+    return n;
+}
+
+bool AggregatorPolicy::reference(Registry& reg, std::int64_t step, double p_ref_mw, double t_s) {
+    if (step <= decided_ || round_) return false;
+    if (step == collecting_) {  // the shards' reports are still coming
+        waiting_ = std::pair(step, p_ref_mw);
+        return true;
+    }
+    if (step != collecting_ - 1) return false;
+    // The in-process coordinator's decision (Coordinator::decide), its requests spread
+    // over the shards: the same input, the same rule, the same cutoff.
+    const pem::DecisionInput in = pem::period_input(
+        reg.options.step_offset + static_cast<std::uint64_t>(step), reg.before, p_ref_mw);
+    reg.coordinator.begin_period(in);
+    Round r;
+    r.step = step;
+    r.rule = reg.coordinator.cutoff_rule(in);
+    for (const ShardReport& rep : closed_.reports) {
+        r.totals.add(rep.totals);
+        r.included.push_back(rep.shard);
+    }
+    period_ = Period{p_ref_mw, in.p_target_mw, count_requests(r.totals), 0};
+    search(reg, std::move(r), t_s);
+    return true;
+}
+
+void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
+    r.search = pem::find_cutoff_bucket(r.rule, r.totals);
+    if (r.search.done) return decide(reg, r, r.search.cutoff);
+    r.entries = BucketRound(shards_, r.step, r.included);
+    r.since_s = t_s;
+    reg.broker_out.push_back(
+        {query_subject(reg.options.vpp),
+         encode(CutoffQuery{reg.options.vpp, r.step, r.rule.charge, r.search.bucket})});
+    ++reg.counters.cutoff_queries;
+    round_ = std::move(r);
+}
+
+ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntries& e) {
+    if (!round_)
+        return e.step <= decided_ ? ShardReports::Outcome::kLate : ShardReports::Outcome::kRefused;
+    const ShardReports::Outcome out = round_->entries.add(e);
+    if (out == ShardReports::Outcome::kAccepted && round_->entries.complete()) {
+        Round r = std::move(*round_);
+        round_.reset();
+        decide(reg, r, pem::resolve_cutoff(r.rule, r.search, r.entries.requests()));
+    }
+    return out;
+}
+
+// Records what the cutoff grants, from the totals and the entries alone, in the
+// coordinator's ledger, and sends the cutoff to the shards.
+void AggregatorPolicy::decide(Registry& reg, const Round& r, const pem::GrantCutoff& cutoff) {
+    const pem::GrantedTotals g =
+        pem::granted_totals(r.totals, r.search, cutoff, r.entries.requests());
+    reg.coordinator.record_grants(g);
+    period_.grants = g.grants();
+    reg.counters.requests_decided += period_.requests;
+    reg.counters.grants += g.grants();
+    reg.counters.denies += period_.requests - g.grants();
+    ++reg.counters.periods;
+    CutoffDecision d{reg.options.vpp, r.step, cutoff, {}};
+    for (int s = 0; s < shards_; ++s)
+        if (std::find(r.included.begin(), r.included.end(), s) == r.included.end())
+            d.absent.push_back(s);
+    reg.broker_out.push_back({cutoff_subject(reg.options.vpp), encode(d)});
+    decided_ = r.step;
+}
+
+void AggregatorPolicy::tick(Registry& reg, double t_s) {
+    if (round_ && t_s - round_->since_s >= deadline_) {
+        // Round 2 without the shards that did not answer: their requests leave the totals
+        // (they will deny them) and the search runs again on the others'.
+        Round r = std::move(*round_);
+        round_.reset();
+        const std::vector<int> missing = r.entries.missing();
+        std::erase_if(r.included, [&](int s) {
+            return std::find(missing.begin(), missing.end(), s) != missing.end();
+        });
+        r.totals.clear();
+        for (const ShardReport& rep : closed_.reports)
+            if (std::find(r.included.begin(), r.included.end(), rep.shard) != r.included.end())
+                r.totals.add(rep.totals);
+        period_.requests = count_requests(r.totals);
+        search(reg, std::move(r), t_s);
+        return;
+    }
+    if (!round_ && reports_.received(collecting_) > 0 && t_s - opened_s_ >= deadline_)
+        close_step(reg, collecting_, t_s);
+}
+
+void AggregatorPolicy::flush(Registry& reg, double t_s) {
+    if (!waiting_ || waiting_->first != collecting_ - 1) return;
+    const auto [step, p_ref] = *waiting_;
+    waiting_.reset();
+    reference(reg, step, p_ref, t_s);
+}
+
+void AggregatorPolicy::fill(HubState* s) const {
+    s->p_mw = closed_stats_.p_mw;
+    s->p_base_mw = closed_stats_.p_base_mw;
+    s->e_mwh = closed_stats_.e_mwh;
+    s->e_capacity_mwh = closed_stats_.e_capacity_mwh;
+    s->devices = closed_.devices;
+    s->devices_online = closed_.devices;
+    s->reporting = closed_.devices - closed_missing_;
+    s->charging = closed_stats_.devices_on;  // devices on, either direction
+    s->opted_out = closed_stats_.opted_out;
+}
+
+}  // namespace packetgrid::net::detail

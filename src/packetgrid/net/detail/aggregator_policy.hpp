@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Internal to the net module: the aggregator of a sharded VPP (docs/scale-out.md). It holds
+// no device: each step it combines the shards' integer sums into the VPP's report for the
+// grid side and, on the grid's reference, runs the grant cutoff over the shards' bucket
+// totals (a second round for the cutoff's bucket when needed) with the VPP's one
+// coordinator, whose ledger takes exactly what the shards grant.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "packetgrid/net/detail/hub_registry.hpp"
+#include "packetgrid/net/shard_reports.hpp"
+
+namespace packetgrid::net::detail {
+
+class AggregatorPolicy {
+  public:
+    explicit AggregatorPolicy(const DeviceHubOptions& o);
+
+    ShardReports::Outcome report(Registry& reg, const ShardReport& r, double t_s);
+    ShardReports::Outcome entries(Registry& reg, const BucketEntries& e);
+    // Closes a step or a second round whose deadline has passed, without the shards that
+    // have not answered.
+    void tick(Registry& reg, double t_s);
+    bool reference(Registry& reg, std::int64_t step, double p_ref_mw, double t_s);
+    void flush(Registry& reg, double t_s);
+
+    void set_deadline(double s) { deadline_ = s; }
+    double reference_mw() const { return period_.p_ref_mw; }
+    double target_mw() const { return period_.p_target_mw; }
+    // The VPP as the last combined step shows it.
+    void fill(HubState* s) const;
+
+  private:
+    struct Round {
+        std::int64_t step = 0;
+        pem::CutoffRule rule;
+        pem::CutoffSearch search;
+        pem::BucketTotals totals;   // of the shards counted
+        std::vector<int> included;  // the shards whose requests the decision counts
+        BucketRound entries{1, 0};
+        double since_s = 0.0;
+    };
+    void close_step(Registry& reg, std::int64_t step, double t_s);
+    void search(Registry& reg, Round round, double t_s);
+    void decide(Registry& reg, const Round& round, const pem::GrantCutoff& cutoff);
+    std::int64_t count_requests(const pem::BucketTotals& totals) const;
+
+    int shards_;
+    ShardReports reports_;
+    std::vector<std::optional<ShardReport>> last_;  // per shard: its stand-in when absent
+    CombinedStep closed_;                           // the step last closed
+    pem::FleetStepStats closed_stats_;
+    std::int64_t closed_missing_ = 0;
+    std::int64_t collecting_ = 0, decided_ = -1;
+    double deadline_ = 10.0;
+    double opened_s_ = 0.0;  // when the first report of the step being collected came
+    std::optional<std::pair<std::int64_t, double>> waiting_;
+    std::optional<Round> round_;
+    Period period_;
+    std::int64_t absent_logged_ = 0;
+};
+
+}  // namespace packetgrid::net::detail

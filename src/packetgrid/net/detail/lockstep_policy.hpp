@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Internal to the net module: the lockstep policy of a hub (packetgrid hil --lockstep).
+// Requests wait for their step's decision and are decided together; a step's state is
+// closed once every online device has reported it, or at its deadline. A whole hub then
+// publishes the step's report and decides on the grid's reference; a shard sends the step's
+// integer sums and its requests' bucket totals to the aggregator and applies the cutoff the
+// aggregator sends back (docs/scale-out.md).
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "packetgrid/net/detail/hub_registry.hpp"
+#include "packetgrid/net/shard_protocol.hpp"
+
+namespace packetgrid::net::detail {
+
+class LockstepPolicy {
+  public:
+    // A request; its step is the one after the device's latest report (a device sends its
+    // requests of a step before its status of it, so they are in when the step closes).
+    void request(
+        const Registry& reg, std::uint32_t slot, std::uint64_t seq, PacketMode mode, double t_s);
+    // Stores a report; `counts` says whether it completes a device's report of the step
+    // being collected.
+    void status(Device& d, const Status& s, bool* counts);
+    void counted(Registry& reg);
+    void device_offline(const Device& d);
+    void connections_closed(Registry& reg);
+    void tick(Registry& reg, double t_s);
+    // Whole hub: the grid's reference for `step`.
+    bool reference(
+        Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies);
+    void flush(Registry& reg, double t_s, AddressedReplies& replies);
+    // Shard: the aggregator's round-2 query and its decision.
+    bool query(Registry& reg, const CutoffQuery& q, std::string* why);
+    bool cutoff(Registry& reg,
+                const CutoffDecision& c,
+                double t_s,
+                AddressedReplies& replies,
+                std::string* why);
+
+    void set_deadline(double s) { deadline_ = s; }
+    double reference_mw() const { return period_.p_ref_mw; }
+    double target_mw() const { return period_.p_target_mw; }
+    const std::vector<double>& latency_ms() const { return latency_ms_; }
+
+  private:
+    struct Pending {
+        std::uint32_t slot;
+        std::uint64_t seq;
+        PacketMode mode;
+        double t_s;
+        std::int64_t step;
+        pem::KeyedRequest keyed;  // a shard's: keyed when its step closes
+    };
+    void complete_steps(Registry& reg, bool deadline);
+    void report_to_aggregator(Registry& reg, std::int64_t step, const HubSums& sums);
+    // Replies to the step's requests (granted[i] for requests[i]) and the go for the next.
+    void answer(Registry& reg,
+                std::vector<Pending>& requests,
+                const std::vector<std::uint8_t>& granted,
+                std::int64_t step,
+                double t_s,
+                AddressedReplies& replies);
+    void note_latency(double ms);
+
+    Period period_;                // the step decided last
+    std::int64_t collecting_ = 0;  // the step whose reports are awaited
+    std::int64_t reported_ = 0;    // online devices that reported it
+    std::int64_t decided_ = -1;    // the last step decided
+    double deadline_ = 10.0, collecting_since_s_ = 0.0;
+    std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
+    std::vector<Pending> pending_;
+    // A shard's requests of each step it reported and the aggregator has not decided.
+    std::map<std::int64_t, std::vector<Pending>> reported_requests_;
+    std::vector<pem::PacketRequest> batch_;
+    std::vector<std::uint8_t> granted_;
+    std::vector<double> latency_ms_;
+    std::uint64_t latency_seen_ = 0;
+};
+
+}  // namespace packetgrid::net::detail
