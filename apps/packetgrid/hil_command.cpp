@@ -147,6 +147,13 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
                   "The server's durable state (SQLite); a server that dies is started again "
                   "from it (paced runs)");
     h->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
+    h->add_option("--shards", a.shards,
+                  "Shard the fleet VPP over N vpp-server shards and an aggregator, coordinated "
+                  "over NATS (lockstep; docs/scale-out.md)");
+    h->add_option("--nats", a.nats_url,
+                  "With --shards: an existing NATS server or cluster (default: hil starts one)");
+    h->add_option("--nats-cluster", a.nats_cluster,
+                  "With --shards and no --nats: the NATS nodes hil starts (1 or 3)");
     h->add_flag("--quiet,-q", a.quiet, "No progress output");
 
     a.bridge_cmd = app.add_subcommand(
@@ -188,7 +195,9 @@ class HilRun {
     explicit HilRun(const HilArgs& a);
     ~HilRun();
 
+    void start_broker();
     void start_server();
+    void start_shards();
     void start_emulator();
     void start_bridge();
     /// Runs the grid process to its end; 130 if interrupted, 0 when it succeeded.
@@ -212,6 +221,11 @@ class HilRun {
     }
     void make_credentials();
     nlohmann::json state() const { return server_get(server_, "/api/state", operator_token_); }
+    nlohmann::json shard_state(std::size_t i) const {
+        return server_get(shards_[i], "/api/state", operator_token_);
+    }
+    std::int64_t devices_online() const;
+    std::vector<std::string> server_flags() const;
     void wait_server_ready(double timeout_s);
     void restart_server(const Child& died);
 
@@ -231,6 +245,9 @@ class HilRun {
     Child* server_child_ = nullptr;
     Child* emulator_ = nullptr;
     int server_restarts_ = 0;
+    // Scale-out: the shards' endpoints (server_ is then the aggregator) and the broker.
+    std::vector<pg::net::Endpoint> shards_;
+    std::string nats_url_;
     std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
@@ -247,6 +264,15 @@ HilRun::HilRun(const HilArgs& a)
     // restarted mid-step cannot rejoin it.
     if (a.lockstep && !a.state.empty())
         throw pg::core::ConfigError("hil: --state is for paced runs, not --lockstep");
+    if (a.shards < 0 || a.shards > 64)
+        throw pg::core::ConfigError(fmt::format("hil: --shards {} is not in [0, 64]", a.shards));
+    if (a.shards > 0 && !a.lockstep)
+        throw pg::core::ConfigError("hil: --shards runs in lockstep only (give --lockstep)");
+    if (a.nats_cluster != 1 && a.nats_cluster != 3)
+        throw pg::core::ConfigError(
+            fmt::format("hil: --nats-cluster {} is not 1 or 3", a.nats_cluster));
+    if (a.shards == 0 && (!a.nats_url.empty() || a.nats_cluster != 1))
+        throw pg::core::ConfigError("hil: --nats and --nats-cluster are for --shards N");
     server_.port = a.server_port > 0 ? a.server_port : free_port();
     bridge_port_ = free_port();
     periods_ = std::llround(sc_.duration_s / fleet_.vpp.fleet.device_step_s);
@@ -260,6 +286,11 @@ HilRun::HilRun(const HilArgs& a)
         tls_ = make_throwaway_tls(sup_, dir_);
         server_.tls = true;
         server_.ca_file = tls_->ca_cert;
+    }
+    for (int i = 0; i < a.shards; ++i) {
+        pg::net::Endpoint e = server_;
+        e.port = free_port();
+        shards_.push_back(e);
     }
 }
 
@@ -285,36 +316,104 @@ void HilRun::wait_server_ready(double timeout_s) {
                [&] { return !server_get(server_, "/healthz", "").is_null(); });
 }
 
-void HilRun::start_server() {
-    // hil's devices are its own emulator, whose shards carry whole fleets and whose paced
-    // devices send many messages a wall second: no rate limit to speak of.
-    std::vector<std::string> args = {self_,
-                                     "vpp-server",
-                                     a_.scenario,
-                                     "--port",
-                                     std::to_string(server_.port),
-                                     "--db",
-                                     credential_file_.string(),
-                                     "--max-rate",
-                                     "1e9",
-                                     "--max-device-rate",
-                                     "1e9"};
-    if (a_.lockstep)
-        args.push_back("--lockstep");
-    else
-        args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
+// Every server's flags: its credentials, TLS, and no rate limit to speak of (hil's devices
+// are its own emulator, whose connections carry whole fleets).
+std::vector<std::string> HilRun::server_flags() const {
+    std::vector<std::string> args = {"--db", credential_file_.string(), "--max-rate",
+                                     "1e9",  "--max-device-rate",       "1e9"};
     if (tls_)
         args.insert(args.end(), {"--tls-cert", tls_->server_cert.string(), "--tls-key",
                                  tls_->server_key.string()});
+    return args;
+}
+
+std::string nats_server_binary() {
+    for (const char* p : {"/usr/sbin/nats-server", "/usr/bin/nats-server"})
+        if (fs::exists(p)) return p;
+    throw pg::core::ConfigError(
+        "hil: --shards needs nats-server (Debian package nats-server; tools/install-deps.sh)");
+}
+
+// A NATS server, or a cluster of three on loopback, each node its own process.
+void HilRun::start_broker() {
+    if (!a_.nats_url.empty()) {
+        nats_url_ = a_.nats_url;
+        return;
+    }
+    const std::string bin = nats_server_binary();
+    const int n = a_.nats_cluster;
+    std::vector<std::uint16_t> ports, routes;
+    for (int i = 0; i < n; ++i) ports.push_back(free_port()), routes.push_back(free_port());
+    for (int i = 0; i < n; ++i) {
+        std::vector<std::string> args = {bin, "-a", "127.0.0.1", "-p", std::to_string(ports[i])};
+        if (n > 1) {
+            std::string others;
+            for (int j = 0; j < n; ++j)
+                if (j != i)
+                    others +=
+                        fmt::format("{}nats://127.0.0.1:{}", others.empty() ? "" : ",", routes[j]);
+            args.insert(args.end(),
+                        {"--cluster_name", "packetgrid", "--cluster",
+                         fmt::format("nats://127.0.0.1:{}", routes[i]), "--routes", others});
+        }
+        sup_.start(fmt::format("nats-{}", i), args);
+        nats_url_ += fmt::format("{}nats://127.0.0.1:{}", i ? "," : "", ports[i]);
+    }
+    for (int i = 0; i < n; ++i)
+        wait_ready(sup_, g_stop, "the NATS server", 30.0, [&] { return port_open(ports[i]); });
+    say(fmt::format("nats-server: {} node(s) at {}", n, nats_url_));
+}
+
+void HilRun::start_server() {
+    const bool sharded = !shards_.empty();
+    std::vector<std::string> args = {self_, sharded ? "aggregator" : "vpp-server", a_.scenario,
+                                     "--port", std::to_string(server_.port)};
+    const auto flags = server_flags();
+    args.insert(args.end(), flags.begin(), flags.end());
+    if (sharded)
+        args.insert(args.end(), {"--shards", std::to_string(shards_.size()), "--nats", nats_url_});
+    else if (a_.lockstep)
+        args.push_back("--lockstep");
+    else
+        args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
     if (!a_.state.empty()) args.insert(args.end(), {"--state", a_.state});
-    server_child_ = &sup_.start("vpp-server", with_sets(args),
+    server_child_ = &sup_.start(sharded ? "aggregator" : "vpp-server", with_sets(args),
                                 {env_entry(pg::net::Role::kOperator, operator_token_),
                                  env_entry(pg::net::Role::kGrid, grid_token_)});
-    say(fmt::format("vpp-server (pid {}) on {} ({}); operator token in {}", server_child_->pid,
-                    server_.url("http"),
+    say(fmt::format("{} (pid {}) on {} ({}); operator token in {}",
+                    sharded ? "aggregator" : "vpp-server", server_child_->pid, server_.url("http"),
                     a_.lockstep ? "lockstep" : fmt::format("speed {}", a_.speed),
                     operator_token_file_.string()));
     wait_server_ready(300.0);
+}
+
+void HilRun::start_shards() {
+    for (std::size_t i = 0; i < shards_.size(); ++i) {
+        std::vector<std::string> args = {self_,       "vpp-server",
+                                         a_.scenario, "--lockstep",
+                                         "--shard",   fmt::format("{}/{}", i, shards_.size()),
+                                         "--nats",    nats_url_,
+                                         "--port",    std::to_string(shards_[i].port)};
+        const auto flags = server_flags();
+        args.insert(args.end(), flags.begin(), flags.end());
+        const Child& c = sup_.start(fmt::format("shard-{}", i), with_sets(args),
+                                    {env_entry(pg::net::Role::kOperator, operator_token_)});
+        say(fmt::format("shard {}/{} (pid {}) on {}", i, shards_.size(), c.pid,
+                        shards_[i].url("http")));
+    }
+    for (std::size_t i = 0; i < shards_.size(); ++i)
+        wait_ready(sup_, g_stop, fmt::format("shard {}", i), 300.0,
+                   [&] { return !server_get(shards_[i], "/healthz", "").is_null(); });
+}
+
+std::int64_t HilRun::devices_online() const {
+    std::int64_t n = 0;
+    for (std::size_t i = 0; i < std::max<std::size_t>(shards_.size(), 1); ++i) {
+        const auto j = shards_.empty() ? state() : shard_state(i);
+        if (!j.is_object()) return -1;
+        n += j["vpp"][fleet_.name]["devices_online"].get<std::int64_t>();
+    }
+    return n;
 }
 
 void HilRun::restart_server(const Child& died) {
@@ -327,18 +426,11 @@ void HilRun::restart_server(const Child& died) {
 }
 
 void HilRun::start_emulator() {
-    std::vector<std::string> args = {self_,
-                                     "emulate",
-                                     a_.scenario,
-                                     "--server",
-                                     server_.url("ws"),
-                                     "--tokens",
-                                     device_tokens_.string(),
-                                     "--vpp",
-                                     fleet_.name,
-                                     "--connections",
-                                     std::to_string(a_.connections),
-                                     "-q"};
+    std::vector<std::string> args = {self_, "emulate", a_.scenario};
+    if (shards_.empty()) args.insert(args.end(), {"--server", server_.url("ws")});
+    for (const auto& e : shards_) args.insert(args.end(), {"--server", e.url("ws")});
+    args.insert(args.end(), {"--tokens", device_tokens_.string(), "--vpp", fleet_.name,
+                             "--connections", std::to_string(a_.connections), "-q"});
     if (tls_) args.insert(args.end(), {"--tls-ca", tls_->ca_cert.string()});
     if (a_.lockstep) {
         args.insert(args.end(), {"--lockstep", "--steps", std::to_string(periods_)});
@@ -348,14 +440,10 @@ void HilRun::start_emulator() {
                                  std::to_string(periods_ + periods_ / 10 + 60)});
     }
     emulator_ = &sup_.start("emulate", with_sets(args));
-    say(a_.connections == 0
-            ? fmt::format("emulator: {} devices, one connection each", devices_)
-            : fmt::format("emulator: {} devices over {} connections", devices_, a_.connections));
-    wait_ready(sup_, g_stop, "the devices", 600.0, [&] {
-        const auto j = state();
-        return j.is_object() &&
-               j["vpp"][fleet_.name]["devices_online"].get<std::int64_t>() == devices_;
-    });
+    say(a_.connections == 0 ? fmt::format("emulator: {} devices, one connection each", devices_)
+                            : fmt::format("emulator: {} devices over {} connections{}", devices_,
+                                          a_.connections, shards_.empty() ? "" : " per shard"));
+    wait_ready(sup_, g_stop, "the devices", 600.0, [&] { return devices_online() == devices_; });
 }
 
 void HilRun::start_bridge() {
@@ -431,8 +519,29 @@ nlohmann::ordered_json network_section(const nlohmann::json& state, const std::s
     return net;
 }
 
+// The shards' counters added up, as one server's state would show them (decision latency:
+// the slowest shard's).
+nlohmann::json combined_shard_state(const std::vector<nlohmann::json>& states,
+                                    const std::string& vpp) {
+    nlohmann::json out = states.front();
+    auto& k = out["vpp"][vpp]["counters"];
+    for (std::size_t i = 1; i < states.size(); ++i) {
+        if (!states[i].is_object()) return {};
+        for (const auto& [name, v] : states[i]["vpp"][vpp]["counters"].items()) {
+            if (name.ends_with("_ms"))
+                k[name] = std::max(k[name].get<double>(), v.get<double>());
+            else if (v.is_number_integer())
+                k[name] = k[name].get<std::int64_t>() + v.get<std::int64_t>();
+        }
+    }
+    return out;
+}
+
 void HilRun::add_network_figures() {
-    const auto st = state();
+    const auto aggregator = state();
+    std::vector<nlohmann::json> shard_states;
+    for (std::size_t i = 0; i < shards_.size(); ++i) shard_states.push_back(shard_state(i));
+    const auto st = shards_.empty() ? aggregator : combined_shard_state(shard_states, fleet_.name);
     sup_.stop(*emulator_);  // a free-running emulator reports on SIGTERM; lockstep's has ended
     const nlohmann::json emu = last_json_line(dir_ / "emulate.log");
     sup_.stop_all();
@@ -451,6 +560,19 @@ void HilRun::add_network_figures() {
     net["bridge_latency_ms"] = a_.latency_ms;
     net["bridge_quantum_mw"] = a_.quantum_mw;
     net.update(network_section(st, fleet_.name));
+    if (!shards_.empty() && aggregator.is_object()) {
+        const auto& k = aggregator["vpp"][fleet_.name]["counters"];
+        net["shards"] = shards_.size();
+        net["nats_nodes"] = a_.nats_url.empty() ? a_.nats_cluster : 0;
+        net["aggregator"] = {{"requests_decided", k["requests_decided"]},
+                             {"grants", k["grants"]},
+                             {"cutoff_queries", k["cutoff_queries"]},
+                             {"steps_shards_absent", k["steps_shards_absent"]},
+                             {"broker_duplicates", k["broker_duplicates"]},
+                             {"broker_late", k["broker_late"]},
+                             {"broker_refused", k["broker_refused"]},
+                             {"broker", aggregator["broker"]}};
+    }
     if (!a_.state.empty())
         net["recovery"] = {{"server_restarts", server_restarts_},
                            {"downtime_s", st["recovery"]["downtime_s"]},
@@ -489,7 +611,9 @@ int run_hil(const HilArgs& a) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     HilRun run(a);
+    if (a.shards > 0) run.start_broker();
     run.start_server();
+    if (a.shards > 0) run.start_shards();
     run.start_emulator();
     run.start_bridge();
     if (const int rc = run.run_grid(); rc != 0) return rc;

@@ -397,6 +397,7 @@ int main(int argc, char** argv) {
         if (*synth_cmd) return synth_command(synth);
         if (*demo_cmd) return demo_command(demo);
         if (*net.server_cmd) return run_vpp_server(net);
+        if (*net.aggregator_cmd) return run_aggregator(net);
         if (*net.emulate_cmd) return run_emulate(net);
         if (*hil.hil_cmd) return run_hil(hil);
         if (*hil.bridge_cmd) return run_bridge_command(hil);

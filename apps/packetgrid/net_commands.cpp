@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <memory>
 #include <thread>
 
@@ -63,12 +64,10 @@ struct WarmCoordinators {
 
 }  // namespace
 
-void add_net_commands(CLI::App& app, NetArgs& a) {
-    a.server_cmd = app.add_subcommand(
-        "vpp-server", "Run the VPP as a live WebSocket server (devices at /ws/device)");
-    auto* s = a.server_cmd;
-    s->add_option("scenario", a.scenario,
-                  "Scenario whose fleet VPPs are served (coordinator, period, packet)");
+namespace {
+
+// What vpp-server and aggregator share: the listening side, credentials, rates.
+void add_server_options(CLI::App* s, NetArgs& a) {
     s->add_option("--address", a.address, "Address to bind (default 127.0.0.1)");
     s->add_option("--port", a.port, "TCP port (default 8750; 0 picks a free one)");
     s->add_option("--tls-cert", a.tls_cert, "PEM certificate chain: serve https and wss only");
@@ -80,9 +79,6 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
                   "tokens may also come from PACKETGRID_{OPERATOR,VIEWER,GRID}_TOKEN");
     s->add_flag("--open-devices", a.open_devices,
                 "Accept devices without credentials (loopback testing only)");
-    s->add_option("--state", a.state,
-                  "SQLite file of the durable state (registry, sequences, packet ledger)");
-    add_speed_option(*s, a.speed, "Clock speed of the decision periods (default 1: real time)");
     s->add_option("--duration-s", a.duration_s, "Stop after this many seconds (default: Ctrl-C)");
     s->add_option("--set", a.overrides, "Override a scenario key: key=value (repeatable)");
     s->add_option("--max-rate", a.max_rate,
@@ -90,16 +86,47 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
     s->add_option("--max-device-rate", a.max_device_rate,
                   "Messages per second one device may send (default 100)");
     s->add_option("--report-deadline-s", a.report_deadline_s,
-                  "Seconds a state waits for missing reports (default 10)");
+                  "Seconds a state (a shard's report at the aggregator) waits for missing "
+                  "reports (default 10)");
+    s->add_option(
+        "--nats", a.nats_url,
+        "Sharded VPP: the NATS server(s), nats://host:port[,nats://...] (docs/scale-out.md)");
+}
+
+}  // namespace
+
+void add_net_commands(CLI::App& app, NetArgs& a) {
+    a.server_cmd = app.add_subcommand(
+        "vpp-server", "Run the VPP as a live WebSocket server (devices at /ws/device)");
+    auto* s = a.server_cmd;
+    s->add_option("scenario", a.scenario,
+                  "Scenario whose fleet VPPs are served (coordinator, period, packet)");
+    add_server_options(s, a);
+    s->add_option("--state", a.state,
+                  "SQLite file of the durable state (registry, sequences, packet ledger)");
+    add_speed_option(*s, a.speed, "Clock speed of the decision periods (default 1: real time)");
     s->add_flag("--lockstep", a.lockstep,
                 "Decide each step's requests together when the grid's reference comes");
+    s->add_option("--shard", a.shard,
+                  "Serve shard I of N of a sharded VPP (I/N, lockstep; with --nats): the devices "
+                  "enrolled in it, reporting each step to the aggregator");
+
+    a.aggregator_cmd = app.add_subcommand(
+        "aggregator",
+        "Combine a sharded VPP's shards (over NATS) into the VPP the grid side sees (/ws/grid)");
+    auto* g = a.aggregator_cmd;
+    g->add_option("scenario", a.scenario, "Scenario whose fleet VPPs are aggregated")->required();
+    add_server_options(g, a);
+    g->add_option("--shards", a.shards, "Number of shards of each VPP")->required();
 
     a.emulate_cmd = app.add_subcommand(
         "emulate", "Emulate a scenario's PEM fleet as devices connecting to a VPP server");
     auto* e = a.emulate_cmd;
     e->add_option("scenario", a.scenario, "Scenario whose fleet is emulated")->required();
     e->add_option("--vpp", a.vpp, "Fleet VPP of the scenario (default: the first)");
-    e->add_option("--server", a.server, "The server: ws://host:port or wss://host:port");
+    e->add_option("--server", a.servers,
+                  "The server: ws://host:port or wss://host:port (default ws://127.0.0.1:8750); "
+                  "repeated, a sharded VPP's shards in shard order");
     e->add_option("--tls-ca", a.tls_ca, "wss: the CA certificate the server's must chain to");
     e->add_option("--tokens", a.tokens,
                   "The devices' credentials: 'id token' lines (packetgrid devices add)");
@@ -114,8 +141,30 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
     e->add_flag("--quiet,-q", a.quiet, "No progress output");
 }
 
-int run_vpp_server(const NetArgs& a) {
+namespace {
+
+// `--shard I/N`: the shard index and count, or a ConfigError naming what is wrong.
+std::pair<int, int> parse_shard(const std::string& text) {
+    int index = -1, count = 0;
+    char slash = 0, extra = 0;
+    const int n = std::sscanf(text.c_str(), "%d%c%d%c", &index, &slash, &count, &extra);
+    if (n != 3 || slash != '/')
+        throw pg::core::ConfigError(
+            fmt::format("vpp-server: --shard '{}' is not I/N (for example 0/4)", text));
+    if (count < 1 || count > 1024)
+        throw pg::core::ConfigError(
+            fmt::format("vpp-server: --shard '{}': the shard count must be in [1, 1024]", text));
+    if (index < 0 || index >= count)
+        throw pg::core::ConfigError(fmt::format(
+            "vpp-server: --shard '{}': the shard index must be in [0, {}]", text, count - 1));
+    return {index, count};
+}
+
+// One server process: a whole VPP server, a shard of it, or its aggregator.
+int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
     lift_open_file_limit();
+    const char* name = role == pg::net::HubRole::kAggregator ? "aggregator" : "vpp-server";
+    const bool lockstep = a.lockstep || role != pg::net::HubRole::kWhole;
     pg::net::VppServerOptions o;
     o.address = a.address;
     o.port = a.port;
@@ -128,17 +177,31 @@ int run_vpp_server(const NetArgs& a) {
     o.state_file = a.state;
     o.speed = a.speed;
     o.max_messages_per_s = a.max_rate;
+    if (role != pg::net::HubRole::kWhole) {
+        if (a.nats_url.empty())
+            throw pg::core::ConfigError(fmt::format("{}: a sharded VPP needs --nats URL", name));
+        if (!a.state.empty())
+            throw pg::core::ConfigError(
+                fmt::format("{}: --state is not for a sharded VPP (lockstep)", name));
+        o.nats.url = a.nats_url;
+    }
     std::unique_ptr<WarmCoordinators> warm;
     if (!a.scenario.empty()) {
         const auto sc = pg::sim::load_scenario(a.scenario, a.overrides);
-        o.vpps = pg::net::hub_options(sc, a.lockstep);
-        if (a.lockstep) warm = std::make_unique<WarmCoordinators>(sc);
-    } else if (a.lockstep) {
-        throw pg::core::ConfigError("vpp-server: --lockstep needs a scenario");
+        o.vpps = pg::net::hub_options(sc, lockstep);
+        // A shard's coordinator never decides: only the whole server and the aggregator
+        // need the burn-in's.
+        if (lockstep && role != pg::net::HubRole::kShard)
+            warm = std::make_unique<WarmCoordinators>(sc);
+    } else if (lockstep) {
+        throw pg::core::ConfigError(fmt::format("{}: lockstep needs a scenario", name));
     }
     for (auto& h : o.vpps) {
         h.max_messages_per_device_s = a.max_device_rate;
         h.report_deadline_s = a.report_deadline_s;
+        h.role = role;
+        h.shard = shard;
+        h.shards = shards;
     }
     o.check_command = [](const std::string& text, std::string* why) {
         pg::sim::OperatorCommand c;
@@ -149,9 +212,14 @@ int run_vpp_server(const NetArgs& a) {
     server.start();
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
-    fmt::print(stderr,
-               "vpp-server: listening on {}://{}:{} (devices: /ws/device; operator: /api/state)\n",
-               a.tls_cert.empty() ? "http" : "https", o.address, server.port());
+    fmt::print(
+        stderr, "{}: listening on {}://{}:{} ({}; operator: /api/state)\n", name,
+        a.tls_cert.empty() ? "http" : "https", o.address, server.port(),
+        role == pg::net::HubRole::kAggregator
+            ? fmt::format("{} shards over {}; grid: /ws/grid", shards, a.nats_url)
+        : role == pg::net::HubRole::kShard
+            ? fmt::format("shard {}/{} over {}; devices: /ws/device", shard, shards, a.nats_url)
+            : std::string("devices: /ws/device"));
     const auto start = std::chrono::steady_clock::now();
     while (!g_stop) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -162,6 +230,28 @@ int run_vpp_server(const NetArgs& a) {
     fmt::print("{}", server.state_json());
     server.stop();
     return 0;
+}
+
+}  // namespace
+
+int run_vpp_server(const NetArgs& a) {
+    if (a.shard.empty()) {
+        if (!a.nats_url.empty())
+            throw pg::core::ConfigError("vpp-server: --nats is for a shard (--shard I/N)");
+        return serve(a, pg::net::HubRole::kWhole, 0, 1);
+    }
+    if (!a.lockstep)
+        throw pg::core::ConfigError(
+            "vpp-server: a shard runs in lockstep only (give --lockstep; docs/scale-out.md)");
+    const auto [index, count] = parse_shard(a.shard);
+    return serve(a, pg::net::HubRole::kShard, index, count);
+}
+
+int run_aggregator(const NetArgs& a) {
+    if (a.shards < 1 || a.shards > 1024)
+        throw pg::core::ConfigError(
+            fmt::format("aggregator: --shards {} is not in [1, 1024]", a.shards));
+    return serve(a, pg::net::HubRole::kAggregator, 0, a.shards);
 }
 
 int run_emulate(const NetArgs& a) {
@@ -180,8 +270,13 @@ int run_emulate(const NetArgs& a) {
     std::signal(SIGTERM, on_signal);
     o.stop = &g_stop;
     if (a.lockstep) o.timeout_s = 120.0;  // the first go waits for the grid process to start
-    o.server = pg::net::parse_endpoint(a.server);
+    o.server = pg::net::parse_endpoint(a.servers.empty() ? "ws://127.0.0.1:8750" : a.servers[0]);
     o.server.ca_file = a.tls_ca;
+    if (a.servers.size() > 1)
+        for (const auto& url : a.servers) {
+            o.shard_servers.push_back(pg::net::parse_endpoint(url));
+            o.shard_servers.back().ca_file = a.tls_ca;
+        }
     o.vpp = spec.name;
     if (!a.tokens.empty()) o.tokens = pg::net::read_token_file(a.tokens);
     o.connections = a.connections;

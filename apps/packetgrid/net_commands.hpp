@@ -9,6 +9,7 @@
 
 struct NetArgs {
     CLI::App* server_cmd = nullptr;
+    CLI::App* aggregator_cmd = nullptr;
     CLI::App* emulate_cmd = nullptr;
     std::string scenario, vpp;
     // vpp-server
@@ -17,8 +18,12 @@ struct NetArgs {
     std::string tls_cert, tls_key, db, state;
     bool allow_plaintext = false, open_devices = false;
     double max_device_rate = 100.0, report_deadline_s = 10.0;
-    // emulate
-    std::string server = "ws://127.0.0.1:8750", tls_ca, tokens;
+    // scale-out: a shard "I/N" of vpp-server, the aggregator's shard count, the broker
+    std::string shard, nats_url;
+    int shards = 0;
+    // emulate: one server, or a sharded VPP's shards in shard order
+    std::vector<std::string> servers;
+    std::string tls_ca, tokens;
     double speed = 1.0;
     bool unpaced = false;
     double duration_s = 0.0;
@@ -31,6 +36,7 @@ struct NetArgs {
 };
 void add_net_commands(CLI::App& app, NetArgs& args);
 int run_vpp_server(const NetArgs& args);
+int run_aggregator(const NetArgs& args);
 int run_emulate(const NetArgs& args);
 
 struct HilArgs {
@@ -46,6 +52,10 @@ struct HilArgs {
     std::uint16_t server_port = 0;                              ///< hil: 0 picks a free one
     std::string operator_token_file, state;
     std::vector<std::string> overrides;
+    // scale-out: shards of the fleet VPP (0: one whole server), an existing broker, or a
+    // local cluster of this many nodes
+    int shards = 0, nats_cluster = 1;
+    std::string nats_url;
 };
 void add_hil_commands(CLI::App& app, HilArgs& args);
 int run_hil(const HilArgs& args);

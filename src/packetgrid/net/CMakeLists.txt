@@ -8,7 +8,7 @@ packetgrid_module(net
             emulator.cpp grid_link.cpp bridge.cpp layout.cpp credentials.cpp endpoint.cpp
             detail/flat_json.cpp detail/sqlite.cpp detail/tls.cpp detail/state_store.cpp
             detail/operator_api.cpp detail/server_core.cpp detail/hub_registry.cpp
-            detail/lockstep_policy.cpp detail/aggregator_policy.cpp
+            detail/lockstep_policy.cpp detail/aggregator_policy.cpp detail/server_broker.cpp
             nats_connection.cpp shard_protocol.cpp shard_reports.cpp
     PUBLIC packetgrid::pem packetgrid::sim
     PRIVATE Boost::headers Threads::Threads nlohmann_json::nlohmann_json fmt::fmt

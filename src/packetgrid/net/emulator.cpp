@@ -12,6 +12,7 @@
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/layout.hpp"
 #include "packetgrid/net/protocol.hpp"
+#include "packetgrid/net/shard_protocol.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "packetgrid/sim/pacer.hpp"
 
@@ -49,9 +50,11 @@ DeviceMode device_mode(pem::Mode m) {
     return DeviceMode::kIdle;
 }
 
-struct Shard {
+// One connection and the devices it carries (in id order), to one server.
+struct Link {
     WsClient ws;
-    std::uint32_t first = 0, end = 0;  // its devices [first, end)
+    std::size_t server = 0;
+    std::vector<std::uint32_t> devices;
     bool up = false;
     double backoff_s = 0.0;
     clock::time_point next_try;
@@ -65,18 +68,28 @@ class Emulator {
   public:
     Emulator(pem::FleetVpp& vpp, const EmulatorOptions& o)
         : vpp_(vpp), fleet_(vpp.fleet_for_emulation()), o_(o) {
-        const auto n = static_cast<std::uint32_t>(fleet_.size());
-        const std::uint32_t k =
-            o.connections == 0
-                ? n
-                : std::min<std::uint32_t>(n, static_cast<std::uint32_t>(o.connections));
+        if (o_.shard_servers.empty()) o_.shard_servers = {o_.server};
         per_device_ = o.connections == 0;
-        shards_.resize(std::max<std::uint32_t>(k, 1));
-        for (std::uint32_t s = 0; s < shards_.size(); ++s) {
-            shards_[s].first = static_cast<std::uint32_t>(std::uint64_t{n} * s / shards_.size());
-            shards_[s].end =
-                static_cast<std::uint32_t>(std::uint64_t{n} * (s + 1) / shards_.size());
-            shards_[s].backoff_s = o.backoff_initial_s;
+        // Each server's devices (all of them, or a shard's enrolled ones), in K links.
+        const int n_servers = static_cast<int>(o_.shard_servers.size());
+        std::vector<std::vector<std::uint32_t>> enrolled(o_.shard_servers.size());
+        for (std::uint32_t d = 0; d < fleet_.size(); ++d)
+            enrolled[static_cast<std::size_t>(n_servers == 1 ? 0 : shard_of_device(d, n_servers))]
+                .push_back(d);
+        link_of_.assign(fleet_.size(), 0);
+        for (std::size_t j = 0; j < enrolled.size(); ++j) {
+            const std::size_t n = enrolled[j].size();
+            const std::size_t k =
+                std::max<std::size_t>(1, per_device_ ? n : std::min<std::size_t>(n, o.connections));
+            for (std::size_t i = 0; i < k; ++i) {
+                Link& l = links_.emplace_back();
+                l.server = j;
+                l.backoff_s = o.backoff_initial_s;
+                l.devices.assign(
+                    enrolled[j].begin() + static_cast<std::ptrdiff_t>(n * i / k),
+                    enrolled[j].begin() + static_cast<std::ptrdiff_t>(n * (i + 1) / k));
+                for (const std::uint32_t d : l.devices) link_of_[d] = links_.size() - 1;
+            }
         }
         seq_ = o.first_seq > 0 ? o.first_seq
                                : static_cast<std::uint64_t>(
@@ -97,7 +110,7 @@ class Emulator {
         }
         vpp_.burn_in();
         const auto start = clock::now();
-        for (auto& s : shards_) connect(s, /*first=*/true);
+        for (auto& s : links_) connect(s, /*first=*/true);
         if (o_.lockstep) {
             run_lockstep(first_statuses, on_step);
         } else {
@@ -112,19 +125,19 @@ class Emulator {
                             static_cast<double>(k + 1) * fleet_.device_step_s() / o_.speed)));
             }
         }
-        for (auto& s : shards_) s.ws.close();
+        for (auto& s : links_) s.ws.close();
         report_.wall_s = std::chrono::duration<double>(clock::now() - start).count();
         return report_;
     }
 
   private:
     bool stopped() const { return o_.stop != nullptr && o_.stop->load(); }
-    void connect(Shard& s, bool first) {
+    void connect(Link& s, bool first) {
         try {
             s.ws = WsClient();
-            s.ws.connect(o_.server, "/ws/device", o_.timeout_s);
+            s.ws.connect(o_.shard_servers[s.server], "/ws/device", o_.timeout_s);
             std::vector<DeviceMessage> hellos;
-            for (std::uint32_t d = s.first; d < s.end; ++d) {
+            for (const std::uint32_t d : s.devices) {
                 const pem::DeviceReading r = fleet_.device(d);
                 const auto token = o_.tokens.find(d);
                 hellos.push_back(Hello{d,
@@ -146,7 +159,7 @@ class Emulator {
             s.backoff_s = o_.backoff_initial_s;
             if (!first) ++report_.reconnects;
         } catch (const core::IoError& e) {
-            if (first && &s == &shards_.front())
+            if (first && &s == &links_.front())
                 throw core::IoError(
                     fmt::format("emulator: cannot reach the VPP server: {}", e.what()));
             s.up = false;
@@ -182,16 +195,17 @@ class Emulator {
     // Lockstep: report, wait for the server's decisions and its go, run the step; repeat.
     void run_lockstep(const std::vector<Status>& first,
                       const std::function<void(const EmulatorReport&)>& on_step) {
-        for (auto& s : shards_) {
-            if (!s.up) throw core::IoError("emulator: a shard could not connect (lockstep)");
-            std::vector<DeviceMessage> items(first.begin() + s.first, first.begin() + s.end);
+        for (auto& s : links_) {
+            if (!s.up) throw core::IoError("emulator: a connection could not open (lockstep)");
+            std::vector<DeviceMessage> items;
+            for (const std::uint32_t d : s.devices) items.push_back(first[d]);
             send_items(s, items);
         }
         std::int64_t step = 1;
         report_lockstep(step);
         for (std::int64_t k = 0; k < o_.steps; ++k) {
             const std::int64_t grants_before = report_.grants;
-            for (auto& s : shards_) await_go(s, step + 1);
+            for (auto& s : links_) await_go(s, step + 1);
             report_.denies += static_cast<std::int64_t>(fleet_.requests().size()) -
                               (report_.grants - grants_before);
             fleet_.apply_grants(granted_);
@@ -203,8 +217,8 @@ class Emulator {
         }
         // Every shard's last reports must be read before any shard closes (a closed
         // connection's devices leave the step): a heartbeat each, and its answer.
-        for (auto& s : shards_) s.ws.send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
-        for (auto& s : shards_) {
+        for (auto& s : links_) s.ws.send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
+        for (auto& s : links_) {
             for (;;) {
                 const auto reply = s.ws.receive(o_.timeout_s);
                 if (!reply) throw core::IoError("emulator: no answer to the last heartbeat");
@@ -219,17 +233,28 @@ class Emulator {
         }
     }
 
-    // Every device's status of `step` and the requests it emitted, shard by shard.
+    // The requests each link's devices emitted, by link.
+    std::vector<std::vector<std::size_t>> requests_by_link() {
+        std::vector<std::vector<std::size_t>> out(links_.size());
+        const auto requests = fleet_.requests();
+        for (std::size_t q = 0; q < requests.size(); ++q)
+            out[link_of_[requests[q].device]].push_back(q);
+        return out;
+    }
+
+    // The requests the devices emitted in `step` and their statuses of it, link by link:
+    // requests first, so that a server which has a device's status of a step has its
+    // requests of it too (a shard's report of the step carries them, docs/scale-out.md).
     void report_lockstep(std::int64_t step) {
         const auto requests = fleet_.requests();
         granted_.assign(requests.size(), 0);
         request_index_.clear();
-        std::size_t q = 0;
-        for (auto& s : shards_) {
+        const auto by_link = requests_by_link();
+        for (std::size_t i = 0; i < links_.size(); ++i) {
+            Link& s = links_[i];
             std::vector<DeviceMessage> items;
-            for (std::uint32_t d = s.first; d < s.end; ++d) items.push_back(status_of(d, step));
-            for (; q < requests.size() && requests[q].device < s.end; ++q)
-                items.push_back(request_of(requests[q], q));
+            for (const std::size_t q : by_link[i]) items.push_back(request_of(requests[q], q));
+            for (const std::uint32_t d : s.devices) items.push_back(status_of(d, step));
             s.sent_at.assign(1, clock::now());
             send_items(s, items);
         }
@@ -243,7 +268,7 @@ class Emulator {
                        fleet_.z(r.device)};
     }
 
-    void send_items(Shard& s, const std::vector<DeviceMessage>& items) {
+    void send_items(Link& s, const std::vector<DeviceMessage>& items) {
         for (std::size_t i = 0; i < items.size(); i += kItemsPerFrame) {
             std::vector<DeviceMessage> chunk(
                 items.begin() + static_cast<std::ptrdiff_t>(i),
@@ -254,7 +279,7 @@ class Emulator {
     }
 
     // Reads the shard's replies up to the go for `step`: grants and denies of its requests.
-    void await_go(Shard& s, std::int64_t step) {
+    void await_go(Link& s, std::int64_t step) {
         for (;;) {
             const auto reply = s.ws.receive(o_.timeout_s);
             if (!reply)
@@ -299,19 +324,19 @@ class Emulator {
         const auto requests = fleet_.requests();
         granted_.assign(requests.size(), 0);
         request_index_.clear();
-        // Frames per shard: statuses, then requests, a heartbeat closing each batch frame so
+        // Frames per link: statuses, then requests, a heartbeat closing each batch frame so
         // that every frame is answered.
-        std::size_t q = 0;
-        for (auto& s : shards_) {
+        const auto by_link = requests_by_link();
+        for (std::size_t li = 0; li < links_.size(); ++li) {
+            Link& s = links_[li];
             s.frames.clear();
             s.sent_at.clear();
             s.carries_requests.clear();
             if (!s.up && clock::now() >= s.next_try) connect(s, false);
             std::vector<DeviceMessage> items;
             std::vector<DeviceMessage> reqs;
-            for (std::uint32_t d = s.first; d < s.end; ++d) items.push_back(status_of(d, -1));
-            for (; q < requests.size() && requests[q].device < s.end; ++q)
-                reqs.push_back(request_of(requests[q], q));
+            for (const std::uint32_t d : s.devices) items.push_back(status_of(d, -1));
+            for (const std::size_t q : by_link[li]) reqs.push_back(request_of(requests[q], q));
             if (!s.up) {
                 report_.requests_while_down += static_cast<std::int64_t>(reqs.size());
                 continue;
@@ -349,21 +374,21 @@ class Emulator {
             }
         }
         const std::int64_t grants_before = report_.grants;
-        for (auto& s : shards_) collect(s);
+        for (auto& s : links_) collect(s);
         // Denied: every request not granted (a deny, an error, no reply, a connection down).
         report_.denies +=
             static_cast<std::int64_t>(requests.size()) - (report_.grants - grants_before);
         fleet_.apply_grants(granted_);
     }
 
-    void drop(Shard& s, std::size_t requests) {
+    void drop(Link& s, std::size_t requests) {
         report_.requests_while_down += static_cast<std::int64_t>(requests);
         s.up = false;
         s.next_try = clock::now();
         s.frames.clear();
     }
 
-    void collect(Shard& s) {
+    void collect(Link& s) {
         if (!s.up) return;
         for (std::size_t i = 0; i < s.frames.size(); ++i) {
             // A single status frame gets no reply.
@@ -414,7 +439,8 @@ class Emulator {
     pem::Fleet& fleet_;
     EmulatorOptions o_;
     bool per_device_ = false;
-    std::vector<Shard> shards_;
+    std::vector<Link> links_;
+    std::vector<std::size_t> link_of_;  // device -> its link
     std::uint64_t seq_ = 1;
     std::vector<std::uint8_t> granted_;
     std::unordered_map<Key, std::size_t, KeyHash> request_index_;

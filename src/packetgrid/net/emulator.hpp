@@ -25,11 +25,16 @@ namespace packetgrid::net {
 struct EmulatorOptions {
     /// The server (ws:// or wss:// with its CA).
     Endpoint server;
+    /// A sharded VPP's shards, in shard order (docs/scale-out.md): each device connects to
+    /// the one it is enrolled in (shard_of_device) and `connections` counts per shard.
+    /// Empty: every device connects to `server`.
+    std::vector<Endpoint> shard_servers;
     std::string vpp;  ///< empty: the server's first VPP
     /// Each device's own credential, by device id (`packetgrid devices add --tokens-out`);
     /// a device without one says hello with an empty token (an open-devices server only).
     std::unordered_map<std::uint32_t, std::string> tokens;
-    /// Connections; 0 = one per device (single messages), else K shards of batch frames.
+    /// Connections (per shard when sharded); 0 = one per device (single messages), else K
+    /// connections of batch frames, each carrying a contiguous group of the devices.
     int connections = 1;
     /// Device steps to run; the fleet's step length sets the period.
     std::int64_t steps = 0;

@@ -39,7 +39,18 @@ bool VppServerOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, max_queued_bytes_total, max_queued_bytes_total >= max_queued_bytes);
     PG_CHECK_OPTION(why, io_timeout_s, io_timeout_s > 0.0 && io_timeout_s <= 3600.0);
     PG_CHECK_OPTION(why, speed, sim::is_valid_speed(speed));
+    if (sharded() && !nats.is_valid(why)) return false;
+    // A sharded VPP's hubs are of one kind per process: shards or aggregators.
+    for (const auto& v : vpps) {
+        const bool same_role = v.role == vpps.front().role;
+        PG_CHECK_OPTION(why, same_role, same_role);
+    }
     return true;
+}
+
+bool VppServerOptions::sharded() const {
+    return std::any_of(vpps.begin(), vpps.end(),
+                       [](const DeviceHubOptions& v) { return v.role != HubRole::kWhole; });
 }
 
 namespace detail {
@@ -140,6 +151,7 @@ void ServerCore::open() {
         if (!hubs[h]->options().lockstep) schedule_period(h, 1);
     schedule_tick();
     if (credential_store) schedule_credential_check();
+    if (options.sharded()) open_broker();
 }
 
 void ServerCore::accept() {
@@ -258,6 +270,7 @@ void VppServer::stop() {
     if (!im.started || im.stopped) return;
     im.stopped = true;
     auto& c = im.core;
+    c.close_broker();
     asio::post(c.ioc, [&c] {
         beast::error_code ec;
         c.acceptor.close(ec);

@@ -24,6 +24,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/net/nats_connection.hpp"
 
 namespace packetgrid::net {
 
@@ -71,7 +72,12 @@ struct VppServerOptions {
     /// Checks an operator command (POST /api/control, JSON text) before it is forwarded to
     /// the grid process; false with `why` refuses it (400). Empty: forwarded unchecked.
     std::function<bool(const std::string& command, std::string* why)> check_command;
+    /// The broker of a sharded VPP (docs/scale-out.md): used when a hub is a shard or an
+    /// aggregator, whose start fails with a BrokerError naming the URL if no server answers.
+    NatsOptions nats;
     bool is_valid(core::Refusal* why = nullptr) const;
+    /// Whether a hub is a shard or an aggregator (the server then needs the broker).
+    bool sharded() const;
 };
 
 /// Server-wide counters (the hubs keep their own).
@@ -87,6 +93,8 @@ struct ServerCounters {
     std::int64_t tls_failures = 0, accept_errors = 0, handler_exceptions = 0;
     /// Durable state: transactions written.
     std::int64_t state_commits = 0;
+    /// Broker messages for no hub of this server (another VPP's subject).
+    std::int64_t broker_unrouted = 0;
 };
 
 class VppServer {

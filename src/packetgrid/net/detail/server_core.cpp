@@ -149,6 +149,7 @@ std::string ServerCore::on_grid_frame(ConnectionId c,
     if (!hub.lockstep_reference(m.step, m.p_ref_mw, now_s(), replies))
         return encode_grid_error(fmt::format("reference for step {} out of turn", m.step));
     dispatch(replies);
+    publish();  // an aggregator's query or cutoff goes to the broker now
     return "";
 }
 
@@ -259,6 +260,14 @@ void ServerCore::publish() {
         }
     }
     dispatch(replies);
+    if (!broker) return;
+    try {
+        for (auto& h : hubs)
+            for (const auto& m : h->take_broker_messages()) broker->publish(m.subject, m.payload);
+    } catch (const BrokerError& e) {
+        // A shard or an aggregator cut off from the broker cannot take part in a step.
+        fail(e.what());
+    }
 }
 
 std::optional<Role> ServerCore::role_of(std::string_view token) {
@@ -301,7 +310,8 @@ nlohmann::ordered_json server_json(const ServerCounters& c) {
             {"tls_failures", c.tls_failures},
             {"accept_errors", c.accept_errors},
             {"handler_exceptions", c.handler_exceptions},
-            {"state_commits", c.state_commits}};
+            {"state_commits", c.state_commits},
+            {"broker_unrouted", c.broker_unrouted}};
 }
 
 nlohmann::ordered_json hub_json(const DeviceHub& h, double t_s) {
@@ -321,6 +331,12 @@ nlohmann::ordered_json hub_json(const DeviceHub& h, double t_s) {
     v["charging"] = st.charging;
     v["discharging"] = st.discharging;
     v["opted_out"] = st.opted_out;
+    const DeviceHubOptions& o = h.options();
+    v["role"] = o.role == HubRole::kWhole   ? "whole"
+                : o.role == HubRole::kShard ? "shard"
+                                            : "aggregator";
+    if (o.role != HubRole::kWhole) v["shards"] = o.shards;
+    if (o.role == HubRole::kShard) v["shard"] = o.shard;
     HubCounters c = h.counters();
     auto& k = v["counters"];
     c.visit([&](const char* name, std::int64_t& x) { k[name] = x; });
@@ -343,6 +359,13 @@ std::string ServerCore::state_json() {
     for (const auto& h : hubs) recovered += h->counters().recovered_packets;
     j["recovery"] = {
         {"restored", restored}, {"downtime_s", downtime_s}, {"recovered_packets", recovered}};
+    if (broker) {
+        const BrokerCounters b = broker->counters();
+        j["broker"] = {{"url", broker->url()},         {"connected", broker->connected()},
+                       {"messages_in", b.messages_in}, {"messages_out", b.messages_out},
+                       {"bytes_in", b.bytes_in},       {"bytes_out", b.bytes_out},
+                       {"reconnects", b.reconnects}};
+    }
     for (const auto& h : hubs) j["vpp"][h->options().vpp] = hub_json(*h, now_s());
     return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
 }

@@ -3,10 +3,12 @@
 // Internal to the net module: the VPP server's state and logic on its network thread, which
 // the sessions (server_sessions.hpp) call into. Everything here runs on that one thread.
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <vector>
 
@@ -50,6 +52,7 @@ struct ConnectionSlot {
 class ServerCore final : public OperatorApi {
   public:
     ServerCore(const VppServerOptions& options, const std::vector<const pem::Coordinator*>& warm);
+    ~ServerCore();
 
     VppServerOptions options;
     asio::io_context ioc{1};
@@ -72,6 +75,10 @@ class ServerCore final : public OperatorApi {
     bool restored = false;
     std::size_t queued_bytes_total = 0;
     std::string failure;  // why the server stopped itself (a state it cannot write)
+    // Scale-out: the broker, and the thread that moves its messages onto the network thread.
+    std::unique_ptr<NatsConnection> broker;
+    std::thread broker_reader;
+    std::atomic<bool> broker_stop{false};
 
     double now_s() const {
         return options.speed *
@@ -103,7 +110,13 @@ class ServerCore final : public OperatorApi {
     /// batch of denies costs no transaction.
     void flush(bool full = false);
     void dispatch(AddressedReplies& replies);
+    /// Sends the hubs' new states to the grid side and their broker messages to the broker.
     void publish();
+    /// Scale-out: connects to the broker (throws BrokerError naming the URL), subscribes
+    /// each hub to its subjects and starts the reader; close_broker() stops it.
+    void open_broker();
+    void close_broker();
+    void on_broker_message(const BrokerMessage& m);
     void send_to_grid(const std::string& frame);
 
     // OperatorApi
@@ -131,7 +144,7 @@ class ServerCore final : public OperatorApi {
     bool flush_posted_ = false;
     double full_write_wall_s_ = 0.0;      // wall time of the last write with sequence marks
     std::vector<ServerMessage> replies_;  // reused per frame
-    std::int64_t incomplete_unlogged_ = 0;
+    std::int64_t incomplete_unlogged_ = 0, broker_refusals_logged_ = 0;
     double incomplete_logged_wall_s_ = -1e300;
 };
 
