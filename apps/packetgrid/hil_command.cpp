@@ -228,6 +228,14 @@ class HilRun {
     std::vector<std::string> server_flags() const;
     void wait_server_ready(double timeout_s);
     void restart_server(const Child& died);
+    bool is_nats_node(const Child& c) const { return c.name.starts_with("nats-"); }
+    // One node of a cluster died: the clients fail over to the others meanwhile; the node
+    // is started again so that the cluster keeps three.
+    void restart_nats_node(Child& died) {
+        ++nats_restarts_;
+        say(fmt::format("{}; the clients fail over to the other nodes; started again", describe(died)));
+        sup_.restart(died);
+    }
 
     const HilArgs& a_;
     pg::sim::Scenario sc_;
@@ -248,6 +256,7 @@ class HilRun {
     // Scale-out: the shards' endpoints (server_ is then the aggregator) and the broker.
     std::vector<pg::net::Endpoint> shards_;
     std::string nats_url_;
+    int nats_restarts_ = 0;
     std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
@@ -483,6 +492,8 @@ int HilRun::run_grid() {
         Child* c = sup_.poll();
         if (c == server_child_ && !a_.state.empty())
             restart_server(*c);
+        else if (c && is_nats_node(*c) && a_.nats_cluster > 1)
+            restart_nats_node(*c);
         else if (c && c != &grid && !(c == emulator_ && c->status == 0 && a_.lockstep))
             fail(describe(*c) + " during the run", *c);
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -564,6 +575,7 @@ void HilRun::add_network_figures() {
         const auto& k = aggregator["vpp"][fleet_.name]["counters"];
         net["shards"] = shards_.size();
         net["nats_nodes"] = a_.nats_url.empty() ? a_.nats_cluster : 0;
+        net["nats_restarts"] = nats_restarts_;
         net["aggregator"] = {{"requests_decided", k["requests_decided"]},
                              {"grants", k["grants"]},
                              {"cutoff_queries", k["cutoff_queries"]},

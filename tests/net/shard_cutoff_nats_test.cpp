@@ -78,7 +78,8 @@ std::vector<bool> decide_over_nats(const pem::CutoffRule& rule,
                 shard_entries_subject("pem", s),
                 encode(BucketEntries{
                     "pem", s, 5,
-                    pem::bucket_requests(held[static_cast<std::size_t>(s)], direction, theirs)}));
+                    pem::bucket_requests(held[static_cast<std::size_t>(s)], direction, theirs),
+                    q.charge, q.bucket}));
         }
         std::vector<pem::KeyedRequest> bucket;
         for (int s = 0; s < shards; ++s) {

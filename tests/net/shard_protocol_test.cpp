@@ -42,7 +42,9 @@ TEST(ShardProtocol, EntriesQueriesAndCutoffsRoundTrip) {
         "pem",
         1,
         7,
-        {{std::numeric_limits<std::uint64_t>::max(), 4000000000u, -5000000000}, {0, 0, 1}}};
+        {{std::numeric_limits<std::uint64_t>::max(), 4000000000u, -5000000000}, {0, 0, 1}},
+        false,
+        1023};
     BucketEntries eb;
     std::string why;
     ASSERT_TRUE(parse_bucket_entries(encode(e), &eb, &why)) << why;
@@ -50,6 +52,8 @@ TEST(ShardProtocol, EntriesQueriesAndCutoffsRoundTrip) {
     EXPECT_EQ(eb.requests[0].key, e.requests[0].key);
     EXPECT_EQ(eb.requests[0].device, 4000000000u);
     EXPECT_EQ(eb.requests[0].power_uw, -5000000000);
+    EXPECT_FALSE(eb.charge);
+    EXPECT_EQ(eb.bucket, 1023);
     CutoffQuery q{"pem", 7, false, 1023}, qb;
     ASSERT_TRUE(parse_cutoff_query(encode(q), &qb, &why)) << why;
     EXPECT_FALSE(qb.charge);
@@ -95,9 +99,9 @@ TEST(ShardProtocol, RefusesMalformedMessagesNamingWhat) {
     EXPECT_NE(why.find("'p_w'"), std::string::npos) << why;
     BucketEntries e;
     EXPECT_FALSE(parse_bucket_entries(
-        R"({"type":"bucket_entries","vpp":"pem","shard":0,"step":1,"requests":[[1,2]]})", &e,
+        R"({"type":"bucket_entries","vpp":"pem","shard":0,"step":1,"charge":true,"bucket":3,"requests":[[1,2]]})", &e,
         &why));
-    EXPECT_NE(why.find("request"), std::string::npos);
+    EXPECT_NE(why.find("request"), std::string::npos) << why;
 }
 
 }  // namespace

@@ -72,8 +72,8 @@ TEST(BucketRound, TakesEachShardsRequestsOnce) {
     EXPECT_EQ(round.add(a), ShardReports::Outcome::kAccepted);
     EXPECT_EQ(round.add(a), ShardReports::Outcome::kDuplicate);
     EXPECT_FALSE(round.complete());
-    EXPECT_EQ(round.add(BucketEntries{"pem", 1, 8, {}}), ShardReports::Outcome::kLate);
-    EXPECT_EQ(round.add(BucketEntries{"pem", 1, 10, {}}), ShardReports::Outcome::kRefused);
+    EXPECT_EQ(round.add(BucketEntries{"pem", 1, 8, {}, true, 0}), ShardReports::Outcome::kLate);
+    EXPECT_EQ(round.add(BucketEntries{"pem", 1, 10, {}, true, 0}), ShardReports::Outcome::kRefused);
     EXPECT_EQ(round.add(b), ShardReports::Outcome::kAccepted);
     EXPECT_TRUE(round.complete());
     EXPECT_EQ(round.requests().size(), 3u);

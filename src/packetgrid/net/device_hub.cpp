@@ -426,7 +426,7 @@ bool DeviceHub::Impl::shard_message(const BrokerMessage& m,
     if (m.subject == query_subject(vpp)) {
         CutoffQuery q;
         return parse_cutoff_query(m.payload, &q, why) && q.vpp == vpp &&
-               lockstep()->query(reg, q, why);
+               lockstep()->query(reg, q, t_s, why);
     }
     if (m.subject == cutoff_subject(vpp)) {
         CutoffDecision d;

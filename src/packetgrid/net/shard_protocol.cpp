@@ -154,6 +154,8 @@ std::string encode(const BucketEntries& m) {
                 {"vpp", m.vpp},
                 {"shard", m.shard},
                 {"step", m.step},
+                {"charge", m.charge},
+                {"bucket", m.bucket},
                 {"requests", requests_json(m.requests)}}
         .dump();
 }
@@ -226,9 +228,12 @@ bool parse_bucket_entries(std::string_view text, BucketEntries* out, std::string
     r.vpp(&m.vpp);
     r.integer(r.root(), "shard", 0, kMaxShards - 1, &m.shard);
     r.integer(r.root(), "step", 0, kInt64Max, &m.step);
+    r.integer(r.root(), "bucket", 0, pem::kPriorityBuckets - 1, &m.bucket);
+    if (r.ok() && (!r.has("charge") || !r.at("charge").is_boolean())) r.fail("'charge' not a bool");
     if (r.ok() && (!r.has("requests") || !r.at("requests").is_array()))
         r.fail("'requests' not an array");
     if (!r.ok()) return false;
+    m.charge = r.at("charge").get<bool>();
     for (const json& e : r.at("requests")) {
         if (!e.is_array() || e.size() != 3 || !e[0].is_number_unsigned() ||
             !e[1].is_number_unsigned() || !e[2].is_number_integer() ||

@@ -41,6 +41,8 @@ struct BucketEntries {
     int shard = 0;
     std::int64_t step = 0;
     std::vector<pem::KeyedRequest> requests;
+    bool charge = true;  ///< the query answered: its direction and bucket
+    int bucket = 0;
 };
 
 /// aggregator -> shards: `pg.v1.<vpp>.agg.cutoff`: the step's decision.

@@ -95,9 +95,10 @@ void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
     if (r.search.done) return decide(reg, r, r.search.cutoff);
     r.entries = BucketRound(shards_, r.step, r.included);
     r.since_s = t_s;
-    reg.broker_out.push_back(
-        {query_subject(reg.options.vpp),
-         encode(CutoffQuery{reg.options.vpp, r.step, r.rule.charge, r.search.bucket})});
+    last_query_ = {query_subject(reg.options.vpp),
+                   encode(CutoffQuery{reg.options.vpp, r.step, r.rule.charge, r.search.bucket})};
+    reg.broker_out.push_back(last_query_);
+    resent_s_ = t_s;
     ++reg.counters.cutoff_queries;
     round_ = std::move(r);
 }
@@ -105,6 +106,11 @@ void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
 ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntries& e) {
     if (!round_)
         return e.step <= decided_ ? ShardReports::Outcome::kLate : ShardReports::Outcome::kRefused;
+    // An answer to an earlier query of the step (sent again, or overtaken by a round that
+    // left a shard out) is late.
+    if (e.step == round_->step &&
+        (e.charge != round_->rule.charge || e.bucket != round_->search.bucket))
+        return ShardReports::Outcome::kLate;
     const ShardReports::Outcome out = round_->entries.add(e);
     if (out == ShardReports::Outcome::kAccepted && round_->entries.complete()) {
         Round r = std::move(*round_);
@@ -129,11 +135,22 @@ void AggregatorPolicy::decide(Registry& reg, const Round& r, const pem::GrantCut
     for (int s = 0; s < shards_; ++s)
         if (std::find(r.included.begin(), r.included.end(), s) == r.included.end())
             d.absent.push_back(s);
-    reg.broker_out.push_back({cutoff_subject(reg.options.vpp), encode(d)});
+    last_cutoff_ = {cutoff_subject(reg.options.vpp), encode(d)};
+    reg.broker_out.push_back(last_cutoff_);
     decided_ = r.step;
 }
 
 void AggregatorPolicy::tick(Registry& reg, double t_s) {
+    // At most once per message over NATS: the query of a round, or the last cutoff while
+    // the next step's reports have not all come, goes again every second (the shards
+    // take a copy twice as once).
+    if (t_s - resent_s_ >= kResendS) {
+        if (round_)
+            reg.broker_out.push_back(last_query_);
+        else if (decided_ == collecting_ - 1 && !last_cutoff_.subject.empty())
+            reg.broker_out.push_back(last_cutoff_);
+        resent_s_ = t_s;
+    }
     if (round_ && t_s - round_->since_s >= deadline_) {
         // Round 2 without the shards that did not answer: their requests leave the totals
         // (they will deny them) and the search runs again on the others'.

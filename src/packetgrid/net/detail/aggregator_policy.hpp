@@ -63,6 +63,10 @@ class AggregatorPolicy {
     std::optional<Round> round_;
     Period period_;
     std::int64_t absent_logged_ = 0;
+    // The last query and cutoff, sent again until answered (see tick()).
+    BrokerMessage last_query_, last_cutoff_;
+    double resent_s_ = 0.0;
+    static constexpr double kResendS = 1.0;
 };
 
 }  // namespace packetgrid::net::detail

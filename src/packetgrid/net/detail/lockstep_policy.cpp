@@ -56,6 +56,10 @@ void LockstepPolicy::connections_closed(Registry& reg) {
 }
 
 void LockstepPolicy::tick(Registry& reg, double t_s) {
+    if (!unanswered_.empty() && t_s - sent_s_ >= kResendS) {
+        for (const auto& [step, m] : unanswered_) reg.broker_out.push_back(m);
+        sent_s_ = t_s;
+    }
     if (reg.online > 0 && reported_ < reg.online && t_s - collecting_since_s_ >= deadline_) {
         complete_steps(reg, true);
         collecting_since_s_ = t_s;
@@ -112,7 +116,8 @@ void LockstepPolicy::report_to_aggregator(Registry& reg, std::int64_t step, cons
         held.push_back(p);
     }
     std::erase_if(pending_, [&](const Pending& p) { return p.step <= step; });
-    reg.broker_out.push_back({shard_report_subject(o.vpp, o.shard), encode(r)});
+    unanswered_.push_back({step, {shard_report_subject(o.vpp, o.shard), encode(r)}});
+    reg.broker_out.push_back(unanswered_.back().second);
     ++reg.counters.steps_published;
     if (sums.missing > 0) {
         ++reg.counters.steps_incomplete;
@@ -201,7 +206,7 @@ void LockstepPolicy::flush(Registry& reg, double t_s, AddressedReplies& replies)
     reference(reg, step, p_ref, t_s, replies);
 }
 
-bool LockstepPolicy::query(Registry& reg, const CutoffQuery& q, std::string* why) {
+bool LockstepPolicy::query(Registry& reg, const CutoffQuery& q, double t_s, std::string* why) {
     const auto it = reported_requests_.find(q.step);
     if (it == reported_requests_.end()) {
         *why = fmt::format("a query for step {}, which this shard holds no requests of", q.step);
@@ -211,10 +216,14 @@ bool LockstepPolicy::query(Registry& reg, const CutoffQuery& q, std::string* why
     e.vpp = reg.options.vpp;
     e.shard = reg.options.shard;
     e.step = q.step;
+    e.charge = q.charge;
+    e.bucket = q.bucket;
     for (const Pending& p : it->second)
         if (p.keyed.charge() == q.charge && pem::priority_bucket(p.keyed.key) == q.bucket)
             e.requests.push_back(p.keyed);
-    reg.broker_out.push_back({shard_entries_subject(e.vpp, e.shard), encode(e)});
+    unanswered_.push_back({q.step, {shard_entries_subject(e.vpp, e.shard), encode(e)}});
+    reg.broker_out.push_back(unanswered_.back().second);
+    sent_s_ = t_s;
     return true;
 }
 
@@ -223,9 +232,9 @@ bool LockstepPolicy::cutoff(Registry& reg,
                             double t_s,
                             AddressedReplies& replies,
                             std::string* why) {
-    if (c.step <= decided_) {
-        *why = fmt::format("a cutoff for step {}, already decided", c.step);
-        return false;
+    if (c.step <= decided_) {  // sent again while this shard's report was on its way
+        ++reg.counters.broker_duplicates;
+        return true;
     }
     const auto it = reported_requests_.find(c.step);
     if (it == reported_requests_.end()) {
@@ -238,6 +247,7 @@ bool LockstepPolicy::cutoff(Registry& reg,
         std::find(c.absent.begin(), c.absent.end(), reg.options.shard) != c.absent.end();
     std::vector<Pending> requests = std::move(it->second);
     reported_requests_.erase(reported_requests_.begin(), std::next(it));
+    std::erase_if(unanswered_, [&](const auto& u) { return u.first <= c.step; });
     granted_.assign(requests.size(), 0);
     if (!absent)
         for (std::size_t i = 0; i < requests.size(); ++i)

@@ -31,12 +31,14 @@ class LockstepPolicy {
     void device_offline(const Device& d);
     void connections_closed(Registry& reg);
     void tick(Registry& reg, double t_s);
+    // How often a shard sends its unanswered messages again, s.
+    static constexpr double kResendS = 1.0;
     // Whole hub: the grid's reference for `step`.
     bool reference(
         Registry& reg, std::int64_t step, double p_ref_mw, double t_s, AddressedReplies& replies);
     void flush(Registry& reg, double t_s, AddressedReplies& replies);
     // Shard: the aggregator's round-2 query and its decision.
-    bool query(Registry& reg, const CutoffQuery& q, std::string* why);
+    bool query(Registry& reg, const CutoffQuery& q, double t_s, std::string* why);
     bool cutoff(Registry& reg,
                 const CutoffDecision& c,
                 double t_s,
@@ -77,6 +79,10 @@ class LockstepPolicy {
     std::vector<Pending> pending_;
     // A shard's requests of each step it reported and the aggregator has not decided.
     std::map<std::int64_t, std::vector<Pending>> reported_requests_;
+    // A shard's last messages to the aggregator, sent again until its cutoff comes (NATS
+    // delivers at most once: a node that dies takes what it was carrying with it).
+    std::vector<std::pair<std::int64_t, BrokerMessage>> unanswered_;  // by step
+    double sent_s_ = 0.0;
     std::vector<pem::PacketRequest> batch_;
     std::vector<std::uint8_t> granted_;
     std::vector<double> latency_ms_;

@@ -1,0 +1,265 @@
+// SPDX-License-Identifier: MIT
+// The sharded VPP's hubs without the network: shards and an aggregator passing their broker
+// messages by hand publish the same states and grant the same requests as one whole hub
+// fed the same devices, and a missing, duplicated, late or malformed shard message has its
+// documented outcome.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <set>
+
+#include "net_test_support.hpp"
+#include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/net/shard_protocol.hpp"
+
+namespace packetgrid::net {
+namespace {
+
+constexpr std::uint32_t kDevices = 120;
+constexpr int kShards = 3;
+constexpr double kDeadlineS = 5.0;
+
+DeviceHubOptions options(HubRole role, int shard = 0) {
+    DeviceHubOptions o;
+    o.credentials = testing::shared_test_credentials(kDevices);
+    o.coordinator.rule = pem::CoordinatorRule::kPredictive;
+    o.lockstep = true;
+    o.step_offset = 17;
+    o.report_deadline_s = kDeadlineS;
+    o.role = role;
+    o.shard = shard;
+    o.shards = role == HubRole::kWhole ? 1 : kShards;
+    return o;
+}
+
+bool is_battery(std::uint32_t d) {
+    return d % 4 == 0;
+}
+Hello hello(std::uint32_t d) {
+    return is_battery(d) ? testing::battery_hello(d)
+                         : Hello{d, DeviceKind::kWaterHeater, 4.5, 0.0, "", testing::device_token(d)};
+}
+
+using Grants = std::set<std::pair<std::uint32_t, std::uint64_t>>;
+
+// One whole hub and its sharded twin (kShards shards and an aggregator), fed the same
+// devices; `deliver` carries broker messages between the twin's parts.
+struct Twin {
+    DeviceHub whole{options(HubRole::kWhole)};
+    std::vector<DeviceHub> shards;
+    DeviceHub aggregator{options(HubRole::kAggregator)};
+    std::mt19937_64 rng{7};
+    std::uint64_t seq = 1;
+    double t_s = 0.0;
+    Grants whole_grants, shard_grants;
+    std::vector<std::int64_t> shard_denies = std::vector<std::int64_t>(kShards, 0);
+
+    Twin() {
+        for (int s = 0; s < kShards; ++s) shards.emplace_back(options(HubRole::kShard, s));
+        std::vector<ServerMessage> r;
+        for (std::uint32_t d = 0; d < kDevices; ++d) {
+            whole.handle(d + 1, hello(d), t_s, r);
+            shard_of(d).handle(d + 1, hello(d), t_s, r);
+        }
+    }
+    DeviceHub& shard_of(std::uint32_t d) {
+        return shards[static_cast<std::size_t>(shard_of_device(d, kShards))];
+    }
+    // Every device's requests (from step 1 on), then its status of `step`, to both.
+    void devices_report(std::int64_t step) {
+        std::vector<ServerMessage> r;
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        for (std::uint32_t d = 0; d < kDevices; ++d) {
+            const double rating_w = is_battery(d) ? 5e3 : 4.5e3;
+            auto send = [&](const DeviceMessage& m) {
+                whole.handle(d + 1, m, t_s, r);
+                shard_of(d).handle(d + 1, m, t_s, r);
+            };
+            if (step > 0 && u(rng) < 0.4)
+                send(Request{d, seq++,
+                             is_battery(d) && u(rng) < 0.5 ? PacketMode::kDischarge
+                                                           : PacketMode::kCharge,
+                             0.5});
+            Status s;
+            s.device = d;
+            s.seq = seq++;
+            s.step = step;
+            s.p_w = (is_battery(d) ? 2.0 * u(rng) - 1.0 : u(rng)) * rating_w;
+            s.p_base_w = 0.3 * rating_w * u(rng);
+            s.e_cap_j = 3.6e7;
+            s.e_j = s.e_cap_j * u(rng);
+            s.p_max_w = rating_w;
+            s.ramp_up_w_per_s = 0.1 * rating_w * u(rng);
+            send(s);
+        }
+    }
+    // The shards' messages to the aggregator, and the aggregator's to every shard, until
+    // none is left; the shards' replies are collected.
+    void deliver() {
+        for (bool more = true; more;) {
+            more = false;
+            for (auto& s : shards)
+                for (const auto& m : s.take_broker_messages()) {
+                    AddressedReplies unused;
+                    std::string why;
+                    EXPECT_TRUE(aggregator.handle_broker_message(m, t_s, unused, &why)) << why;
+                    more = true;
+                }
+            for (const auto& m : aggregator.take_broker_messages()) {
+                for (int i = 0; i < kShards; ++i) {
+                    AddressedReplies replies;
+                    std::string why;
+                    EXPECT_TRUE(shards[static_cast<std::size_t>(i)].handle_broker_message(
+                        m, t_s, replies, &why))
+                        << why;
+                    collect(replies, &shard_grants, i);
+                }
+                more = true;
+            }
+        }
+    }
+    void collect(const AddressedReplies& replies, Grants* grants, int shard = -1) {
+        for (const auto& [c, m] : replies) {
+            if (const auto* g = std::get_if<Grant>(&m)) grants->insert({g->device, g->seq});
+            if (std::holds_alternative<Deny>(m) && shard >= 0)
+                ++shard_denies[static_cast<std::size_t>(shard)];
+        }
+    }
+    void reference(std::int64_t step, double p_ref_mw) {
+        AddressedReplies replies;
+        ASSERT_TRUE(whole.lockstep_reference(step, p_ref_mw, t_s, replies));
+        collect(replies, &whole_grants);
+        AddressedReplies none;
+        ASSERT_TRUE(aggregator.lockstep_reference(step, p_ref_mw, t_s, none));
+        deliver();
+    }
+};
+
+void expect_same_report(const pem::VirtualBatteryReport& a, const pem::VirtualBatteryReport& b) {
+    // Bit for bit: both sum the same integers (docs/scale-out.md, "Sums").
+    EXPECT_EQ(a.p_total_mw, b.p_total_mw);
+    EXPECT_EQ(a.p_base_mw, b.p_base_mw);
+    EXPECT_EQ(a.e_mwh, b.e_mwh);
+    EXPECT_EQ(a.e_capacity_mwh, b.e_capacity_mwh);
+    EXPECT_EQ(a.p_ch_max_mw, b.p_ch_max_mw);
+    EXPECT_EQ(a.p_dis_max_mw, b.p_dis_max_mw);
+    EXPECT_EQ(a.ramp_ch_mw_per_s, b.ramp_ch_mw_per_s);
+    EXPECT_EQ(a.requests, b.requests);
+    EXPECT_EQ(a.grants, b.grants);
+}
+
+TEST(ShardedHub, PublishesAndGrantsWhatOneWholeHubDoes) {
+    Twin twin;
+    std::normal_distribution<double> p_ref(0.0, 0.15);
+    twin.devices_report(0);
+    twin.deliver();
+    for (std::int64_t step = 1; step <= 30; ++step) {
+        twin.devices_report(step);
+        twin.deliver();
+        const auto w = twin.whole.take_published();
+        const auto a = twin.aggregator.take_published();
+        ASSERT_EQ(w.size(), 1u);
+        ASSERT_EQ(a.size(), 1u);
+        EXPECT_EQ(w[0].step, a[0].step);
+        expect_same_report(w[0].report, a[0].report);
+        twin.reference(step, p_ref(twin.rng));
+        twin.t_s += 2.0;
+    }
+    EXPECT_GT(twin.whole_grants.size(), 50u);
+    EXPECT_EQ(twin.whole_grants, twin.shard_grants);
+    const auto& k = twin.aggregator.counters();
+    EXPECT_EQ(k.grants, static_cast<std::int64_t>(twin.whole_grants.size()));
+    EXPECT_EQ(k.requests_decided, twin.whole.counters().requests_decided);
+    EXPECT_GT(k.cutoff_queries, 0);  // the second round ran
+    // Every granted packet is in exactly one of the shards' ledger states.
+    for (const auto& s : twin.shards) {
+        const auto& c = s.counters();
+        EXPECT_EQ(c.grants,
+                  c.packets_active + c.packets_completed + c.packets_opted_out + c.packets_lost);
+    }
+}
+
+TEST(ShardedHub, RefusesDevicesOfOtherShardsAndAtTheAggregator) {
+    DeviceHub shard0(options(HubRole::kShard, 0));
+    DeviceHub aggregator(options(HubRole::kAggregator));
+    std::uint32_t elsewhere = 0;
+    while (shard_of_device(elsewhere, kShards) == 0) ++elsewhere;
+    std::vector<ServerMessage> r;
+    shard0.handle(1, hello(elsewhere), 0.0, r);
+    ASSERT_TRUE(std::holds_alternative<ProtocolError>(r.back()));
+    EXPECT_EQ(std::get<ProtocolError>(r.back()).code, ErrorCode::kWrongShard);
+    aggregator.handle(1, hello(elsewhere), 0.0, r);
+    EXPECT_EQ(std::get<ProtocolError>(r.back()).code, ErrorCode::kWrongShard);
+    EXPECT_EQ(aggregator.counters().errors_by_code[static_cast<int>(ErrorCode::kWrongShard)], 1);
+}
+
+TEST(ShardedHub, CountsDuplicateLateAndMalformedShardMessagesWithoutAddingThemTwice) {
+    Twin twin;
+    twin.devices_report(0);
+    twin.deliver();
+    twin.devices_report(1);
+    // Shard 0's report of step 1 arrives twice (a redelivery after a reconnect).
+    auto first = twin.shards[0].take_broker_messages();
+    ASSERT_EQ(first.size(), 1u);
+    first.push_back(first.front());
+    AddressedReplies unused;
+    std::string why;
+    for (const auto& m : first) EXPECT_TRUE(twin.aggregator.handle_broker_message(m, 0, unused, &why));
+    twin.deliver();
+    expect_same_report(twin.whole.take_published().at(0).report,
+                       twin.aggregator.take_published().at(0).report);
+    EXPECT_EQ(twin.aggregator.counters().broker_duplicates, 1);
+    // The same report once its step has closed: late, dropped.
+    EXPECT_TRUE(twin.aggregator.handle_broker_message(first.front(), 0, unused, &why));
+    EXPECT_EQ(twin.aggregator.counters().broker_late, 1);
+    // Garbage, and a report on another shard's subject: refused with a reason, counted.
+    EXPECT_FALSE(twin.aggregator.handle_broker_message(
+        {shard_report_subject("pem", 0), "{\"type\":\"shard_report\""}, 0, unused, &why));
+    EXPECT_FALSE(why.empty());
+    EXPECT_FALSE(twin.aggregator.handle_broker_message(
+        {shard_report_subject("pem", 2), first.front().payload}, 0, unused, &why));
+    EXPECT_NE(why.find("subject"), std::string::npos) << why;
+    EXPECT_FALSE(twin.shards[1].handle_broker_message({cutoff_subject("pem"), "[]"}, 0, unused,
+                                                      &why));
+    EXPECT_EQ(twin.aggregator.counters().broker_refused, 2);
+    EXPECT_EQ(twin.shards[1].counters().broker_refused, 1);
+}
+
+TEST(ShardedHub, ClosesAStepWithoutAnAbsentShardWhoseRequestsAreThenDenied) {
+    Twin twin;
+    twin.devices_report(0);
+    twin.deliver();
+    twin.devices_report(1);
+    twin.deliver();
+    twin.aggregator.take_published();
+    twin.reference(1, 0.2);
+    twin.devices_report(2);
+    // Shard 2's report of step 2 is lost: the others' wait for it until the deadline.
+    twin.shards[2].take_broker_messages();
+    twin.deliver();
+    EXPECT_TRUE(twin.aggregator.take_published().empty());
+    twin.aggregator.tick(twin.t_s + kDeadlineS + 0.1);
+    const auto p = twin.aggregator.take_published();
+    ASSERT_EQ(p.size(), 1u);
+    std::int64_t in_shard_2 = 0;
+    for (std::uint32_t d = 0; d < kDevices; ++d) in_shard_2 += shard_of_device(d, kShards) == 2;
+    EXPECT_EQ(p[0].missing, in_shard_2);  // its last report stood in for its devices
+    EXPECT_EQ(twin.aggregator.counters().steps_shards_absent, 1);
+    // The cutoff names shard 2 absent: it denies every request of the step, the others
+    // grant as the aggregator counted, and its ledger still adds up.
+    const std::int64_t denies_before = twin.shard_denies[2];
+    const std::int64_t grants_before = twin.shards[2].counters().grants;
+    twin.t_s += kDeadlineS + 0.1;
+    AddressedReplies none;
+    ASSERT_TRUE(twin.aggregator.lockstep_reference(2, 0.5, twin.t_s, none));
+    twin.deliver();
+    EXPECT_EQ(twin.shards[2].counters().grants, grants_before);
+    EXPECT_GT(twin.shard_denies[2], denies_before);
+    std::int64_t shard_grants = 0;
+    for (const auto& s : twin.shards) shard_grants += s.counters().grants;
+    EXPECT_EQ(shard_grants, twin.aggregator.counters().grants);
+}
+
+}  // namespace
+}  // namespace packetgrid::net
