@@ -233,7 +233,8 @@ class HilRun {
     // is started again so that the cluster keeps three.
     void restart_nats_node(Child& died) {
         ++nats_restarts_;
-        say(fmt::format("{}; the clients fail over to the other nodes; started again", describe(died)));
+        say(fmt::format("{}; the clients fail over to the other nodes; started again",
+                        describe(died)));
         sup_.restart(died);
     }
 
@@ -579,6 +580,8 @@ void HilRun::add_network_figures() {
         net["aggregator"] = {{"requests_decided", k["requests_decided"]},
                              {"grants", k["grants"]},
                              {"cutoff_queries", k["cutoff_queries"]},
+                             {"step_completion_p50_ms", k["step_completion_p50_ms"]},
+                             {"step_completion_p99_ms", k["step_completion_p99_ms"]},
                              {"steps_shards_absent", k["steps_shards_absent"]},
                              {"broker_duplicates", k["broker_duplicates"]},
                              {"broker_late", k["broker_late"]},

@@ -39,12 +39,9 @@ TEST(ShardProtocol, ReportsRoundTripEveryIntegerExactly) {
 
 TEST(ShardProtocol, EntriesQueriesAndCutoffsRoundTrip) {
     BucketEntries e{
-        "pem",
-        1,
-        7,
-        {{std::numeric_limits<std::uint64_t>::max(), 4000000000u, -5000000000}, {0, 0, 1}},
-        false,
-        1023};
+        "pem", 1,
+        7,     {{std::numeric_limits<std::uint64_t>::max(), 4000000000u, -5000000000}, {0, 0, 1}},
+        false, 1023};
     BucketEntries eb;
     std::string why;
     ASSERT_TRUE(parse_bucket_entries(encode(e), &eb, &why)) << why;
@@ -99,8 +96,8 @@ TEST(ShardProtocol, RefusesMalformedMessagesNamingWhat) {
     EXPECT_NE(why.find("'p_w'"), std::string::npos) << why;
     BucketEntries e;
     EXPECT_FALSE(parse_bucket_entries(
-        R"({"type":"bucket_entries","vpp":"pem","shard":0,"step":1,"charge":true,"bucket":3,"requests":[[1,2]]})", &e,
-        &why));
+        R"({"type":"bucket_entries","vpp":"pem","shard":0,"step":1,"charge":true,"bucket":3,"requests":[[1,2]]})",
+        &e, &why));
     EXPECT_NE(why.find("request"), std::string::npos) << why;
 }
 

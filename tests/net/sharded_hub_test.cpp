@@ -37,8 +37,8 @@ bool is_battery(std::uint32_t d) {
     return d % 4 == 0;
 }
 Hello hello(std::uint32_t d) {
-    return is_battery(d) ? testing::battery_hello(d)
-                         : Hello{d, DeviceKind::kWaterHeater, 4.5, 0.0, "", testing::device_token(d)};
+    return is_battery(d) ? testing::battery_hello(d) : Hello{d,  DeviceKind::kWaterHeater, 4.5, 0.0,
+                                                             "", testing::device_token(d)};
 }
 
 using Grants = std::set<std::pair<std::uint32_t, std::uint64_t>>;
@@ -77,10 +77,10 @@ struct Twin {
                 shard_of(d).handle(d + 1, m, t_s, r);
             };
             if (step > 0 && u(rng) < 0.4)
-                send(Request{d, seq++,
-                             is_battery(d) && u(rng) < 0.5 ? PacketMode::kDischarge
-                                                           : PacketMode::kCharge,
-                             0.5});
+                send(Request{
+                    d, seq++,
+                    is_battery(d) && u(rng) < 0.5 ? PacketMode::kDischarge : PacketMode::kCharge,
+                    0.5});
             Status s;
             s.device = d;
             s.seq = seq++;
@@ -205,7 +205,8 @@ TEST(ShardedHub, CountsDuplicateLateAndMalformedShardMessagesWithoutAddingThemTw
     first.push_back(first.front());
     AddressedReplies unused;
     std::string why;
-    for (const auto& m : first) EXPECT_TRUE(twin.aggregator.handle_broker_message(m, 0, unused, &why));
+    for (const auto& m : first)
+        EXPECT_TRUE(twin.aggregator.handle_broker_message(m, 0, unused, &why));
     twin.deliver();
     expect_same_report(twin.whole.take_published().at(0).report,
                        twin.aggregator.take_published().at(0).report);
@@ -220,8 +221,8 @@ TEST(ShardedHub, CountsDuplicateLateAndMalformedShardMessagesWithoutAddingThemTw
     EXPECT_FALSE(twin.aggregator.handle_broker_message(
         {shard_report_subject("pem", 2), first.front().payload}, 0, unused, &why));
     EXPECT_NE(why.find("subject"), std::string::npos) << why;
-    EXPECT_FALSE(twin.shards[1].handle_broker_message({cutoff_subject("pem"), "[]"}, 0, unused,
-                                                      &why));
+    EXPECT_FALSE(
+        twin.shards[1].handle_broker_message({cutoff_subject("pem"), "[]"}, 0, unused, &why));
     EXPECT_EQ(twin.aggregator.counters().broker_refused, 2);
     EXPECT_EQ(twin.shards[1].counters().broker_refused, 1);
 }

@@ -452,7 +452,7 @@ bool DeviceHub::Impl::aggregator_message(const BrokerMessage& m, double t_s, std
         if (!parse_bucket_entries(m.payload, &e, why)) return false;
         if (e.vpp != vpp || m.subject != shard_entries_subject(vpp, e.shard))
             return *why = "entries on another VPP's or shard's subject", false;
-        return counted(reg.counters, aggregator()->entries(reg, e), why);
+        return counted(reg.counters, aggregator()->entries(reg, e, t_s), why);
     }
     *why = "a subject the aggregator does not take";
     return false;
@@ -521,6 +521,12 @@ HubState DeviceHub::state(double t_s) const {
         s.opted_out += d.status.mode == DeviceMode::kOptedOut;
     }
     return s;
+}
+
+const std::vector<double>& DeviceHub::step_completion_ms() const {
+    static const std::vector<double> kNone;
+    const auto* a = std::get_if<AggregatorPolicy>(&impl_->policy);
+    return a ? a->step_completion_ms() : kNone;
 }
 
 const std::vector<double>& DeviceHub::decision_latency_ms() const {

@@ -249,6 +249,9 @@ class DeviceHub {
     /// Lockstep: request-to-decision times at the server, ms (the wait for the grid's
     /// reference included), a bounded sample. Online, a request is decided as it is read.
     const std::vector<double>& decision_latency_ms() const;
+    /// Aggregator: from a step's cutoff to the close of the next step (the shards' devices
+    /// ran it and every shard reported it), ms, a bounded sample.
+    const std::vector<double>& step_completion_ms() const;
     /// Starts the coordinator from another's memory (a copy taken after the in-process
     /// burn-in: the predictive rule's ledger of the last packet length's grants).
     void warm_start(const pem::Coordinator& coordinator);

@@ -57,7 +57,7 @@ void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) 
     closed_missing_ = sums.missing;
     closed_.devices = sums.online;
     collecting_ = step + 1;
-    (void)t_s;
+    if (decided_ >= 0 && step == decided_ + 1) step_ms_.add(1e3 * (t_s - decided_s_));
 }
 
 std::int64_t AggregatorPolicy::count_requests(const pem::BucketTotals& totals) const {
@@ -92,7 +92,7 @@ bool AggregatorPolicy::reference(Registry& reg, std::int64_t step, double p_ref_
 
 void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
     r.search = pem::find_cutoff_bucket(r.rule, r.totals);
-    if (r.search.done) return decide(reg, r, r.search.cutoff);
+    if (r.search.done) return decide(reg, r, r.search.cutoff, t_s);
     r.entries = BucketRound(shards_, r.step, r.included);
     r.since_s = t_s;
     last_query_ = {query_subject(reg.options.vpp),
@@ -103,7 +103,7 @@ void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
     round_ = std::move(r);
 }
 
-ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntries& e) {
+ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntries& e, double t_s) {
     if (!round_)
         return e.step <= decided_ ? ShardReports::Outcome::kLate : ShardReports::Outcome::kRefused;
     // An answer to an earlier query of the step (sent again, or overtaken by a round that
@@ -115,14 +115,17 @@ ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntri
     if (out == ShardReports::Outcome::kAccepted && round_->entries.complete()) {
         Round r = std::move(*round_);
         round_.reset();
-        decide(reg, r, pem::resolve_cutoff(r.rule, r.search, r.entries.requests()));
+        decide(reg, r, pem::resolve_cutoff(r.rule, r.search, r.entries.requests()), t_s);
     }
     return out;
 }
 
 // Records what the cutoff grants, from the totals and the entries alone, in the
 // coordinator's ledger, and sends the cutoff to the shards.
-void AggregatorPolicy::decide(Registry& reg, const Round& r, const pem::GrantCutoff& cutoff) {
+void AggregatorPolicy::decide(Registry& reg,
+                              const Round& r,
+                              const pem::GrantCutoff& cutoff,
+                              double t_s) {
     const pem::GrantedTotals g =
         pem::granted_totals(r.totals, r.search, cutoff, r.entries.requests());
     reg.coordinator.record_grants(g);
@@ -138,6 +141,7 @@ void AggregatorPolicy::decide(Registry& reg, const Round& r, const pem::GrantCut
     last_cutoff_ = {cutoff_subject(reg.options.vpp), encode(d)};
     reg.broker_out.push_back(last_cutoff_);
     decided_ = r.step;
+    decided_s_ = t_s;
 }
 
 void AggregatorPolicy::tick(Registry& reg, double t_s) {

@@ -22,7 +22,7 @@ class AggregatorPolicy {
     explicit AggregatorPolicy(const DeviceHubOptions& o);
 
     ShardReports::Outcome report(Registry& reg, const ShardReport& r, double t_s);
-    ShardReports::Outcome entries(Registry& reg, const BucketEntries& e);
+    ShardReports::Outcome entries(Registry& reg, const BucketEntries& e, double t_s);
     // Closes a step or a second round whose deadline has passed, without the shards that
     // have not answered.
     void tick(Registry& reg, double t_s);
@@ -32,6 +32,9 @@ class AggregatorPolicy {
     void set_deadline(double s) { deadline_ = s; }
     double reference_mw() const { return period_.p_ref_mw; }
     double target_mw() const { return period_.p_target_mw; }
+    // From a step's cutoff to the close of the next step (every shard's devices ran it and
+    // every shard reported it), ms.
+    const std::vector<double>& step_completion_ms() const { return step_ms_.values(); }
     // The VPP as the last combined step shows it.
     void fill(HubState* s) const;
 
@@ -47,7 +50,7 @@ class AggregatorPolicy {
     };
     void close_step(Registry& reg, std::int64_t step, double t_s);
     void search(Registry& reg, Round round, double t_s);
-    void decide(Registry& reg, const Round& round, const pem::GrantCutoff& cutoff);
+    void decide(Registry& reg, const Round& round, const pem::GrantCutoff& cutoff, double t_s);
     std::int64_t count_requests(const pem::BucketTotals& totals) const;
 
     int shards_;
@@ -65,7 +68,8 @@ class AggregatorPolicy {
     std::int64_t absent_logged_ = 0;
     // The last query and cutoff, sent again until answered (see tick()).
     BrokerMessage last_query_, last_cutoff_;
-    double resent_s_ = 0.0;
+    double resent_s_ = 0.0, decided_s_ = 0.0;
+    LatencySample step_ms_;
     static constexpr double kResendS = 1.0;
 };
 

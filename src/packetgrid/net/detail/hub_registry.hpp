@@ -39,6 +39,25 @@ struct Device : DurableDevice {
     Status ahead;
 };
 
+// A bounded sample of latencies, ms: the first 100k, then every k-th in place so that the
+// sample spans the run.
+class LatencySample {
+  public:
+    void add(double ms) {
+        constexpr std::size_t kMax = 100000;
+        const std::uint64_t n = ++seen_;
+        if (values_.size() < kMax)
+            values_.push_back(ms);
+        else if (n % (n / kMax + 1) == 0)
+            values_[n % kMax] = ms;
+    }
+    const std::vector<double>& values() const { return values_; }
+
+  private:
+    std::vector<double> values_;
+    std::uint64_t seen_ = 0;
+};
+
 // A decision period: the reference it follows (the one its report carries), the target the
 // coordinator aims at, and its decisions.
 struct Period {

@@ -125,16 +125,6 @@ void LockstepPolicy::report_to_aggregator(Registry& reg, std::int64_t step, cons
     }
 }
 
-void LockstepPolicy::note_latency(double ms) {
-    // A bounded sample: the first 100k, then every k-th so the sample spans the run.
-    constexpr std::size_t kMax = 100000;
-    const std::uint64_t n = ++latency_seen_;
-    if (latency_ms_.size() < kMax)
-        latency_ms_.push_back(ms);
-    else if (n % (n / kMax + 1) == 0)
-        latency_ms_[n % kMax] = ms;
-}
-
 void LockstepPolicy::answer(Registry& reg,
                             std::vector<Pending>& requests,
                             const std::vector<std::uint8_t>& granted,
@@ -160,7 +150,7 @@ void LockstepPolicy::answer(Registry& reg,
             ++reg.counters.denies;
             reply = Deny{d.id, requests[i].seq};
         }
-        note_latency(1e3 * (t_s - requests[i].t_s));
+        latency_ms_.add(1e3 * (t_s - requests[i].t_s));
         replies.emplace_back(d.connection, reply);
     }
     requests.clear();

@@ -48,7 +48,7 @@ class LockstepPolicy {
     void set_deadline(double s) { deadline_ = s; }
     double reference_mw() const { return period_.p_ref_mw; }
     double target_mw() const { return period_.p_target_mw; }
-    const std::vector<double>& latency_ms() const { return latency_ms_; }
+    const std::vector<double>& latency_ms() const { return latency_ms_.values(); }
 
   private:
     struct Pending {
@@ -68,7 +68,6 @@ class LockstepPolicy {
                 std::int64_t step,
                 double t_s,
                 AddressedReplies& replies);
-    void note_latency(double ms);
 
     Period period_;                // the step decided last
     std::int64_t collecting_ = 0;  // the step whose reports are awaited
@@ -85,8 +84,7 @@ class LockstepPolicy {
     double sent_s_ = 0.0;
     std::vector<pem::PacketRequest> batch_;
     std::vector<std::uint8_t> granted_;
-    std::vector<double> latency_ms_;
-    std::uint64_t latency_seen_ = 0;
+    LatencySample latency_ms_;
 };
 
 }  // namespace packetgrid::net::detail

@@ -342,6 +342,10 @@ nlohmann::ordered_json hub_json(const DeviceHub& h, double t_s) {
     c.visit([&](const char* name, std::int64_t& x) { k[name] = x; });
     k["request_to_decision_p50_ms"] = core::percentile(h.decision_latency_ms(), 0.5);
     k["request_to_decision_p99_ms"] = core::percentile(h.decision_latency_ms(), 0.99);
+    if (o.role == HubRole::kAggregator) {
+        k["step_completion_p50_ms"] = core::percentile(h.step_completion_ms(), 0.5);
+        k["step_completion_p99_ms"] = core::percentile(h.step_completion_ms(), 0.99);
+    }
     for (int e = 0; e < kErrorCodeCount; ++e)
         k["errors_by_code"][to_string(static_cast<ErrorCode>(e))] = c.errors_by_code[e];
     return v;
