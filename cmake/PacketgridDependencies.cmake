@@ -17,6 +17,8 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 # nats-server). Through pkg-config: the package's CMake file names a static library Debian
 # does not ship, and refuses to load.
 pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)
+# Devices over MQTT (libmosquitto-dev): the emulator's MQTT links.
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 if(PACKETGRID_BUILD_TESTS)
     find_package(GTest REQUIRED)
 endif()

@@ -154,6 +154,10 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
                   "With --shards: an existing NATS server or cluster (default: hil starts one)");
     h->add_option("--nats-cluster", a.nats_cluster,
                   "With --shards and no --nats: the NATS nodes hil starts (1 or 3)");
+    h->add_option("--transport", a.transport,
+                  "With --shards: the devices reach their shards over ws (WebSocket, default) "
+                  "or mqtt (MQTT 3.1.1 through the NATS server's MQTT listener)")
+        ->check(CLI::IsMember({"ws", "mqtt"}));
     h->add_flag("--quiet,-q", a.quiet, "No progress output");
 
     a.bridge_cmd = app.add_subcommand(
@@ -258,6 +262,7 @@ class HilRun {
     std::vector<pg::net::Endpoint> shards_;
     std::string nats_url_;
     int nats_restarts_ = 0;
+    std::uint16_t mqtt_port_ = 0;  // the NATS node's MQTT listener (--transport mqtt)
     std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
@@ -281,8 +286,13 @@ HilRun::HilRun(const HilArgs& a)
     if (a.nats_cluster != 1 && a.nats_cluster != 3)
         throw pg::core::ConfigError(
             fmt::format("hil: --nats-cluster {} is not 1 or 3", a.nats_cluster));
-    if (a.shards == 0 && (!a.nats_url.empty() || a.nats_cluster != 1))
-        throw pg::core::ConfigError("hil: --nats and --nats-cluster are for --shards N");
+    if (a.shards == 0 && (!a.nats_url.empty() || a.nats_cluster != 1 || a.transport != "ws"))
+        throw pg::core::ConfigError(
+            "hil: --nats, --nats-cluster and --transport are for --shards N");
+    // NATS's MQTT listener needs JetStream, which a cluster configures per node in files.
+    if (a.transport == "mqtt" && (a.nats_cluster != 1 || !a.nats_url.empty()))
+        throw pg::core::ConfigError(
+            "hil: --transport mqtt runs its own single NATS node (no --nats, --nats-cluster 1)");
     server_.port = a.server_port > 0 ? a.server_port : free_port();
     bridge_port_ = free_port();
     periods_ = std::llround(sc_.duration_s / fleet_.vpp.fleet.device_step_s);
@@ -356,6 +366,18 @@ void HilRun::start_broker() {
     for (int i = 0; i < n; ++i) ports.push_back(free_port()), routes.push_back(free_port());
     for (int i = 0; i < n; ++i) {
         std::vector<std::string> args = {bin, "-a", "127.0.0.1", "-p", std::to_string(ports[i])};
+        if (a_.transport == "mqtt") {
+            // The MQTT listener needs JetStream and a server name: a config file.
+            mqtt_port_ = free_port();
+            const fs::path conf = dir_ / "nats.conf";
+            std::ofstream f(conf);
+            f << fmt::format(
+                "server_name: packetgrid_hil\njetstream {{ store_dir: \"{}\" }}\n"
+                "mqtt {{ listen: \"127.0.0.1:{}\" }}\n",
+                (dir_ / "jetstream").string(), mqtt_port_);
+            if (!f) throw pg::core::IoError("hil: cannot write " + conf.string());
+            args.insert(args.end(), {"-c", conf.string()});
+        }
         if (n > 1) {
             std::string others;
             for (int j = 0; j < n; ++j)
@@ -370,8 +392,11 @@ void HilRun::start_broker() {
         nats_url_ += fmt::format("{}nats://127.0.0.1:{}", i ? "," : "", ports[i]);
     }
     for (int i = 0; i < n; ++i)
-        wait_ready(sup_, g_stop, "the NATS server", 30.0, [&] { return port_open(ports[i]); });
-    say(fmt::format("nats-server: {} node(s) at {}", n, nats_url_));
+        wait_ready(sup_, g_stop, "the NATS server", 30.0, [&] {
+            return port_open(ports[i]) && (mqtt_port_ == 0 || port_open(mqtt_port_));
+        });
+    say(fmt::format("nats-server: {} node(s) at {}{}", n, nats_url_,
+                    mqtt_port_ ? fmt::format(", MQTT on 127.0.0.1:{}", mqtt_port_) : ""));
 }
 
 void HilRun::start_server() {
@@ -406,6 +431,7 @@ void HilRun::start_shards() {
                                          "--port",    std::to_string(shards_[i].port)};
         const auto flags = server_flags();
         args.insert(args.end(), flags.begin(), flags.end());
+        if (mqtt_port_) args.push_back("--mqtt-devices");
         const Child& c = sup_.start(fmt::format("shard-{}", i), with_sets(args),
                                     {env_entry(pg::net::Role::kOperator, operator_token_)});
         say(fmt::format("shard {}/{} (pid {}) on {}", i, shards_.size(), c.pid,
@@ -577,6 +603,7 @@ void HilRun::add_network_figures() {
         net["shards"] = shards_.size();
         net["nats_nodes"] = a_.nats_url.empty() ? a_.nats_cluster : 0;
         net["nats_restarts"] = nats_restarts_;
+        net["transport"] = a_.transport;
         net["aggregator"] = {{"requests_decided", k["requests_decided"]},
                              {"grants", k["grants"]},
                              {"cutoff_queries", k["cutoff_queries"]},

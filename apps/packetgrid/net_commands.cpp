@@ -110,6 +110,9 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
     s->add_option("--shard", a.shard,
                   "Serve shard I of N of a sharded VPP (I/N, lockstep; with --nats): the devices "
                   "enrolled in it, reporting each step to the aggregator");
+    s->add_flag("--mqtt-devices", a.mqtt_devices,
+                "A shard also takes devices over MQTT through the broker (topics "
+                "pg/v1/<vpp>/dev/<shard>/<client>/up and /down; docs/scale-out.md)");
 
     a.aggregator_cmd = app.add_subcommand(
         "aggregator",
@@ -128,6 +131,12 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
                   "The server: ws://host:port or wss://host:port (default ws://127.0.0.1:8750); "
                   "repeated, a sharded VPP's shards in shard order");
     e->add_option("--tls-ca", a.tls_ca, "wss: the CA certificate the server's must chain to");
+    e->add_option("--transport", a.transport,
+                  "ws: a WebSocket per connection (default); mqtt: MQTT 3.1.1 through the "
+                  "broker to the shards (with --mqtt and --shards)")
+        ->check(CLI::IsMember({"ws", "mqtt"}));
+    e->add_option("--mqtt", a.mqtt, "The broker's MQTT listener, host:port (--transport mqtt)");
+    e->add_option("--shards", a.shards, "The VPP's shard count (--transport mqtt)");
     e->add_option("--tokens", a.tokens,
                   "The devices' credentials: 'id token' lines (packetgrid devices add)");
     e->add_option("--connections", a.connections,
@@ -203,6 +212,9 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
         h.shard = shard;
         h.shards = shards;
     }
+    if (a.mqtt_devices && role != pg::net::HubRole::kShard)
+        throw pg::core::ConfigError(fmt::format("{}: --mqtt-devices is for a shard", name));
+    o.devices_over_broker = a.mqtt_devices;
     o.check_command = [](const std::string& text, std::string* why) {
         pg::sim::OperatorCommand c;
         return pg::sim::parse_operator_command(text, &c, why);
@@ -272,6 +284,19 @@ int run_emulate(const NetArgs& a) {
     if (a.lockstep) o.timeout_s = 120.0;  // the first go waits for the grid process to start
     o.server = pg::net::parse_endpoint(a.servers.empty() ? "ws://127.0.0.1:8750" : a.servers[0]);
     o.server.ca_file = a.tls_ca;
+    if (a.transport == "mqtt") {
+        const auto colon = a.mqtt.rfind(':');
+        int port = 0;
+        if (colon == std::string::npos ||
+            std::sscanf(a.mqtt.c_str() + colon + 1, "%d", &port) != 1 || port < 1 || port > 65535)
+            throw pg::core::ConfigError(fmt::format(
+                "emulate: --mqtt '{}' is not host:port (the broker's MQTT listener)", a.mqtt));
+        if (a.shards < 1) throw pg::core::ConfigError("emulate: --transport mqtt needs --shards N");
+        o.transport = pg::net::EmulatorOptions::Transport::kMqtt;
+        o.mqtt.host = a.mqtt.substr(0, colon);
+        o.mqtt.port = static_cast<std::uint16_t>(port);
+        o.shards = a.shards;
+    }
     if (a.servers.size() > 1)
         for (const auto& url : a.servers) {
             o.shard_servers.push_back(pg::net::parse_endpoint(url));

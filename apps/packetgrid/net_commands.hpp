@@ -21,6 +21,9 @@ struct NetArgs {
     // scale-out: a shard "I/N" of vpp-server, the aggregator's shard count, the broker
     std::string shard, nats_url;
     int shards = 0;
+    bool mqtt_devices = false;
+    // emulate over MQTT: the broker's MQTT listener (host:port)
+    std::string transport = "ws", mqtt;
     // emulate: one server, or a sharded VPP's shards in shard order
     std::vector<std::string> servers;
     std::string tls_ca, tokens;
@@ -55,7 +58,7 @@ struct HilArgs {
     // scale-out: shards of the fleet VPP (0: one whole server), an existing broker, or a
     // local cluster of this many nodes
     int shards = 0, nats_cluster = 1;
-    std::string nats_url;
+    std::string nats_url, transport = "ws";
 };
 void add_hil_commands(CLI::App& app, HilArgs& args);
 int run_hil(const HilArgs& args);

@@ -9,7 +9,7 @@ packetgrid_module(net
             detail/flat_json.cpp detail/sqlite.cpp detail/tls.cpp detail/state_store.cpp
             detail/operator_api.cpp detail/server_core.cpp detail/hub_registry.cpp
             detail/lockstep_policy.cpp detail/aggregator_policy.cpp detail/server_broker.cpp
-            nats_connection.cpp shard_protocol.cpp shard_reports.cpp
+            nats_connection.cpp shard_protocol.cpp shard_reports.cpp mqtt_client.cpp
     PUBLIC packetgrid::pem packetgrid::sim
     PRIVATE Boost::headers Threads::Threads nlohmann_json::nlohmann_json fmt::fmt
-            OpenSSL::SSL OpenSSL::Crypto SQLite::SQLite3 PkgConfig::NATS)
+            OpenSSL::SSL OpenSSL::Crypto SQLite::SQLite3 PkgConfig::NATS PkgConfig::MOSQUITTO)

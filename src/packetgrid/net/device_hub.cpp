@@ -269,7 +269,7 @@ void DeviceHub::Impl::status(Device& d,
     else
         online()->status(d, s);
     reg.settle_packet(d, s, t_s);
-    if (counts) lockstep()->counted(reg);
+    if (counts) lockstep()->counted(reg, t_s);
 }
 
 // The device `id` live on connection `c`, after the credential, rate and sequence checks;
@@ -348,7 +348,7 @@ void DeviceHub::handle(ConnectionId c,
         im.online()->request(reg, *d, seq, q->mode, t_s, replies);
 }
 
-void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
+void DeviceHub::connection_closed(ConnectionId c, double t_s) {
     Impl& im = *impl_;
     Registry& reg = im.reg;
     for (auto& d : reg.devices) {
@@ -360,7 +360,7 @@ void DeviceHub::connection_closed(ConnectionId c, double /*t_s*/) {
         d.has_ahead = false;
         reg.end_packet(d, &HubCounters::packets_lost);
     }
-    if (auto* l = im.lockstep()) l->connections_closed(reg);
+    if (auto* l = im.lockstep()) l->connections_closed(reg, t_s);
 }
 
 void DeviceHub::begin_period(double t_s) {

@@ -20,6 +20,7 @@ namespace packetgrid::net {
 
 bool EmulatorOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, connections, connections >= 0);
+    PG_CHECK_OPTION(why, shards, shards >= 1 && shards <= 1024);
     PG_CHECK_OPTION(why, steps, steps >= 0);
     PG_CHECK_OPTION(why, speed, speed == 0.0 || sim::is_valid_speed(speed));
     PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 600.0);
@@ -50,10 +51,45 @@ DeviceMode device_mode(pem::Mode m) {
     return DeviceMode::kIdle;
 }
 
-// One connection and the devices it carries (in id order), to one server.
+// A link's way to its shard: a WebSocket, or its two topics through the broker (MQTT).
+class LinkTransport {
+  public:
+    void open_ws(const Endpoint& server, double timeout_s) {
+        mqtt_.reset();
+        ws_ = WsClient();
+        ws_.connect(server, "/ws/device", timeout_s);
+    }
+    void open_mqtt(MqttOptions o, const std::string& vpp, int shard, const std::string& client) {
+        ws_ = WsClient();
+        o.client_id = fmt::format("pg-{}-{}-{}", vpp, shard, client);
+        mqtt_ = std::make_unique<MqttClient>(o);
+        mqtt_->subscribe(device_down_topic(vpp, shard, client));
+        up_ = device_up_topic(vpp, shard, client);
+    }
+    void send(const std::string& frame, double timeout_s) {
+        if (mqtt_)
+            mqtt_->publish(up_, frame);
+        else
+            ws_.send(frame, timeout_s);
+    }
+    std::optional<std::string> receive(double timeout_s) {
+        return mqtt_ ? mqtt_->receive(timeout_s) : ws_.receive(timeout_s);
+    }
+    void close() {
+        mqtt_.reset();
+        ws_.close();
+    }
+
+  private:
+    WsClient ws_;
+    std::unique_ptr<MqttClient> mqtt_;
+    std::string up_;
+};
+
+// One connection and the devices it carries (in id order), to one shard (or server).
 struct Link {
-    WsClient ws;
-    std::size_t server = 0;
+    LinkTransport ws;
+    std::size_t server = 0;  // its shard
     std::vector<std::uint32_t> devices;
     bool up = false;
     double backoff_s = 0.0;
@@ -70,15 +106,19 @@ class Emulator {
         : vpp_(vpp), fleet_(vpp.fleet_for_emulation()), o_(o) {
         if (o_.shard_servers.empty()) o_.shard_servers = {o_.server};
         per_device_ = o.connections == 0;
-        // Each server's devices (all of them, or a shard's enrolled ones), in K links.
-        const int n_servers = static_cast<int>(o_.shard_servers.size());
-        std::vector<std::vector<std::uint32_t>> enrolled(o_.shard_servers.size());
+        // Each shard's devices (all of them for a whole server), in K links.
+        const int n_servers = o_.transport == EmulatorOptions::Transport::kMqtt
+                                  ? o_.shards
+                                  : static_cast<int>(o_.shard_servers.size());
+        std::vector<std::vector<std::uint32_t>> enrolled(static_cast<std::size_t>(n_servers));
         for (std::uint32_t d = 0; d < fleet_.size(); ++d)
             enrolled[static_cast<std::size_t>(n_servers == 1 ? 0 : shard_of_device(d, n_servers))]
                 .push_back(d);
         link_of_.assign(fleet_.size(), 0);
+        o_.mqtt.timeout_s = o_.timeout_s;
         for (std::size_t j = 0; j < enrolled.size(); ++j) {
             const std::size_t n = enrolled[j].size();
+            if (n == 0) continue;  // a shard none of these devices is enrolled in
             const std::size_t k =
                 std::max<std::size_t>(1, per_device_ ? n : std::min<std::size_t>(n, o.connections));
             for (std::size_t i = 0; i < k; ++i) {
@@ -134,8 +174,13 @@ class Emulator {
     bool stopped() const { return o_.stop != nullptr && o_.stop->load(); }
     void connect(Link& s, bool first) {
         try {
-            s.ws = WsClient();
-            s.ws.connect(o_.shard_servers[s.server], "/ws/device", o_.timeout_s);
+            if (o_.transport == EmulatorOptions::Transport::kMqtt)
+                // The link's topic is named after its first device: one of its own for a
+                // device alone, unique among links since the links partition the devices.
+                s.ws.open_mqtt(o_.mqtt, o_.vpp, static_cast<int>(s.server),
+                               fmt::format("{}{}", per_device_ ? "d" : "l", s.devices.front()));
+            else
+                s.ws.open_ws(o_.shard_servers[s.server], o_.timeout_s);
             std::vector<DeviceMessage> hellos;
             for (const std::uint32_t d : s.devices) {
                 const pem::DeviceReading r = fleet_.device(d);

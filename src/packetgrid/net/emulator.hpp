@@ -18,6 +18,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/endpoint.hpp"
+#include "packetgrid/net/mqtt_client.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::net {
@@ -29,6 +30,13 @@ struct EmulatorOptions {
     /// the one it is enrolled in (shard_of_device) and `connections` counts per shard.
     /// Empty: every device connects to `server`.
     std::vector<Endpoint> shard_servers;
+    /// How the devices reach their shard: a WebSocket each link, or MQTT through the broker
+    /// (`mqtt`: its MQTT listener; `shards`: the VPP's shard count, which a device's topic
+    /// names; docs/scale-out.md, "Devices over MQTT").
+    enum class Transport { kWebSocket, kMqtt };
+    Transport transport = Transport::kWebSocket;
+    MqttOptions mqtt;
+    int shards = 1;
     std::string vpp;  ///< empty: the server's first VPP
     /// Each device's own credential, by device id (`packetgrid devices add --tokens-out`);
     /// a device without one says hello with an empty token (an open-devices server only).

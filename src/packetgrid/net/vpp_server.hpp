@@ -75,6 +75,10 @@ struct VppServerOptions {
     /// The broker of a sharded VPP (docs/scale-out.md): used when a hub is a shard or an
     /// aggregator, whose start fails with a BrokerError naming the URL if no server answers.
     NatsOptions nats;
+    /// A shard also takes devices through the broker: MQTT devices publish their frames on
+    /// `pg/v1/<vpp>/dev/<shard>/<client>/up` and read the replies on `.../down`
+    /// (mqtt_client.hpp), the same messages as over /ws/device.
+    bool devices_over_broker = false;
     bool is_valid(core::Refusal* why = nullptr) const;
     /// Whether a hub is a shard or an aggregator (the server then needs the broker).
     bool sharded() const;
@@ -93,8 +97,9 @@ struct ServerCounters {
     std::int64_t tls_failures = 0, accept_errors = 0, handler_exceptions = 0;
     /// Durable state: transactions written.
     std::int64_t state_commits = 0;
-    /// Broker messages for no hub of this server (another VPP's subject).
-    std::int64_t broker_unrouted = 0;
+    /// Broker messages for no hub of this server (another VPP's subject); device links seen
+    /// through the broker (MQTT clients).
+    std::int64_t broker_unrouted = 0, broker_device_links = 0;
 };
 
 class VppServer {

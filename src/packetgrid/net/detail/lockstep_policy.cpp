@@ -40,19 +40,21 @@ void LockstepPolicy::status(Device& d, const Status& s, bool* counts) {
     }
 }
 
-void LockstepPolicy::counted(Registry& reg) {
-    ++reported_;
-    complete_steps(reg, false);
+void LockstepPolicy::counted(Registry& reg, double t_s) {
+    // A step's deadline runs from its first report: before it, the devices may still be
+    // saying hello (a million of them take seconds) or running the step.
+    if (reported_++ == 0) collecting_since_s_ = t_s;
+    complete_steps(reg, false, t_s);
 }
 
 void LockstepPolicy::device_offline(const Device& d) {
     if (d.reported && d.status.step == collecting_) --reported_;
 }
 
-void LockstepPolicy::connections_closed(Registry& reg) {
+void LockstepPolicy::connections_closed(Registry& reg, double t_s) {
     // The pending requests of devices gone offline go with them.
     std::erase_if(pending_, [&](const Pending& p) { return !reg.devices[p.slot].online; });
-    complete_steps(reg, false);
+    complete_steps(reg, false, t_s);
 }
 
 void LockstepPolicy::tick(Registry& reg, double t_s) {
@@ -60,15 +62,14 @@ void LockstepPolicy::tick(Registry& reg, double t_s) {
         for (const auto& [step, m] : unanswered_) reg.broker_out.push_back(m);
         sent_s_ = t_s;
     }
-    if (reg.online > 0 && reported_ < reg.online && t_s - collecting_since_s_ >= deadline_) {
-        complete_steps(reg, true);
-        collecting_since_s_ = t_s;
-    }
+    if (reg.online > 0 && reported_ > 0 && reported_ < reg.online &&
+        t_s - collecting_since_s_ >= deadline_)
+        complete_steps(reg, true, t_s);
 }
 
 // Closes the step being collected once every online device reported it, or (`deadline`)
 // with those missing standing in; then any step the devices already reported after it.
-void LockstepPolicy::complete_steps(Registry& reg, bool deadline) {
+void LockstepPolicy::complete_steps(Registry& reg, bool deadline, double t_s) {
     while (reg.online > 0 && (reported_ == reg.online || deadline)) {
         deadline = false;
         const std::int64_t step = collecting_;
@@ -82,6 +83,7 @@ void LockstepPolicy::complete_steps(Registry& reg, bool deadline) {
         reg.before = stats;
         reg.has_before = true;
         ++collecting_;
+        collecting_since_s_ = t_s;
         reported_ = 0;
         for (auto& d : reg.devices) {
             if (d.has_ahead) {

@@ -27,9 +27,9 @@ class LockstepPolicy {
     // Stores a report; `counts` says whether it completes a device's report of the step
     // being collected.
     void status(Device& d, const Status& s, bool* counts);
-    void counted(Registry& reg);
+    void counted(Registry& reg, double t_s);
     void device_offline(const Device& d);
-    void connections_closed(Registry& reg);
+    void connections_closed(Registry& reg, double t_s);
     void tick(Registry& reg, double t_s);
     // How often a shard sends its unanswered messages again, s.
     static constexpr double kResendS = 1.0;
@@ -59,7 +59,7 @@ class LockstepPolicy {
         std::int64_t step;
         pem::KeyedRequest keyed;  // a shard's: keyed when its step closes
     };
-    void complete_steps(Registry& reg, bool deadline);
+    void complete_steps(Registry& reg, bool deadline, double t_s);
     void report_to_aggregator(Registry& reg, std::int64_t step, const HubSums& sums);
     // Replies to the step's requests (granted[i] for requests[i]) and the go for the next.
     void answer(Registry& reg,
@@ -73,7 +73,8 @@ class LockstepPolicy {
     std::int64_t collecting_ = 0;  // the step whose reports are awaited
     std::int64_t reported_ = 0;    // online devices that reported it
     std::int64_t decided_ = -1;    // the last step decided
-    double deadline_ = 10.0, collecting_since_s_ = 0.0;
+    double deadline_ = 10.0;
+    double collecting_since_s_ = 0.0;  // the step's first report, or its start
     std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
     std::vector<Pending> pending_;
     // A shard's requests of each step it reported and the aggregator has not decided.

@@ -21,6 +21,27 @@ std::string_view subject_vpp(std::string_view subject) {
     return subject.substr(0, subject.find('.'));
 }
 
+// `pg.v1.<vpp>.dev.<shard>.<client>.up`: a device link's frames through the broker.
+bool is_device_up(std::string_view subject) {
+    return subject.ends_with(".up") && subject.find(".dev.") != std::string_view::npos;
+}
+
+// What a device link through the broker is to the hubs: a session whose replies are
+// published on its down subject.
+class BrokerSession final : public Session {
+  public:
+    BrokerSession(NatsConnection& broker, std::string down)
+        : broker_(broker), down_(std::move(down)) {}
+    void send_now(std::string frame, bool /*then_close*/) override {
+        broker_.publish(down_, frame);
+    }
+    void close() override {}
+
+  private:
+    NatsConnection& broker_;
+    std::string down_;
+};
+
 }  // namespace
 
 void ServerCore::open_broker() {
@@ -38,6 +59,8 @@ void ServerCore::open_broker() {
         } else {
             broker->subscribe(query_subject(vpp));
             broker->subscribe(cutoff_subject(vpp));
+            if (options.devices_over_broker)
+                broker->subscribe(fmt::format("pg.v1.{}.dev.{}.*.up", vpp, h->options().shard));
         }
     }
     // The subscriptions are in place at the broker before anyone is told the server is up.
@@ -60,7 +83,37 @@ ServerCore::~ServerCore() {
     close_broker();
 }
 
+void ServerCore::on_broker_device_frame(const BrokerMessage& m) {
+    auto it = broker_links.find(m.subject);
+    if (it == broker_links.end()) {
+        BrokerLink link;
+        link.id = next_id++;
+        link.session = std::make_shared<BrokerSession>(
+            *broker, m.subject.substr(0, m.subject.size() - 2) + "down");
+        sessions[link.id] = link.session;
+        ++counters.broker_device_links;
+        it = broker_links.emplace(m.subject, std::move(link)).first;
+    }
+    BrokerLink& link = it->second;
+    ++counters.frames;
+    const DeviceFrameResult out =
+        on_device_frame(link.id, m.payload, true, &link.hub, &link.authenticated);
+    try {
+        if (!out.reply.empty()) deliver(link.session, out.reply, out.durable, false);
+    } catch (const BrokerError& e) {
+        return fail(e.what());
+    }
+    if (out.close) {  // a stranger: forgotten, as a closed connection is
+        const ConnectionId id = link.id;
+        broker_links.erase(it);
+        connection_closed(id);
+        return;
+    }
+    publish();
+}
+
 void ServerCore::on_broker_message(const BrokerMessage& m) {
+    if (options.devices_over_broker && is_device_up(m.subject)) return on_broker_device_frame(m);
     const int k = hub_index(std::string(subject_vpp(m.subject)));
     if (subject_vpp(m.subject).empty() || k < 0) {
         ++counters.broker_unrouted;

@@ -311,7 +311,8 @@ nlohmann::ordered_json server_json(const ServerCounters& c) {
             {"accept_errors", c.accept_errors},
             {"handler_exceptions", c.handler_exceptions},
             {"state_commits", c.state_commits},
-            {"broker_unrouted", c.broker_unrouted}};
+            {"broker_unrouted", c.broker_unrouted},
+            {"broker_device_links", c.broker_device_links}};
 }
 
 nlohmann::ordered_json hub_json(const DeviceHub& h, double t_s) {

@@ -79,6 +79,14 @@ class ServerCore final : public OperatorApi {
     std::unique_ptr<NatsConnection> broker;
     std::thread broker_reader;
     std::atomic<bool> broker_stop{false};
+    // Device links through the broker, by up subject: a connection as the hubs see it.
+    struct BrokerLink {
+        ConnectionId id = 0;
+        std::shared_ptr<Session> session;
+        int hub = -1;
+        bool authenticated = false;
+    };
+    std::unordered_map<std::string, BrokerLink> broker_links;
 
     double now_s() const {
         return options.speed *
@@ -117,6 +125,8 @@ class ServerCore final : public OperatorApi {
     void open_broker();
     void close_broker();
     void on_broker_message(const BrokerMessage& m);
+    /// A device frame that came through the broker (an MQTT device's up topic).
+    void on_broker_device_frame(const BrokerMessage& m);
     void send_to_grid(const std::string& frame);
 
     // OperatorApi

@@ -1,0 +1,163 @@
+// SPDX-License-Identifier: MIT
+// The sharded VPP as real processes (docs/scale-out.md): `packetgrid hil --shards N` starts
+// a real nats-server (or a cluster of three), the aggregator, N vpp-server shards, the
+// emulator, the bridge and the grid. In lockstep its outputs equal the in-process run's
+// byte for byte whatever N; a NATS node killed mid-run changes nothing; bad shard arguments
+// and a broker that is not there are refused naming what.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "test_support.hpp"
+
+namespace packetgrid::net {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::run_capture;
+using testing::shell;
+using testing::slurp;
+using testing::temp_dir;
+
+const std::string kCli = testing::cli();
+const std::string kMpc = testing::scenario("paper-mpc.toml");
+// paper-mpc with a fleet of 1,600 (a tenth) over 5 minutes: the load step at 3 min and two
+// MPC solves are inside.
+const std::string kSmall =
+    " --set duration_s=300 --set vpp[1].devices[0].count=1500 --set vpp[1].devices[1].count=100";
+// A port nothing listens on (the discard port, closed on the test machines).
+const std::string kNoBroker = "nats://127.0.0.1:9";
+
+nlohmann::json summary_of(const fs::path& out) {
+    return nlohmann::json::parse(slurp(out / "summary.json"));
+}
+
+TEST(ScaleOutCli, LockstepThroughOneTwoAndFourShardsGivesTheInProcessRunsOutputs) {
+    const fs::path dir = temp_dir("pg-scale-out");
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kSmall),
+              0);
+    const std::string expected = slurp(dir / "run" / "timeseries.csv");
+    ASSERT_FALSE(expected.empty());
+    const auto run = summary_of(dir / "run");
+    for (const int n : {1, 2, 4}) {
+        const fs::path out = dir / ("shards-" + std::to_string(n));
+        ASSERT_EQ(shell(kCli + " hil " + kMpc + " --lockstep --shards " + std::to_string(n) +
+                        " --out " + out.string() + " -q" + kSmall),
+                  0)
+            << n << " shards";
+        // Integer sums in any order and grants by priority key: the split changes nothing.
+        EXPECT_TRUE(expected == slurp(out / "timeseries.csv")) << n << " shards";
+        const auto net = summary_of(out)["net"];
+        EXPECT_EQ(net["shards"], n);
+        EXPECT_EQ(net["requests"], run["vpp"]["pem"]["requests"]);
+        EXPECT_EQ(net["aggregator"]["requests_decided"], run["vpp"]["pem"]["requests"]);
+        EXPECT_EQ(net["aggregator"]["grants"], net["grants"]);  // the shards granted its count
+        EXPECT_EQ(net["aggregator"]["steps_shards_absent"], 0);
+        EXPECT_EQ(net["errors"], 0);
+        const auto& p = net["packets"];
+        EXPECT_EQ(net["grants"].get<std::int64_t>(),
+                  p["active"].get<std::int64_t>() + p["completed"].get<std::int64_t>() +
+                      p["opted_out"].get<std::int64_t>() + p["lost"].get<std::int64_t>());
+    }
+    fs::remove_all(dir);
+}
+
+// One node of a three-node NATS cluster killed with SIGKILL while the grid runs: the clients
+// fail over to the others within a reconnect wait (0.25 s), what the dead node carried is sent
+// again within a second (far inside the 10 s report deadline), hil starts the node again,
+// and the run's outputs are the in-process run's still.
+TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
+    const fs::path dir = temp_dir("pg-scale-out-kill");
+    fs::create_directories(dir);
+    const std::string medium =
+        " --set duration_s=1200 --set vpp[1].devices[0].count=3000 "
+        "--set vpp[1].devices[1].count=100";
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + medium),
+              0);
+    const fs::path log = dir / "hil.log";
+    const pid_t hil = fork();
+    if (hil == 0) {
+        const std::string cmd = kCli + " hil " + kMpc +
+                                " --lockstep --shards 2 --nats-cluster 3 "
+                                "--out " +
+                                (dir / "hil").string() + medium + " 2>" + log.string();
+        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    bool running = false;
+    for (int i = 0; i < 1200 && !running; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        running = slurp(log).find("grid process running") != std::string::npos;
+    }
+    ASSERT_TRUE(running) << slurp(log);
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    int status = 0;
+    const std::string pids = run_capture("pgrep -f 'nats-server -a 127.0.0.1'", &status);
+    ASSERT_EQ(status, 0) << "no nats-server running";
+    const pid_t node = std::stoi(pids);
+    ASSERT_EQ(kill(node, SIGKILL), 0);
+    int hil_status = 0;
+    ASSERT_EQ(waitpid(hil, &hil_status, 0), hil);
+    ASSERT_TRUE(WIFEXITED(hil_status) && WEXITSTATUS(hil_status) == 0) << slurp(log);
+    EXPECT_NE(slurp(log).find("the clients fail over"), std::string::npos) << slurp(log);
+    const auto net = summary_of(dir / "hil")["net"];
+    EXPECT_EQ(net["nats_restarts"], 1);
+    EXPECT_EQ(net["aggregator"]["steps_shards_absent"], 0);
+    EXPECT_TRUE(slurp(dir / "run" / "timeseries.csv") == slurp(dir / "hil" / "timeseries.csv"));
+    fs::remove_all(dir);
+}
+
+TEST(ScaleOutCli, RefusesBadShardArgumentsNamingWhat) {
+    struct Case {
+        std::string args, says;
+    };
+    const Case cases[] = {
+        {" vpp-server " + kMpc + " --lockstep --shard 2/2 --nats " + kNoBroker,
+         "the shard index must be in [0, 1]"},
+        {" vpp-server " + kMpc + " --lockstep --shard 1 --nats " + kNoBroker, "is not I/N"},
+        {" vpp-server " + kMpc + " --lockstep --shard 0/0 --nats " + kNoBroker,
+         "the shard count must be in [1, 1024]"},
+        {" vpp-server " + kMpc + " --lockstep --shard 0/2", "needs --nats"},
+        {" vpp-server " + kMpc + " --shard 0/2 --nats " + kNoBroker, "lockstep only"},
+        {" aggregator " + kMpc + " --shards 0 --nats " + kNoBroker, "--shards 0"},
+        {" hil " + kMpc + " --shards 2 --out /nonexistent/x", "lockstep only"},
+    };
+    for (const auto& c : cases) {
+        int status = 0;
+        const std::string out = run_capture(kCli + c.args, &status);
+        EXPECT_EQ(status, 2) << c.args << "\n" << out;
+        EXPECT_NE(out.find(c.says), std::string::npos) << c.args << "\n" << out;
+    }
+}
+
+// A broker that is not there: each process says which URL it could not reach and exits 1;
+// hil leaves no output folder behind.
+TEST(ScaleOutCli, ABrokerThatIsDownAtStartIsAClearErrorAndNoOutputs) {
+    for (const std::string& args :
+         {" vpp-server " + kMpc + " --lockstep --port 0 --shard 0/2 --nats " + kNoBroker,
+          " aggregator " + kMpc + " --port 0 --shards 2 --nats " + kNoBroker + kSmall}) {
+        int status = 0;
+        const std::string out = run_capture(kCli + args, &status);
+        EXPECT_EQ(status, 1) << args << "\n" << out;
+        EXPECT_NE(out.find(kNoBroker), std::string::npos) << args << "\n" << out;
+    }
+    const fs::path dir = temp_dir("pg-scale-out-nobroker");
+    int status = 0;
+    const std::string out = run_capture(kCli + " hil " + kMpc + " --lockstep --shards 2 --nats " +
+                                            kNoBroker + " --out " + dir.string() + " -q" + kSmall,
+                                        &status);
+    EXPECT_NE(status, 0) << out;
+    EXPECT_NE(out.find(kNoBroker), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir));
+}
+
+}  // namespace
+}  // namespace packetgrid::net
