@@ -40,23 +40,30 @@ nlohmann::json summary_of(const fs::path& out) {
     return nlohmann::json::parse(slurp(out / "summary.json"));
 }
 
-TEST(ScaleOutCli, LockstepThroughOneTwoAndFourShardsGivesTheInProcessRunsOutputs) {
+TEST(ScaleOutCli, LockstepThroughOneTwoAndFourShardsOverWsAndMqttGivesTheInProcessRunsOutputs) {
     const fs::path dir = temp_dir("pg-scale-out");
     ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kSmall),
               0);
     const std::string expected = slurp(dir / "run" / "timeseries.csv");
     ASSERT_FALSE(expected.empty());
     const auto run = summary_of(dir / "run");
-    for (const int n : {1, 2, 4}) {
-        const fs::path out = dir / ("shards-" + std::to_string(n));
-        ASSERT_EQ(shell(kCli + " hil " + kMpc + " --lockstep --shards " + std::to_string(n) +
-                        " --out " + out.string() + " -q" + kSmall),
+    struct Layout {
+        int shards;
+        std::string transport;
+    };
+    for (const Layout& l : {Layout{1, "ws"}, Layout{2, "ws"}, Layout{4, "ws"}, Layout{2, "mqtt"},
+                            Layout{4, "mqtt"}}) {
+        const std::string name = std::to_string(l.shards) + " shards over " + l.transport;
+        const fs::path out = dir / (l.transport + std::to_string(l.shards));
+        ASSERT_EQ(shell(kCli + " hil " + kMpc + " --lockstep --shards " + std::to_string(l.shards) +
+                        " --transport " + l.transport + " --out " + out.string() + " -q" + kSmall),
                   0)
-            << n << " shards";
+            << name;
         // Integer sums in any order and grants by priority key: the split changes nothing.
-        EXPECT_TRUE(expected == slurp(out / "timeseries.csv")) << n << " shards";
+        EXPECT_TRUE(expected == slurp(out / "timeseries.csv")) << name;
         const auto net = summary_of(out)["net"];
-        EXPECT_EQ(net["shards"], n);
+        EXPECT_EQ(net["shards"], l.shards);
+        EXPECT_EQ(net["transport"], l.transport);
         EXPECT_EQ(net["requests"], run["vpp"]["pem"]["requests"]);
         EXPECT_EQ(net["aggregator"]["requests_decided"], run["vpp"]["pem"]["requests"]);
         EXPECT_EQ(net["aggregator"]["grants"], net["grants"]);  // the shards granted its count
@@ -67,6 +74,20 @@ TEST(ScaleOutCli, LockstepThroughOneTwoAndFourShardsGivesTheInProcessRunsOutputs
                   p["active"].get<std::int64_t>() + p["completed"].get<std::int64_t>() +
                       p["opted_out"].get<std::int64_t>() + p["lost"].get<std::int64_t>());
     }
+    fs::remove_all(dir);
+}
+
+// The paper's layout through the broker: every device its own MQTT client and topic.
+TEST(ScaleOutCli, LockstepWithAnMqttClientPerDeviceGivesTheSameOutputs) {
+    const fs::path dir = temp_dir("pg-scale-out-mqtt");
+    const std::string tiny =
+        " --set duration_s=300 --set vpp[1].devices[0].count=300 --set vpp[1].devices[1].count=20";
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + tiny), 0);
+    ASSERT_EQ(shell(kCli + " hil " + kMpc + " --lockstep --shards 3 --transport mqtt " +
+                    "--connections 0 --out " + (dir / "hil").string() + " -q" + tiny),
+              0);
+    EXPECT_TRUE(slurp(dir / "run" / "timeseries.csv") == slurp(dir / "hil" / "timeseries.csv"));
+    EXPECT_EQ(summary_of(dir / "hil")["net"]["connections"], 0);
     fs::remove_all(dir);
 }
 
@@ -129,6 +150,10 @@ TEST(ScaleOutCli, RefusesBadShardArgumentsNamingWhat) {
         {" vpp-server " + kMpc + " --shard 0/2 --nats " + kNoBroker, "lockstep only"},
         {" aggregator " + kMpc + " --shards 0 --nats " + kNoBroker, "--shards 0"},
         {" hil " + kMpc + " --shards 2 --out /nonexistent/x", "lockstep only"},
+        {" hil " + kMpc + " --lockstep --shards 2 --transport mqtt --nats-cluster 3 --out /x",
+         "single NATS node"},
+        {" emulate " + kMpc + " --transport mqtt --mqtt localhost --shards 2", "is not host:port"},
+        {" vpp-server " + kMpc + " --mqtt-devices", "--mqtt-devices is for a shard"},
     };
     for (const auto& c : cases) {
         int status = 0;

@@ -295,13 +295,18 @@ class Emulator {
         granted_.assign(requests.size(), 0);
         request_index_.clear();
         const auto by_link = requests_by_link();
+        std::vector<std::vector<DeviceMessage>> items(links_.size());
         for (std::size_t i = 0; i < links_.size(); ++i) {
-            Link& s = links_[i];
-            std::vector<DeviceMessage> items;
-            for (const std::size_t q : by_link[i]) items.push_back(request_of(requests[q], q));
-            for (const std::uint32_t d : s.devices) items.push_back(status_of(d, step));
-            s.sent_at.assign(1, clock::now());
-            send_items(s, items);
+            std::vector<DeviceMessage>& v = items[i];
+            v.reserve(by_link[i].size() + links_[i].devices.size());
+            for (const std::size_t q : by_link[i])
+                v.emplace_back(std::in_place_type<Request>, request_of(requests[q], q));
+            for (const std::uint32_t d : links_[i].devices)
+                v.emplace_back(std::in_place_type<Status>, status_of(d, step));
+        }
+        for (std::size_t i = 0; i < links_.size(); ++i) {
+            links_[i].sent_at.assign(1, clock::now());
+            send_items(links_[i], items[i]);
         }
     }
 
@@ -315,10 +320,8 @@ class Emulator {
 
     void send_items(Link& s, const std::vector<DeviceMessage>& items) {
         for (std::size_t i = 0; i < items.size(); i += kItemsPerFrame) {
-            std::vector<DeviceMessage> chunk(
-                items.begin() + static_cast<std::ptrdiff_t>(i),
-                items.begin() +
-                    static_cast<std::ptrdiff_t>(std::min(items.size(), i + kItemsPerFrame)));
+            const std::span<const DeviceMessage> chunk(items.data() + i,
+                                                       std::min(items.size() - i, kItemsPerFrame));
             s.ws.send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
         }
     }

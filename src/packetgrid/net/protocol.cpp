@@ -416,7 +416,7 @@ void append_json(const ServerMessage& m, std::string& out) {
 
 namespace {
 template <typename Message>
-std::string encode(const std::vector<Message>& messages, bool batch) {
+std::string encode(std::span<const Message> messages, bool batch) {
     std::string out;
     if (!batch && messages.size() == 1) {
         append_json(messages.front(), out);
@@ -435,7 +435,7 @@ std::string encode(const std::vector<Message>& messages, bool batch) {
 }  // namespace
 
 std::string encode_frame(const std::vector<ServerMessage>& messages, bool batch) {
-    return encode(messages, batch);
+    return encode(std::span<const ServerMessage>(messages), batch);
 }
 
 void append_json(const DeviceMessage& m, std::string& out) {
@@ -473,8 +473,12 @@ void append_json(const DeviceMessage& m, std::string& out) {
         m);
 }
 
-std::string encode_device_frame(const std::vector<DeviceMessage>& messages, bool batch) {
+std::string encode_device_frame(std::span<const DeviceMessage> messages, bool batch) {
     return encode(messages, batch);
+}
+
+std::string encode_device_frame(const std::vector<DeviceMessage>& messages, bool batch) {
+    return encode(std::span<const DeviceMessage>(messages), batch);
 }
 
 bool parse_server_frame(std::string_view text,

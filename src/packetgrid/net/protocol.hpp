@@ -9,6 +9,7 @@
 // and a message naming the field, which the server sends back and counts.
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -156,6 +157,7 @@ std::string encode_frame(const std::vector<ServerMessage>& messages, bool batch)
 
 void append_json(const DeviceMessage& m, std::string& out);
 std::string encode_device_frame(const std::vector<DeviceMessage>& messages, bool batch);
+std::string encode_device_frame(std::span<const DeviceMessage> messages, bool batch);
 
 /// Parses a server frame (single or batch) into `out`; false with `error` set if it is not
 /// a valid server frame.
