@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
 FUZZ_SECONDS=${FUZZ_SECONDS:-60}
 JOBS=$(nproc)
-FUZZERS=(device_frame device_flat grid_message operator_api scenario matpower)
+FUZZERS=(device_frame device_flat grid_message operator_api scenario matpower shard_message)
 UNIT_TESTS=(core_tests pem_tests grid_tests control_tests sim_tests docs_tests net_tests)
 
 # -O0 by default: the sanitized build of the Beast-heavy files takes half the time of -O1
