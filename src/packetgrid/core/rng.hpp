@@ -32,7 +32,8 @@ enum class RngPurpose : std::uint16_t {
     kInitialState = 1,
     kRequest = 2,
     kHotWaterDraw = 3,
-    kCoordinator = 4,
+    kCoordinator = 4,  // retired (the coordinator draws priority keys, kPriority): kept so
+                       // that no later purpose reuses the number and repeats old streams
     kReference = 5,
     kSyntheticCase = 6,
     kPriority = 7,
