@@ -121,7 +121,10 @@ TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
     ASSERT_TRUE(running) << slurp(log);
     std::this_thread::sleep_for(std::chrono::seconds(2));
     int status = 0;
-    const std::string pids = run_capture("pgrep -f 'nats-server -a 127.0.0.1'", &status);
+    // hil's nodes only (the NATS tests' own servers, which may run alongside, name their
+    // cluster otherwise).
+    const std::string pids =
+        run_capture("pgrep -f 'nats-server.*--cluster_name packetgrid'", &status);
     ASSERT_EQ(status, 0) << "no nats-server running";
     const pid_t node = std::stoi(pids);
     ASSERT_EQ(kill(node, SIGKILL), 0);
