@@ -497,7 +497,7 @@ HubState DeviceHub::state(double t_s) const {
         },
         im.policy);
     if (const auto* a = std::get_if<AggregatorPolicy>(&im.policy)) {
-        a->fill(&s);
+        a->fill(im.reg, &s);
         return s;
     }
     s.devices = static_cast<std::int64_t>(im.reg.devices.size());

@@ -138,9 +138,4 @@ std::optional<std::string> MqttClient::receive(double timeout_s) {
     return out;
 }
 
-bool MqttClient::connected() const {
-    std::lock_guard lock(impl_->mutex);
-    return impl_->connected;
-}
-
 }  // namespace packetgrid::net

@@ -53,7 +53,6 @@ class MqttClient {
     /// The oldest message received on a subscription, waiting up to timeout_s; nullopt if
     /// none came (or the connection is lost).
     std::optional<std::string> receive(double timeout_s);
-    bool connected() const;
 
   private:
     struct Impl;

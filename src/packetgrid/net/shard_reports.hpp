@@ -62,7 +62,6 @@ class BucketRound {
     BucketRound(int shards, std::int64_t step, const std::vector<int>& expected = {});
     ShardReports::Outcome add(const BucketEntries& entries);
     bool complete() const { return received_ == expected_count_; }
-    std::int64_t step() const { return step_; }
     /// The expected shards that have not answered.
     std::vector<int> missing() const;
     /// The requests received so far, in arrival order (resolve_cutoff sorts them).

@@ -8,6 +8,14 @@
 
 namespace packetgrid::net::detail {
 
+namespace {
+std::int64_t count_requests(const pem::BucketTotals& totals) {
+    std::int64_t n = 0;
+    for (const std::int64_t k : totals.count) n += k;
+    return n;
+}
+}  // namespace
+
 AggregatorPolicy::AggregatorPolicy(const DeviceHubOptions& o)
     : shards_(o.shards), reports_(o.shards), last_(static_cast<std::size_t>(o.shards)) {}
 
@@ -53,17 +61,10 @@ void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) 
     reg.before = stats;
     reg.has_before = true;
     closed_ = std::move(c);
-    closed_stats_ = stats;
+    closed_devices_ = sums.online;
     closed_missing_ = sums.missing;
-    closed_.devices = sums.online;
     collecting_ = step + 1;
     if (decided_ >= 0 && step == decided_ + 1) step_ms_.add(1e3 * (t_s - decided_s_));
-}
-
-std::int64_t AggregatorPolicy::count_requests(const pem::BucketTotals& totals) const {
-    std::int64_t n = 0;
-    for (const std::int64_t k : totals.count) n += k;
-    return n;
 }
 
 bool AggregatorPolicy::reference(Registry& reg, std::int64_t step, double p_ref_mw, double t_s) {
@@ -142,6 +143,7 @@ void AggregatorPolicy::decide(Registry& reg,
     reg.broker_out.push_back(last_cutoff_);
     decided_ = r.step;
     decided_s_ = t_s;
+    resent_s_ = t_s;
 }
 
 void AggregatorPolicy::tick(Registry& reg, double t_s) {
@@ -183,16 +185,17 @@ void AggregatorPolicy::flush(Registry& reg, double t_s) {
     reference(reg, step, p_ref, t_s);
 }
 
-void AggregatorPolicy::fill(HubState* s) const {
-    s->p_mw = closed_stats_.p_mw;
-    s->p_base_mw = closed_stats_.p_base_mw;
-    s->e_mwh = closed_stats_.e_mwh;
-    s->e_capacity_mwh = closed_stats_.e_capacity_mwh;
-    s->devices = closed_.devices;
-    s->devices_online = closed_.devices;
-    s->reporting = closed_.devices - closed_missing_;
-    s->charging = closed_stats_.devices_on;  // devices on, either direction
-    s->opted_out = closed_stats_.opted_out;
+void AggregatorPolicy::fill(const Registry& reg, HubState* s) const {
+    const pem::FleetStepStats& last = reg.before;  // the step closed last
+    s->p_mw = last.p_mw;
+    s->p_base_mw = last.p_base_mw;
+    s->e_mwh = last.e_mwh;
+    s->e_capacity_mwh = last.e_capacity_mwh;
+    s->devices = closed_devices_;
+    s->devices_online = closed_devices_;
+    s->reporting = closed_devices_ - closed_missing_;
+    s->charging = last.devices_on;  // devices on, either direction
+    s->opted_out = last.opted_out;
 }
 
 }  // namespace packetgrid::net::detail

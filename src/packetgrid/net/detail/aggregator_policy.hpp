@@ -36,7 +36,7 @@ class AggregatorPolicy {
     // every shard reported it), ms.
     const std::vector<double>& step_completion_ms() const { return step_ms_.values(); }
     // The VPP as the last combined step shows it.
-    void fill(HubState* s) const;
+    void fill(const Registry& reg, HubState* s) const;
 
   private:
     struct Round {
@@ -51,14 +51,12 @@ class AggregatorPolicy {
     void close_step(Registry& reg, std::int64_t step, double t_s);
     void search(Registry& reg, Round round, double t_s);
     void decide(Registry& reg, const Round& round, const pem::GrantCutoff& cutoff, double t_s);
-    std::int64_t count_requests(const pem::BucketTotals& totals) const;
 
     int shards_;
     ShardReports reports_;
-    std::vector<std::optional<ShardReport>> last_;  // per shard: its stand-in when absent
-    CombinedStep closed_;                           // the step last closed
-    pem::FleetStepStats closed_stats_;
-    std::int64_t closed_missing_ = 0;
+    std::vector<std::optional<ShardReport>> last_;          // per shard: its stand-in when absent
+    CombinedStep closed_;                                   // the step last closed
+    std::int64_t closed_devices_ = 0, closed_missing_ = 0;  // absent shards' devices included
     std::int64_t collecting_ = 0, decided_ = -1;
     double deadline_ = 10.0;
     double opened_s_ = 0.0;  // when the first report of the step being collected came

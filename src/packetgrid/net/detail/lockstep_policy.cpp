@@ -77,7 +77,7 @@ void LockstepPolicy::complete_steps(Registry& reg, bool deadline, double t_s) {
             reg.sum([&](const Device& d) { return d.reported && d.status.step == step; });
         const pem::FleetStepStats stats = stats_of(sums);
         if (reg.options.role == HubRole::kShard)
-            report_to_aggregator(reg, step, sums);
+            report_to_aggregator(reg, step, sums, t_s);
         else if (reg.has_before)
             reg.publish(collecting_, period_, stats, sums.missing);
         reg.before = stats;
@@ -97,7 +97,10 @@ void LockstepPolicy::complete_steps(Registry& reg, bool deadline, double t_s) {
 
 // A shard's report of `step`: its sums as they are, and the bucket totals of the step's
 // requests, which it keeps, keyed, until the aggregator's cutoff.
-void LockstepPolicy::report_to_aggregator(Registry& reg, std::int64_t step, const HubSums& sums) {
+void LockstepPolicy::report_to_aggregator(Registry& reg,
+                                          std::int64_t step,
+                                          const HubSums& sums,
+                                          double t_s) {
     const DeviceHubOptions& o = reg.options;
     ShardReport r;
     r.vpp = o.vpp;
@@ -120,6 +123,7 @@ void LockstepPolicy::report_to_aggregator(Registry& reg, std::int64_t step, cons
     std::erase_if(pending_, [&](const Pending& p) { return p.step <= step; });
     unanswered_.push_back({step, {shard_report_subject(o.vpp, o.shard), encode(r)}});
     reg.broker_out.push_back(unanswered_.back().second);
+    sent_s_ = t_s;  // sent again only if the cutoff has not come a second from now
     ++reg.counters.steps_published;
     if (sums.missing > 0) {
         ++reg.counters.steps_incomplete;

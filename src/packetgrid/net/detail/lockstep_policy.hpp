@@ -60,7 +60,7 @@ class LockstepPolicy {
         pem::KeyedRequest keyed;  // a shard's: keyed when its step closes
     };
     void complete_steps(Registry& reg, bool deadline, double t_s);
-    void report_to_aggregator(Registry& reg, std::int64_t step, const HubSums& sums);
+    void report_to_aggregator(Registry& reg, std::int64_t step, const HubSums& sums, double t_s);
     // Replies to the step's requests (granted[i] for requests[i]) and the go for the next.
     void answer(Registry& reg,
                 std::vector<Pending>& requests,
