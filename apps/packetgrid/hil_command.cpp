@@ -233,6 +233,23 @@ class HilRun {
     void wait_server_ready(double timeout_s);
     void restart_server(const Child& died);
     bool is_nats_node(const Child& c) const { return c.name.starts_with("nats-"); }
+    // A shard that died, started again (a few times at most: one that cannot start fails
+    // the run). Meanwhile the aggregator closes each step without it at the deadline (its
+    // last report standing in, its requests denied); back, it takes up the step its
+    // devices report when they reconnect (docs/scale-out.md).
+    bool restart_shard(Child& died) {
+        if (!died.name.starts_with("shard-") || died.starts > kShardStarts) return false;
+        ++shard_restarts_;
+        say(fmt::format("{}; its devices' requests are denied until it is back; started again",
+                        describe(died)));
+        sup_.restart(died);
+        const std::size_t i = std::stoul(died.name.substr(6));
+        wait_ready(sup_, g_stop, died.name, 300.0,
+                   [&] { return !server_get(shards_[i], "/healthz", "").is_null(); });
+        say(fmt::format("{} (pid {}) restarted", died.name, died.pid));
+        return true;
+    }
+    static constexpr int kShardStarts = 5;
     // One node of a cluster died: the clients fail over to the others meanwhile; the node
     // is started again so that the cluster keeps three.
     void restart_nats_node(Child& died) {
@@ -261,7 +278,7 @@ class HilRun {
     // Scale-out: the shards' endpoints (server_ is then the aggregator) and the broker.
     std::vector<pg::net::Endpoint> shards_;
     std::string nats_url_;
-    int nats_restarts_ = 0;
+    int nats_restarts_ = 0, shard_restarts_ = 0;
     std::uint16_t mqtt_port_ = 0;  // the NATS node's MQTT listener (--transport mqtt)
     std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
@@ -521,6 +538,8 @@ int HilRun::run_grid() {
             restart_server(*c);
         else if (c && is_nats_node(*c) && a_.nats_cluster > 1)
             restart_nats_node(*c);
+        else if (c && restart_shard(*c))
+            continue;
         else if (c && c != &grid && !(c == emulator_ && c->status == 0 && a_.lockstep))
             fail(describe(*c) + " during the run", *c);
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -603,6 +622,7 @@ void HilRun::add_network_figures() {
         net["shards"] = shards_.size();
         net["nats_nodes"] = a_.nats_url.empty() ? a_.nats_cluster : 0;
         net["nats_restarts"] = nats_restarts_;
+        net["shard_restarts"] = shard_restarts_;
         net["transport"] = a_.transport;
         net["aggregator"] = {{"requests_decided", k["requests_decided"]},
                              {"grants", k["grants"]},
@@ -621,6 +641,12 @@ void HilRun::add_network_figures() {
                            {"recovered_packets", st["recovery"]["recovered_packets"]}};
     // Round trips as the devices see them: from sending the frame that carries a request
     // to reading its grant or deny (lockstep: the wait for the grid's step included).
+    if (emu.is_object() && emu.contains("reconnects")) {
+        // The emulator's links opened again after their server went, and the requests
+        // its devices made meanwhile (denied, as the devices see them).
+        net["device_reconnects"] = emu["reconnects"];
+        net["requests_while_down"] = emu["requests_while_down"];
+    }
     if (emu.is_object() && emu.contains("request_to_reply_p50_ms")) {
         net["request_to_grant_p50_ms"] = emu["request_to_reply_p50_ms"];
         net["request_to_grant_p99_ms"] = emu["request_to_reply_p99_ms"];

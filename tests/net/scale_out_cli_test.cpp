@@ -2,13 +2,15 @@
 // The sharded VPP as real processes (docs/scale-out.md): `packetgrid hil --shards N` starts
 // a real nats-server (or a cluster of three), the aggregator, N vpp-server shards, the
 // emulator, the bridge and the grid. In lockstep its outputs equal the in-process run's
-// byte for byte whatever N; a NATS node killed mid-run changes nothing; bad shard arguments
+// byte for byte whatever N; a NATS node killed mid-run changes nothing, a shard killed is
+// started again and its devices rejoin; bad shard arguments
 // and a broker that is not there are refused naming what.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -91,25 +93,20 @@ TEST(ScaleOutCli, LockstepWithAnMqttClientPerDeviceGivesTheSameOutputs) {
     fs::remove_all(dir);
 }
 
-// One node of a three-node NATS cluster killed with SIGKILL while the grid runs: the clients
-// fail over to the others within a reconnect wait (0.25 s), what the dead node carried is sent
-// again within a second (far inside the 10 s report deadline), hil starts the node again,
-// and the run's outputs are the in-process run's still.
-TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
-    const fs::path dir = temp_dir("pg-scale-out-kill");
-    fs::create_directories(dir);
-    const std::string medium =
-        " --set duration_s=1200 --set vpp[1].devices[0].count=3000 "
-        "--set vpp[1].devices[1].count=100";
-    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + medium),
-              0);
+const std::string kMedium =
+    " --set duration_s=1200 --set vpp[1].devices[0].count=3000 --set vpp[1].devices[1].count=100";
+
+// Runs `hil HIL_ARGS` (paper-mpc, kMedium) and, 2 s after the grid process runs, kills with
+// SIGKILL the one process `pgrep -f PATTERN` names; returns hil's log once it has ended
+// successfully (a failed assertion otherwise).
+std::string run_hil_killing(const fs::path& dir,
+                            const std::string& hil_args,
+                            const std::string& pattern) {
     const fs::path log = dir / "hil.log";
     const pid_t hil = fork();
     if (hil == 0) {
-        const std::string cmd = kCli + " hil " + kMpc +
-                                " --lockstep --shards 2 --nats-cluster 3 "
-                                "--out " +
-                                (dir / "hil").string() + medium + " 2>" + log.string();
+        const std::string cmd = kCli + " hil " + kMpc + " --lockstep " + hil_args + " --out " +
+                                (dir / "hil").string() + kMedium + " 2>" + log.string();
         execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
@@ -118,24 +115,82 @@ TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         running = slurp(log).find("grid process running") != std::string::npos;
     }
-    ASSERT_TRUE(running) << slurp(log);
+    EXPECT_TRUE(running) << slurp(log);
     std::this_thread::sleep_for(std::chrono::seconds(2));
     int status = 0;
+    const std::string pids = run_capture("pgrep -f '" + pattern + "'", &status);
+    EXPECT_EQ(status, 0) << "nothing matches " << pattern;
+    if (status == 0) {
+        EXPECT_EQ(kill(std::stoi(pids), SIGKILL), 0);
+    }
+    int hil_status = 0;
+    EXPECT_EQ(waitpid(hil, &hil_status, 0), hil);
+    EXPECT_TRUE(WIFEXITED(hil_status) && WEXITSTATUS(hil_status) == 0) << slurp(log);
+    return slurp(log);
+}
+
+// grants = active + completed + opted out + lost: every packet a shard granted is accounted
+// for, whatever became of it.
+void expect_ledger_identity(const nlohmann::json& net) {
+    const auto& p = net["packets"];
+    EXPECT_EQ(net["grants"].get<std::int64_t>(),
+              p["active"].get<std::int64_t>() + p["completed"].get<std::int64_t>() +
+                  p["opted_out"].get<std::int64_t>() + p["lost"].get<std::int64_t>())
+        << net.dump(1);
+}
+
+// One node of a three-node NATS cluster killed with SIGKILL while the grid runs: the clients
+// fail over to the others within a reconnect wait (0.25 s), what the dead node carried is sent
+// again within a second (far inside the 10 s report deadline), hil starts the node again,
+// and the run's outputs are the in-process run's still.
+TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
+    const fs::path dir = temp_dir("pg-scale-out-kill");
+    fs::create_directories(dir);
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kMedium),
+              0);
     // hil's nodes only (the NATS tests' own servers, which may run alongside, name their
     // cluster otherwise).
-    const std::string pids =
-        run_capture("pgrep -f 'nats-server.*--cluster_name packetgrid'", &status);
-    ASSERT_EQ(status, 0) << "no nats-server running";
-    const pid_t node = std::stoi(pids);
-    ASSERT_EQ(kill(node, SIGKILL), 0);
-    int hil_status = 0;
-    ASSERT_EQ(waitpid(hil, &hil_status, 0), hil);
-    ASSERT_TRUE(WIFEXITED(hil_status) && WEXITSTATUS(hil_status) == 0) << slurp(log);
-    EXPECT_NE(slurp(log).find("the clients fail over"), std::string::npos) << slurp(log);
+    const std::string log = run_hil_killing(dir, "--shards 2 --nats-cluster 3",
+                                            "nats-server.*--cluster_name packetgrid");
+    EXPECT_NE(log.find("the clients fail over"), std::string::npos) << log;
     const auto net = summary_of(dir / "hil")["net"];
     EXPECT_EQ(net["nats_restarts"], 1);
     EXPECT_EQ(net["aggregator"]["steps_shards_absent"], 0);
     EXPECT_TRUE(slurp(dir / "run" / "timeseries.csv") == slurp(dir / "hil" / "timeseries.csv"));
+    expect_ledger_identity(net);
+    fs::remove_all(dir);
+}
+
+// A shard killed with SIGKILL mid-run: its devices' links break, their requests are denied
+// and the aggregator closes the step at its deadline without the shard (its last report
+// standing in); hil starts it again, the devices reconnect at their next step and the new
+// shard takes that step up. The run goes to its end with every step in its outputs; they
+// differ from the in-process run's from the kill on (requests were denied), so the
+// checks are the documented outcome: the restart counted, at least one step without the
+// shard, the links reopened, and every packet the shards granted accounted for.
+TEST(ScaleOutCli, AShardKilledMidRunIsStartedAgainAndItsDevicesRejoin) {
+    const fs::path dir = temp_dir("pg-scale-out-shard-kill");
+    fs::create_directories(dir);
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kMedium),
+              0);
+    const std::string log = run_hil_killing(dir, "--shards 2", "vpp-server.*--shard 1/2");
+    EXPECT_NE(log.find("shard-1 was killed by signal 9"), std::string::npos) << log;
+    EXPECT_NE(log.find("shard-1 (pid"), std::string::npos) << log;
+    const auto net = summary_of(dir / "hil")["net"];
+    EXPECT_EQ(net["shard_restarts"], 1);
+    EXPECT_GE(net["aggregator"]["steps_shards_absent"].get<int>(), 1);
+    // Each of the shard's links (hil's default, 2 per shard) opened again once.
+    EXPECT_EQ(net["device_reconnects"], 2);
+    EXPECT_EQ(net["errors"], 0);
+    expect_ledger_identity(net);
+    // The shards' grants are the restarted shard's since its start: the aggregator counted
+    // more (the dead shard's, and those of a cutoff it may not have lived to apply).
+    EXPECT_GE(net["aggregator"]["grants"].get<std::int64_t>(), net["grants"].get<std::int64_t>());
+    const auto count_lines = [](const std::string& s) {
+        return std::count(s.begin(), s.end(), '\n');
+    };
+    EXPECT_EQ(count_lines(slurp(dir / "hil" / "timeseries.csv")),
+              count_lines(slurp(dir / "run" / "timeseries.csv")));
     fs::remove_all(dir);
 }
 

@@ -53,6 +53,7 @@ struct Twin {
     std::uint64_t seq = 1;
     double t_s = 0.0;
     Grants whole_grants, shard_grants;
+    std::string last_cutoff;  // the aggregator's last cutoff message
     std::vector<std::int64_t> shard_denies = std::vector<std::int64_t>(kShards, 0);
 
     Twin() {
@@ -107,6 +108,7 @@ struct Twin {
                     more = true;
                 }
             for (const auto& m : aggregator.take_broker_messages()) {
+                if (m.subject == cutoff_subject("pem")) last_cutoff = m.payload;
                 for (int i = 0; i < kShards; ++i) {
                     AddressedReplies replies;
                     std::string why;
@@ -260,6 +262,43 @@ TEST(ShardedHub, ClosesAStepWithoutAnAbsentShardWhoseRequestsAreThenDenied) {
     std::int64_t shard_grants = 0;
     for (const auto& s : twin.shards) shard_grants += s.counters().grants;
     EXPECT_EQ(shard_grants, twin.aggregator.counters().grants);
+}
+
+// A shard started again between two steps (hil restarts one that died): it knows nothing of
+// the run, its devices say hello again and report the step they are at, and it takes that
+// step up as its first. The decisions live in the aggregator, so from there on the twin
+// publishes and grants what the whole hub does again; the last cutoff, sent again, is late
+// to it (counted, not refused).
+TEST(ShardedHub, AShardStartedAgainMidRunTakesUpTheDevicesStep) {
+    Twin twin;
+    twin.devices_report(0);
+    twin.deliver();
+    for (std::int64_t step = 1; step <= 12; ++step) {
+        if (step == 7) {
+            twin.shards[1] = DeviceHub(options(HubRole::kShard, 1));
+            std::vector<ServerMessage> r;
+            for (std::uint32_t d = 0; d < kDevices; ++d)
+                if (shard_of_device(d, kShards) == 1) twin.shards[1].handle(d + 1, hello(d), 0, r);
+            AddressedReplies replies;
+            std::string why;
+            EXPECT_TRUE(twin.shards[1].handle_broker_message(
+                {cutoff_subject("pem"), twin.last_cutoff}, twin.t_s, replies, &why))
+                << why;
+            EXPECT_TRUE(replies.empty());
+            EXPECT_EQ(twin.shards[1].counters().broker_late, 1);
+        }
+        twin.devices_report(step);
+        twin.deliver();
+        const auto w = twin.whole.take_published();
+        const auto a = twin.aggregator.take_published();
+        ASSERT_EQ(w.size(), 1u) << step;
+        ASSERT_EQ(a.size(), 1u) << step;
+        expect_same_report(w[0].report, a[0].report);
+        twin.reference(step, 0.1 * static_cast<double>(step % 4));
+        twin.t_s += 2.0;
+    }
+    EXPECT_EQ(twin.whole_grants, twin.shard_grants);
+    EXPECT_EQ(twin.aggregator.counters().steps_shards_absent, 0);
 }
 
 }  // namespace

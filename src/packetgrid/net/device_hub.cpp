@@ -268,7 +268,8 @@ void DeviceHub::Impl::status(Device& d,
         l->status(d, s, &counts);
     else
         online()->status(d, s);
-    reg.settle_packet(d, s, t_s);
+    // In lockstep a packet's time is the devices' (its steps), not the wall clock's.
+    reg.settle_packet(d, s, lockstep() ? static_cast<double>(s.step) * reg.options.step_s : t_s);
     if (counts) lockstep()->counted(reg, t_s);
 }
 

@@ -250,7 +250,8 @@ class Emulator {
         report_lockstep(step);
         for (std::int64_t k = 0; k < o_.steps; ++k) {
             const std::int64_t grants_before = report_.grants;
-            for (auto& s : links_) await_go(s, step + 1);
+            for (auto& s : links_)
+                if (s.up) await_go(s, step + 1);
             report_.denies += static_cast<std::int64_t>(fleet_.requests().size()) -
                               (report_.grants - grants_before);
             fleet_.apply_grants(granted_);
@@ -262,10 +263,22 @@ class Emulator {
         }
         // Every shard's last reports must be read before any shard closes (a closed
         // connection's devices leave the step): a heartbeat each, and its answer.
-        for (auto& s : links_) s.ws.send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
         for (auto& s : links_) {
-            for (;;) {
-                const auto reply = s.ws.receive(o_.timeout_s);
+            if (!s.up) continue;
+            try {
+                s.ws.send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
+            } catch (const core::IoError&) {
+                s.up = false;
+            }
+        }
+        for (auto& s : links_) {
+            while (s.up) {
+                std::optional<std::string> reply;
+                try {
+                    reply = s.ws.receive(o_.timeout_s);
+                } catch (const core::IoError&) {
+                    break;  // the shard went with its devices' last step
+                }
                 if (!reply) throw core::IoError("emulator: no answer to the last heartbeat");
                 std::vector<ServerMessage> m;
                 std::string why;
@@ -276,6 +289,20 @@ class Emulator {
                     break;
             }
         }
+    }
+
+    // Lockstep: a link whose shard went away (it died, or closed the connection) has its
+    // devices' requests denied and waits for no go; it is opened again at the start of a
+    // step, hellos first, and its devices report from that step on (a shard started again
+    // takes up the step of the first report it gets, docs/scale-out.md).
+    void link_lost(Link& s) {
+        s.up = false;
+        s.next_try = clock::now();
+        s.ws.close();
+    }
+    void reopen_links() {
+        for (auto& s : links_)
+            if (!s.up && clock::now() >= s.next_try) connect(s, false);
     }
 
     // The requests each link's devices emitted, by link.
@@ -291,6 +318,7 @@ class Emulator {
     // requests first, so that a server which has a device's status of a step has its
     // requests of it too (a shard's report of the step carries them, docs/scale-out.md).
     void report_lockstep(std::int64_t step) {
+        reopen_links();
         const auto requests = fleet_.requests();
         granted_.assign(requests.size(), 0);
         request_index_.clear();
@@ -305,8 +333,18 @@ class Emulator {
                 v.emplace_back(std::in_place_type<Status>, status_of(d, step));
         }
         for (std::size_t i = 0; i < links_.size(); ++i) {
-            links_[i].sent_at.assign(1, clock::now());
-            send_items(links_[i], items[i]);
+            Link& s = links_[i];
+            if (!s.up) {
+                report_.requests_while_down += static_cast<std::int64_t>(by_link[i].size());
+                continue;
+            }
+            s.sent_at.assign(1, clock::now());
+            try {
+                send_items(s, items[i]);
+            } catch (const core::IoError&) {
+                report_.requests_while_down += static_cast<std::int64_t>(by_link[i].size());
+                link_lost(s);
+            }
         }
     }
 
@@ -329,7 +367,12 @@ class Emulator {
     // Reads the shard's replies up to the go for `step`: grants and denies of its requests.
     void await_go(Link& s, std::int64_t step) {
         for (;;) {
-            const auto reply = s.ws.receive(o_.timeout_s);
+            std::optional<std::string> reply;
+            try {
+                reply = s.ws.receive(o_.timeout_s);
+            } catch (const core::IoError&) {
+                return link_lost(s);
+            }
             if (!reply)
                 throw core::IoError(fmt::format(
                     "emulator: no word from the server for {} s in lockstep", o_.timeout_s));

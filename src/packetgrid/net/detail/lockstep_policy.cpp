@@ -28,6 +28,14 @@ void LockstepPolicy::request(
 }
 
 void LockstepPolicy::status(Device& d, const Status& s, bool* counts) {
+    if (!started_ && s.step >= 0) {
+        // The step of the first report is the first to collect: 0 at a run's start, the
+        // devices' current step for a shard started again mid-run; the decisions before it
+        // were someone else's (a cutoff for them is late).
+        started_ = true;
+        collecting_ = s.step;
+        decided_ = s.step - 1;
+    }
     *counts = s.step == collecting_ && (!d.reported || d.status.step != collecting_);
     if (d.reported && d.status.step == collecting_ && s.step == collecting_ + 1) {
         // A report of the next step before this one is complete (the devices' first two
@@ -141,7 +149,9 @@ void LockstepPolicy::answer(Registry& reg,
         Device& d = reg.devices[requests[i].slot];
         ServerMessage reply;
         if (granted[i] != 0) {
-            reply = reg.grant(d, requests[i].seq, requests[i].mode, t_s);
+            // In the devices' time: the step whose status names it (Registry::settle_packet).
+            reply = reg.grant(d, requests[i].seq, requests[i].mode,
+                              static_cast<double>(step) * reg.options.step_s);
             ++period_.grants;
             // A shard's device gone since its step closed: granted as the aggregator
             // counted it, and lost at once (the ledger's identity holds).
@@ -203,6 +213,10 @@ void LockstepPolicy::flush(Registry& reg, double t_s, AddressedReplies& replies)
 }
 
 bool LockstepPolicy::query(Registry& reg, const CutoffQuery& q, double t_s, std::string* why) {
+    if (!started_ || q.step <= decided_) {  // its predecessor's step, or one decided
+        ++reg.counters.broker_late;
+        return true;
+    }
     const auto it = reported_requests_.find(q.step);
     if (it == reported_requests_.end()) {
         *why = fmt::format("a query for step {}, which this shard holds no requests of", q.step);
@@ -230,6 +244,10 @@ bool LockstepPolicy::cutoff(Registry& reg,
                             std::string* why) {
     if (c.step <= decided_) {  // sent again while this shard's report was on its way
         ++reg.counters.broker_duplicates;
+        return true;
+    }
+    if (!started_) {  // a shard started again: the step is its predecessor's
+        ++reg.counters.broker_late;
         return true;
     }
     const auto it = reported_requests_.find(c.step);

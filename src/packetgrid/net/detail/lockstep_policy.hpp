@@ -73,6 +73,7 @@ class LockstepPolicy {
     std::int64_t collecting_ = 0;  // the step whose reports are awaited
     std::int64_t reported_ = 0;    // online devices that reported it
     std::int64_t decided_ = -1;    // the last step decided
+    bool started_ = false;         // a report has come: collecting_ is the devices' step
     double deadline_ = 10.0;
     double collecting_since_s_ = 0.0;  // the step's first report, or its start
     std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
