@@ -469,12 +469,14 @@ std::int64_t HilRun::devices_online() const {
     return n;
 }
 
+// The server (from its --state file) or the aggregator (which holds no state: it takes up
+// the step the shards hold undecided, docs/scale-out.md) started again.
 void HilRun::restart_server(const Child& died) {
     ++server_restarts_;
-    say(fmt::format("{}; started again from {} (restart {})", describe(died), a_.state,
-                    server_restarts_));
+    say(fmt::format("{}; started again{} (restart {})", describe(died),
+                    a_.state.empty() ? "" : " from " + a_.state, server_restarts_));
     sup_.restart(*server_child_);
-    say(fmt::format("vpp-server (pid {}) restarted", server_child_->pid));
+    say(fmt::format("{} (pid {}) restarted", server_child_->name, server_child_->pid));
     wait_server_ready(300.0);
 }
 
@@ -534,7 +536,7 @@ int HilRun::run_grid() {
             return 130;
         }
         Child* c = sup_.poll();
-        if (c == server_child_ && !a_.state.empty())
+        if (c == server_child_ && (!a_.state.empty() || !shards_.empty()))
             restart_server(*c);
         else if (c && is_nats_node(*c) && a_.nats_cluster > 1)
             restart_nats_node(*c);
@@ -623,6 +625,7 @@ void HilRun::add_network_figures() {
         net["nats_nodes"] = a_.nats_url.empty() ? a_.nats_cluster : 0;
         net["nats_restarts"] = nats_restarts_;
         net["shard_restarts"] = shard_restarts_;
+        net["aggregator_restarts"] = server_restarts_;
         net["transport"] = a_.transport;
         net["aggregator"] = {{"requests_decided", k["requests_decided"]},
                              {"grants", k["grants"]},

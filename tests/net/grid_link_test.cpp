@@ -94,6 +94,33 @@ TEST(GridLink, LockstepRemoteVppGetsThePeriodItAskedFor) {
     EXPECT_EQ(vpp.period_s(), 2.0);
 }
 
+// A server started again mid-run (the sharded layout's aggregator) lost the reference that
+// answered the state it had published; it publishes that state again, and RemoteVpp sends
+// the reference again instead of waiting for ever.
+TEST(GridLink, LockstepRemoteVppSendsItsReferenceAgainWhenItHearsTheStateItAnswered) {
+    auto peer = std::make_unique<MemoryPeer>();
+    MemoryPeer* p = peer.get();
+    int references = 0;
+    p->respond = [p, &references](const GridMessage& m) {
+        if (m.type == GridMessage::Type::kHello) {
+            p->deliver(encode_grid_welcome({"pem"}, true));
+            p->deliver(encode_vpp_state("pem", 4, report(0.0, 0.0)));
+        } else if (++references == 1) {
+            p->deliver(encode_vpp_state("pem", 4, report(0.0, 0.0)));  // the first is lost
+        } else {
+            p->deliver(encode_vpp_state("pem", m.step + 1, report(m.p_ref_mw, m.p_ref_mw)));
+        }
+    };
+    GridLink link(std::move(peer), quick());
+    RemoteVpp vpp(link, "pem", 2.0, 10);
+    vpp.burn_in();
+    EXPECT_EQ(vpp.step(1.5).p_ref_mw, 1.5);
+    ASSERT_EQ(p->received.size(), 3u);  // hello, the reference, the reference again
+    EXPECT_EQ(p->received[1].step, 4);
+    EXPECT_EQ(p->received[2].step, 4);
+    EXPECT_EQ(p->received[2].p_ref_mw, 1.5);
+}
+
 TEST(GridLink, OnlineRemoteVppReturnsTheLatestStateItHas) {
     auto peer = std::make_unique<MemoryPeer>();
     MemoryPeer* p = peer.get();

@@ -3,7 +3,7 @@
 // a real nats-server (or a cluster of three), the aggregator, N vpp-server shards, the
 // emulator, the bridge and the grid. In lockstep its outputs equal the in-process run's
 // byte for byte whatever N; a NATS node killed mid-run changes nothing, a shard killed is
-// started again and its devices rejoin; bad shard arguments
+// started again and its devices rejoin, so is an aggregator; bad shard arguments
 // and a broker that is not there are refused naming what.
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -191,6 +191,36 @@ TEST(ScaleOutCli, AShardKilledMidRunIsStartedAgainAndItsDevicesRejoin) {
     };
     EXPECT_EQ(count_lines(slurp(dir / "hil" / "timeseries.csv")),
               count_lines(slurp(dir / "run" / "timeseries.csv")));
+    fs::remove_all(dir);
+}
+
+// The aggregator killed with SIGKILL mid-run: the shards keep their undecided step's report
+// and send it again each second, the bridge keeps the grid's side open and reconnects, hil
+// starts the aggregator again; it takes the shards' step up, publishes that state again and
+// the grid, hearing a state it answered, sends its reference again. The run goes to its end;
+// its outputs differ from the in-process run's from the restart on (the new coordinator's
+// ledger starts empty), so the checks are the documented outcome and the shards' ledgers.
+TEST(ScaleOutCli, AnAggregatorKilledMidRunIsStartedAgainAndTakesUpTheShardsStep) {
+    const fs::path dir = temp_dir("pg-scale-out-aggregator-kill");
+    fs::create_directories(dir);
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kMedium),
+              0);
+    const std::string log = run_hil_killing(dir, "--shards 2", "packetgrid aggregator");
+    EXPECT_NE(log.find("aggregator was killed by signal 9"), std::string::npos) << log;
+    const auto net = summary_of(dir / "hil")["net"];
+    EXPECT_EQ(net["aggregator_restarts"], 1);
+    EXPECT_EQ(net["errors"], 0);
+    EXPECT_EQ(net["device_reconnects"], 0);  // the devices never saw it
+    expect_ledger_identity(net);
+    // The new aggregator decided the steps from its start to the end, and granted what the
+    // shards granted of them (a subset of all the shards' grants).
+    const auto& a = net["aggregator"];
+    EXPECT_GT(a["requests_decided"].get<std::int64_t>(), 0);
+    EXPECT_LT(a["requests_decided"].get<std::int64_t>(), net["requests"].get<std::int64_t>());
+    EXPECT_LE(a["grants"].get<std::int64_t>(), net["grants"].get<std::int64_t>());
+    const std::string hil = slurp(dir / "hil" / "timeseries.csv");
+    const std::string run = slurp(dir / "run" / "timeseries.csv");
+    EXPECT_EQ(std::count(hil.begin(), hil.end(), '\n'), std::count(run.begin(), run.end(), '\n'));
     fs::remove_all(dir);
 }
 

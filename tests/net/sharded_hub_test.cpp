@@ -301,5 +301,57 @@ TEST(ShardedHub, AShardStartedAgainMidRunTakesUpTheDevicesStep) {
     EXPECT_EQ(twin.aggregator.counters().steps_shards_absent, 0);
 }
 
+// The aggregator killed after publishing step 6's state and started again: the grid's
+// reference for step 6 (which the bridge replays) comes first and is held; the shards send
+// their undecided reports again a second later; the new aggregator takes step 6 up,
+// publishes its state again (the same sums as the whole hub's) and decides it; the grid's
+// reference sent again on hearing that state is a duplicate, decided already. The new
+// coordinator starts with an empty ledger, so its grants may differ from the whole hub's;
+// the shards grant exactly what it counted.
+TEST(ShardedHub, AnAggregatorStartedAgainTakesUpTheStepTheShardsHoldUndecided) {
+    Twin twin;
+    pem::VirtualBatteryReport whole6;
+    twin.devices_report(0);
+    twin.deliver();
+    for (std::int64_t step = 1; step <= 6; ++step) {
+        twin.devices_report(step);
+        twin.deliver();
+        const auto w = twin.whole.take_published();
+        ASSERT_EQ(w.size(), 1u);
+        whole6 = w[0].report;
+        twin.aggregator.take_published();
+        if (step < 6) twin.reference(step, 0.2);
+        twin.t_s += 2.0;
+    }
+    std::int64_t granted_before = 0;
+    for (const auto& s : twin.shards) granted_before += s.counters().grants;
+    twin.aggregator = DeviceHub(options(HubRole::kAggregator));
+    AddressedReplies none;
+    ASSERT_TRUE(twin.aggregator.lockstep_reference(6, 0.3, twin.t_s, none));  // held
+    EXPECT_TRUE(twin.aggregator.take_broker_messages().empty());
+    for (auto& s : twin.shards) s.tick(twin.t_s + 1.5);  // past their resend interval, 1 s
+    twin.deliver();
+    const auto again = twin.aggregator.take_published();
+    ASSERT_EQ(again.size(), 1u);
+    EXPECT_EQ(again[0].step, 6);
+    EXPECT_EQ(again[0].report.p_total_mw, whole6.p_total_mw);  // the same integer sums
+    EXPECT_EQ(again[0].report.e_mwh, whole6.e_mwh);
+    AddressedReplies whole_replies;
+    ASSERT_TRUE(twin.whole.lockstep_reference(6, 0.3, twin.t_s, whole_replies));
+    twin.aggregator.flush_waiting_reference(twin.t_s, none);
+    twin.deliver();
+    ASSERT_TRUE(twin.aggregator.lockstep_reference(6, 0.3, twin.t_s, none));  // sent again
+    EXPECT_TRUE(twin.aggregator.take_broker_messages().empty());
+    std::int64_t granted = -granted_before;
+    for (const auto& s : twin.shards) {
+        granted += s.counters().grants;
+        const auto& c = s.counters();
+        EXPECT_EQ(c.grants,
+                  c.packets_active + c.packets_completed + c.packets_opted_out + c.packets_lost);
+    }
+    EXPECT_EQ(granted, twin.aggregator.counters().grants);
+    EXPECT_EQ(twin.aggregator.counters().periods, 1);
+}
+
 }  // namespace
 }  // namespace packetgrid::net

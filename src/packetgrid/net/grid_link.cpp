@@ -161,6 +161,7 @@ struct GridLink::Impl {
     bool welcomed = false, lockstep = false;
     std::vector<std::string> vpps;
     std::map<std::string, GridServerMessage> latest;
+    std::map<std::string, std::uint64_t> published;  // states of each VPP received
     std::vector<std::string> commands;
     std::string failure;  // why the link is down, empty while up
     // Last: destroyed first, so its thread stops before the state it calls into goes.
@@ -186,6 +187,7 @@ struct GridLink::Impl {
                 break;
             case GridServerMessage::Type::kVppState:
                 latest[m.vpp] = m;
+                ++published[m.vpp];
                 break;
             case GridServerMessage::Type::kControl:
                 commands.push_back(m.text);
@@ -256,6 +258,24 @@ GridServerMessage GridLink::wait_state(const std::string& vpp, std::int64_t step
     return im.latest[vpp];
 }
 
+GridServerMessage GridLink::wait_next_state(const std::string& vpp,
+                                            std::int64_t step,
+                                            std::uint64_t published) {
+    auto& im = *impl_;
+    std::unique_lock lock(im.mutex);
+    im.wait(lock, "VPP state", [&] {
+        const auto it = im.latest.find(vpp);
+        return it != im.latest.end() && (it->second.step >= step || im.published[vpp] > published);
+    });
+    return im.latest[vpp];
+}
+
+std::uint64_t GridLink::publications(const std::string& vpp) {
+    auto& im = *impl_;
+    std::lock_guard lock(im.mutex);
+    return im.published[vpp];
+}
+
 bool GridLink::latest_state(const std::string& vpp, GridServerMessage* out) {
     auto& im = *impl_;
     std::lock_guard lock(im.mutex);
@@ -286,8 +306,14 @@ void RemoteVpp::burn_in() {
 const pem::VirtualBatteryReport& RemoteVpp::step(double p_ref_mw) {
     if (link_.lockstep()) {
         // The reference answers the state we have; the next state is the period it asked for.
-        link_.send_reference(name_, step_, p_ref_mw);
-        const GridServerMessage m = link_.wait_state(name_, step_ + 1);
+        // The state we have, published again, says the server lost the reference (it was
+        // started again; docs/scale-out.md): it goes again.
+        GridServerMessage m;
+        do {
+            const std::uint64_t seen = link_.publications(name_);
+            link_.send_reference(name_, step_, p_ref_mw);
+            m = link_.wait_next_state(name_, step_ + 1, seen);
+        } while (m.step <= step_);
         step_ = m.step;
         report_ = m.report;
         return report_;

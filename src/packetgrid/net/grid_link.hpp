@@ -65,6 +65,15 @@ class GridLink {
     /// The state of `vpp` for step `step` or later, waiting for it up to the timeout;
     /// throws core::IoError on timeout or a broken link.
     GridServerMessage wait_state(const std::string& vpp, std::int64_t step);
+    /// Lockstep: the state of `vpp` for `step` or later, or the state of `step - 1`
+    /// published again (a server started again lost the reference that answered it), which
+    /// ever comes first; `published` is the count of the VPP's states seen before, as
+    /// publications() gave it.
+    GridServerMessage wait_next_state(const std::string& vpp,
+                                      std::int64_t step,
+                                      std::uint64_t published);
+    /// How many states of `vpp` have come.
+    std::uint64_t publications(const std::string& vpp);
     /// The latest state of `vpp`; false if none came yet. Throws core::IoError once the
     /// link is broken.
     bool latest_state(const std::string& vpp, GridServerMessage* out);

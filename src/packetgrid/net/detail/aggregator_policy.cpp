@@ -20,6 +20,14 @@ AggregatorPolicy::AggregatorPolicy(const DeviceHubOptions& o)
     : shards_(o.shards), reports_(o.shards), last_(static_cast<std::size_t>(o.shards)) {}
 
 ShardReports::Outcome AggregatorPolicy::report(Registry& reg, const ShardReport& r, double t_s) {
+    if (!started_ && r.shards == shards_) {
+        // The step of the first report is the first to collect: 0 at a run's start; for an
+        // aggregator started again mid-run, the step the shards hold undecided (they send
+        // its report again each second until its cutoff comes).
+        started_ = true;
+        collecting_ = r.step;
+        decided_ = r.step - 1;
+    }
     if (r.step == collecting_ && reports_.received(collecting_) == 0) opened_s_ = t_s;
     const ShardReports::Outcome out = reports_.add(r);
     // A report of a step after the one collected waits its turn; steps that are complete
@@ -57,6 +65,13 @@ void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) 
                          shards_, static_cast<long long>(reg.counters.steps_shards_absent));
     }
     const pem::FleetStepStats stats = stats_of(sums);
+    if (!reg.has_before && step > 0) {
+        // Started again mid-run: the step before is its predecessor's, gone with it; this
+        // one stands in for it (the report's baseline is a step late, once), and the grid
+        // hears the state again that it may have answered already (RemoteVpp::step).
+        reg.before = stats;
+        reg.has_before = true;
+    }
     if (reg.has_before) reg.publish(step, period_, stats, sums.missing);
     reg.before = stats;
     reg.has_before = true;
@@ -68,8 +83,10 @@ void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) 
 }
 
 bool AggregatorPolicy::reference(Registry& reg, std::int64_t step, double p_ref_mw, double t_s) {
-    if (step <= decided_ || round_) return false;
-    if (step == collecting_) {  // the shards' reports are still coming
+    // Sent again by the grid, which heard a state again (see close_step): decided already.
+    if (step <= decided_ || (round_ && step == round_->step)) return true;
+    if (round_) return false;
+    if (step == collecting_ || !started_) {  // the shards' reports are still coming
         waiting_ = std::pair(step, p_ref_mw);
         return true;
     }
@@ -105,8 +122,9 @@ void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
 }
 
 ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntries& e, double t_s) {
-    if (!round_)
-        return e.step <= decided_ ? ShardReports::Outcome::kLate : ShardReports::Outcome::kRefused;
+    // No query open: an answer to one decided already, or to the query of an aggregator
+    // that was started again since.
+    if (!round_) return ShardReports::Outcome::kLate;
     // An answer to an earlier query of the step (sent again, or overtaken by a round that
     // left a shard out) is late.
     if (e.step == round_->step &&

@@ -58,6 +58,7 @@ class AggregatorPolicy {
     CombinedStep closed_;                                   // the step last closed
     std::int64_t closed_devices_ = 0, closed_missing_ = 0;  // absent shards' devices included
     std::int64_t collecting_ = 0, decided_ = -1;
+    bool started_ = false;  // a report has come: collecting_ is the shards' step
     double deadline_ = 10.0;
     double opened_s_ = 0.0;  // when the first report of the step being collected came
     std::optional<std::pair<std::int64_t, double>> waiting_;
