@@ -12,3 +12,5 @@ target_compile_definitions(mpc_bench PRIVATE PACKETGRID_SOURCE_DIR="${PROJECT_SO
 # The VPP server's load generator (a CLI, not Google Benchmark: it measures a server).
 add_executable(vpp_load vpp_load.cpp)
 target_link_libraries(vpp_load PRIVATE packetgrid::net Boost::headers Threads::Threads CLI11::CLI11 fmt::fmt packetgrid_warnings)
+add_executable(protocol_bench protocol_bench.cpp)
+target_link_libraries(protocol_bench PRIVATE packetgrid::net benchmark::benchmark packetgrid_warnings)

@@ -157,7 +157,7 @@ bool DeviceHub::Impl::check_sequence(Device& d,
     }
     d.last_seq = seq;
     d.has_seq = true;
-    reg.seq_dirty.insert(reg.slot_of[d.id]);
+    reg.seq_dirty.insert(reg.slot(d));
     return true;
 }
 
@@ -215,15 +215,15 @@ bool DeviceHub::Impl::check_shard(const Hello& h, std::vector<ServerMessage>& re
 void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMessage>& replies) {
     ++reg.counters.hellos;
     if (!check_credential(h, replies) || !check_shard(h, replies)) return;
-    auto it = reg.slot_of.find(h.device);
-    if (it != reg.slot_of.end() && reg.devices[it->second].online &&
-        reg.devices[it->second].connection != c) {
+    std::uint32_t slot = reg.slot_of.find(h.device);
+    if (slot != detail::SlotIndex::kNone && reg.devices[slot].online &&
+        reg.devices[slot].connection != c) {
         reg.refuse({ErrorCode::kDuplicateDevice,
                     fmt::format("device {} is live on another connection", h.device), h.device},
                    replies);
         return;
     }
-    if (it == reg.slot_of.end()) {
+    if (slot == detail::SlotIndex::kNone) {
         if (reg.devices.size() >= reg.options.max_devices) {
             reg.refuse({ErrorCode::kTooLarge,
                         fmt::format("the VPP takes at most {} devices", reg.options.max_devices),
@@ -231,19 +231,21 @@ void DeviceHub::Impl::hello(ConnectionId c, const Hello& h, std::vector<ServerMe
                        replies);
             return;
         }
-        it = reg.slot_of.emplace(h.device, static_cast<std::uint32_t>(reg.devices.size())).first;
+        slot = static_cast<std::uint32_t>(reg.devices.size());
+        reg.slot_of.insert(h.device, slot);
         reg.devices.emplace_back();
         reg.devices.back().id = h.device;
     }
     // A device that comes back keeps its sequence history: replays stay refused.
-    Device& d = reg.devices[it->second];
+    Device& d = reg.devices[slot];
     if (!check_registration(d, h, replies)) return;
+    d.revoked = false;  // its credential was just checked
     if (!d.registered) {
         d.registered = true;
         d.kind = h.kind;
         d.rating_kw = h.rating_kw;
         d.e_cap_j = h.e_cap_j;
-        reg.dirty.insert(it->second);
+        reg.dirty.insert(slot);
     }
     if (!d.online) ++reg.online;
     d.connection = c;
@@ -280,17 +282,17 @@ Device* DeviceHub::Impl::known_device(ConnectionId c,
                                       std::uint64_t seq,
                                       double t_s,
                                       std::vector<ServerMessage>& replies) {
-    const auto it = reg.slot_of.find(id);
-    if (it == reg.slot_of.end() || !reg.devices[it->second].online ||
-        reg.devices[it->second].connection != c) {
+    const std::uint32_t slot = reg.slot_of.find(id);
+    if (slot == detail::SlotIndex::kNone || !reg.devices[slot].online ||
+        reg.devices[slot].connection != c) {
         reg.refuse({ErrorCode::kNotRegistered,
                     fmt::format("device {} has not said hello on this connection", id), id,
                     static_cast<std::int64_t>(seq)},
                    replies);
         return nullptr;
     }
-    Device& d = reg.devices[it->second];
-    if (reg.credentials && reg.credentials->device_revoked(reg.options.vpp, id)) {
+    Device& d = reg.devices[slot];
+    if (d.revoked) {
         reg.refuse({ErrorCode::kRevoked, "the device's credential is revoked", id,
                     static_cast<std::int64_t>(seq)},
                    replies);
@@ -344,7 +346,7 @@ void DeviceHub::handle(ConnectionId c,
         return;
     }
     if (auto* l = im.lockstep())
-        l->request(reg, reg.slot_of[id], seq, q->mode, t_s);  // decided with its step's
+        l->request(reg, reg.slot(*d), seq, q->mode, t_s);  // decided with its step's
     else
         im.online()->request(reg, *d, seq, q->mode, t_s, replies);
 }
@@ -478,7 +480,11 @@ bool DeviceHub::handle_broker_message(const BrokerMessage& m,
 }
 
 void DeviceHub::set_credentials(std::shared_ptr<const Credentials> credentials) {
-    impl_->reg.credentials = std::move(credentials);
+    Registry& reg = impl_->reg;
+    reg.credentials = std::move(credentials);
+    // Looked up once here, not for every message.
+    for (Device& d : reg.devices)
+        d.revoked = reg.credentials && reg.credentials->device_revoked(reg.options.vpp, d.id);
 }
 
 std::vector<PublishedState> DeviceHub::take_published() {
@@ -558,13 +564,14 @@ DurableHub DeviceHub::take_changes(bool with_sequences) {
     auto add = [&](std::uint32_t slot) {
         out.devices.push_back(static_cast<const DurableDevice&>(reg.devices[slot]));
     };
-    for (const std::uint32_t slot : reg.dirty) {
+    reg.dirty.for_each([&](std::uint32_t slot) {
         add(slot);
         if (!with_sequences) reg.seq_dirty.erase(slot);  // its row carries its mark
-    }
+    });
     if (with_sequences) {
-        for (const std::uint32_t slot : reg.seq_dirty)
+        reg.seq_dirty.for_each([&](std::uint32_t slot) {
             if (!reg.dirty.count(slot)) add(slot);
+        });
         reg.seq_dirty.clear();
     }
     reg.dirty.clear();
@@ -578,10 +585,13 @@ void DeviceHub::restore(const DurableHub& saved, double t_s) {
     reg.counters = saved.counters;
     reg.counters.packets_active = 0;
     for (const DurableDevice& s : saved.devices) {
-        auto [it, fresh] =
-            reg.slot_of.emplace(s.id, static_cast<std::uint32_t>(reg.devices.size()));
-        if (fresh) reg.devices.emplace_back();
-        Device& d = reg.devices[it->second];
+        std::uint32_t slot = reg.slot_of.find(s.id);
+        if (slot == detail::SlotIndex::kNone) {
+            slot = static_cast<std::uint32_t>(reg.devices.size());
+            reg.slot_of.insert(s.id, slot);
+            reg.devices.emplace_back();
+        }
+        Device& d = reg.devices[slot];
         static_cast<DurableDevice&>(d) = s;
         d.registered = true;
         if (d.packet) ++reg.counters.packets_active;

@@ -317,33 +317,48 @@ class Emulator {
     // The requests the devices emitted in `step` and their statuses of it, link by link:
     // requests first, so that a server which has a device's status of a step has its
     // requests of it too (a shard's report of the step carries them, docs/scale-out.md).
+    // Built and sent a frame at a time, one link after another: every shard has work from
+    // the start, and a shard slow to read holds back only its own links.
     void report_lockstep(std::int64_t step) {
         reopen_links();
         const auto requests = fleet_.requests();
         granted_.assign(requests.size(), 0);
         request_index_.clear();
         const auto by_link = requests_by_link();
-        std::vector<std::vector<DeviceMessage>> items(links_.size());
-        for (std::size_t i = 0; i < links_.size(); ++i) {
-            std::vector<DeviceMessage>& v = items[i];
-            v.reserve(by_link[i].size() + links_[i].devices.size());
-            for (const std::size_t q : by_link[i])
-                v.emplace_back(std::in_place_type<Request>, request_of(requests[q], q));
-            for (const std::uint32_t d : links_[i].devices)
-                v.emplace_back(std::in_place_type<Status>, status_of(d, step));
-        }
-        for (std::size_t i = 0; i < links_.size(); ++i) {
-            Link& s = links_[i];
-            if (!s.up) {
-                report_.requests_while_down += static_cast<std::int64_t>(by_link[i].size());
-                continue;
-            }
-            s.sent_at.assign(1, clock::now());
-            try {
-                send_items(s, items[i]);
-            } catch (const core::IoError&) {
-                report_.requests_while_down += static_cast<std::int64_t>(by_link[i].size());
-                link_lost(s);
+        std::vector<std::size_t> sent(links_.size(), 0);  // items of each link sent
+        std::vector<DeviceMessage> frame;
+        for (bool more = true; more;) {
+            more = false;
+            for (std::size_t i = 0; i < links_.size(); ++i) {
+                Link& s = links_[i];
+                const std::size_t n_requests = by_link[i].size();
+                const std::size_t total = n_requests + s.devices.size();
+                if (sent[i] == total) continue;
+                if (!s.up) {
+                    report_.requests_while_down += static_cast<std::int64_t>(n_requests);
+                    sent[i] = total;
+                    continue;
+                }
+                if (sent[i] == 0) s.sent_at.assign(1, clock::now());
+                const std::size_t end = std::min(total, sent[i] + kItemsPerFrame);
+                frame.clear();
+                for (std::size_t k = sent[i]; k < end; ++k) {
+                    if (k < n_requests)
+                        frame.emplace_back(std::in_place_type<Request>,
+                                           request_of(requests[by_link[i][k]], by_link[i][k]));
+                    else
+                        frame.emplace_back(std::in_place_type<Status>,
+                                           status_of(s.devices[k - n_requests], step));
+                }
+                sent[i] = end;
+                more |= end < total;
+                try {
+                    s.ws.send(encode_device_frame(frame, !per_device_), o_.timeout_s);
+                } catch (const core::IoError&) {
+                    report_.requests_while_down += static_cast<std::int64_t>(n_requests);
+                    sent[i] = total;
+                    link_lost(s);
+                }
             }
         }
     }

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/net/protocol.hpp"
 
+#include <fmt/compile.h>
 #include <fmt/format.h>
 
 #include <cmath>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "packetgrid/net/detail/flat_json.hpp"
@@ -135,7 +137,7 @@ struct Reader {
         error->message = why;
         return false;
     }
-    bool uint(const char* key, std::uint64_t max, std::uint64_t* out) {
+    bool uint(std::string_view key, std::uint64_t max, std::uint64_t* out) {
         const detail::Value v = f.get(key);
         if (v.kind == Kind::kMissing) return fail(fmt::format("'{}' is missing", key));
         if (v.kind != Kind::kUnsigned || v.u > max)
@@ -144,11 +146,15 @@ struct Reader {
         return true;
     }
     // An optional count of 0 or 1, as an integer (0.5 is no count).
-    bool flag(const char* key, std::uint64_t* out) {
-        if (f.get(key).kind == Kind::kMissing) return true;
-        return uint(key, 1, out);
+    bool flag(std::string_view key, std::uint64_t* out) {
+        const detail::Value v = f.get(key);
+        if (v.kind == Kind::kMissing) return true;
+        if (v.kind != Kind::kUnsigned || v.u > 1)
+            return fail(fmt::format("'{}' must be an integer in [0, 1]", key));
+        *out = v.u;
+        return true;
     }
-    bool number(const char* key, double lo, double hi, double* out, bool required = true) {
+    bool number(std::string_view key, double lo, double hi, double* out, bool required = true) {
         const detail::Value v = f.get(key);
         if (v.kind == Kind::kMissing)
             return required ? fail(fmt::format("'{}' is missing", key)) : true;
@@ -158,7 +164,7 @@ struct Reader {
         *out = x;
         return true;
     }
-    bool view(const char* key, std::size_t max_len, std::string_view* out, bool required) {
+    bool view(std::string_view key, std::size_t max_len, std::string_view* out, bool required) {
         const detail::Value v = f.get(key);
         if (v.kind == Kind::kMissing)
             return required ? fail(fmt::format("'{}' is missing", key)) : true;
@@ -167,14 +173,14 @@ struct Reader {
         *out = v.s;
         return true;
     }
-    bool text(const char* key, std::size_t max_len, std::string* out, bool required) {
+    bool text(std::string_view key, std::size_t max_len, std::string* out, bool required) {
         std::string_view v;
         if (!view(key, max_len, &v, required)) return false;
         out->assign(v);
         return true;
     }
     template <typename E, std::size_t N>
-    bool choice(const char* key, const std::pair<const char*, E> (&options)[N], E* out) {
+    bool choice(std::string_view key, const std::pair<const char*, E> (&options)[N], E* out) {
         std::string_view s;
         if (!view(key, 32, &s, true)) return false;
         for (const auto& [name, value] : options)
@@ -424,6 +430,7 @@ std::string encode(std::span<const Message> messages, bool batch) {
         out.insert(1, R"("v":1,)");
         return out;
     }
+    out.reserve(64 + 320 * messages.size());  // a status takes about 300 bytes
     out = R"({"v":1,"type":"batch","items":[)";
     for (std::size_t i = 0; i < messages.size(); ++i) {
         if (i) out += ',';
@@ -450,21 +457,27 @@ void append_json(const DeviceMessage& m, std::string& out) {
                 if (!x.token.empty()) out += fmt::format(R"(,"token":{})", json(x.token).dump());
                 out += '}';
             } else if constexpr (std::is_same_v<T, Request>) {
-                out +=
-                    fmt::format(R"({{"type":"request","device":{},"seq":{},"mode":"{}","z":{}}})",
-                                x.device, x.seq, to_string(x.mode), x.z);
+                fmt::format_to(
+                    std::back_inserter(out),
+                    FMT_COMPILE(R"({{"type":"request","device":{},"seq":{},"mode":"{}","z":{}}})"),
+                    x.device, x.seq, to_string(x.mode), x.z);
             } else if constexpr (std::is_same_v<T, Status>) {
-                // {} prints the shortest text that reads back to the same double.
-                out += fmt::format(
-                    R"({{"type":"status","device":{},"seq":{},"mode":"{}","on":{:d},"z":{},"p_w":{},"p_base_w":{},"e_j":{},"e_cap_j":{},"p_max_w":{},"p_min_w":{},"ramp_up_w_per_s":{},"ramp_down_w_per_s":{})",
+                // {} prints the shortest text that reads back to the same double. Compiled
+                // formats straight into the frame: a million of these go out each step.
+                auto to = std::back_inserter(out);
+                fmt::format_to(
+                    to,
+                    FMT_COMPILE(
+                        R"({{"type":"status","device":{},"seq":{},"mode":"{}","on":{:d},"z":{},"p_w":{},"p_base_w":{},"e_j":{},"e_cap_j":{},"p_max_w":{},"p_min_w":{},"ramp_up_w_per_s":{},"ramp_down_w_per_s":{})"),
                     x.device, x.seq, to_string(x.mode), x.on ? 1 : 0, x.z, x.p_w, x.p_base_w, x.e_j,
                     x.e_cap_j, x.p_max_w, x.p_min_w, x.ramp_up_w_per_s, x.ramp_down_w_per_s);
-                if (x.step >= 0) out += fmt::format(R"(,"step":{})", x.step);
-                if (x.optout_events) out += fmt::format(R"(,"optout_events":{})", x.optout_events);
+                if (x.step >= 0) fmt::format_to(to, FMT_COMPILE(R"(,"step":{})"), x.step);
+                if (x.optout_events)
+                    fmt::format_to(to, FMT_COMPILE(R"(,"optout_events":{})"), x.optout_events);
                 if (x.qos_violations)
-                    out += fmt::format(R"(,"qos_violations":{})", x.qos_violations);
+                    fmt::format_to(to, FMT_COMPILE(R"(,"qos_violations":{})"), x.qos_violations);
                 if (x.draw_excursions)
-                    out += fmt::format(R"(,"draw_excursions":{})", x.draw_excursions);
+                    fmt::format_to(to, FMT_COMPILE(R"(,"draw_excursions":{})"), x.draw_excursions);
                 out += '}';
             } else {
                 out += R"({"type":"heartbeat"})";

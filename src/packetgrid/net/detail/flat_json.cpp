@@ -26,7 +26,7 @@ bool fields_from_json(const nlohmann::json& j, Fields* out) {
         } else {
             v.kind = Value::Kind::kOther;
         }
-        out->kv[static_cast<std::size_t>(out->n++)] = {it.key(), v};
+        out->add(it.key(), v);
     }
     return true;
 }
@@ -139,7 +139,7 @@ bool scan_flat_object(std::string_view t, std::size_t* pos, Fields* out) {
         } else {
             return false;  // a nested object or array: not a flat message
         }
-        out->kv[static_cast<std::size_t>(out->n++)] = {key, v};
+        out->add(key, v);
         skip_space(t, &p);
         if (p >= t.size()) return false;
         if (t[p] == ',') {

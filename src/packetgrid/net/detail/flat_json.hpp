@@ -37,10 +37,28 @@ struct Value {
 struct Fields {
     static constexpr int kMaxFields = 24;
     std::array<std::pair<std::string_view, Value>, kMaxFields> kv;
+    // Each key's tag (tag_of): a lookup compares the text of a key only when the tags match,
+    // which for the protocol's keys is when they are equal (a status has 15 fields, read by
+    // name, a million times a step at a shard).
+    std::array<std::uint32_t, kMaxFields> tags;
     int n = 0;
+    static std::uint32_t tag_of(std::string_view k) {
+        if (k.empty()) return 0;
+        const auto c = [&](std::size_t i) {
+            return static_cast<std::uint32_t>(static_cast<unsigned char>(k[i]));
+        };
+        return static_cast<std::uint32_t>(k.size() & 0xFF) | c(0) << 8 | c(k.size() - 1) << 16 |
+               c(k.size() / 2) << 24;
+    }
+    void add(std::string_view key, const Value& v) {
+        tags[static_cast<std::size_t>(n)] = tag_of(key);
+        kv[static_cast<std::size_t>(n++)] = {key, v};
+    }
     Value get(std::string_view key) const {
+        const std::uint32_t t = tag_of(key);
         for (int k = n - 1; k >= 0; --k)
-            if (kv[static_cast<std::size_t>(k)].first == key)
+            if (tags[static_cast<std::size_t>(k)] == t &&
+                kv[static_cast<std::size_t>(k)].first == key)
                 return kv[static_cast<std::size_t>(k)].second;
         return {};
     }

@@ -69,7 +69,7 @@ void Registry::end_packet(Device& d, std::int64_t HubCounters::*outcome) {
     d.packet = false;
     --counters.packets_active;
     ++(counters.*outcome);
-    dirty.insert(slot_of[d.id]);
+    dirty.insert(slot(d));
 }
 
 Grant Registry::grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s) {
@@ -79,7 +79,7 @@ Grant Registry::grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s)
     d.packet_mode = mode;
     d.packet_start_s = t_s;
     d.packet_end_s = t_s + options.packet_s;
-    dirty.insert(slot_of[d.id]);
+    dirty.insert(slot(d));
     return Grant{d.id, seq, mode, options.packet_s};
 }
 

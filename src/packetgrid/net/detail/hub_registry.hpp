@@ -9,7 +9,6 @@
 #include <memory>
 #include <string>
 #include <unordered_map>
-#include <unordered_set>
 #include <vector>
 
 #include "packetgrid/net/device_hub.hpp"
@@ -37,6 +36,71 @@ struct Device : DurableDevice {
     Status status;
     bool has_ahead = false;  // lockstep: a report of the step after the one collected
     Status ahead;
+    // Its credential revoked (set when the credentials change; a hello checks it anew).
+    bool revoked = false;
+};
+
+// Device id -> its slot in Registry::devices, looked up for every device message: a flat
+// table for ids below kDense (a fleet's ids are small and dense; the table is at most
+// 16 MB), a hash map above.
+class SlotIndex {
+  public:
+    static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+    std::uint32_t find(std::uint32_t id) const {
+        if (id < dense_.size()) return dense_[id];
+        if (id < kDense) return kNone;
+        const auto it = sparse_.find(id);
+        return it == sparse_.end() ? kNone : it->second;
+    }
+    void insert(std::uint32_t id, std::uint32_t slot) {
+        if (id >= kDense) {
+            sparse_[id] = slot;
+            return;
+        }
+        if (id >= dense_.size()) dense_.resize(std::size_t{id} + 1, kNone);
+        dense_[id] = slot;
+    }
+
+  private:
+    static constexpr std::uint32_t kDense = 1u << 22;
+    std::vector<std::uint32_t> dense_;
+    std::unordered_map<std::uint32_t, std::uint32_t> sparse_;
+};
+
+// Slots marked for the durable state, each once, in the order first marked (a mark per
+// device message at most: no hashing).
+class SlotSet {
+  public:
+    void insert(std::uint32_t slot) {
+        if (slot >= marked_.size()) marked_.resize(std::size_t{slot} + 1, 0);
+        if (marked_[slot] != 0) return;
+        marked_[slot] = 1;
+        slots_.push_back(slot);
+        ++size_;
+    }
+    void erase(std::uint32_t slot) {
+        if (!count(slot)) return;
+        marked_[slot] = 0;
+        --size_;
+    }
+    bool count(std::uint32_t slot) const { return slot < marked_.size() && marked_[slot] != 0; }
+    bool empty() const { return size_ == 0; }
+    // The marked slots; those erased since they were marked are left out.
+    template <typename F>
+    void for_each(F f) const {
+        for (const std::uint32_t slot : slots_)
+            if (count(slot)) f(slot);
+    }
+    void clear() {
+        for (const std::uint32_t slot : slots_) marked_[slot] = 0;
+        slots_.clear();
+        size_ = 0;
+    }
+
+  private:
+    std::vector<std::uint8_t> marked_;
+    std::vector<std::uint32_t> slots_;
+    std::size_t size_ = 0;
 };
 
 // A bounded sample of latencies, ms: the first 100k, then every k-th in place so that the
@@ -91,7 +155,7 @@ struct Registry {
     pem::Coordinator coordinator;
     std::shared_ptr<const Credentials> credentials;
     std::vector<Device> devices;  // in registration order; never removed
-    std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
+    SlotIndex slot_of;
     std::int64_t online = 0;
     HubCounters counters;
     std::vector<PublishedState> published;
@@ -101,10 +165,10 @@ struct Registry {
     pem::FleetStepStats before;
     bool has_before = false;
     // Slots whose registration or packet changed: written before the replies that follow.
-    std::unordered_set<std::uint32_t> dirty;
+    SlotSet dirty;
     // Slots whose sequence mark alone advanced: written with the next transaction that
     // writes everything (docs/security.md, "Durable state").
-    std::unordered_set<std::uint32_t> seq_dirty;
+    SlotSet seq_dirty;
 
     explicit Registry(const DeviceHubOptions& o);
 
@@ -112,6 +176,9 @@ struct Registry {
     void end_packet(Device& d, std::int64_t HubCounters::*outcome);
     Grant grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s);
     void expire_packets(double t_s);
+    std::uint32_t slot(const Device& d) const {
+        return static_cast<std::uint32_t>(&d - devices.data());
+    }
     // The packet a status report ends (an opt-out, or idle before its end).
     void settle_packet(Device& d, const Status& s, double t_s);
     // The device's token bucket: false when it has sent more than its rate allows.
