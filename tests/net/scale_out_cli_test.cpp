@@ -183,38 +183,47 @@ TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
     fs::remove_all(dir);
 }
 
-// A shard killed with SIGKILL mid-run: its devices' links break, their requests are denied
-// and the aggregator closes the step at its deadline without the shard (its last report
-// standing in) unless the shard is back first; hil starts it again, the devices reconnect
-// at their next step and the new shard takes that step up. The run goes to its end with every step
-// in its outputs; they differ from the in-process run's from the kill on (requests were denied), so
-// the checks are the documented outcome: the restart counted, at least one step without the shard,
-// the links reopened, and every packet the shards granted accounted for.
+// A shard killed with SIGKILL mid-run: its devices' links break (over MQTT, where the broker
+// keeps them open, the new shard's word that it started again breaks them), their requests
+// are denied and the aggregator closes the step at its deadline without the shard (its last
+// report standing in) unless the shard is back first; hil starts it again, the devices
+// reconnect at their next step and the new shard takes that step up. The run goes to its end
+// with every step in its outputs; they differ from the in-process run's from the kill on
+// (requests were denied), so the checks are the documented outcome: the restart counted, the
+// links reopened, and every packet the shards granted accounted for.
 TEST(ScaleOutCli, AShardKilledMidRunIsStartedAgainAndItsDevicesRejoin) {
     const fs::path dir = temp_dir("pg-scale-out-shard-kill");
     fs::create_directories(dir);
     ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kMedium),
               0);
-    const std::string log = run_hil_killing(dir, "--shards 2", "vpp-server.*--shard 1/2");
-    EXPECT_NE(log.find("shard-1 was killed by signal 9"), std::string::npos) << log;
-    EXPECT_NE(log.find("shard-1 (pid"), std::string::npos) << log;
-    const auto net = summary_of(dir / "hil")["net"];
-    EXPECT_EQ(net["shard_restarts"], 1);
-    // Steps closed without the shard (steps_shards_absent): none if it was back before its
-    // devices' next step (the step it died in was then decided with its report, and its
-    // grants of it lost), one or more otherwise; either is the documented outcome.
-    // Each of the shard's links (hil's default, 2 per shard) opened again once.
-    EXPECT_EQ(net["device_reconnects"], 2);
-    EXPECT_EQ(net["errors"], 0);
-    expect_ledger_identity(net);
-    // The shards' grants are the restarted shard's since its start: the aggregator counted
-    // more (the dead shard's, and those of a cutoff it may not have lived to apply).
-    EXPECT_GT(net["aggregator"]["grants"].get<std::int64_t>(), net["grants"].get<std::int64_t>());
-    const auto count_lines = [](const std::string& s) {
-        return std::count(s.begin(), s.end(), '\n');
-    };
-    EXPECT_EQ(count_lines(slurp(dir / "hil" / "timeseries.csv")),
-              count_lines(slurp(dir / "run" / "timeseries.csv")));
+    const std::string run = slurp(dir / "run" / "timeseries.csv");
+    for (const std::string transport : {"ws", "mqtt"}) {
+        const fs::path at = dir / transport;
+        fs::create_directories(at);
+        const std::string log =
+            run_hil_killing(at, "--shards 2 --transport " + transport, "vpp-server.*--shard 1/2");
+        EXPECT_NE(log.find("shard-1 was killed by signal 9"), std::string::npos) << log;
+        EXPECT_NE(log.find("shard-1 (pid"), std::string::npos) << log;
+        const auto net = summary_of(at / "hil")["net"];
+        EXPECT_EQ(net["shard_restarts"], 1) << transport;
+        // Steps closed without the shard (steps_shards_absent): none if it was back before
+        // its devices' next step (the step it died in was then decided with its report, and
+        // its grants of it lost), one or more otherwise; either is the documented outcome.
+        // Each of the shard's links (hil's default, 2 per shard) opened again once.
+        EXPECT_EQ(net["device_reconnects"], 2) << transport;
+        EXPECT_EQ(net["errors"], 0) << transport;
+        expect_ledger_identity(net);
+        // The shards' grants are the restarted shard's since its start: the aggregator
+        // counted more (the dead shard's, and those of a cutoff it may not have lived to
+        // apply).
+        EXPECT_GT(net["aggregator"]["grants"].get<std::int64_t>(),
+                  net["grants"].get<std::int64_t>())
+            << transport;
+        const std::string hil = slurp(at / "hil" / "timeseries.csv");
+        EXPECT_EQ(std::count(hil.begin(), hil.end(), '\n'),
+                  std::count(run.begin(), run.end(), '\n'))
+            << transport;
+    }
     fs::remove_all(dir);
 }
 

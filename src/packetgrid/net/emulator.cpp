@@ -64,6 +64,8 @@ class LinkTransport {
         o.client_id = fmt::format("pg-{}-{}-{}", vpp, shard, client);
         mqtt_ = std::make_unique<MqttClient>(o);
         mqtt_->subscribe(device_down_topic(vpp, shard, client));
+        online_ = shard_online_topic(vpp, shard);
+        mqtt_->subscribe(online_);
         up_ = device_up_topic(vpp, shard, client);
     }
     void send(const std::string& frame, double timeout_s) {
@@ -72,8 +74,14 @@ class LinkTransport {
         else
             ws_.send(frame, timeout_s);
     }
+    // Through the broker the link outlives its shard: the shard's word that it started
+    // again is what a broken WebSocket says directly.
     std::optional<std::string> receive(double timeout_s) {
-        return mqtt_ ? mqtt_->receive(timeout_s) : ws_.receive(timeout_s);
+        if (!mqtt_) return ws_.receive(timeout_s);
+        std::string topic;
+        auto frame = mqtt_->receive(timeout_s, &topic);
+        if (frame && topic == online_) throw core::IoError("the shard started again");
+        return frame;
     }
     void close() {
         mqtt_.reset();
@@ -83,7 +91,7 @@ class LinkTransport {
   private:
     WsClient ws_;
     std::unique_ptr<MqttClient> mqtt_;
-    std::string up_;
+    std::string up_, online_;
 };
 
 // One connection and the devices it carries (in id order), to one shard (or server).

@@ -22,6 +22,14 @@ std::string device_down_topic(const std::string& vpp, int shard, const std::stri
     return fmt::format("pg/v1/{}/dev/{}/{}/down", vpp, shard, client);
 }
 
+std::string shard_online_topic(const std::string& vpp, int shard) {
+    return fmt::format("pg/v1/{}/shard/{}/online", vpp, shard);
+}
+
+std::string shard_online_subject(const std::string& vpp, int shard) {
+    return fmt::format("pg.v1.{}.shard.{}.online", vpp, shard);
+}
+
 namespace {
 std::once_flag g_lib_init;
 }  // namespace
@@ -34,7 +42,7 @@ struct MqttClient::Impl {
     bool connected = false, lost = false;
     int connect_rc = -1;
     int acked_mid = -1;
-    std::deque<std::string> inbox;
+    std::deque<std::pair<std::string, std::string>> inbox;  // topic, payload
 
     [[noreturn]] void fail(const std::string& what) const {
         throw core::IoError(fmt::format("{}: {}", mqtt_url(options), what));
@@ -68,8 +76,9 @@ struct MqttClient::Impl {
     static void on_message(mosquitto*, void* self, const mosquitto_message* msg) {
         auto* im = static_cast<Impl*>(self);
         std::lock_guard lock(im->mutex);
-        im->inbox.emplace_back(static_cast<const char*>(msg->payload),
-                               static_cast<std::size_t>(msg->payloadlen));
+        im->inbox.emplace_back(std::string(msg->topic),
+                               std::string(static_cast<const char*>(msg->payload),
+                                           static_cast<std::size_t>(msg->payloadlen)));
         im->changed.notify_all();
     }
 };
@@ -127,15 +136,16 @@ void MqttClient::publish(const std::string& topic, std::string_view payload) {
         im.fail(fmt::format("cannot publish to {} ({})", topic, mosquitto_strerror(rc)));
 }
 
-std::optional<std::string> MqttClient::receive(double timeout_s) {
+std::optional<std::string> MqttClient::receive(double timeout_s, std::string* topic) {
     Impl& im = *impl_;
     std::unique_lock lock(im.mutex);
     im.changed.wait_for(lock, std::chrono::duration<double>(timeout_s),
                         [&] { return !im.inbox.empty() || im.lost; });
     if (im.inbox.empty()) return std::nullopt;
-    std::string out = std::move(im.inbox.front());
+    auto [from, out] = std::move(im.inbox.front());
     im.inbox.pop_front();
-    return out;
+    if (topic) *topic = std::move(from);
+    return std::move(out);
 }
 
 }  // namespace packetgrid::net

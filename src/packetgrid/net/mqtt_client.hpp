@@ -34,6 +34,12 @@ std::string mqtt_url(const MqttOptions& o);
 /// name for a link that batches many.
 std::string device_up_topic(const std::string& vpp, int shard, const std::string& client);
 std::string device_down_topic(const std::string& vpp, int shard, const std::string& client);
+/// Where a shard that serves devices through the broker says it has (re)started:
+/// `pg/v1/<vpp>/shard/<shard>/online`, published once its subscriptions are in place. A
+/// device link that hears it knows the shard forgot it (a lockstep device says hello again).
+std::string shard_online_topic(const std::string& vpp, int shard);
+/// The same as a NATS subject (NATS maps an MQTT topic's '/' to '.').
+std::string shard_online_subject(const std::string& vpp, int shard);
 
 class MqttClient {
   public:
@@ -51,8 +57,8 @@ class MqttClient {
     /// the connection is lost.
     void publish(const std::string& topic, std::string_view payload);
     /// The oldest message received on a subscription, waiting up to timeout_s; nullopt if
-    /// none came (or the connection is lost).
-    std::optional<std::string> receive(double timeout_s);
+    /// none came (or the connection is lost). `topic`, if given, gets the message's topic.
+    std::optional<std::string> receive(double timeout_s, std::string* topic = nullptr);
 
   private:
     struct Impl;

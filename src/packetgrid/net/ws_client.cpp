@@ -125,6 +125,14 @@ void WsClient::connect(const Endpoint& server, const std::string& target, double
             throw core::IoError(
                 fmt::format("{}: TLS handshake failed: {}", im.where, result.message()));
     }
+    // A client masks what it sends in this buffer and writes it a buffer at a time: Beast's
+    // 4 KB default made a batch frame of 2,000 statuses (600 KB) 150 system calls.
+    std::visit(
+        [](auto& s) {
+            if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, std::monostate>)
+                s.write_buffer_bytes(std::size_t{1} << 18);
+        },
+        im.ws);
     result = im.run("handshake", timeout_s, [&](auto& s, auto h) {
         s.async_handshake(fmt::format("{}:{}", server.host, server.port), target, h);
     });

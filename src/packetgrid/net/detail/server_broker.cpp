@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "packetgrid/net/detail/server_core.hpp"
+#include "packetgrid/net/mqtt_client.hpp"
 #include "packetgrid/net/shard_protocol.hpp"
 
 namespace packetgrid::net::detail {
@@ -65,6 +66,15 @@ void ServerCore::open_broker() {
     }
     // The subscriptions are in place at the broker before anyone is told the server is up.
     broker->flush(o.connect_timeout_s);
+    // Device links through the broker outlive a shard: those still open from before it
+    // (re)started hear that it forgot them.
+    if (options.devices_over_broker) {
+        for (const auto& h : hubs)
+            broker->publish(
+                shard_online_subject(h->options().vpp, h->options().shard),
+                fmt::format(R"({{"type":"shard_online","shard":{}}})", h->options().shard));
+        broker->flush(o.connect_timeout_s);
+    }
     broker_reader = std::thread([this] {
         BrokerMessage m;
         while (!broker_stop.load()) {
