@@ -17,3 +17,13 @@ if ((${#missing[@]})); then
     $SUDO apt-get update -q
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
+# The dashboard's npm packages (web/package.json, its lock file pinning each version and hash):
+# Node and npm from Debian unless the machine already has them (NodeSource's nodejs carries its
+# own npm and conflicts with Debian's).
+if ! command -v npm >/dev/null; then
+    SUDO=""
+    [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+    $SUDO apt-get update -q
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends nodejs npm
+fi
+(cd "$(dirname "$0")/../web" && npm ci --no-audit --no-fund --loglevel=error)

@@ -88,6 +88,10 @@ void add_server_options(CLI::App* s, NetArgs& a) {
     s->add_option("--report-deadline-s", a.report_deadline_s,
                   "Seconds a state (a shard's report at the aggregator) waits for missing "
                   "reports (default 10)");
+    s->add_option("--web-root", a.web_root,
+                  "Serve the dashboard's own files (GET /) from this folder instead of the ones "
+                  "built in (developing the page; docs/dashboard.md)")
+        ->check(CLI::ExistingDirectory);
     s->add_option(
         "--nats", a.nats_url,
         "Sharded VPP: the NATS server(s), nats://host:port[,nats://...] (docs/scale-out.md)");
@@ -184,6 +188,7 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
     o.credentials = pg::net::principals_from_environment();
     o.credentials.open_devices = a.open_devices;
     o.state_file = a.state;
+    o.web_root = a.web_root;
     o.speed = a.speed;
     o.max_messages_per_s = a.max_rate;
     if (role != pg::net::HubRole::kWhole) {

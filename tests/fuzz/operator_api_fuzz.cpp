@@ -10,6 +10,7 @@
 
 #include "fuzz_check.hpp"
 #include "packetgrid/net/detail/operator_api.hpp"
+#include "packetgrid/net/detail/web_assets.hpp"
 #include "packetgrid/sim/operator_command.hpp"
 
 using namespace packetgrid;
@@ -34,6 +35,9 @@ class FakeServer final : public net::detail::OperatorApi {
         return sim::parse_operator_command(command, &c, why);
     }
     std::size_t forward_control(const std::string&) override { return 1; }
+    std::optional<std::string> web_file(std::string_view name) override {
+        return net::detail::web_file(name, {});
+    }
 };
 
 // The input as "method\ntarget\nauthorization\nbody" (missing parts empty).

@@ -79,6 +79,10 @@ struct VppServerOptions {
     /// `pg/v1/<vpp>/dev/<shard>/<client>/up` and read the replies on `.../down`
     /// (mqtt_client.hpp), the same messages as over /ws/device.
     bool devices_over_broker = false;
+    /// The dashboard (GET /, docs/dashboard.md) is embedded in the binary; a folder given
+    /// here serves its own files instead (developing the page: edit, reload). Files it does
+    /// not hold (the plotting library) stay the embedded ones.
+    std::filesystem::path web_root;
     bool is_valid(core::Refusal* why = nullptr) const;
     /// Whether a hub is a shard or an aggregator (the server then needs the broker).
     bool sharded() const;

@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <variant>
 
@@ -248,6 +250,19 @@ beast::error_code exchange(asio::io_context& ioc,
 
 }  // namespace
 
+std::string HttpResponse::header(std::string_view name) const {
+    const auto same = [](std::string_view a, std::string_view b) {
+        return a.size() == b.size() &&
+               std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+                   return std::tolower(static_cast<unsigned char>(x)) ==
+                          std::tolower(static_cast<unsigned char>(y));
+               });
+    };
+    for (const auto& [n, v] : headers)
+        if (same(n, name)) return v;
+    return {};
+}
+
 HttpResponse http_request(const HttpRequest& r) {
     const std::string where =
         fmt::format("http{}://{}:{}{}", r.tls ? "s" : "", r.host, r.port, r.target);
@@ -276,7 +291,10 @@ HttpResponse http_request(const HttpRequest& r) {
         ec = exchange(ioc, stream, ep, req, res, r.timeout_s, &stage);
     }
     if (ec) throw core::IoError(fmt::format("{}: {}: {}", where, stage, ec.message()));
-    return HttpResponse{static_cast<int>(res.result_int()), res.body()};
+    HttpResponse out{static_cast<int>(res.result_int()), res.body(), {}};
+    for (const auto& f : res)
+        out.headers.emplace_back(std::string(f.name_string()), std::string(f.value()));
+    return out;
 }
 
 }  // namespace packetgrid::net

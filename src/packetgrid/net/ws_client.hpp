@@ -8,6 +8,9 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
 
 #include "packetgrid/net/endpoint.hpp"
 
@@ -61,6 +64,10 @@ struct HttpRequest {
 struct HttpResponse {
     int status = 0;
     std::string body;
+    /// The header fields, names as sent.
+    std::vector<std::pair<std::string, std::string>> headers;
+    /// The value of header `name` (case-insensitive), empty if absent.
+    std::string header(std::string_view name) const;
 };
 
 /// Sends `request` and reads the response. Blocking, for loopback tools and tests. Throws

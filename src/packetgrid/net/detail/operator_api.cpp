@@ -6,6 +6,8 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "packetgrid/net/detail/web_assets.hpp"
+
 namespace packetgrid::net::detail {
 
 namespace {
@@ -87,6 +89,11 @@ ApiReply handle_api(OperatorApi& api, const ApiRequest& r) {
     try {
         const bool get = r.method == "GET", post = r.method == "POST";
         if (get && r.target == "/healthz") return {200, "{\"ok\":true}\n"};
+        // The dashboard's page and assets: public (the page signs in to read anything).
+        if (get)
+            if (const auto name = web_file_name(r.target))
+                if (auto file = api.web_file(*name))
+                    return {200, std::move(*file), web_content_type(*name)};
         if (get && r.target == "/api/state") {
             if (auto refused = refuse_unless(api, r, Role::kViewer)) return *refused;
             return {200, api.state_json()};

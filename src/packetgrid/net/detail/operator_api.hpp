@@ -25,6 +25,9 @@ class OperatorApi {
     virtual bool check_command(const std::string& command, std::string* why) = 0;
     /// Forwards a command to the grid processes; how many there were.
     virtual std::size_t forward_control(const std::string& command) = 0;
+    /// The dashboard's file `name` (one of embedded_web_files(), web_assets.hpp), nullopt if
+    /// it cannot be read.
+    virtual std::optional<std::string> web_file(std::string_view name) = 0;
 };
 
 struct ApiRequest {
@@ -35,7 +38,8 @@ struct ApiRequest {
 };
 struct ApiReply {
     int status = 200;
-    std::string body;  ///< JSON
+    std::string body;  ///< JSON, or the dashboard's file
+    std::string_view content_type = "application/json";
 };
 
 ApiReply handle_api(OperatorApi& api, const ApiRequest& request);

@@ -10,6 +10,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/percentile.hpp"
 #include "packetgrid/net/detail/server_sessions.hpp"
+#include "packetgrid/net/detail/web_assets.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
 
 namespace packetgrid::net::detail {
@@ -289,6 +290,10 @@ std::size_t ServerCore::forward_control(const std::string& command) {
     if (grid_sessions.empty()) return 0;
     send_to_grid(encode_grid_control(command));
     return grid_sessions.size();
+}
+
+std::optional<std::string> ServerCore::web_file(std::string_view name) {
+    return detail::web_file(name, options.web_root);
 }
 
 namespace {

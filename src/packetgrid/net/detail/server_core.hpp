@@ -135,6 +135,7 @@ class ServerCore final : public OperatorApi {
     bool set_reference(const std::string& vpp, double p_ref_mw) override;
     bool check_command(const std::string& command, std::string* why) override;
     std::size_t forward_control(const std::string& command) override;
+    std::optional<std::string> web_file(std::string_view name) override;
 
   private:
     void schedule_period(std::size_t hub, std::int64_t period);

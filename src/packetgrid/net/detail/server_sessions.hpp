@@ -12,6 +12,7 @@
 #include <string>
 
 #include "packetgrid/net/detail/server_core.hpp"
+#include "packetgrid/net/detail/web_assets.hpp"
 
 namespace packetgrid::net::detail {
 
@@ -203,7 +204,14 @@ class HttpSession final : public std::enable_shared_from_this<HttpSession<Stream
         if (reply.status != 200) ++core_.counters.http_errors;
         auto res = std::make_shared<http::response<http::string_body>>(
             static_cast<http::status>(reply.status), req.version());
-        res->set(http::field::content_type, "application/json");
+        const auto view = [](std::string_view v) { return beast::string_view(v.data(), v.size()); };
+        res->set(http::field::content_type, view(reply.content_type));
+        // Every reply: the dashboard loads nothing from elsewhere, runs no inline script
+        // and is never framed; no type is guessed, nothing is cached.
+        res->set("Content-Security-Policy", view(kContentSecurityPolicy));
+        res->set("X-Content-Type-Options", "nosniff");
+        res->set(http::field::cache_control, "no-store");
+        res->set("Referrer-Policy", "no-referrer");
         res->keep_alive(req.keep_alive());
         res->body() = reply.body;
         res->prepare_payload();
