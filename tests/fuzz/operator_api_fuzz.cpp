@@ -60,8 +60,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FakeServer server;
     const net::detail::ApiReply reply = net::detail::handle_api(server, r);
     PG_FUZZ_CHECK(reply.status >= 200 && reply.status < 600, "an HTTP status");
-    PG_FUZZ_CHECK(!nlohmann::json::parse(reply.body, nullptr, false).is_discarded(),
-                  "the reply is JSON");
+    // JSON, but for the dashboard's files, which only a GET of their own paths gets.
+    if (reply.content_type == "application/json") {
+        PG_FUZZ_CHECK(!nlohmann::json::parse(reply.body, nullptr, false).is_discarded(),
+                      "the reply is JSON");
+    } else {
+        const auto name = net::detail::web_file_name(r.target);
+        PG_FUZZ_CHECK(r.method == "GET" && name && reply.body == net::detail::web_file(*name, {}),
+                      "a file only for its own path");
+    }
     std::string vpp, why;
     double p = 0.0;
     if (net::detail::parse_reference_body(r.body, &vpp, &p, &why))
