@@ -52,6 +52,7 @@ packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp LIBS packetgrid
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
             net/shard_protocol_test.cpp net/shard_reports_test.cpp net/sharded_hub_test.cpp
+            net/ui_logins_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 packetgrid_test(net_integration_tests LABEL integration
     SOURCES net/vpp_server_test.cpp net/vpp_server_tls_test.cpp

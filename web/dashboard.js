@@ -1,114 +1,464 @@
-// The operator's dashboard (docs/dashboard.md): signs in with a viewer or operator token and
-// follows the server's /api/state, a VPP's power, reference and baseline plotted over the
-// last 15 minutes. Everything comes from this server (its Content-Security-Policy says so);
-// server text is set as text, never as markup.
+// The operator's dashboard (docs/dashboard.md). Signs in once (the token is exchanged for a
+// session cookie the page cannot read), then follows the server's live stream (/ws/ui):
+// every 100 ms a frame with the server's view of its VPPs and its health, the grid
+// process's samples since the last frame and new events. Plots keep the last 15 minutes;
+// controls go over the same stream and show the server's acknowledgement. Everything comes
+// from this server (its Content-Security-Policy says so); what the server sends is set as
+// text, never as markup.
 "use strict";
 
-const kWindowS = 15 * 60;   // the ring buffer: the last 15 minutes of server time
-const kPollMs = 200;
+const kWindowS = 15 * 60;
+const kRedrawMs = 200;  // redraws coalesced: at most five a second, whatever the stream's rate
 
-let token = "";
-let timer = 0;
-const vpps = new Map();     // name -> {t, p, ref, base, plot, table}
+const grid = new Columns(kWindowS);    // the grid process's samples, in simulated time
+const server = new Columns(kWindowS);  // the server's frames, on the grid's time when it has one
+let role = "";
+let ws = null;
+let reconnectTimer = 0;
+let redrawPending = false;
+let lastRedraw = 0;
+let plan = null;           // the MPC's latest plan (the grid sample's "mpc")
+let controllerNow = "";
+let nextId = 1;
+const pending = new Map(); // control id -> what it asked
+const charts = [];
+const knownVpps = new Set();
+const saturated = new Set();
+const rates = new Map();   // vpp -> {t, requests, grants, requestRate, grantRate}
+const capacities = new Map();  // vpp -> its energy capacity (MWh), from the grid's samples
+
+const $ = (id) => document.getElementById(id);
 
 function setStatus(text, kind) {
-  const s = document.getElementById("status");
-  s.textContent = text;
-  s.className = "status " + (kind || "");
-}
-
-function row(table, label, value) {
-  const tr = table.insertRow();
-  tr.insertCell().textContent = label;
-  tr.insertCell().textContent = value;
+  $("status").textContent = text;
+  $("status").className = "status " + (kind || "");
 }
 
 function fixed(x, digits) {
-  return typeof x === "number" ? x.toFixed(digits) : "-";
+  return typeof x === "number" && Number.isFinite(x) ? x.toFixed(digits) : "-";
 }
 
-function makeVpp(name) {
-  const section = document.createElement("div");
-  section.className = "vpp";
-  const title = document.createElement("h2");
-  title.textContent = "VPP " + name;
-  document.getElementById("vpps").append(title, section);
-  const chart = document.createElement("div");
-  const table = document.createElement("table");
-  section.append(chart, table);
-  const v = {t: [], p: [], ref: [], base: [], table};
-  v.plot = new uPlot({
-    width: 900, height: 280,
-    scales: {x: {time: false}},
-    axes: [{label: "server time (s)"}, {label: "power (MW)"}],
-    series: [{label: "t (s)"},
-             {label: "power (MW)", stroke: "#1f5fbf", width: 1.5},
-             {label: "reference (MW)", stroke: "#d9480f", dash: [6, 4]},
-             {label: "baseline (MW)", stroke: "#868e96"}],
-  }, [[], [], [], []], chart);
-  vpps.set(name, v);
+function windowS() { return Number($("window").value) || kWindowS; }
+
+// ---- the stream --------------------------------------------------------------------------
+
+function flattenGrid(s) {
+  const v = {};
+  v.f_coi_hz = s.f_coi_hz;
+  for (const [a, x] of Object.entries(s.area || {})) {
+    v["f_" + a + "_hz"] = x.f_hz;
+    v["ace_" + a + "_mw"] = x.ace_mw;
+    v["p_tie_" + a + "_mw"] = x.p_tie_mw;
+  }
+  for (const [g, p] of Object.entries(s.gen_p_mw || {})) v["gen_" + g + "_p_mw"] = p;
+  for (const [name, x] of Object.entries(s.vpp || {})) addVppColumns(v, name, x);
   return v;
 }
 
-function showVpp(name, s, t) {
-  const v = vpps.get(name) || makeVpp(name);
-  v.t.push(t); v.p.push(s.p_mw); v.ref.push(s.p_ref_mw); v.base.push(s.p_base_mw);
-  while (v.t.length > 0 && v.t[0] < t - kWindowS) {
-    v.t.shift(); v.p.shift(); v.ref.shift(); v.base.shift();
-  }
-  v.plot.setData([v.t, v.p, v.ref, v.base]);
-  v.table.replaceChildren();
-  row(v.table, "power (MW)", fixed(s.p_mw, 3));
-  row(v.table, "reference (MW)", fixed(s.p_ref_mw, 3));
-  row(v.table, "state of charge", fixed(s.soc, 3));
-  row(v.table, "devices online", String(s.devices_online));
-  row(v.table, "charging", String(s.charging));
-  row(v.table, "opted out", String(s.opted_out));
+function addVppColumns(v, name, x) {
+  const p = "vpp_" + name + "_";
+  v[p + "p_mw"] = x.p_mw;
+  v[p + "p_ref_mw"] = x.p_ref_mw;
+  v[p + "p_base_mw"] = x.p_base_mw;
+  v[p + "soc"] = x.soc;
+  v[p + "p_ch_max_mw"] = x.p_ch_max_mw;
+  v[p + "p_dis_limit_mw"] = typeof x.p_dis_max_mw === "number" ? -x.p_dis_max_mw : null;
 }
 
-function showServer(server) {
-  const table = document.getElementById("server");
-  table.replaceChildren();
-  for (const key of ["connections_open", "frames", "items", "http_errors", "rate_limited_frames",
-                     "oversize_closes", "timeouts"])
-    if (key in server) row(table, key.replaceAll("_", " "), String(server[key]));
-}
-
-async function poll() {
-  try {
-    const r = await fetch("/api/state", {headers: {Authorization: "Bearer " + token},
-                                         cache: "no-store"});
-    if (r.status === 401 || r.status === 403) {
-      signOut("the server refused the token");
-      return;
+function onGridSample(s) {
+  if (!grid.push(s.t_s, flattenGrid(s))) return;
+  controllerNow = s.controller || controllerNow;
+  plan = s.mpc && s.mpc.active ? s.mpc : null;
+  for (const [name, x] of Object.entries(s.vpp || {})) {
+    ensureVppCharts(name);
+    if (typeof x.e_capacity_mwh === "number") capacities.set(name, x.e_capacity_mwh);
+    if (typeof x.first_saturation_s === "number" && !saturated.has(name)) {
+      saturated.add(name);
+      addEvent(`t = ${fixed(x.first_saturation_s, 1)} s: VPP ${name} saturated`, "refused");
     }
-    if (!r.ok) throw new Error("HTTP " + r.status);
-    const state = await r.json();
-    for (const [name, s] of Object.entries(state.vpp || {})) showVpp(name, s, state.t_s);
-    showServer(state.server || {});
+  }
+}
+
+function onServerView(f) {
+  const t = grid.length ? grid.last : f.t_s;
+  const v = {};
+  for (const [name, h] of Object.entries(f.vpp || {})) {
+    addVppColumns(v, name, h);
+    const p = "vpp_" + name + "_";
+    for (const k of ["devices_online", "charging", "discharging", "opted_out"]) v[p + k] = h[k];
+    const r = updateRates(name, f.t_s, h.counters || {});
+    v[p + "request_rate_per_s"] = r.requestRate;
+    v[p + "grant_rate_per_s"] = r.grantRate;
+    ensureVppCharts(name);
+  }
+  server.push(t, v);
+  showVppTable(f.vpp || {});
+  showHealth(f.server || {}, f.vpp || {});
+}
+
+// Requests and grants per second of server time, over windows of a second or more.
+function updateRates(name, t, c) {
+  const r = rates.get(name) || {t, requests: c.requests, grants: c.grants, requestRate: null,
+                                 grantRate: null};
+  if (t - r.t >= 1) {
+    r.requestRate = (c.requests - r.requests) / (t - r.t);
+    r.grantRate = (c.grants - r.grants) / (t - r.t);
+    r.t = t; r.requests = c.requests; r.grants = c.grants;
+  }
+  rates.set(name, r);
+  return r;
+}
+
+function onFrame(text) {
+  let f;
+  try { f = JSON.parse(text); } catch (e) { return; }
+  if (f.type === "ui_hello") {
+    setRole(f.role);
+    $("events").replaceChildren();
+    for (const e of f.events || []) addServerEvent(e);
+  } else if (f.type === "ui") {
+    for (const s of f.grid || []) onGridSample(s);
+    onServerView(f);
+    for (const e of f.events || []) addServerEvent(e);
+    $("controller").hidden = !controllerNow;
+    $("controller").textContent = controllerNow ? "controller: " + controllerNow.toUpperCase() : "";
     setStatus("live", "live");
+    scheduleRedraw();
+  } else if (f.type === "ack") {
+    onAck(f);
+  }
+}
+
+function openStream() {
+  clearTimeout(reconnectTimer);
+  const scheme = location.protocol === "https:" ? "wss://" : "ws://";
+  ws = new WebSocket(scheme + location.host + "/ws/ui");
+  ws.onmessage = (e) => onFrame(e.data);
+  ws.onclose = (e) => {
+    ws = null;
+    if (!role) return;
+    const why = e.code === 1009 ? "a message over the server's 4 KB limit" : "code " + e.code;
+    setStatus("stream closed by the server (" + why + "); reconnecting", "error");
+    if (e.code === 1009) addEvent("the server closed the stream: " + why, "refused");
+    reconnectTimer = setTimeout(checkSession, 1000);
+  };
+}
+
+// ---- signing in --------------------------------------------------------------------------
+
+function setRole(r) {
+  role = r;
+  const viewer = r !== "operator";
+  $("readonly").hidden = !viewer;
+  for (const el of $("controls").querySelectorAll("button, input, select")) el.disabled = viewer;
+  $("signin").hidden = true;
+  $("views").hidden = false;
+  for (const id of ["signout", "export", "window-choice"]) $(id).hidden = false;
+}
+
+function signedOut(why) {
+  role = "";
+  if (ws) ws.close();
+  $("signin").hidden = false;
+  $("views").hidden = true;
+  for (const id of ["signout", "export", "window-choice", "controller"]) $(id).hidden = true;
+  $("signin-error").textContent = why || "";
+  setStatus("signed out", why ? "error" : "");
+}
+
+async function checkSession() {
+  try {
+    const r = await fetch("/api/session", {cache: "no-store"});
+    if (r.status === 401) return signedOut(role ? "the session expired: sign in again" : "");
+    if (!r.ok) throw new Error("HTTP " + r.status);
+    setRole((await r.json()).role);
+    openStream();
   } catch (e) {
     setStatus("no answer from the server (" + e.message + ")", "error");
+    reconnectTimer = setTimeout(checkSession, 2000);
   }
-  timer = setTimeout(poll, kPollMs);
 }
 
-function signOut(why) {
-  clearTimeout(timer);
-  token = "";
-  document.getElementById("views").hidden = true;
-  document.getElementById("signin").hidden = false;
-  setStatus(why, "error");
-}
-
-document.getElementById("signin").addEventListener("submit", (e) => {
+$("signin").addEventListener("submit", async (e) => {
   e.preventDefault();
-  const field = document.getElementById("token");
-  token = field.value.trim();
+  const field = $("token");
+  const token = field.value.trim();
   field.value = "";
   if (!token) return;
-  document.getElementById("signin").hidden = true;
-  document.getElementById("views").hidden = false;
-  setStatus("connecting");
-  poll();
+  try {
+    const r = await fetch("/api/session", {method: "POST", body: JSON.stringify({token}),
+                                          headers: {"Content-Type": "application/json"}});
+    const body = await r.json().catch(() => ({}));
+    if (!r.ok) return signedOut(body.error || "HTTP " + r.status);
+    setRole(body.role);
+    openStream();
+  } catch (err) {
+    signedOut("no answer from the server (" + err.message + ")");
+  }
 });
+
+$("signout").addEventListener("click", async () => {
+  await fetch("/api/session", {method: "DELETE"}).catch(() => {});
+  signedOut("");
+});
+
+// ---- controls ----------------------------------------------------------------------------
+
+function send(message, what) {
+  if (!ws || ws.readyState !== WebSocket.OPEN) return showAck("not connected", true);
+  const id = nextId++;
+  pending.set(id, what);
+  ws.send(JSON.stringify({...message, id}));
+  showAck("sent: " + what, false);
+}
+
+function onAck(a) {
+  const what = pending.get(a.id) || "a message";
+  pending.delete(a.id);
+  if (a.ok) {
+    const where = a.forwarded_to ? `, forwarded to ${a.forwarded_to} grid process(es)` : "";
+    showAck(`${what}: accepted by the server${where}`, false);
+    addEvent(`${what}: accepted${where}`, "local");
+  } else {
+    showAck(`${what}: refused: ${a.why}`, true);
+    addEvent(`${what}: refused by the server: ${a.why}`, "refused");
+  }
+}
+
+function showAck(text, error) {
+  $("ack").textContent = text;
+  $("ack").className = "ack" + (error ? " error" : "");
+}
+
+// A number from an input, or undefined (the server refuses what is out of range, with why).
+function numberOf(id) {
+  const s = $(id).value.trim();
+  return s === "" ? undefined : Number(s);
+}
+
+function control(command, what) { send({type: "control", command}, what); }
+
+$("to-agc").addEventListener("click", () =>
+  control({command: "controller", controller: "agc"}, "switch to AGC"));
+$("to-mpc").addEventListener("click", () =>
+  control({command: "controller", controller: "mpc"}, "switch to MPC"));
+$("reference-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const vpp = $("reference-vpp").value, p = numberOf("reference-mw");
+  send({type: "reference", vpp, p_ref_mw: p}, `reference of ${vpp} to ${p} MW`);
+});
+$("load-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const area = $("load-area").value, d = numberOf("load-mw");
+  control({command: "load_step", area, delta_mw: d}, `load step of ${d} MW in ${area}`);
+});
+$("agc-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const area = $("agc-area").value, ki = numberOf("agc-ki");
+  control({command: "agc_gain", area, ki_per_s: ki}, `AGC gain of ${area} to ${ki} 1/s`);
+});
+$("mpc-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const c = {command: "mpc", horizon_steps: numberOf("mpc-horizon"),
+             throughput_cost_per_mw: numberOf("mpc-throughput"),
+             soc_penalty_per_mwh: numberOf("mpc-soc")};
+  const parts = Object.entries(c).filter(([k, v]) => k !== "command" && v !== undefined);
+  control(c, "MPC tuning " + parts.map(([k, v]) => `${k} = ${v}`).join(", "));
+});
+
+// ---- tables and the event log ------------------------------------------------------------
+
+function cell(tr, text, key) {
+  const td = tr.insertCell();
+  td.textContent = text;
+  if (key) td.dataset.key = key;
+}
+
+function showVppTable(vpps) {
+  const t = $("vpp-table");
+  t.replaceChildren();
+  const names = Object.keys(vpps);
+  const head = t.insertRow();
+  cell(head, "");
+  for (const n of names) cell(head, n);
+  const rows = [["power (MW)", "p_mw", (h) => fixed(h.p_mw, 3)],
+                ["reference (MW)", "p_ref_mw", (h) => fixed(h.p_ref_mw, 3)],
+                ["baseline (MW)", "p_base_mw", (h) => fixed(h.p_base_mw, 3)],
+                ["state of charge", "soc", (h) => fixed(h.soc, 3)],
+                ["devices", "devices", (h) => String(h.devices)],
+                ["online", "devices_online", (h) => String(h.devices_online)],
+                ["charging", "charging", (h) => String(h.charging)],
+                ["discharging", "discharging", (h) => String(h.discharging)],
+                ["opted out", "opted_out", (h) => String(h.opted_out)],
+                ["requests (1/s)", "request_rate", (h, n) => fixed(rates.get(n).requestRate, 1)],
+                ["grants (1/s)", "grant_rate", (h, n) => fixed(rates.get(n).grantRate, 1)]];
+  for (const [label, key, f] of rows) {
+    const tr = t.insertRow();
+    cell(tr, label);
+    for (const n of names) cell(tr, f(vpps[n], n), n + "." + key);
+  }
+  const select = $("reference-vpp");
+  if (select.options.length !== names.length) {
+    select.replaceChildren(...names.map((n) => new Option(n, n)));
+  }
+}
+
+function showHealth(s, vpps) {
+  const t = $("health");
+  t.replaceChildren();
+  const row = (label, value) => { const tr = t.insertRow(); cell(tr, label); cell(tr, value); };
+  row("connections open", String(s.connections_open));
+  row("frames", String(s.frames));
+  row("rate-limited frames", String(s.rate_limited_frames));
+  row("oversize closes", String(s.oversize_closes));
+  row("HTTP errors", String(s.http_errors));
+  row("dashboard streams", String(s.ui_streams));
+  row("grid process", s.grid_connected ? "connected" : "not connected");
+  for (const [name, h] of Object.entries(vpps)) {
+    const c = h.counters || {};
+    row(`${name}: decision p50 / p99 (ms)`, `${fixed(c.request_to_decision_p50_ms, 1)} / ` +
+                                          `${fixed(c.request_to_decision_p99_ms, 1)}`);
+    const errors = Object.entries(c.errors_by_code || {}).filter(([, n]) => n > 0);
+    row(`${name}: errors by code`, errors.length ? errors.map(([k, n]) => `${k} ${n}`).join(", ")
+                                                 : "none");
+  }
+}
+
+function addEvent(text, kind) {
+  const li = document.createElement("li");
+  li.textContent = text;
+  if (kind) li.className = kind;
+  const list = $("events");
+  list.prepend(li);
+  while (list.children.length > 300) list.lastChild.remove();
+}
+
+function describe(e) {
+  const t = `t = ${fixed(e.t_s, 1)} s: `;
+  if (e.kind === "operator") {
+    const verdict = e.applied ? "applied" : "refused: " + (e.why || "");
+    return [t + "operator " + JSON.stringify(e.command) + " " + verdict,
+            e.applied ? "" : "refused"];
+  }
+  if (e.kind === "agc_limit" || e.kind === "agc_available")
+    return [t + e.kind.replace("_", " ") + " " + (e.participant || e.area || ""), ""];
+  if (e.kind === "mpc_fallback") return [t + "MPC fallback (" + e.status + ")", "refused"];
+  if (e.kind === "mpc_vpp_dropped") return [t + "MPC dropped a VPP: " + e.why, "refused"];
+  return [t + (e.kind || "event") + (e.delta_mw !== undefined ? ` ${e.delta_mw} MW` : ""), ""];
+}
+
+function addServerEvent(e) {
+  if (!e || typeof e !== "object") return;
+  const [text, kind] = describe(e);
+  addEvent(text, kind);
+}
+
+// ---- plots -------------------------------------------------------------------------------
+
+function xLabel() { return grid.length ? "simulated time (s)" : "server time (s)"; }
+
+function keysLike(src, re) { return src.keys().filter((k) => re.test(k)); }
+
+function ensureVppCharts(name) {
+  if (knownVpps.has(name)) return;
+  knownVpps.add(name);
+  const p = "vpp_" + name + "_";
+  const src = () => (grid.has(p + "p_mw") ? grid : server);
+  addChart({title: `VPP ${name}: power, reference, baseline and limits`, unit: "power (MW)",
+            source: src, xLabel,
+            pick: (s) => [
+              {key: p + "p_mw", label: "power (MW)", stroke: "#1f5fbf", width: 1.75},
+              {key: p + "p_ref_mw", label: "reference (MW)", stroke: "#d9480f", dash: [6, 3]},
+              {key: p + "p_base_mw", label: "baseline (MW)", stroke: "#868e96"},
+              {key: p + "p_ch_max_mw", label: "charge limit (MW)", stroke: "#2b8a3e", dash: [2, 3]},
+              {key: p + "p_dis_limit_mw", label: "discharge limit (MW)", stroke: "#c2255c",
+               dash: [2, 3]}].filter((d) => s.has(d.key)),
+            ahead: () => planAhead(name, "p_mw", 1, `MPC plan (MW)`)});
+  addChart({title: `VPP ${name}: state of charge in its band [0, 1]`, unit: "SoC (-)",
+            source: src, xLabel,
+            pick: (s) => [{key: p + "soc", label: "SoC", stroke: "#862e9c", width: 1.75}]
+              .filter((d) => s.has(d.key)),
+            ahead: () => planAhead(name, "e_mwh", null, "MPC plan (SoC)")});
+  addChart({title: `VPP ${name}: devices (at the server)`, unit: "devices", source: () => server,
+            xLabel,
+            pick: (s) => ["devices_online", "charging", "discharging", "opted_out"]
+              .map((k, i) => ({key: p + k, label: k.replace("_", " "), stroke: color(i)}))
+              .filter((d) => s.has(d.key))});
+  addChart({title: `VPP ${name}: requests and grants (at the server)`, unit: "rate (1/s)",
+            source: () => server, xLabel,
+            pick: (s) => [{key: p + "request_rate_per_s", label: "requests (1/s)", stroke: color(0)},
+                          {key: p + "grant_rate_per_s", label: "grants (1/s)", stroke: color(2)}]
+              .filter((d) => s.has(d.key))});
+}
+
+// The MPC's plan for `name` ahead of now: its power, or its energy as SoC (scale null).
+function planAhead(name, field, scale, label) {
+  if (!plan || !plan.vpp || !plan.vpp[name]) return [];
+  const values = plan.vpp[name][field] || [];
+  const t = values.map((_, k) => plan.plan_t_s + k * plan.sample_s);
+  let v = values;
+  if (scale === null) {
+    const cap = capacities.get(name) || 0;
+    if (!(cap > 0)) return [];
+    v = values.map((e) => e / cap);
+  }
+  return [{label, stroke: "#e67700", dash: [4, 3], t, v}];
+}
+
+function addChart(spec) { charts.push(new Chart($("charts"), spec)); }
+
+function gridCharts() {
+  addChart({title: "Frequency: centre of inertia and per area", unit: "frequency (Hz)",
+            source: () => grid, xLabel,
+            pick: (s) => [{key: "f_coi_hz", label: "COI (Hz)", stroke: "#1d2330", width: 1.75},
+                          ...keysLike(s, /^f_.+_hz$/).filter((k) => k !== "f_coi_hz")
+                            .map((k, i) => ({key: k, label: k.slice(2, -3) + " (Hz)",
+                                             stroke: color(i + 1)}))]
+              .filter((d) => s.has(d.key))});
+  addChart({title: "Area control error and tie flow", unit: "power (MW)", source: () => grid, xLabel,
+            pick: (s) => [...keysLike(s, /^ace_.+_mw$/).map((k, i) => ({
+                            key: k, label: "ACE " + k.slice(4, -3) + " (MW)", stroke: color(i)})),
+                          ...keysLike(s, /^p_tie_.+_mw$/).map((k, i) => ({
+                            key: k, label: "tie " + k.slice(6, -3) + " (MW)", stroke: color(i + 4),
+                            dash: [5, 3]}))]});
+  addChart({title: "Generator outputs", unit: "power (MW)", source: () => grid, xLabel,
+            pick: (s) => keysLike(s, /^gen_.+_p_mw$/).map((k, i) => ({
+              key: k, label: k.slice(4, -5) + " (MW)", stroke: color(i)}))});
+}
+
+function scheduleRedraw() {
+  if (redrawPending) return;
+  redrawPending = true;
+  const wait = Math.max(0, kRedrawMs - (performance.now() - lastRedraw));
+  setTimeout(() => requestAnimationFrame(() => {
+    redrawPending = false;
+    lastRedraw = performance.now();
+    for (const c of charts) c.redraw(windowS());
+    fillAreas();
+  }), wait);
+}
+
+function fillAreas() {
+  const areas = keysLike(grid, /^ace_.+_mw$/).map((k) => k.slice(4, -3));
+  for (const select of document.querySelectorAll(".area-select"))
+    if (select.options.length !== areas.length)
+      select.replaceChildren(...areas.map((a) => new Option(a, a)));
+}
+
+// ---- CSV export of the visible window ----------------------------------------------------
+
+$("export").addEventListener("click", () => {
+  const primary = grid.length ? grid : server;
+  const t1 = primary.last, t0 = t1 - windowS();
+  const csv = columnsToCsv(primary, primary === grid ? [server] : [], t0, t1);
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(new Blob([csv], {type: "text/csv"}));
+  a.download = `packetgrid-${Math.round(t0)}-${Math.round(t1)}s.csv`;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+});
+
+$("window").addEventListener("change", scheduleRedraw);
+
+gridCharts();
+checkSession();

@@ -26,6 +26,7 @@
 #include <thread>
 
 #include "cli_options.hpp"
+#include "hil_figures.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/bridge.hpp"
@@ -141,6 +142,13 @@ void add_hil_commands(CLI::App& app, HilArgs& a) {
     h->add_option("--operator-token-file", a.operator_token_file,
                   "The operator API's bearer token: read from this file, or a new one written "
                   "to it (0600) if it does not exist (default: in hil's private folder)");
+    h->add_option("--viewer-token-file", a.viewer_token_file,
+                  "A read-only viewer's token for the dashboard and the API: read from this "
+                  "file, or a new one written to it (0600) if it does not exist (default: in "
+                  "hil's private folder)");
+    h->add_flag("--dashboard", a.dashboard,
+                "Print the URL of the server's live dashboard and how to sign in to it "
+                "(docs/dashboard.md)");
     h->add_flag("--tls", a.tls,
                 "Serve https and wss with a certificate of a CA made for this run only");
     h->add_option("--state", a.state,
@@ -268,8 +276,8 @@ class HilRun {
     Supervisor sup_;
     pg::net::Endpoint server_;
     std::uint16_t bridge_port_ = 0;
-    std::string operator_token_, grid_token_;
-    fs::path operator_token_file_, credential_file_, device_tokens_;
+    std::string operator_token_, viewer_token_, grid_token_;
+    fs::path operator_token_file_, viewer_token_file_, credential_file_, device_tokens_;
     std::optional<ThrowawayTls> tls_;
     std::int64_t periods_ = 0, devices_ = 0;
     Child* server_child_ = nullptr;
@@ -317,6 +325,11 @@ HilRun::HilRun(const HilArgs& a)
     operator_token_file_ =
         a.operator_token_file.empty() ? dir_ / "operator.token" : fs::path(a.operator_token_file);
     operator_token_ = operator_token_from(operator_token_file_);
+    viewer_token_file_ =
+        a.viewer_token_file.empty() ? dir_ / "viewer.token" : fs::path(a.viewer_token_file);
+    viewer_token_ = operator_token_from(viewer_token_file_);
+    if (viewer_token_ == operator_token_)
+        throw pg::core::ConfigError("hil: the viewer's token file holds the operator's token");
     grid_token_ = pg::net::random_token();
     make_credentials();
     if (a.tls) {
@@ -431,12 +444,19 @@ void HilRun::start_server() {
     if (!a_.state.empty()) args.insert(args.end(), {"--state", a_.state});
     server_child_ = &sup_.start(sharded ? "aggregator" : "vpp-server", with_sets(args),
                                 {env_entry(pg::net::Role::kOperator, operator_token_),
+                                 env_entry(pg::net::Role::kViewer, viewer_token_),
                                  env_entry(pg::net::Role::kGrid, grid_token_)});
     say(fmt::format("{} (pid {}) on {} ({}); operator token in {}",
                     sharded ? "aggregator" : "vpp-server", server_child_->pid, server_.url("http"),
                     a_.lockstep ? "lockstep" : fmt::format("speed {}", a_.speed),
                     operator_token_file_.string()));
     wait_server_ready(300.0);
+    // Printed with --quiet too: the URL is what the flag is for.
+    if (a_.dashboard)
+        fmt::print(stderr,
+                   "[hil] dashboard: open {}/ and sign in with the operator's token (in {}) or a "
+                   "viewer's, read-only (in {}); the page is live while the run goes on\n",
+                   server_.url("http"), operator_token_file_.string(), viewer_token_file_.string());
 }
 
 void HilRun::start_shards() {
@@ -548,52 +568,6 @@ int HilRun::run_grid() {
     }
     if (!WIFEXITED(grid.status) || WEXITSTATUS(grid.status) != 0) fail(describe(grid), grid);
     return 0;
-}
-
-// The emulator's last line: request-to-grant as the devices see it.
-nlohmann::json last_json_line(const fs::path& log_file) {
-    nlohmann::json j;
-    std::ifstream log(log_file);
-    for (std::string line; std::getline(log, line);)
-        if (!line.empty() && line.front() == '{') j = nlohmann::json::parse(line, nullptr, false);
-    return j;
-}
-
-// What the server's counters say of the run, as summary.json's "net" section.
-nlohmann::ordered_json network_section(const nlohmann::json& state, const std::string& vpp) {
-    const auto& k = state["vpp"][vpp]["counters"];
-    nlohmann::ordered_json net;
-    // Requests decided over the network (in lockstep, the in-process run's count).
-    net["requests"] = k["requests_decided"];
-    net["requests_received"] = k["requests"];
-    net["grants"] = k["grants"];
-    net["statuses"] = k["statuses"];
-    net["errors"] = k["errors"];
-    // Device-steps the server closed on the report deadline without the device's report.
-    net["reports_missing"] = k["reports_missing"];
-    net["packets"] = {{"active", k["packets_active"]},
-                      {"completed", k["packets_completed"]},
-                      {"opted_out", k["packets_opted_out"]},
-                      {"lost", k["packets_lost"]}};
-    return net;
-}
-
-// The shards' counters added up, as one server's state would show them (decision latency:
-// the slowest shard's).
-nlohmann::json combined_shard_state(const std::vector<nlohmann::json>& states,
-                                    const std::string& vpp) {
-    nlohmann::json out = states.front();
-    auto& k = out["vpp"][vpp]["counters"];
-    for (std::size_t i = 1; i < states.size(); ++i) {
-        if (!states[i].is_object()) return {};
-        for (const auto& [name, v] : states[i]["vpp"][vpp]["counters"].items()) {
-            if (name.ends_with("_ms"))
-                k[name] = std::max(k[name].get<double>(), v.get<double>());
-            else if (v.is_number_integer())
-                k[name] = k[name].get<std::int64_t>() + v.get<std::int64_t>();
-        }
-    }
-    return out;
 }
 
 void HilRun::add_network_figures() {

@@ -54,7 +54,8 @@ struct HilArgs {
     std::uint16_t listen_port = 8751;
     std::string bridge_server = "ws://127.0.0.1:8750", tls_ca;  ///< bridge
     std::uint16_t server_port = 0;                              ///< hil: 0 picks a free one
-    std::string operator_token_file, state;
+    std::string operator_token_file, viewer_token_file, state;
+    bool dashboard = false;  ///< hil: print the dashboard's URL and how to sign in
     std::vector<std::string> overrides;
     // scale-out: shards of the fleet VPP (0: one whole server), an existing broker, or a
     // local cluster of this many nodes

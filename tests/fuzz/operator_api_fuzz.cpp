@@ -38,6 +38,11 @@ class FakeServer final : public net::detail::OperatorApi {
     std::optional<std::string> web_file(std::string_view name) override {
         return net::detail::web_file(name, {});
     }
+    net::detail::UiLogins& logins() override { return logins_; }
+    bool serves_tls() const override { return false; }
+
+  private:
+    net::detail::UiLogins logins_{net::detail::UiLogins::Options{}};
 };
 
 // The input as "method\ntarget\nauthorization\nbody" (missing parts empty).

@@ -7,16 +7,21 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "net_test_support.hpp"
+#include "packetgrid/net/grid_protocol.hpp"
 #include "packetgrid/net/vpp_server.hpp"
 #include "packetgrid/net/ws_client.hpp"
+#include "packetgrid/sim/operator_command.hpp"
 #include "test_support.hpp"
 
 namespace packetgrid::net {
 namespace {
 
 namespace fs = std::filesystem;
+
+using testing::kTimeout;
 
 const fs::path kWeb = fs::path(PACKETGRID_SOURCE_DIR) / "web";
 
@@ -83,6 +88,246 @@ TEST(Dashboard, AWebRootServesItsOwnFilesAndLeavesTheRestEmbedded) {
                 packetgrid::testing::slurp(kWeb / "dashboard.js"));
     EXPECT_EQ(get(server.port(), "/assets/secret.txt").status, 404);
     fs::remove_all(dir);
+}
+
+HttpResponse request(std::uint16_t port,
+                     const std::string& method,
+                     const std::string& target,
+                     const std::string& body,
+                     std::vector<std::pair<std::string, std::string>> headers = {}) {
+    HttpRequest r;
+    r.port = port;
+    r.method = method;
+    r.target = target;
+    r.body = body;
+    r.headers = std::move(headers);
+    return http_request(r);
+}
+
+// The session id from a Set-Cookie header ("pg_session=<id>; Path=/; ...").
+std::string session_of(const HttpResponse& r) {
+    const std::string c = r.header("Set-Cookie");
+    const auto eq = c.find('='), semi = c.find(';');
+    return eq == std::string::npos ? "" : c.substr(eq + 1, semi - eq - 1);
+}
+
+// What a browser sends with every request of the page: the cookie and, for a POST or a
+// WebSocket, the page's origin (http_request's Host is the bare address, a WebSocket
+// handshake's has the port: ws_origin).
+std::vector<std::pair<std::string, std::string>> browser(
+    const std::string& session, const std::string& origin = "http://127.0.0.1") {
+    return {{"Cookie", "theme=dark; pg_session=" + session}, {"Origin", origin}};
+}
+
+std::string ws_origin(std::uint16_t port) {
+    return "http://127.0.0.1:" + std::to_string(port);
+}
+
+std::string sign_in(std::uint16_t port, const std::string& token) {
+    const HttpResponse r =
+        request(port, "POST", "/api/session", nlohmann::json{{"token", token}}.dump(),
+                {{"Origin", "http://127.0.0.1"}});
+    EXPECT_EQ(r.status, 200) << r.body;
+    return session_of(r);
+}
+
+nlohmann::json next_of_type(WsClient& ws, const std::string& type) {
+    for (int i = 0; i < 100; ++i) {
+        const auto text = ws.receive(kTimeout);
+        if (!text) break;
+        auto j = nlohmann::json::parse(*text);
+        if (j["type"] == type) return j;
+    }
+    ADD_FAILURE() << "no " << type << " frame";
+    return {};
+}
+
+TEST(Dashboard, ATokenIsExchangedForAnHttpOnlySessionThatActsOnlyFromThePagesOrigin) {
+    VppServer server(options());
+    server.start();
+    const std::uint16_t port = server.port();
+    const HttpResponse in = request(port, "POST", "/api/session", R"({"token":"op"})");
+    ASSERT_EQ(in.status, 200) << in.body;
+    EXPECT_EQ(nlohmann::json::parse(in.body)["role"], "operator");
+    const std::string cookie = in.header("Set-Cookie");
+    // No script of the page can read it, no other site's request carries it.
+    EXPECT_NE(cookie.find("HttpOnly"), std::string::npos) << cookie;
+    EXPECT_NE(cookie.find("SameSite=Strict"), std::string::npos) << cookie;
+    EXPECT_NE(cookie.find("Path=/"), std::string::npos) << cookie;
+    const std::string id = session_of(in);
+    EXPECT_EQ(id.size(), 32u);  // 128 random bits
+    EXPECT_EQ(cookie.find("op"), std::string::npos) << "the token is not in the cookie";
+    EXPECT_EQ(request(port, "GET", "/api/session", "", browser(id)).status, 200);
+    EXPECT_EQ(request(port, "GET", "/api/state", "", browser(id)).status, 200);
+    const std::string ref = R"({"vpp":"pem","p_ref_mw":0.5})";
+    EXPECT_EQ(request(port, "POST", "/api/reference", ref, browser(id)).status, 200);
+    // The cookie alone, or from another origin, controls nothing.
+    EXPECT_EQ(request(port, "POST", "/api/reference", ref, {{"Cookie", "pg_session=" + id}}).status,
+              403);
+    EXPECT_EQ(
+        request(port, "POST", "/api/reference", ref, browser(id, "http://evil.example")).status,
+        403);
+    // Signed out, the session is gone.
+    EXPECT_EQ(request(port, "DELETE", "/api/session", "", browser(id)).status, 200);
+    EXPECT_EQ(request(port, "GET", "/api/session", "", browser(id)).status, 401);
+    EXPECT_EQ(request(port, "GET", "/api/state", "", browser(id)).status, 401);
+}
+
+TEST(Dashboard, SignInRefusesUnknownGridAndMalformedTokensWithAReason) {
+    VppServer server(options());
+    server.start();
+    for (const auto& [body, status] : std::vector<std::pair<std::string, int>>{
+             {R"({"token":"nope"})", 401},
+             {R"({"token":"grid"})", 401},  // the grid link's credential is not a person's
+             {R"({"token":7})", 400},
+             {R"(not json)", 400},
+             {R"({"token":")" + std::string(300, 'x') + R"("})", 400}}) {
+        const HttpResponse r = request(server.port(), "POST", "/api/session", body);
+        EXPECT_EQ(r.status, status) << body;
+        EXPECT_TRUE(r.header("Set-Cookie").empty()) << body;
+        EXPECT_TRUE(nlohmann::json::parse(r.body).contains("error")) << r.body;
+    }
+    const HttpResponse viewer =
+        request(server.port(), "POST", "/api/session", R"({"token":"view"})");
+    ASSERT_EQ(viewer.status, 200);
+    const HttpResponse refused = request(server.port(), "POST", "/api/reference",
+                                         R"({"p_ref_mw":1})", browser(session_of(viewer)));
+    EXPECT_EQ(refused.status, 403);
+    EXPECT_NE(refused.body.find("viewer"), std::string::npos) << refused.body;
+}
+
+TEST(Dashboard, TheLiveStreamNeedsASessionFromThePagesOriginAndStreamsAtTenHertz) {
+    VppServer server(options());
+    server.start();
+    const std::uint16_t port = server.port();
+    WsClient anonymous;
+    EXPECT_THROW(anonymous.connect("127.0.0.1", port, "/ws/ui", kTimeout), core::IoError);
+    const std::string id = sign_in(port, "op");
+    WsClient elsewhere;
+    elsewhere.set_handshake_headers(browser(id, "http://evil.example"));
+    EXPECT_THROW(elsewhere.connect("127.0.0.1", port, "/ws/ui", kTimeout), core::IoError);
+
+    WsClient ui;
+    ui.set_handshake_headers(browser(id, ws_origin(port)));
+    ui.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    EXPECT_EQ(next_of_type(ui, "ui_hello")["role"], "operator");
+    // A frame every 100 ms: 10 in well under 3 s even on a loaded machine (the count is what
+    // matters; the bound only keeps a stalled stream from passing).
+    const auto t0 = std::chrono::steady_clock::now();
+    nlohmann::json frame;
+    for (int i = 0; i < 10; ++i) frame = next_of_type(ui, "ui");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);
+    EXPECT_TRUE(frame["vpp"].contains("pem"));
+    EXPECT_TRUE(frame["vpp"]["pem"].contains("devices_online"));
+    EXPECT_TRUE(frame["server"].contains("connections_open"));
+    EXPECT_EQ(frame["server"]["ui_streams"], 1);
+}
+
+TEST(Dashboard, TheStreamCarriesTheGridsSamplesAndEventsBatchedAndStartsWithTheLog) {
+    VppServer server(options());
+    server.start();
+    const std::uint16_t port = server.port();
+    WsClient grid;
+    grid.connect("127.0.0.1", port, "/ws/grid", kTimeout);
+    GridMessage hello;
+    hello.token = "grid";
+    grid.send(encode_grid_message(hello), kTimeout);
+    ASSERT_TRUE(grid.receive(kTimeout));  // the welcome
+    const std::string id = sign_in(port, "view");
+    WsClient ui;
+    ui.set_handshake_headers(browser(id, ws_origin(port)));
+    ui.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    EXPECT_EQ(next_of_type(ui, "ui_hello")["role"], "viewer");
+    for (int k = 1; k <= 3; ++k)
+        grid.send(encode_grid_live(
+                      nlohmann::json{{"t_s", 0.05 * k},
+                                     {"f_coi_hz", 59.99},
+                                     {"events", {{{"t_s", 0.05 * k}, {"kind", "load_step"}}}}}
+                          .dump()),
+                  kTimeout);
+    // A sample without t_s is refused to the grid side, and never reaches the page.
+    grid.send(R"({"v":1,"type":"grid_live","sample":{"f_coi_hz":1}})", kTimeout);
+    std::vector<double> t;
+    int events = 0;
+    for (int i = 0; i < 30 && t.size() < 3; ++i) {
+        const auto f = next_of_type(ui, "ui");
+        for (const auto& s : f["grid"]) {
+            t.push_back(s["t_s"].get<double>());
+            EXPECT_FALSE(s.contains("events")) << "events travel in the frame's log";
+        }
+        events += static_cast<int>(f["events"].size());
+    }
+    EXPECT_EQ(t, (std::vector<double>{0.05, 0.1, 0.15000000000000002}));
+    EXPECT_EQ(events, 3);
+    // A stream opened later gets the log so far.
+    WsClient later;
+    later.set_handshake_headers(browser(id, ws_origin(port)));
+    later.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    EXPECT_EQ(next_of_type(later, "ui_hello")["events"].size(), 3u);
+}
+
+TEST(Dashboard, BadUiMessagesAreRefusedWithAReasonAndAnOversizeOneClosesTheStream) {
+    VppServerOptions o = options();
+    o.check_command = [](const std::string& text, std::string* why) {  // as vpp-server's
+        sim::OperatorCommand c;
+        return sim::parse_operator_command(text, &c, why);
+    };
+    VppServer server(o);
+    server.start();
+    const std::uint16_t port = server.port();
+    const std::string op = sign_in(port, "op"), viewer = sign_in(port, "view");
+    WsClient ui;
+    ui.set_handshake_headers(browser(op, ws_origin(port)));
+    ui.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    next_of_type(ui, "ui_hello");
+    auto ack_of = [&](WsClient& ws, const std::string& message) {
+        ws.send(message, kTimeout);
+        return next_of_type(ws, "ack");
+    };
+    const std::vector<std::pair<std::string, std::string>> refused = {
+        {"not json", "JSON object"},
+        {R"({"type":"launch","id":1})", "'type' must be"},
+        {R"({"type":"control","id":2,"command":"agc"})", "'command' must be a JSON object"},
+        {R"({"type":"control","id":3,"command":{"command":"agc_gain","area":"int","ki_per_s":-5}})",
+         "ki_per_s"},
+        {R"({"type":"reference","id":4,"vpp":"pem","p_ref_mw":"high"})", "p_ref_mw"},
+        {R"({"type":"reference","id":5,"vpp":"nope","p_ref_mw":1})", "no such VPP"},
+        {R"({"type":"control","id":6,"command":{"command":"controller","controller":"agc"}})",
+         "no grid process"}};
+    for (const auto& [message, why] : refused) {
+        const auto a = ack_of(ui, message);
+        EXPECT_EQ(a["ok"], false) << message;
+        EXPECT_NE(a["why"].get<std::string>().find(why), std::string::npos) << a.dump();
+    }
+    const auto ok = ack_of(ui, R"({"type":"reference","id":9,"vpp":"pem","p_ref_mw":1.25})");
+    EXPECT_EQ(ok["ok"], true) << ok.dump();
+    EXPECT_EQ(ok["id"], 9);
+    EXPECT_DOUBLE_EQ(nlohmann::json::parse(server.state_json())["vpp"]["pem"]["p_ref_mw"], 1.25);
+
+    // A viewer's control is refused by the server, not only hidden by the page.
+    WsClient watch;
+    watch.set_handshake_headers(browser(viewer, ws_origin(port)));
+    watch.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    next_of_type(watch, "ui_hello");
+    const auto v = ack_of(watch, R"({"type":"reference","id":1,"vpp":"pem","p_ref_mw":3})");
+    EXPECT_EQ(v["ok"], false);
+    EXPECT_NE(v["why"].get<std::string>().find("viewer"), std::string::npos) << v.dump();
+
+    // A session that ended (signed out elsewhere) no longer steers its open stream.
+    request(port, "DELETE", "/api/session", "", browser(op));
+    const auto stale = ack_of(ui, R"({"type":"reference","id":10,"vpp":"pem","p_ref_mw":2})");
+    EXPECT_EQ(stale["ok"], false);
+    EXPECT_NE(stale["why"].get<std::string>().find("sign in again"), std::string::npos);
+
+    // Over 4 KB: the server closes with 1009 (message too big), and goes on serving.
+    ui.send(R"({"type":"control","pad":")" + std::string(5000, 'x') + R"("})", kTimeout);
+    EXPECT_THROW(
+        {
+            for (int i = 0; i < 100; ++i) ui.receive(kTimeout);
+        },
+        core::IoError);
+    EXPECT_EQ(ui.close_code(), 1009);
+    EXPECT_EQ(get(port, "/healthz").status, 200);
 }
 
 }  // namespace

@@ -6,8 +6,10 @@
 # The operator's dashboard (docs/dashboard.md): our page and uPlot (npm, web/package.json),
 # embedded into a generated source so that the server reads no file at run time.
 set(web ${PROJECT_SOURCE_DIR}/web)
-set(web_names index.html dashboard.js dashboard.css uPlot.iife.min.js uPlot.min.css)
-set(web_files ${web}/index.html ${web}/dashboard.js ${web}/dashboard.css
+set(web_names index.html dashboard.js timeseries.js charts.js dashboard.css uPlot.iife.min.js
+    uPlot.min.css)
+set(web_files ${web}/index.html ${web}/dashboard.js ${web}/timeseries.js ${web}/charts.js
+    ${web}/dashboard.css
     ${web}/node_modules/uplot/dist/uPlot.iife.min.js ${web}/node_modules/uplot/dist/uPlot.min.css)
 foreach(f IN LISTS web_files)
     if(NOT EXISTS ${f})
@@ -29,6 +31,7 @@ packetgrid_module(net
             detail/operator_api.cpp detail/server_core.cpp detail/hub_registry.cpp
             detail/lockstep_policy.cpp detail/aggregator_policy.cpp detail/server_broker.cpp
             nats_connection.cpp shard_protocol.cpp shard_reports.cpp mqtt_client.cpp
+            detail/ui_feed.cpp detail/ui_logins.cpp
             detail/web_assets.cpp ${web_assets}
     PUBLIC packetgrid::pem packetgrid::sim
     PRIVATE Boost::headers Threads::Threads nlohmann_json::nlohmann_json fmt::fmt

@@ -248,6 +248,10 @@ void GridLink::send_reference(const std::string& vpp, std::int64_t step, double 
     impl_->transport->send(encode_grid_message(m));
 }
 
+void GridLink::send_live(std::string_view sample_json) {
+    impl_->transport->send(encode_grid_live(sample_json));
+}
+
 GridServerMessage GridLink::wait_state(const std::string& vpp, std::int64_t step) {
     auto& im = *impl_;
     std::unique_lock lock(im.mutex);

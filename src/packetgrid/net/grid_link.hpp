@@ -62,6 +62,8 @@ class GridLink {
     bool lockstep() const;
     const std::vector<std::string>& vpps() const;
     void send_reference(const std::string& vpp, std::int64_t step, double p_ref_mw);
+    /// The engine's live sample (a JSON object as text) for the server's dashboard.
+    void send_live(std::string_view sample_json);
     /// The state of `vpp` for step `step` or later, waiting for it up to the timeout;
     /// throws core::IoError on timeout or a broken link.
     GridServerMessage wait_state(const std::string& vpp, std::int64_t step);

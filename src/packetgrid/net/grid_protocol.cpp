@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/net/grid_protocol.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -91,6 +93,19 @@ bool parse_grid_message(std::string_view text, GridMessage* out, std::string* wh
         out->token = t != j.end() && t->is_string() ? t->get<std::string>() : "";
         return true;
     }
+    if (type == "grid_live") {
+        // Shown to the dashboard as it is: an object with a finite t_s is all the server
+        // needs of it (the page reads each field it draws as a number or not at all).
+        out->type = GridMessage::Type::kLive;
+        const auto s = j.find("sample");
+        if (s == j.end() || !s->is_object() || !s->contains("t_s") || !(*s)["t_s"].is_number() ||
+            !std::isfinite((*s)["t_s"].get<double>())) {
+            *why = "'sample' must be an object with a finite number 't_s'";
+            return false;
+        }
+        out->sample = s->dump(-1, ' ', false, json::error_handler_t::replace);
+        return true;
+    }
     if (type != "reference") {
         *why = "unknown message type '" + type + "'";
         return false;
@@ -121,6 +136,7 @@ bool parse_grid_message(std::string_view text, GridMessage* out, std::string* wh
 }
 
 std::string encode_grid_message(const GridMessage& m) {
+    if (m.type == GridMessage::Type::kLive) return encode_grid_live(m.sample);
     json j{{"v", kProtocolVersion}};
     if (m.type == GridMessage::Type::kHello) {
         j["type"] = "grid_hello";
@@ -132,6 +148,11 @@ std::string encode_grid_message(const GridMessage& m) {
         j["p_ref_mw"] = m.p_ref_mw;
     }
     return j.dump();
+}
+
+std::string encode_grid_live(std::string_view sample_json) {
+    return fmt::format("{{\"v\":{},\"type\":\"grid_live\",\"sample\":{}}}", kProtocolVersion,
+                       sample_json);
 }
 
 bool parse_grid_server_message(std::string_view text, GridServerMessage* out, std::string* why) {

@@ -16,13 +16,16 @@ namespace packetgrid::net {
 
 /// grid -> server.
 struct GridMessage {
-    enum class Type { kHello, kReference };
+    enum class Type { kHello, kReference, kLive };
     Type type = Type::kHello;
     std::string token;  ///< hello: the grid credential (docs/security.md)
     std::string vpp;    ///< reference: the VPP it is for
     /// reference: the step whose state it answers (lockstep; the period starting there).
     std::int64_t step = -1;
     double p_ref_mw = 0.0;
+    /// live: the engine's live sample (sim::RunOptions::on_live_sample), a JSON object as
+    /// text, for the operator's dashboard.
+    std::string sample;
 };
 /// server -> grid.
 struct GridServerMessage {
@@ -40,6 +43,8 @@ struct GridServerMessage {
 
 bool parse_grid_message(std::string_view text, GridMessage* out, std::string* why);
 std::string encode_grid_message(const GridMessage& m);
+/// {"v":1,"type":"grid_live","sample":<sample_json>}: `sample_json` must be a JSON object.
+std::string encode_grid_live(std::string_view sample_json);
 
 bool parse_grid_server_message(std::string_view text, GridServerMessage* out, std::string* why);
 std::string encode_grid_welcome(const std::vector<std::string>& vpps, bool lockstep);

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/grid_link.hpp"
@@ -72,10 +73,35 @@ std::vector<sim::RunOptions::ReceivedCommand> parsed_commands(GridLink& link) {
     return out;
 }
 
+// The engine's live samples to the server's dashboard: at most one per 50 ms of wall time (a
+// lockstep run goes far faster than real time, and 20 Hz is twice what the page draws); the
+// events of a sample not sent ride with the next one, so no operator's acknowledgement is
+// lost.
+class LiveForwarder {
+  public:
+    explicit LiveForwarder(GridLink& link) : link_(link) {}
+    void offer(nlohmann::ordered_json sample) {
+        for (auto& e : sample["events"]) pending_.push_back(std::move(e));
+        const auto now = std::chrono::steady_clock::now();
+        if (now - sent_ < std::chrono::milliseconds(50)) return;
+        sent_ = now;
+        sample["events"] = std::move(pending_);
+        pending_ = nlohmann::ordered_json::array();
+        link_.send_live(
+            sample.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace));
+    }
+
+  private:
+    GridLink& link_;
+    nlohmann::ordered_json pending_ = nlohmann::ordered_json::array();
+    std::chrono::steady_clock::time_point sent_{};
+};
+
 }  // namespace
 
 struct GridSide::Impl {
     std::unique_ptr<GridLink> link;
+    std::unique_ptr<LiveForwarder> live;
     std::unique_ptr<sim::Pacer> pacer;
 };
 
@@ -93,6 +119,11 @@ GridSide::GridSide(const GridSideOptions& o, const sim::Scenario& sc, sim::RunOp
                 throw core::ConfigError(
                     fmt::format("the VPP server does not run the scenario's VPP '{}'", v.name));
         run.poll_commands = [link] { return parsed_commands(*link); };
+        impl_->live = std::make_unique<LiveForwarder>(*link);
+        run.on_live_sample = [live = impl_->live.get()](nlohmann::ordered_json sample) {
+            live->offer(std::move(sample));
+        };
+        run.live_period_s = 0.05;
         run.make_fleet_vpp = [link](std::size_t, const sim::VppSpec& spec) {
             return std::make_unique<RemoteVpp>(*link, spec.name, spec.vpp.fleet.device_step_s,
                                                spec.vpp.fleet.device_count());

@@ -199,6 +199,7 @@ void ServerCore::schedule_tick() {
         if (ec) return;
         for (auto& h : hubs) h->tick(now_s());
         publish();
+        send_ui_frames();
         schedule_tick();
     });
 }

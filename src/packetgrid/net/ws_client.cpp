@@ -46,6 +46,7 @@ struct WsClient::Impl {
     beast::flat_buffer buffer;
     std::string where;
     bool open = false;
+    std::vector<std::pair<std::string, std::string>> handshake_headers;
     tcp::socket& socket() {
         if (auto* p = std::get_if<PlainWs>(&ws)) return p->next_layer();
         return beast::get_lowest_layer(std::get<TlsWs>(ws));
@@ -87,6 +88,10 @@ void WsClient::connect(const std::string& host,
     e.host = host;
     e.port = port;
     connect(e, target, timeout_s);
+}
+
+void WsClient::set_handshake_headers(std::vector<std::pair<std::string, std::string>> headers) {
+    impl_->handshake_headers = std::move(headers);
 }
 
 void WsClient::connect(const Endpoint& server, const std::string& target, double timeout_s) {
@@ -133,6 +138,15 @@ void WsClient::connect(const Endpoint& server, const std::string& target, double
         [](auto& s) {
             if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, std::monostate>)
                 s.write_buffer_bytes(std::size_t{1} << 18);
+        },
+        im.ws);
+    std::visit(
+        [&](auto& s) {
+            if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, std::monostate>)
+                s.set_option(websocket::stream_base::decorator(
+                    [h = im.handshake_headers](websocket::request_type& req) {
+                        for (const auto& [name, value] : h) req.set(name, value);
+                    }));
         },
         im.ws);
     result = im.run("handshake", timeout_s, [&](auto& s, auto h) {
@@ -273,6 +287,7 @@ HttpResponse http_request(const HttpRequest& r) {
     req.set(http::field::host, r.host);
     req.set(http::field::content_type, "application/json");
     if (!r.bearer_token.empty()) req.set(http::field::authorization, "Bearer " + r.bearer_token);
+    for (const auto& [name, value] : r.headers) req.set(name, value);
     req.body() = r.body;
     req.prepare_payload();
     // Asynchronous operations, because only those honour the stream's timeout.

@@ -26,6 +26,9 @@ class WsClient {
     /// Connects and completes the WebSocket handshake; throws core::IoError (naming the
     /// address and the reason) on failure or after `timeout_s`.
     void connect(const Endpoint& server, const std::string& target, double timeout_s);
+    /// Header fields the next connect() adds to its handshake request (a browser's Cookie
+    /// and Origin, say, in tests of the dashboard's stream).
+    void set_handshake_headers(std::vector<std::pair<std::string, std::string>> headers);
     /// Plaintext to host:port.
     void connect(const std::string& host,
                  std::uint16_t port,
@@ -58,6 +61,8 @@ struct HttpRequest {
     std::string target = "/api/state";
     std::string body;          ///< sent as application/json
     std::string bearer_token;  ///< sent as "Authorization: Bearer ..." unless empty
+    /// More header fields, as given (Cookie, Origin).
+    std::vector<std::pair<std::string, std::string>> headers;
     /// Connect, send and receive, each.
     double timeout_s = 5.0;
 };

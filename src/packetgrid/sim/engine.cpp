@@ -85,6 +85,8 @@ struct Engine::Impl {
     std::int64_t k = 0;  // the step in progress
     std::int64_t next_progress = 1;
     std::int64_t operator_commands = 0;
+    std::int64_t live_every = 0;  // base steps per live sample (0: none)
+    std::size_t events_live = 0;  // event log entries already in a live sample
     double burn_in_wall_s = 0.0;
 
     Impl(const Scenario& scenario, const RunOptions& o)
@@ -110,6 +112,7 @@ struct Engine::Impl {
     void step_vpps(double t_s);
     void step_plant();
     void record(double t_end_s);
+    nlohmann::ordered_json live_sample(double t_s);
 
     std::string apply_command(const OperatorCommand& c);
     void write_summary(nlohmann::ordered_json& s) const;
@@ -178,6 +181,9 @@ void Engine::start(OutputDir& out) {
         1, core::steps_per(core::SimTime::from_seconds(e.sc.record_period_s), e.tick));
     if (e.grid)
         e.agc_every = core::steps_per(core::SimTime::from_seconds(e.sc.agc.period_s), e.tick);
+    if (e.options.on_live_sample)
+        e.live_every = std::max<std::int64_t>(
+            1, core::steps_per(core::SimTime::from_seconds(e.options.live_period_s), e.tick));
     e.burn_in_wall_s = e.wall_s();
 }
 
@@ -270,11 +276,53 @@ void Engine::Impl::step_plant() {
 
 void Engine::Impl::record(double t_end_s) {
     if (k % record_every == 0) timeseries->record(t_end_s, grid.get(), grid_metrics, vpps);
+    if (live_every > 0 && k % live_every == 0) options.on_live_sample(live_sample(t_end_s));
     if (options.progress && k * 10 >= next_progress * steps) {
         fmt::print(stderr, "[{}] t = {:.0f} / {:.0f} s ({}%), wall {:.1f} s\n", sc.name, t_end_s,
                    sc.duration_s, next_progress * 10, wall_s());
         ++next_progress;
     }
+}
+
+nlohmann::ordered_json Engine::Impl::live_sample(double t_s) {
+    using json = nlohmann::ordered_json;
+    json j{{"t_s", t_s}};
+    j["controller"] =
+        mpc && mpc->active()
+            ? "mpc"
+            : to_string(sc.controller == Controller::kMpc ? Controller::kAgc : sc.controller);
+    if (grid) {
+        j["f_coi_hz"] = grid->f_coi_hz();
+        auto& areas = j["area"] = json::object();
+        for (int a = 0; a < static_cast<int>(grid->area_numbers().size()); ++a)
+            areas[sc.area_name(grid->area_numbers()[static_cast<std::size_t>(a)])] = {
+                {"f_hz", grid->area_f_hz(a)},
+                {"ace_mw", ace_mw(a)},
+                {"p_tie_mw", grid->p_tie_mw(a)}};
+        auto& gens = j["gen_p_mw"] = json::object();
+        for (int m = 0; m < grid->machines(); ++m)
+            gens[grid->machine_name(m)] = grid->machine_pe_mw(m);
+    }
+    auto& vs = j["vpp"] = json::object();
+    for (const auto& v : vpps) {
+        const pem::VirtualBatteryReport& r = v.report();
+        vs[v.name()] = {{"kind", to_string(v.spec().kind)},
+                        {"p_mw", r.p_mw},
+                        {"p_ref_mw", r.p_ref_mw},
+                        {"p_base_mw", r.p_base_mw},
+                        {"soc", r.soc},
+                        {"e_mwh", r.e_mwh},
+                        {"e_capacity_mwh", r.e_capacity_mwh},
+                        {"p_ch_max_mw", r.p_ch_max_mw},
+                        {"p_dis_max_mw", r.p_dis_max_mw}};
+        if (const auto sat = v.metrics().first_saturation_s())
+            vs[v.name()]["first_saturation_s"] = *sat;
+    }
+    if (mpc) j["mpc"] = mpc->live_plan();
+    auto& logged = j["events"] = json::array();
+    for (; events_live < log.entries().size(); ++events_live)
+        logged.push_back(log.entries()[events_live]);
+    return j;
 }
 
 void Engine::Impl::write_summary(nlohmann::ordered_json& s) const {

@@ -38,6 +38,14 @@ struct RunOptions {
     /// is ready (real-time runs: the grid loop never waits for a solve). Off: the plan
     /// applies at its sample instant, deterministically.
     bool mpc_off_thread = false;
+    /// A live view of the run for the operator's dashboard, called on the engine's thread
+    /// every `live_period_s` of simulated time (the HIL grid process sends it to the VPP
+    /// server). The sample holds t_s, the active controller, the centre-of-inertia and area
+    /// frequencies, each area's ACE and tie flow, each machine's electrical power, each
+    /// VPP's report and reference, the MPC's latest plan and the event log's entries since
+    /// the last sample (docs/dashboard.md, "The live stream"). Outputs do not depend on it.
+    std::function<void(nlohmann::ordered_json sample)> on_live_sample;
+    double live_period_s = 0.1;
     /// Adds sections to summary.json before it is written (the HIL figures).
     std::function<void(nlohmann::ordered_json& summary)> finish_summary;
     /// Set (by a signal handler, say) to end the run early: run_scenario throws

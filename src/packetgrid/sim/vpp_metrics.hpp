@@ -22,6 +22,8 @@ class VppMetrics {
     nlohmann::ordered_json to_json() const;
 
     double tracking_rmse_mw() const;
+    /// When the VPP first saturated (docs/design.md, "Saturation"), if it has.
+    std::optional<double> first_saturation_s() const { return first_saturation_s_; }
     std::int64_t qos_violations() const { return qos_violations_; }
 
   private:

@@ -25,12 +25,49 @@ std::string_view bearer(std::string_view authorization) {
 // Fail closed: a route that controls the grid needs the operator role; reading the state a
 // viewer's (an operator may read too).
 std::optional<ApiReply> refuse_unless(OperatorApi& api, const ApiRequest& r, Role needed) {
-    const std::optional<Role> role = api.role_of(bearer(r.authorization));
-    if (!role || *role == Role::kGrid)
-        return error(401, "a viewer or operator token is required (Authorization: Bearer)");
-    if (needed == Role::kOperator && *role != Role::kOperator)
-        return error(403, "this token may read the state but not control the VPP");
+    const Caller c = caller_of(api, r);
+    if (!c.role || *c.role == Role::kGrid)
+        return error(401,
+                     "a viewer or operator token (Authorization: Bearer) or a signed-in "
+                     "session is required");
+    if (c.by_session && r.method != "GET" && !same_origin(api, r))
+        return error(403, "a signed-in request must come from this server's own page");
+    if (needed == Role::kOperator && *c.role != Role::kOperator)
+        return error(403, c.by_session ? "signed in as a viewer: you may watch but not control"
+                                       : "this token may read the state but not control the VPP");
     return std::nullopt;
+}
+
+// The dashboard's sign-in: {"token": "..."} for a session cookie (docs/dashboard.md).
+ApiReply post_session(OperatorApi& api, const ApiRequest& r) {
+    if (!r.origin.empty() && !same_origin(api, r))
+        return error(403, "sign in from this server's own page");
+    const auto j = nlohmann::json::parse(r.body, nullptr, false);
+    const auto t = j.is_object() ? j.find("token") : j.end();
+    if (t == j.end() || !t->is_string() || t->get_ref<const std::string&>().empty() ||
+        t->get_ref<const std::string&>().size() > 256)
+        return error(400, "the body must be {\"token\": \"...\"} with a token of 1-256 bytes");
+    const std::string& token = t->get_ref<const std::string&>();
+    const std::optional<Role> role = api.role_of(token);
+    if (!role || *role == Role::kGrid) return error(401, "the server does not know this token");
+    ApiReply reply{200, fmt::format("{{\"role\":\"{}\",\"idle_timeout_s\":{}}}\n", to_string(*role),
+                                    api.logins().options().idle_timeout_s)};
+    reply.set_cookie = session_cookie(api.logins().open(*role, token), api.serves_tls());
+    return reply;
+}
+
+ApiReply session_route(OperatorApi& api, const ApiRequest& r) {
+    if (r.method == "POST") return post_session(api, r);
+    if (r.method == "DELETE") {
+        api.logins().close(cookie_value(r.cookie, kSessionCookie));
+        ApiReply reply{200, "{\"ok\":true}\n"};
+        reply.set_cookie = expired_session_cookie(api.serves_tls());
+        return reply;
+    }
+    if (r.method != "GET") return error(405, "GET, POST or DELETE /api/session");
+    const Caller c = caller_of(api, r);
+    if (!c.by_session || !c.role) return error(401, "not signed in (or the session expired)");
+    return {200, fmt::format("{{\"role\":\"{}\"}}\n", to_string(*c.role))};
 }
 
 ApiReply post_control(OperatorApi& api, const ApiRequest& r) {
@@ -85,6 +122,19 @@ bool parse_reference_body(std::string_view body,
     return true;
 }
 
+Caller caller_of(OperatorApi& api, const ApiRequest& r) {
+    if (!r.authorization.empty()) return {api.role_of(bearer(r.authorization)), false};
+    const std::string_view id = cookie_value(r.cookie, kSessionCookie);
+    if (id.empty()) return {};
+    return {api.logins().use(id, [&](const std::string& t) { return api.role_of(t); }), true};
+}
+
+bool same_origin(const OperatorApi& api, const ApiRequest& r) {
+    const std::string_view scheme = api.serves_tls() ? "https://" : "http://";
+    return !r.host.empty() && r.origin.size() == scheme.size() + r.host.size() &&
+           r.origin.substr(0, scheme.size()) == scheme && r.origin.substr(scheme.size()) == r.host;
+}
+
 ApiReply handle_api(OperatorApi& api, const ApiRequest& r) {
     try {
         const bool get = r.method == "GET", post = r.method == "POST";
@@ -94,6 +144,7 @@ ApiReply handle_api(OperatorApi& api, const ApiRequest& r) {
             if (const auto name = web_file_name(r.target))
                 if (auto file = api.web_file(*name))
                     return {200, std::move(*file), web_content_type(*name)};
+        if (r.target == "/api/session") return session_route(api, r);
         if (get && r.target == "/api/state") {
             if (auto refused = refuse_unless(api, r, Role::kViewer)) return *refused;
             return {200, api.state_json()};

@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "packetgrid/net/credentials.hpp"
+#include "packetgrid/net/detail/ui_logins.hpp"
 
 namespace packetgrid::net::detail {
 
@@ -28,6 +29,11 @@ class OperatorApi {
     /// The dashboard's file `name` (one of embedded_web_files(), web_assets.hpp), nullopt if
     /// it cannot be read.
     virtual std::optional<std::string> web_file(std::string_view name) = 0;
+    /// The dashboard's sign-in sessions.
+    virtual UiLogins& logins() = 0;
+    /// Whether the server speaks TLS (a session cookie is then Secure, and the page's
+    /// origin https).
+    virtual bool serves_tls() const = 0;
 };
 
 struct ApiRequest {
@@ -35,14 +41,31 @@ struct ApiRequest {
     std::string_view target;         ///< the request target, as sent
     std::string_view authorization;  ///< the Authorization header ("Bearer <token>")
     std::string_view body;
+    std::string_view cookie{};  ///< the Cookie header (the dashboard's session)
+    std::string_view origin{};  ///< the Origin header (browsers send it with every POST)
+    std::string_view host{};    ///< the Host header
 };
 struct ApiReply {
     int status = 200;
     std::string body;  ///< JSON, or the dashboard's file
     std::string_view content_type = "application/json";
+    std::string set_cookie{};  ///< a Set-Cookie header to send, if not empty
 };
 
 ApiReply handle_api(OperatorApi& api, const ApiRequest& request);
+
+/// Who makes a request: the role of its bearer token or, without one, of its session
+/// cookie (renewing the session); `by_session` when it was the cookie.
+struct Caller {
+    std::optional<Role> role;
+    bool by_session = false;
+};
+Caller caller_of(OperatorApi& api, const ApiRequest& request);
+
+/// Whether a browser's request comes from the server's own page: its Origin is this
+/// server's (scheme and Host). A request that carries a session cookie must, so that another
+/// site's page cannot act with the operator's cookie (SameSite=Strict is the first guard).
+bool same_origin(const OperatorApi& api, const ApiRequest& request);
 
 /// The body of POST /api/reference: {"vpp": "pem", "p_ref_mw": 1.5}; false with `why`.
 bool parse_reference_body(std::string_view body,

@@ -37,6 +37,7 @@ class BrokerSession final : public Session {
         broker_.publish(down_, frame);
     }
     void close() override {}
+    std::size_t queued_bytes() const override { return 0; }  // the broker client queues
 
   private:
     NatsConnection& broker_;

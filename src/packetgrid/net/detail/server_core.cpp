@@ -139,6 +139,10 @@ std::string ServerCore::on_grid_frame(ConnectionId c,
         *close = true;
         return encode_grid_error("say grid_hello first");
     }
+    if (m.type == GridMessage::Type::kLive) {
+        ui_feed.add_grid_sample(m.sample);
+        return "";
+    }
     const int k = hub_index(m.vpp);
     if (k < 0) return encode_grid_error("no such VPP here");
     DeviceHub& hub = *hubs[static_cast<std::size_t>(k)];
@@ -158,6 +162,7 @@ void ServerCore::connection_closed(ConnectionId c) {
     for (auto& h : hubs) h->connection_closed(c, now_s());
     sessions.erase(c);
     grid_sessions.erase(c);
+    ui_sessions.erase(c);
     publish();
 }
 
@@ -279,6 +284,11 @@ bool ServerCore::set_reference(const std::string& vpp, double p_ref_mw) {
     const int k = hub_index(vpp);
     if (k < 0) return false;
     hubs[static_cast<std::size_t>(k)]->set_reference_mw(p_ref_mw);
+    ui_feed.add_event(
+        {{"t_s", now_s()},
+         {"kind", "operator"},
+         {"command", {{"command", "reference"}, {"vpp", vpp}, {"p_ref_mw", p_ref_mw}}},
+         {"applied", true}});
     return true;
 }
 
@@ -358,6 +368,75 @@ nlohmann::ordered_json hub_json(const DeviceHub& h, double t_s) {
 }
 
 }  // namespace
+
+std::optional<Role> ServerCore::ui_role(const UiPrincipal& who) {
+    if (!who.session_id.empty())
+        return ui_logins.use(who.session_id, [&](const std::string& t) { return role_of(t); });
+    const std::optional<Role> r = role_of(who.token);
+    return r == Role::kGrid ? std::nullopt : r;
+}
+
+std::string ServerCore::on_ui_frame(const UiPrincipal& who, std::string_view text) {
+    using json = nlohmann::ordered_json;
+    const json j = json::parse(text, nullptr, false);
+    json reply{{"type", "ack"}};
+    // Only a small integer is echoed: the page's id for the control, nothing else it sent.
+    if (j.is_object())
+        if (const auto id = j.find("id"); id != j.end() && id->is_number_integer() &&
+                                          std::abs(id->get<std::int64_t>()) < (1ll << 53))
+            reply["id"] = *id;
+    auto refuse = [&](std::string_view why) {
+        reply["ok"] = false;
+        reply["why"] = why;
+        return reply.dump(-1, ' ', false, json::error_handler_t::replace);
+    };
+    if (!j.is_object() || !j.contains("type") || !j["type"].is_string())
+        return refuse("a UI message is a JSON object with a string 'type'");
+    const std::optional<Role> role = ui_role(who);
+    if (!role) return refuse("the session has expired or its token was revoked: sign in again");
+    if (*role != Role::kOperator)
+        return refuse("signed in as a viewer: you may watch but not control");
+    const std::string& type = j["type"].get_ref<const std::string&>();
+    if (type == "reference") {
+        std::string vpp, why;
+        double p_ref_mw = 0.0;
+        if (!parse_reference_body(text, &vpp, &p_ref_mw, &why)) return refuse(why);
+        if (!set_reference(vpp, p_ref_mw)) return refuse("no such VPP here");
+    } else if (type == "control") {
+        const auto c = j.find("command");
+        if (c == j.end() || !c->is_object()) return refuse("'command' must be a JSON object");
+        const std::string command = c->dump();
+        std::string why;
+        if (!check_command(command, &why)) return refuse(why);
+        const std::size_t n = forward_control(command);
+        if (n == 0) return refuse("no grid process is connected");
+        reply["forwarded_to"] = n;
+    } else {
+        return refuse("'type' must be \"control\" or \"reference\"");
+    }
+    reply["ok"] = true;
+    return reply.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+void ServerCore::send_ui_frames() {
+    if (ui_sessions.empty()) return ui_feed.drop_pending();
+    nlohmann::ordered_json view{{"t_s", now_s()}};
+    for (const auto& h : hubs) view["vpp"][h->options().vpp] = hub_json(*h, now_s());
+    view["server"] = server_json(counters);
+    view["server"]["ui_streams"] = ui_sessions.size();
+    view["server"]["ui_sessions"] = ui_logins.size();
+    view["server"]["ui_frames_skipped"] = ui_frames_skipped;
+    view["server"]["grid_connected"] = !grid_sessions.empty();
+    const std::string frame = ui_feed.take_frame(std::move(view));
+    // Coalesced: a stream still writing earlier frames (a slow browser) skips this one.
+    for (auto& [id, weak] : ui_sessions)
+        if (auto s = weak.lock()) {
+            if (s->queued_bytes() > 4 * frame.size())
+                ++ui_frames_skipped;
+            else
+                s->send_now(frame, false);
+        }
+}
 
 std::string ServerCore::state_json() {
     nlohmann::ordered_json j;

@@ -17,6 +17,8 @@
 #include "packetgrid/net/detail/operator_api.hpp"
 #include "packetgrid/net/detail/state_store.hpp"
 #include "packetgrid/net/detail/tls.hpp"
+#include "packetgrid/net/detail/ui_feed.hpp"
+#include "packetgrid/net/detail/ui_logins.hpp"
 #include "packetgrid/net/device_hub.hpp"
 #include "packetgrid/net/vpp_server.hpp"
 
@@ -29,7 +31,23 @@ class Session {
     /// Queues a frame for writing now; `then_close` closes once the queue has drained.
     virtual void send_now(std::string frame, bool then_close) = 0;
     virtual void close() = 0;
+    /// Bytes queued and not yet written.
+    virtual std::size_t queued_bytes() const = 0;
 };
+
+/// What a WebSocket at the server is for: devices (/ws/device), the grid process (/ws/grid)
+/// or the dashboard's live stream (/ws/ui).
+enum class Channel { kDevice, kGrid, kUi };
+
+/// Who opened a dashboard stream: a signed-in session (its cookie) or a bearer token. Its
+/// role is checked again at each control, so a stream outlives neither its session nor a
+/// revoked token's rights.
+struct UiPrincipal {
+    std::string session_id, token;
+};
+
+/// A UI message (the page's controls) at most, bytes: a command is a few hundred.
+inline constexpr std::size_t kMaxUiMessageBytes = 4096;
 
 /// What a device frame earned: the reply frame (may be empty) and whether to close.
 struct DeviceFrameResult {
@@ -87,6 +105,11 @@ class ServerCore final : public OperatorApi {
         bool authenticated = false;
     };
     std::unordered_map<std::string, BrokerLink> broker_links;
+    // The dashboard: its sign-ins, what its live stream carries and the streams open.
+    UiLogins ui_logins{UiLogins::Options{}};
+    UiFeed ui_feed;
+    std::unordered_map<ConnectionId, std::weak_ptr<Session>> ui_sessions;
+    std::int64_t ui_frames_skipped = 0;  // a stream still writing the last ones skips a frame
 
     double now_s() const {
         return options.speed *
@@ -128,6 +151,12 @@ class ServerCore final : public OperatorApi {
     /// A device frame that came through the broker (an MQTT device's up topic).
     void on_broker_device_frame(const BrokerMessage& m);
     void send_to_grid(const std::string& frame);
+    /// The role of a dashboard stream's principal now (nullopt: expired or revoked).
+    std::optional<Role> ui_role(const UiPrincipal& who);
+    /// A message from a dashboard stream (a control or a reference); the reply to it.
+    std::string on_ui_frame(const UiPrincipal& who, std::string_view text);
+    /// This tick's frame to every open dashboard stream (docs/dashboard.md).
+    void send_ui_frames();
 
     // OperatorApi
     std::optional<Role> role_of(std::string_view token) override;
@@ -136,6 +165,8 @@ class ServerCore final : public OperatorApi {
     bool check_command(const std::string& command, std::string* why) override;
     std::size_t forward_control(const std::string& command) override;
     std::optional<std::string> web_file(std::string_view name) override;
+    UiLogins& logins() override { return ui_logins; }
+    bool serves_tls() const override { return tls.has_value(); }
 
   private:
     void schedule_period(std::size_t hub, std::int64_t period);

@@ -6,6 +6,8 @@
 // exception leaves a handler: each is caught at the session's boundary, counted, and the
 // connection closed.
 
+#include <fmt/format.h>
+
 #include <deque>
 #include <memory>
 #include <sstream>
@@ -35,8 +37,18 @@ void guarded(ServerCore& core, F&& f, G&& on_error) {
 template <class Stream>
 class WsSession final : public Session, public std::enable_shared_from_this<WsSession<Stream>> {
   public:
-    WsSession(ServerCore& core, Stream&& stream, ConnectionSlot slot, ConnectionId id, bool grid)
-        : core_(core), ws_(std::move(stream)), slot_(std::move(slot)), id_(id), grid_(grid) {
+    WsSession(ServerCore& core,
+              Stream&& stream,
+              ConnectionSlot slot,
+              ConnectionId id,
+              Channel channel,
+              UiPrincipal ui = {})
+        : core_(core),
+          ws_(std::move(stream)),
+          slot_(std::move(slot)),
+          id_(id),
+          channel_(channel),
+          ui_(std::move(ui)) {
         tokens_ = core.options.max_messages_per_s;
         last_refill_ = std::chrono::steady_clock::now();
     }
@@ -47,9 +59,11 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         t.idle_timeout = seconds(core_.options.io_timeout_s);
         t.keep_alive_pings = false;
         ws_.set_option(t);
-        ws_.read_message_max(core_.options.max_message_bytes);
+        ws_.read_message_max(channel_ == Channel::kUi ? kMaxUiMessageBytes
+                                                      : core_.options.max_message_bytes);
         auto on_accept = [self = this->shared_from_this()](beast::error_code ec) {
             if (ec) return self->closed(ec);
+            if (self->channel_ == Channel::kUi) self->open_ui_stream();
             self->read();
         };
         if (leftover.empty()) return ws_.async_accept(req, on_accept);
@@ -75,9 +89,15 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         queue_.push_back(std::move(frame));
         if (!writing_) write();
     }
+    std::size_t queued_bytes() const override { return queued_bytes_; }
     ~WsSession() override { core_.queued_bytes_total -= queued_bytes_; }
 
   private:
+    void open_ui_stream() {
+        const std::optional<Role> role = core_.ui_role(ui_);
+        core_.ui_sessions[id_] = this->weak_from_this();
+        send_now(core_.ui_feed.hello_frame(role ? to_string(*role) : "none"), !role);
+    }
     void read() {
         reading_ = true;
         ws_.async_read(buffer_,
@@ -104,7 +124,11 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         buffer_.consume(buffer_.size());
         ++core_.counters.frames;
         auto self = this->shared_from_this();
-        if (grid_) {
+        if (channel_ == Channel::kUi) {
+            send_now(admit(1) ? core_.on_ui_frame(ui_, text)
+                              : R"({"type":"ack","ok":false,"why":"too many messages: slow down"})",
+                     false);
+        } else if (channel_ == Channel::kGrid) {
             bool welcomed = false, let_go = false;
             std::string reply = core_.on_grid_frame(id_, text, &welcomed, &let_go);
             if (!reply.empty()) send_now(std::move(reply), let_go);
@@ -154,7 +178,8 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
     websocket::stream<Stream> ws_;
     ConnectionSlot slot_;
     ConnectionId id_;
-    bool grid_ = false;  // the grid side (/ws/grid), not devices
+    Channel channel_;
+    UiPrincipal ui_;  // kUi: who opened the stream
     int hub_ = -1;
     bool authenticated_ = false;
     std::string handshake_;
@@ -195,17 +220,13 @@ class HttpSession final : public std::enable_shared_from_this<HttpSession<Stream
         auto req = parser_->release();
         if (websocket::is_upgrade(req)) return upgrade(std::move(req));
         ++core_.counters.http_requests;
-        const ApiReply reply = handle_api(
-            core_, {std::string_view(req.method_string().data(), req.method_string().size()),
-                    std::string_view(req.target().data(), req.target().size()),
-                    std::string_view(req[http::field::authorization].data(),
-                                     req[http::field::authorization].size()),
-                    req.body()});
+        const ApiReply reply = handle_api(core_, api_request(req));
         if (reply.status != 200) ++core_.counters.http_errors;
         auto res = std::make_shared<http::response<http::string_body>>(
             static_cast<http::status>(reply.status), req.version());
         const auto view = [](std::string_view v) { return beast::string_view(v.data(), v.size()); };
         res->set(http::field::content_type, view(reply.content_type));
+        if (!reply.set_cookie.empty()) res->set(http::field::set_cookie, reply.set_cookie);
         // Every reply: the dashboard loads nothing from elsewhere, runs no inline script
         // and is never framed; no type is guessed, nothing is cached.
         res->set("Content-Security-Policy", view(kContentSecurityPolicy));
@@ -222,19 +243,68 @@ class HttpSession final : public std::enable_shared_from_this<HttpSession<Stream
                 self->run();
             });
     }
+    static ApiRequest api_request(const http::request<http::string_body>& req) {
+        const auto field = [&](http::field f) {
+            const auto v = req[f];
+            return std::string_view(v.data(), v.size());
+        };
+        return {std::string_view(req.method_string().data(), req.method_string().size()),
+                std::string_view(req.target().data(), req.target().size()),
+                field(http::field::authorization),
+                req.body(),
+                field(http::field::cookie),
+                field(http::field::origin),
+                field(http::field::host)};
+    }
     void upgrade(http::request<http::string_body> req) {
-        if (req.target() != "/ws/device" && req.target() != "/ws/grid") {
+        const std::string_view target(req.target().data(), req.target().size());
+        const Channel channel = target == "/ws/grid" ? Channel::kGrid
+                                : target == "/ws/ui" ? Channel::kUi
+                                                     : Channel::kDevice;
+        if (channel == Channel::kDevice && target != "/ws/device") {
             ++core_.counters.http_errors;
             return finish();
         }
+        UiPrincipal ui;
+        if (channel == Channel::kUi && !open_ui(req, &ui)) return;
         beast::get_lowest_layer(stream_).expires_never();
         const ConnectionId id = core_.next_id++;
-        const bool grid = req.target() == "/ws/grid";
         std::string leftover = beast::buffers_to_string(buffer_.data());
         auto ws = std::make_shared<WsSession<Stream>>(core_, std::move(stream_), std::move(slot_),
-                                                      id, grid);
+                                                      id, channel, std::move(ui));
         core_.sessions[id] = ws;
         ws->run(std::move(req), std::move(leftover));
+    }
+    // The dashboard's stream: a signed-in session or a bearer token of a viewer or an
+    // operator, and from the server's own page when a browser opens it (another site's page
+    // could otherwise open it with the operator's cookie). Refused with an HTTP error.
+    bool open_ui(const http::request<http::string_body>& req, UiPrincipal* ui) {
+        const ApiRequest r = api_request(req);
+        const Caller c = caller_of(core_, r);
+        const char* why = nullptr;
+        if (!c.role || *c.role == Role::kGrid)
+            why = "sign in first (or give a viewer or operator token)";
+        else if (!r.origin.empty() && !same_origin(core_, r))
+            why = "the live stream opens from this server's own page only";
+        if (why) {
+            ++core_.counters.http_errors;
+            auto res = std::make_shared<http::response<http::string_body>>(
+                c.role ? http::status::forbidden : http::status::unauthorized, req.version());
+            res->set(http::field::content_type, "application/json");
+            res->keep_alive(false);
+            res->body() = fmt::format("{{\"error\":\"{}\"}}\n", why);
+            res->prepare_payload();
+            http::async_write(stream_, *res,
+                              [self = this->shared_from_this(), res](
+                                  beast::error_code, std::size_t) { self->finish(); });
+            return false;
+        }
+        if (c.by_session)
+            ui->session_id = std::string(cookie_value(r.cookie, kSessionCookie));
+        else
+            ui->token = std::string(
+                r.authorization.substr(std::min<std::size_t>(7, r.authorization.size())));
+        return true;
     }
     void finish() {
         beast::error_code ec;

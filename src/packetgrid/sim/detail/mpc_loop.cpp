@@ -41,6 +41,7 @@ struct MpcLoop::State {
     control::MpcPlan plan;
     bool has_plan = false;
     int plan_age = 0;                       // samples since the plan was made
+    double plan_t_s = 0.0;                  // when it was applied
     std::future<control::MpcPlan> solving;  // the solve in flight (off_thread)
     std::vector<double> solve_ms;
     std::int64_t samples_skipped = 0;
@@ -203,6 +204,7 @@ void MpcLoop::apply(control::MpcPlan plan, double t_s, PlanTargets targets, Even
         s.plan = std::move(plan);
         s.has_plan = true;
         s.plan_age = 0;
+        s.plan_t_s = t_s;
         s.max_balance_slack_mw = std::max(s.max_balance_slack_mw, s.plan.balance_slack_mw);
     } else {
         // The previous plan, shifted one step (held at its last step when used up).
@@ -258,6 +260,29 @@ std::string MpcLoop::switch_to(Controller c, PlanTargets targets) {
     }
     s.solve_now = want_mpc;
     return "";
+}
+
+bool MpcLoop::active() const {
+    return s_->active;
+}
+
+nlohmann::ordered_json MpcLoop::live_plan() const {
+    const auto& s = *s_;
+    nlohmann::ordered_json j{{"active", s.active}, {"sample_s", s.mpc->options().sample_s}};
+    if (!s.has_plan || !s.active) return j;
+    j["plan_t_s"] = s.plan_t_s;
+    auto& vpps = j["vpp"] = nlohmann::ordered_json::object();
+    for (std::size_t v = 0; v < s.mpc->vpps().size(); ++v) {
+        if (!s.plan.vpp_active[v]) continue;
+        auto& p = vpps[s.mpc->vpps()[v].name];
+        p["p_mw"] = nlohmann::ordered_json::array();
+        p["e_mwh"] = nlohmann::ordered_json::array();
+        for (std::size_t k = 0; k < s.plan.vpp_p_mw.size(); ++k) {
+            p["p_mw"].push_back(s.plan.vpp_p_mw[k][v]);
+            p["e_mwh"].push_back(s.plan.vpp_e_mwh[k][v]);
+        }
+    }
+    return j;
 }
 
 void MpcLoop::write_summary(nlohmann::ordered_json& m, const grid::GridDynamics& g) const {

@@ -67,6 +67,13 @@ class MpcLoop {
     /// Its wall-clock keys (solve times).
     void write_wall_clock(nlohmann::ordered_json& mpc) const;
 
+    /// Whether the MPC controls its area now (an operator may hand it back to the AGC).
+    bool active() const;
+    /// The live view's "mpc" part: whether it is active and, for each VPP it dispatches,
+    /// its latest plan over the horizon from the instant it was applied (the dashboard
+    /// draws it ahead of now).
+    nlohmann::ordered_json live_plan() const;
+
   private:
     control::MpcInput input(const grid::GridDynamics& g, const std::vector<VppPort>& vpps) const;
     void apply(control::MpcPlan plan, double t_s, PlanTargets targets, EventLog& log);
