@@ -72,3 +72,11 @@ add_test(NAME Install.FindPackageFromTheInstallTree
             -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(Install.FindPackageFromTheInstallTree PROPERTIES LABELS integration
     TIMEOUT 600)
+
+# The operator's dashboard in Debian's Chromium, driven by playwright-core from web/ (npm ci):
+# a live `packetgrid hil` run of paper-mpc at 4x real time, about two and a half minutes.
+find_program(PACKETGRID_NODE node REQUIRED)
+add_test(NAME Browser.Dashboard
+    COMMAND ${PACKETGRID_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard_test.mjs)
+set_tests_properties(Browser.Dashboard PROPERTIES LABELS integration TIMEOUT 600
+    ENVIRONMENT "PACKETGRID_BIN=$<TARGET_FILE:packetgrid>")

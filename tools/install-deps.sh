@@ -5,7 +5,8 @@ PACKAGES=(build-essential cmake ninja-build pkg-config clang-format universal-ct
           libeigen3-dev libboost-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
           libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
           coinor-libipopt-dev gnuplot-nox libssl-dev openssl libsqlite3-dev
-          clang-14 libclang-rt-14-dev nats-server libnats-dev libmosquitto-dev)
+          clang-14 libclang-rt-14-dev nats-server libnats-dev libmosquitto-dev
+          chromium)
 missing=()
 for p in "${PACKAGES[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -22,6 +22,7 @@ let controllerNow = "";
 let nextId = 1;
 const pending = new Map(); // control id -> what it asked
 const charts = [];
+let serverEvents = 0;      // the server's log entries shown
 const knownVpps = new Set();
 const saturated = new Set();
 const rates = new Map();   // vpp -> {t, requests, grants, requestRate, grantRate}
@@ -114,8 +115,9 @@ function onFrame(text) {
   try { f = JSON.parse(text); } catch (e) { return; }
   if (f.type === "ui_hello") {
     setRole(f.role);
-    $("events").replaceChildren();
-    for (const e of f.events || []) addServerEvent(e);
+    // The server's log so far; after a reconnect only what came meanwhile (the page's own
+    // entries stay).
+    for (const e of (f.events || []).slice(serverEvents)) addServerEvent(e);
   } else if (f.type === "ui") {
     for (const s of f.grid || []) onGridSample(s);
     onServerView(f);
@@ -348,6 +350,7 @@ function describe(e) {
 }
 
 function addServerEvent(e) {
+  serverEvents++;
   if (!e || typeof e !== "object") return;
   const [text, kind] = describe(e);
   addEvent(text, kind);
