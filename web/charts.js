@@ -18,6 +18,32 @@ function tickValues(u, splits) {
   return splits.map((v) => (v === null ? "" : v.toFixed(digits)));
 }
 
+// Samples k0.. of `src` for `keys`, at most `pairs` buckets: each bucket becomes two points,
+// its minimum and its maximum per series (a frequency nadir survives), so that a plot never
+// draws more than two points per pixel column however long the window.
+function decimated(src, keys, k0, pairs) {
+  const t = src.t, n = t.length - k0;
+  const cols = keys.map((k) => src.column(k));
+  if (n <= 2 * pairs) return [t.slice(k0), ...cols.map((c) => c.slice(k0))];
+  const bucket = Math.ceil(n / pairs);
+  const x = [], ys = cols.map(() => []);
+  for (let b = k0; b < t.length; b += bucket) {
+    const e = Math.min(b + bucket, t.length);
+    x.push(t[b], t[e - 1]);
+    cols.forEach((c, j) => {
+      let lo = null, hi = null;
+      for (let i = b; i < e; i++) {
+        const v = c[i];
+        if (v === null) continue;
+        if (lo === null || v < lo) lo = v;
+        if (hi === null || v > hi) hi = v;
+      }
+      ys[j].push(lo, hi);
+    });
+  }
+  return [x, ...ys];
+}
+
 class Chart {
   // spec: {title, unit, pick(src) -> [{key, label, stroke, dash, width}],
   //        ahead() -> [{label, stroke, dash, t: [], v: []}], source() -> Columns, xLabel()}
@@ -33,6 +59,13 @@ class Chart {
     parent.append(this.box);
     this.plot = null;
     this.signature = "";
+    // Plots scrolled out of view are not drawn (a redraw costs the machine that may also run
+    // the simulation); one that comes into view is drawn at the next redraw.
+    this.visible = true;
+    new IntersectionObserver((entries) => {
+      this.visible = entries.some((e) => e.isIntersecting);
+      if (this.visible && spec.onVisible) spec.onVisible();
+    }).observe(this.box);
     this.points = 0;  // samples drawn in all (the tests read it from data-points)
   }
 
@@ -63,6 +96,10 @@ class Chart {
     if (!src || src.length === 0) return;
     const series = this.spec.pick(src);
     if (series.length === 0) return;
+    if (!this.box.hidden && !this.visible) {
+      this.box.dataset.points = String(src.received);
+      return;
+    }
     this.box.hidden = false;
     const last = src.last;
     // The plan, as steps from now, is drawn ahead at most half as far as the past on show
@@ -85,12 +122,13 @@ class Chart {
       this.signature = signature;
     }
     const k = src.lowerBound(last - windowS);
-    const xs = src.t.slice(k);
+    const [xs, ...ys] = decimated(src, series.map((d) => d.key), k,
+                                  Math.max(100, this.plotBox.clientWidth || 400));
     // The plan's instants ahead of now, merged into one ascending axis.
     const aheadT = [...new Set(ahead.flatMap((a) => a.t))].sort((p, q) => p - q);
     const x = xs.concat(aheadT);
     const data = [x];
-    for (const d of series) data.push(src.column(d.key).slice(k).concat(nulls(aheadT.length)));
+    for (const y of ys) data.push(y.concat(nulls(aheadT.length)));
     for (const a of ahead) {
       const byT = new Map(a.t.map((t, i) => [t, a.v[i]]));
       data.push(nulls(xs.length).concat(aheadT.map((t) => (byT.has(t) ? byT.get(t) : null))));

@@ -8,7 +8,11 @@
 "use strict";
 
 const kWindowS = 15 * 60;
-const kRedrawMs = 200;  // redraws coalesced: at most five a second, whatever the stream's rate
+// Redraws coalesced: plots at most four times a second and tables twice, whatever the stream's
+// rate (the browser may share the machine with the simulation).
+const kRedrawMs = 250;
+const kTableMs = 500;
+let lastTables = 0;
 
 const grid = new Columns(kWindowS);    // the grid process's samples, in simulated time
 const server = new Columns(kWindowS);  // the server's frames, on the grid's time when it has one
@@ -93,8 +97,11 @@ function onServerView(f) {
     ensureVppCharts(name);
   }
   server.push(t, v);
-  showVppTable(f.vpp || {});
-  showHealth(f.server || {}, f.vpp || {});
+  if (performance.now() - lastTables >= kTableMs) {
+    lastTables = performance.now();
+    showVppTable(f.vpp || {});
+    showHealth(f.server || {}, f.vpp || {});
+  }
 }
 
 // Requests and grants per second of server time, over windows of a second or more.
@@ -408,7 +415,7 @@ function planAhead(name, field, scale, label) {
   return [{label, stroke: "#e67700", dash: [4, 3], t, v}];
 }
 
-function addChart(spec) { charts.push(new Chart($("charts"), spec)); }
+function addChart(spec) { charts.push(new Chart($("charts"), {...spec, onVisible: scheduleRedraw})); }
 
 function gridCharts() {
   addChart({title: "Frequency: centre of inertia and per area", unit: "frequency (Hz)",

@@ -119,16 +119,29 @@ test("the plots receive at least 50 samples in 10 s and the page shows the serve
   // The grid side sends 20 samples a second (at most one per 50 ms): 50 in 10 s leaves room
   // for a loaded machine.
   assert.ok(after - before >= 50, `frequency plot: ${after - before} samples in 10 s`);
+  // The page's table is refreshed twice a second from frames 100 ms apart, so what it shows
+  // is at most 0.6 s old: it must match, within 0.1 MW, what /api/state said in the second
+  // before it was read (or just after), five times over.
+  const seen = [];
+  let polling = true;
+  const poll = (async () => {
+    while (polling) {
+      seen.push({at: Date.now(), p: (await apiState()).vpp.pem.p_mw});
+      await sleep(100);
+    }
+  })();
+  await sleep(1200);
   for (let i = 0; i < 5; i++) {
-    // The page's figure is at most one frame (100 ms) older than it is read: it must match
-    // /api/state read just before or just after it within 0.1 MW.
-    const s0 = (await apiState()).vpp.pem.p_mw;
+    const at = Date.now();
     const shown = Number(await page.textContent('[data-key="pem.p_mw"]'));
-    const s1 = (await apiState()).vpp.pem.p_mw;
-    assert.ok(Math.min(Math.abs(shown - s0), Math.abs(shown - s1)) <= 0.1,
-              `page ${shown} MW, /api/state ${s0} / ${s1} MW`);
+    await sleep(300);
+    const near = seen.filter((s) => s.at >= at - 1000 && s.at <= at + 300).map((s) => s.p);
+    assert.ok(near.some((p) => Math.abs(shown - p) <= 0.1),
+              `page ${shown} MW, /api/state ${near.join(", ")} MW`);
     await sleep(700);
   }
+  polling = false;
+  await poll;
   // Nothing but the server itself: the page, its assets, its API and its stream.
   const elsewhere = requests.filter((u) => !u.startsWith(origin + "/") &&
                                            !u.startsWith(`ws://127.0.0.1:${port}/`));
@@ -162,7 +175,11 @@ test("an operator switches the controller to AGC and sees the acknowledgement", 
   await page.evaluate(() => ws.send("{not json"));
   await until("the refusal of a malformed message", async () =>
     (await page.textContent("#ack")).includes("refused: a UI message is a JSON object"));
-  await page.evaluate(() => ws.send("x".repeat(5000)));
+  const closed = page.evaluate(() => new Promise((resolve) => {
+    ws.addEventListener("close", (e) => resolve(e.code));
+    ws.send("x".repeat(5000));
+  }));
+  assert.equal(await closed, 1009, "the close code of an oversize message");
   await until("the close of an oversize message", async () =>
     (await page.textContent("#events")).includes("over the server's 4 KB limit"));
   await until("the stream back", async () => (await page.textContent("#status")) === "live");

@@ -327,6 +327,13 @@ TEST(Dashboard, BadUiMessagesAreRefusedWithAReasonAndAnOversizeOneClosesTheStrea
         },
         core::IoError);
     EXPECT_EQ(ui.close_code(), 1009);
+    // Far over (past the 64 KB Beast reads at most): the connection is dropped.
+    watch.send(std::string(70000, '{'), kTimeout);
+    EXPECT_THROW(
+        {
+            for (int i = 0; i < 100; ++i) watch.receive(kTimeout);
+        },
+        core::IoError);
     EXPECT_EQ(get(port, "/healthz").status, 200);
 }
 

@@ -59,7 +59,9 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         t.idle_timeout = seconds(core_.options.io_timeout_s);
         t.keep_alive_pings = false;
         ws_.set_option(t);
-        ws_.read_message_max(channel_ == Channel::kUi ? kMaxUiMessageBytes
+        // A dashboard stream takes up to 16 times its limit and closes itself, politely, on
+        // a message over it (ui_too_big); beyond that Beast drops the connection.
+        ws_.read_message_max(channel_ == Channel::kUi ? 16 * kMaxUiMessageBytes
                                                       : core_.options.max_message_bytes);
         auto on_accept = [self = this->shared_from_this()](beast::error_code ec) {
             if (ec) return self->closed(ec);
@@ -78,7 +80,7 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         beast::get_lowest_layer(ws_).socket().close(ec);
     }
     void send_now(std::string frame, bool then_close) override {
-        if (closed_) return;
+        if (closed_ || closing_) return;
         if (core_.queued_bytes_total + frame.size() > core_.options.max_queued_bytes_total) {
             ++core_.counters.slow_consumer_closes;
             return close();
@@ -124,6 +126,11 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         buffer_.consume(buffer_.size());
         ++core_.counters.frames;
         auto self = this->shared_from_this();
+        if (channel_ == Channel::kUi && text.size() > kMaxUiMessageBytes) {
+            ++core_.counters.oversize_closes;
+            return close_politely(websocket::close_code::too_big,
+                                  "a dashboard message is 4096 bytes at most");
+        }
         if (channel_ == Channel::kUi) {
             send_now(admit(1) ? core_.on_ui_frame(ui_, text)
                               : R"({"type":"ack","ok":false,"why":"too many messages: slow down"})",
@@ -160,10 +167,34 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
                             self->queued_bytes_ -= self->queue_.front().size();
                             self->core_.queued_bytes_total -= self->queue_.front().size();
                             self->queue_.pop_front();
+                            if (self->closing_) return self->send_close();
                             if (!self->queue_.empty()) return self->write();
                             if (self->close_when_drained_) return self->close();
                             if (!self->reading_ && !self->closed_) self->read();
                         });
+    }
+    // A close frame with `code` and `reason`, after the frame being written (a close is a
+    // write, and Beast allows one at a time: a close started beside a write never reaches the
+    // peer, which then sees the connection drop); frames not yet written are dropped. The
+    // stream reads on until the peer's close frame answers, or its idle timeout.
+    void close_politely(websocket::close_code code, const char* reason) {
+        if (closing_ || closed_) return;
+        closing_ = true;
+        close_reason_ = websocket::close_reason(code, reason);
+        while (queue_.size() > (writing_ ? 1u : 0u)) {
+            queued_bytes_ -= queue_.back().size();
+            core_.queued_bytes_total -= queue_.back().size();
+            queue_.pop_back();
+        }
+        if (!writing_) send_close();
+    }
+    void send_close() {
+        writing_ = true;
+        ws_.async_close(close_reason_, [self = this->shared_from_this()](beast::error_code ec) {
+            self->writing_ = false;
+            if (ec) return self->closed(ec);
+            self->read();
+        });
     }
     void closed(beast::error_code ec) {
         if (closed_) return;
@@ -187,6 +218,8 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
     std::deque<std::string> queue_;
     std::size_t queued_bytes_ = 0;
     bool writing_ = false, reading_ = false, closed_ = false, close_when_drained_ = false;
+    bool closing_ = false;  // close_politely: a close frame sent or waiting for the write
+    websocket::close_reason close_reason_;
     double tokens_ = 0.0;
     std::chrono::steady_clock::time_point last_refill_;
 };
