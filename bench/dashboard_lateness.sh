@@ -5,16 +5,21 @@
 # (bench/dashboard_viewer.mjs) for the whole run. Prints a markdown row per run: the grid's
 # frame lateness (its pacer) and overruns, and request-to-grant as the devices see it.
 #
-#   bench/dashboard_lateness.sh [BUILD_DIR]        (DURATION_S=300)
+#   bench/dashboard_lateness.sh [BUILD_DIR]        (DURATION_S=300 MODES="alone dashboard")
+#
+# VIEWER_NICE=19 runs the browser at the lowest CPU priority, as if it ran on the operator's
+# own machine rather than on the simulator's two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${1:-build}/bin/packetgrid
 DURATION_S=${DURATION_S:-300}
+MODES=${MODES:-alone dashboard}
+VIEWER_NICE=${VIEWER_NICE:-0}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "| run | frames | overruns | lateness p50 / p99 / max ms | request to grant p50 / p99 ms | dashboard samples |"
 echo "| --- | --- | --- | --- | --- | --- |"
-for mode in alone dashboard; do
+for mode in $MODES; do
     port=$((18800 + RANDOM % 1000))
     "$BIN" hil scenarios/paper-mpc.toml --speed 1 --set "duration_s=$DURATION_S" -q \
         --server-port "$port" --operator-token-file "$work/op-$mode.token" \
@@ -24,7 +29,7 @@ for mode in alone dashboard; do
     samples=""
     if [[ $mode == dashboard ]]; then
         while [[ ! -s "$work/op-$mode.token" ]]; do sleep 0.2; done
-        node bench/dashboard_viewer.mjs "http://127.0.0.1:$port/" "$work/op-$mode.token" \
+        nice -n "$VIEWER_NICE" node bench/dashboard_viewer.mjs "http://127.0.0.1:$port/" "$work/op-$mode.token" \
             > "$work/viewer.out" &
         viewer=$!
     fi

@@ -25,12 +25,16 @@ for (;;) {
 }
 await page.fill("#token", fs.readFileSync(tokenFile, "utf8").trim());
 await page.click("#signin button[type=submit]");
-const report = async () => {
-  const n = await page.evaluate(() => document.querySelector(".chart").dataset.points).catch(() => "?");
-  console.log(JSON.stringify({grid_samples: Number(n)}));
-  await browser.close();
-  process.exit(0);
+// The count as last read (reading it at SIGTERM would race the browser's own shutdown).
+let samples = 0;
+setInterval(async () => {
+  const n = await page.evaluate(() => document.querySelector(".chart").dataset.points)
+    .catch(() => undefined);
+  if (n !== undefined) samples = Number(n);
+}, 1000);
+const report = () => {
+  console.log(JSON.stringify({grid_samples: samples}));
+  process.exit(0);  // the browser goes with this process
 };
 process.on("SIGTERM", report);
 process.on("SIGINT", report);
-setInterval(() => {}, 1000);

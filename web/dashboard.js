@@ -104,11 +104,12 @@ function onServerView(f) {
   }
 }
 
-// Requests and grants per second of server time, over windows of a second or more.
+// Requests and grants per second of server time, over windows of five seconds or more (the
+// counters move at each decision period, two seconds in the paper's scenarios).
 function updateRates(name, t, c) {
   const r = rates.get(name) || {t, requests: c.requests, grants: c.grants, requestRate: null,
                                  grantRate: null};
-  if (t - r.t >= 1) {
+  if (t - r.t >= 5) {
     r.requestRate = (c.requests - r.requests) / (t - r.t);
     r.grantRate = (c.grants - r.grants) / (t - r.t);
     r.t = t; r.requests = c.requests; r.grants = c.grants;

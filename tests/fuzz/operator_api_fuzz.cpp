@@ -60,10 +60,27 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     net::detail::ApiRequest r;
     r.method = next_part(&rest);
     r.target = next_part(&rest);
-    r.authorization = next_part(&rest);
+    // The third line is the Authorization header, or "Cookie: ..." for the dashboard's
+    // session (then the request carries the server's own Origin, as its page's would).
+    const std::string_view third = next_part(&rest);
+    constexpr std::string_view kCookie = "Cookie: ";
+    if (third.substr(0, kCookie.size()) == kCookie) {
+        r.cookie = third.substr(kCookie.size());
+        r.origin = "http://127.0.0.1:8750";
+        r.host = "127.0.0.1:8750";
+    } else {
+        r.authorization = third;
+    }
     r.body = rest;
     FakeServer server;
+    // A session to find: the fuzzer's cookie names it only by chance, or as the corpus does.
+    server.logins().open(net::Role::kOperator, "op");
     const net::detail::ApiReply reply = net::detail::handle_api(server, r);
+    // Only a sign-in sets a session, and never with the token in it.
+    if (!reply.set_cookie.empty())
+        PG_FUZZ_CHECK(
+            r.target == "/api/session" && reply.set_cookie.find("HttpOnly") != std::string::npos,
+            "a session cookie from the sign-in only, HttpOnly");
     PG_FUZZ_CHECK(reply.status >= 200 && reply.status < 600, "an HTTP status");
     // JSON, but for the dashboard's files, which only a GET of their own paths gets.
     if (reply.content_type == "application/json") {
