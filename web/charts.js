@@ -66,7 +66,6 @@ class Chart {
       this.visible = entries.some((e) => e.isIntersecting);
       if (this.visible && spec.onVisible) spec.onVisible();
     }).observe(this.box);
-    this.points = 0;  // samples drawn in all (the tests read it from data-points)
   }
 
   build(series, ahead, xLabel) {
@@ -135,7 +134,6 @@ class Chart {
     }
     this.xRange = [xs[0], aheadT.length ? aheadT[aheadT.length - 1] : Math.max(last, xs[0] + 1)];
     this.plot.setData(data);
-    this.points = src.received;
-    this.box.dataset.points = String(src.received);
+    this.box.dataset.points = String(src.received);  // samples in all (the tests read it)
   }
 }

@@ -328,9 +328,10 @@ TEST(Dashboard, BadUiMessagesAreRefusedWithAReasonAndAnOversizeOneClosesTheStrea
         core::IoError);
     EXPECT_EQ(ui.close_code(), 1009);
     // Far over (past the 64 KB Beast reads at most): the connection is dropped.
-    watch.send(std::string(70000, '{'), kTimeout);
+    // The drop may come while the message is still being sent, or at the next read.
     EXPECT_THROW(
         {
+            watch.send(std::string(70000, '{'), kTimeout);
             for (int i = 0; i < 100; ++i) watch.receive(kTimeout);
         },
         core::IoError);

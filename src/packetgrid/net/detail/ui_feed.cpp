@@ -8,7 +8,6 @@ using json = nlohmann::ordered_json;
 void UiFeed::add_grid_sample(std::string_view sample_json) {
     json sample = json::parse(sample_json, nullptr, false);
     if (!sample.is_object()) return;  // checked by parse_grid_message; never trusted here
-    ++samples_received_;
     if (const auto e = sample.find("events"); e != sample.end()) {
         if (e->is_array())
             for (auto& entry : *e) add_event(std::move(entry));

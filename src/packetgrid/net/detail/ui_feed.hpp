@@ -40,14 +40,11 @@ class UiFeed {
         samples_.clear();
         new_events_.clear();
     }
-    /// Grid samples received in all.
-    std::int64_t samples_received() const { return samples_received_; }
 
   private:
     std::vector<nlohmann::ordered_json> samples_;
     std::vector<nlohmann::ordered_json> new_events_;
     std::deque<nlohmann::ordered_json> events_;
-    std::int64_t samples_received_ = 0;
 };
 
 }  // namespace packetgrid::net::detail
