@@ -31,7 +31,7 @@ packetgrid_test(pem_tests LABEL unit
     SOURCES pem/hazard_test.cpp pem/water_heater_test.cpp pem/battery_test.cpp
             pem/draw_profile_test.cpp pem/fleet_test.cpp pem/coordinator_test.cpp
             pem/grid_battery_test.cpp pem/fleet_report_test.cpp pem/step_sums_test.cpp
-            pem/grant_cutoff_test.cpp
+            pem/grant_cutoff_test.cpp pem/cohort_test.cpp
     LIBS packetgrid::pem)
 packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp

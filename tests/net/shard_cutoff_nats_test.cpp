@@ -112,12 +112,16 @@ TEST(ShardCutoffOverNats, GrantsWhatOneCoordinatorGrantsForOneTwoAndFourShards) 
         o.rule = pem::CoordinatorRule::kPredictive;
         pem::Coordinator one(o, 77, 90, 2.0);
         std::vector<std::uint8_t> want(requests.size());
-        one.decide({5, 10.0, 10.0 + gap_mw}, requests, want);
+        const pem::DecisionInput in{5, 10.0, 10.0 + gap_mw};
+        one.decide(in, requests, want);
         const pem::PriorityKeys key(77, 5);
         std::vector<pem::KeyedRequest> keyed;
         for (const auto& q : requests)
             keyed.push_back({key(q.device), q.device, pem::request_power_uw(q.power_kw)});
-        const pem::CutoffRule rule = pem::make_cutoff_rule(true, gap_mw, 0, INFINITY, false);
+        // The rule an aggregator's coordinator builds for the same input (its caps included).
+        pem::Coordinator aggregator(o, 77, 90, 2.0);
+        aggregator.begin_period(in);
+        const pem::CutoffRule rule = aggregator.cutoff_rule(in);
         for (int shards : {1, 2, 4}) {
             const auto got = decide_over_nats(rule, keyed, shards);
             std::int64_t grants = 0;

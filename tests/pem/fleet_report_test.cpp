@@ -33,7 +33,7 @@ FleetStepStats after() {
 }
 
 TEST(FleetReport, RegulationPowerIsMeasuredAgainstTheBaselineTheTargetWasBuiltOn) {
-    const VirtualBatteryReport r = fleet_report(before(), after(), 0.75, 0.0, 40, 12);
+    const VirtualBatteryReport r = fleet_report(before(), after(), 0.75, 0.0, 40, 12, 0.0);
     EXPECT_EQ(r.p_total_mw, 4.0);
     EXPECT_EQ(r.p_base_mw, 3.0);
     EXPECT_EQ(r.p_mw, 1.0);  // P - P_base
@@ -46,25 +46,34 @@ TEST(FleetReport, RegulationPowerIsMeasuredAgainstTheBaselineTheTargetWasBuiltOn
     EXPECT_EQ(r.draw_excursions, 3);
 }
 
+// The charge ramp is what the arrivals add on top of replacing the ledger's peak expiry
+// (0.2 - 0.05 MW/s), never negative; the discharge ramp is the fleet's own.
+TEST(FleetReport, ChargeRampIsArrivalsLessTheLedgersPeakExpiry) {
+    EXPECT_DOUBLE_EQ(fleet_report(before(), after(), 0.0, 0.0, 0, 0, 0.05).ramp_ch_mw_per_s, 0.15);
+    const VirtualBatteryReport r = fleet_report(before(), after(), 0.0, 0.0, 0, 0, 0.5);
+    EXPECT_EQ(r.ramp_ch_mw_per_s, 0.0);
+    EXPECT_EQ(r.ramp_dis_mw_per_s, 0.3);
+}
+
 TEST(FleetReport, LimitsAreMeasuredFromTheNextBaselineAndCappedAtTheOffer) {
     // Up: p_max - p_base(after) = 6.5; down: p_base(after) - p_min = 2.5.
-    VirtualBatteryReport r = fleet_report(before(), after(), 0.0, 0.0, 0, 0);
+    VirtualBatteryReport r = fleet_report(before(), after(), 0.0, 0.0, 0, 0, 0.0);
     EXPECT_EQ(r.p_ch_max_mw, 6.5);
     EXPECT_EQ(r.p_dis_max_mw, 2.5);
     EXPECT_EQ(r.ramp_ch_mw_per_s, 0.2);
     EXPECT_EQ(r.ramp_dis_mw_per_s, 0.3);
-    r = fleet_report(before(), after(), 0.0, 5.0, 0, 0);  // a 5 MW offer
+    r = fleet_report(before(), after(), 0.0, 5.0, 0, 0, 0.0);  // a 5 MW offer
     EXPECT_EQ(r.p_ch_max_mw, 5.0);
     EXPECT_EQ(r.p_dis_max_mw, 2.5);
     FleetStepStats full = after();
     full.p_max_mw = 1.0;  // nothing left upward: never a negative limit
-    EXPECT_EQ(fleet_report(before(), full, 0.0, 0.0, 0, 0).p_ch_max_mw, 0.0);
+    EXPECT_EQ(fleet_report(before(), full, 0.0, 0.0, 0, 0, 0.0).p_ch_max_mw, 0.0);
 }
 
 TEST(FleetReport, AnEmptyFleetReportsZeroSoc) {
     FleetStepStats s = after();
     s.e_capacity_mwh = 0.0;
-    EXPECT_EQ(fleet_report(before(), s, 0.0, 0.0, 0, 0).soc, 0.0);
+    EXPECT_EQ(fleet_report(before(), s, 0.0, 0.0, 0, 0, 0.0).soc, 0.0);
 }
 
 }  // namespace

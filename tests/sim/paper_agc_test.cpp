@@ -122,7 +122,9 @@ TEST_F(PaperAgc, PemVppTracksItsShare) {
 }
 
 TEST_F(PaperAgc, StartsAtSteadyStateAndWritesTheContract) {
-    EXPECT_NEAR(ts_["f_coi_hz"][0], 60.0, 1e-6);
+    // The fleet's first step may miss its target by up to a packet (5 kW), which moves the
+    // frequency by about 5e-6 Hz on this system (~1 mHz per MW over one step).
+    EXPECT_NEAR(ts_["f_coi_hz"][0], 60.0, 1e-5);
     EXPECT_NEAR(ts_["ace_int_mw"][0], 0.0, 0.5);  // the fleet's first step moves < 0.5 MW
     for (const char* k : {"frequency", "ace", "generators", "vpp"})
         EXPECT_TRUE(summary_.contains(k)) << k;

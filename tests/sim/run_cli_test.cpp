@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "packetgrid/core/version.hpp"
+#include "packetgrid/sim/csv_reader.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -59,6 +60,24 @@ TEST(RunCli, SameSeedGivesIdenticalOutputsWithOneAndTwoThreads) {
     ASSERT_EQ(
         run("run " + (a / "scenario.resolved.toml").string() + " --out " + c.string() + " -q"), 0);
     EXPECT_EQ(ta, slurp(c / "timeseries.csv"));
+}
+
+// The whole fleet-tracking scenario (about 4 s): the fleet follows its two-hour reference
+// within 2 % of the reference's mean magnitude (RMSE 0.059 MW on 4.04 MW when this was
+// written; 0.139 MW before the cohort cap), with no QoS violation and no saturation.
+TEST(RunCli, FleetTrackingFollowsItsReferenceWithinTwoPercent) {
+    const fs::path out = scratch("fleet-tracking");
+    ASSERT_EQ(run("run " + (kSource / "scenarios/fleet-tracking.toml").string() + " --out " +
+                  out.string() + " -q"),
+              0);
+    const auto ts = packetgrid::sim::read_csv_columns(out / "timeseries.csv");
+    double sum_abs_ref = 0.0;
+    for (double r : ts.at("vpp_pem_p_ref_mw")) sum_abs_ref += std::abs(r);
+    const double mean_abs_ref = sum_abs_ref / static_cast<double>(ts.at("t_s").size());
+    const auto v = nlohmann::json::parse(slurp(out / "summary.json"))["vpp"]["pem"];
+    EXPECT_LE(v["tracking_rmse_mw"].get<double>(), 0.02 * mean_abs_ref);
+    EXPECT_EQ(v["qos_violations"], 0);
+    EXPECT_TRUE(v["first_saturation_s"].is_null());
 }
 
 TEST(RunCli, BadInputFailsWithoutWritingResults) {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // VppMetrics: the figures a person compares VPP runs by, and the saturation event (SoC
-// within 1 % of a bound, or a shortfall over 10 % of |P_ref| held for more than 60 s).
+// within 1 % of a bound, or a shortfall over 10 % of |P_ref| held for more than 60 s while the
+// power stops moving towards the reference).
 #include "packetgrid/sim/vpp_metrics.hpp"
 
 #include <gtest/gtest.h>
@@ -67,6 +68,26 @@ TEST(VppMetrics, AShortfallMustLastOverAMinute) {
     for (int k = 0; k < 60; ++k)
         broken.add(report(k % 20 == 0 ? 4.0 : 3.0, 4.0, 0.5), 2.0 * (k + 1));
     EXPECT_FALSE(broken.to_json()["saturated"].get<bool>());
+}
+
+// A step answered at the fleet's ramp: 4 MW asked, delivered at 0.06 MW per 2 s period, so
+// the shortfall lasts 100 s but the power moves towards the reference by more than the 0.1 MW
+// noise every other period. Stuck at 1 MW short after it, the same fleet saturates within 60 s
+// of its last such move (t = 98 s), so at most 62 s after the ramp ends.
+TEST(VppMetrics, APowerStillMovingTowardsItsReferenceIsARampNotASaturation) {
+    VppMetrics m(1, 2.0);
+    double t = 0.0;
+    for (int k = 1; k <= 50; ++k) m.add(report(0.06 * k, 4.0, 0.5), t += 2.0);
+    EXPECT_FALSE(m.to_json()["saturated"].get<bool>());
+    const double stuck_from = t;
+    for (int k = 0; k < 40; ++k) m.add(report(3.0, 4.0, 0.5), t += 2.0);
+    ASSERT_TRUE(m.first_saturation_s().has_value());
+    EXPECT_GT(*m.first_saturation_s(), stuck_from);
+    EXPECT_LE(*m.first_saturation_s(), stuck_from + 62.0);
+    // A climbing reference followed at the same pace, 1 MW behind for 200 s: not saturated.
+    VppMetrics follows(1, 2.0);
+    for (int k = 1; k <= 100; ++k) follows.add(report(0.04 * k, 1.0 + 0.04 * k, 0.5), 2.0 * k);
+    EXPECT_FALSE(follows.first_saturation_s().has_value());
 }
 
 TEST(VppMetrics, CountsRequestsGrantsAndOptOuts) {

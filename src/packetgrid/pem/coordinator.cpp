@@ -37,13 +37,37 @@ void Coordinator::begin_period(const DecisionInput& in) {
     // packets that were on during the period just metered and are off in the next one.
     std::int64_t& slot = ledger_uw_[in.step % ledger_uw_.size()];
     estimate_mw_ = in.p_measured_mw;
-    if (options_.rule == CoordinatorRule::kPredictive) estimate_mw_ -= uw_to_mw(slot);
+    expiring_mw_ = uw_to_mw(slot);
+    if (options_.rule == CoordinatorRule::kPredictive) estimate_mw_ -= expiring_mw_;
     slot = 0;
     granted_abs_mw_ = 0.0;
     period_grants_ = 0;
     max_grants_ = options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
     max_mw_ = options_.max_ramp_mw_per_s > 0.0 ? options_.max_ramp_mw_per_s * decision_period_s_
                                                : INFINITY;
+}
+
+double Coordinator::charge_cap_mw() const {
+    if (options_.rule != CoordinatorRule::kPredictive || options_.cohort_cap == 0.0) return max_mw_;
+    // The target's share of one decision: what each decision grants when the ledger is
+    // level. A decision may grant a multiple of it, or replace what expires now if that is
+    // more (a cohort from before the cap, or from the burn-in, is kept, not cut).
+    const double share_mw =
+        std::max(period_.p_target_mw, 0.0) / static_cast<double>(ledger_uw_.size());
+    return std::min(max_mw_, std::max(options_.cohort_cap * share_mw, expiring_mw_));
+}
+
+double Coordinator::peak_expiry_mw_per_s() const {
+    const std::size_t n = ledger_uw_.size();
+    const std::size_t w = std::min<std::size_t>(kExpiryWindowSteps, n);
+    // Slots of the decisions after the period in progress, in expiry order; a moving sum.
+    std::int64_t sum = 0, peak = 0;
+    for (std::size_t j = 1; j <= n; ++j) {
+        sum += ledger_uw_[(period_.step + j) % n];
+        if (j > w) sum -= ledger_uw_[(period_.step + j - w) % n];
+        if (j >= w) peak = std::max(peak, sum);
+    }
+    return uw_to_mw(peak) / (static_cast<double>(w) * decision_period_s_);
 }
 
 namespace {
@@ -64,9 +88,10 @@ inline bool rule_grants(CoordinatorRule rule, double estimate, double p, double 
 
 bool Coordinator::decide_one(const PacketRequest& request) {
     const double p = request.power_kw * 1e-3;
+    const double cap_mw = p > 0.0 ? charge_cap_mw() : max_mw_;
     const bool grant =
         period_.grant_all ||
-        (period_grants_ < max_grants_ && granted_abs_mw_ + std::abs(p) <= max_mw_ + 1e-9 &&
+        (period_grants_ < max_grants_ && granted_abs_mw_ + std::abs(p) <= cap_mw + 1e-9 &&
          rule_grants(options_.rule, estimate_mw_, p, period_.p_target_mw));
     if (grant) {
         estimate_mw_ += p;
@@ -110,8 +135,9 @@ DecisionResult Coordinator::decide(const DecisionInput& in,
 CutoffRule Coordinator::cutoff_rule(const DecisionInput& in) const {
     const bool closest = options_.rule != CoordinatorRule::kThreshold;
     const bool all = in.grant_all || options_.rule == CoordinatorRule::kGrantAll;
-    return make_cutoff_rule(closest, in.p_target_mw - estimate_mw_, options_.max_grants_per_step,
-                            max_mw_, all);
+    const double gap_mw = in.p_target_mw - estimate_mw_;
+    return make_cutoff_rule(closest, gap_mw, options_.max_grants_per_step,
+                            gap_mw > 0.0 ? charge_cap_mw() : max_mw_, all);
 }
 
 DecisionResult Coordinator::apply_cutoff(const GrantCutoff& cutoff,

@@ -48,6 +48,15 @@ struct CoordinatorOptions {
     /// Cap on the power granted per decision, MW per second of decision period (a ramp
     /// limit on the fleet's response), 0 for none.
     double max_ramp_mw_per_s = 0.0;
+    /// Predictive rule: the most charge power one decision grants, as a multiple of the
+    /// target's share of one decision (P_target / packets' length in decisions); 0 for no
+    /// cap. Packets granted together expire together one packet length later, when only the
+    /// requests arriving then can replace them; a decision that grants far more than the
+    /// target's share builds a cohort the fleet cannot replace once its arrivals slow
+    /// (docs/pem.md, "Packet cohorts"). Replacing what expires at the decision is always
+    /// allowed. 1.7 answers a step of the paper's fleet in about 70 s (instead of 28 s) and
+    /// leaves no cohort behind.
+    double cohort_cap = 1.7;
 
     template <class V>
     void visit(V& v) {
@@ -56,7 +65,11 @@ struct CoordinatorOptions {
         v("max_grants_per_step", max_grants_per_step, {"", "cap on grants per decision (0: none)"});
         v("max_ramp_mw_per_s", max_ramp_mw_per_s,
           {"MW/s", "cap on power granted per decision per second of period (0: none)"});
+        v("cohort_cap", cohort_cap,
+          {"",
+           "predictive: charge granted per decision, multiple of the target's share (0: none)"});
         PG_RULE(v, max_grants_per_step, max_grants_per_step >= 0);
+        PG_RULE(v, cohort_cap, cohort_cap == 0.0 || (cohort_cap >= 1.0 && cohort_cap <= 1e3));
         PG_RULE(v, max_ramp_mw_per_s, max_ramp_mw_per_s >= 0.0 && max_ramp_mw_per_s < 1e6);
     }
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
@@ -125,11 +138,20 @@ class Coordinator {
     /// caps, grant-all.
     CutoffRule cutoff_rule(const DecisionInput& in) const;
 
+    /// The most charge power that expiring packets of the coordinator's own grants take off
+    /// the fleet per second over the coming packet length (the largest mean over any
+    /// kExpiryWindowSteps decisions of the ledger), MW/s, >= 0. The sustainable ramp of the
+    /// fleet's report subtracts it from the expected request arrivals (fleet_report).
+    double peak_expiry_mw_per_s() const;
+    /// Decisions in the moving mean of peak_expiry_mw_per_s (30 s at the paper's 2 s step).
+    static constexpr int kExpiryWindowSteps = 15;
+
     /// After begin_period(), what an aggregator of shards granted (granted_totals): the
     /// running estimate, the caps' use and the expiry ledger take it as decide() does.
     void record_grants(const GrantedTotals& granted);
 
   private:
+    double charge_cap_mw() const;
     DecisionResult apply_cutoff(const GrantCutoff& cutoff,
                                 std::span<std::uint8_t> granted,
                                 DecisionResult r);
@@ -145,6 +167,7 @@ class Coordinator {
     // The period in progress.
     DecisionInput period_;
     double estimate_mw_ = 0.0;
+    double expiring_mw_ = 0.0;  // the ledger's slot of the period, before its grants
     double granted_abs_mw_ = 0.0;
     std::int64_t period_grants_ = 0;
     std::int64_t max_grants_ = 0;  // the caps, per period

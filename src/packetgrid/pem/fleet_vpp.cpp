@@ -31,8 +31,8 @@ void FleetVpp::decide_and_advance(double p_ref_mw, bool grant_all) {
     in.grant_all = grant_all;
     const DecisionResult d = coordinator_.decide(in, requests, granted_);
     fleet_.apply_grants(granted_);
-    report_ =
-        fleet_report(before, fleet_.advance(), p_ref_mw, options_.offer_mw, d.requests, d.grants);
+    report_ = fleet_report(before, fleet_.advance(), p_ref_mw, options_.offer_mw, d.requests,
+                           d.grants, coordinator_.peak_expiry_mw_per_s());
 }
 
 VirtualBatteryReport fleet_report(const FleetStepStats& before,
@@ -40,7 +40,8 @@ VirtualBatteryReport fleet_report(const FleetStepStats& before,
                                   double p_ref_mw,
                                   double offer_mw,
                                   std::int64_t requests,
-                                  std::int64_t grants) {
+                                  std::int64_t grants,
+                                  double peak_expiry_mw_per_s) {
     VirtualBatteryReport r;
     r.p_total_mw = s.p_mw;
     r.p_base_mw = before.p_base_mw;
@@ -52,7 +53,7 @@ VirtualBatteryReport fleet_report(const FleetStepStats& before,
     const double cap = offer_mw > 0.0 ? offer_mw : INFINITY;
     r.p_ch_max_mw = std::clamp(s.p_max_mw - s.p_base_mw, 0.0, cap);
     r.p_dis_max_mw = std::clamp(s.p_base_mw - s.p_min_mw, 0.0, cap);
-    r.ramp_ch_mw_per_s = s.ramp_up_mw_per_s;
+    r.ramp_ch_mw_per_s = std::max(0.0, s.ramp_up_mw_per_s - peak_expiry_mw_per_s);
     r.ramp_dis_mw_per_s = s.ramp_down_mw_per_s;
     r.requests = requests;
     r.grants = grants;

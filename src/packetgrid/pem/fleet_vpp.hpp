@@ -52,13 +52,17 @@ struct FleetVppOptions {
 
 /// The virtual-battery report of one period from the fleet's statistics before and after
 /// it: the target was built on the baseline `before.p_base_mw`; limits are capped at the
-/// offer (0: none). The in-process VPP and the VPP server both report through it.
+/// offer (0: none). `peak_expiry_mw_per_s` is the coordinator's outlook on its ledger
+/// (Coordinator::peak_expiry_mw_per_s): the charge ramp reported is what the expected request
+/// arrivals add on top of replacing it (docs/pem.md, "Packet cohorts"). The in-process VPP and
+/// the VPP server both report through it.
 VirtualBatteryReport fleet_report(const FleetStepStats& before,
                                   const FleetStepStats& after,
                                   double p_ref_mw,
                                   double offer_mw,
                                   std::int64_t requests,
-                                  std::int64_t grants);
+                                  std::int64_t grants,
+                                  double peak_expiry_mw_per_s);
 
 /// A PEM fleet behind its coordinator, in one process: the VPP tracks
 /// P_target = P_base + P_ref and reports its virtual battery.

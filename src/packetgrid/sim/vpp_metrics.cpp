@@ -50,9 +50,22 @@ void VppMetrics::add(const pem::VirtualBatteryReport& r, double t_end_s) {
     // reference: 2 % of the limit in that direction (0.1 MW on a 5 MW offer).
     const double limit_mw = r.p_ref_mw >= 0.0 ? r.p_ch_max_mw : r.p_dis_max_mw;
     const double short_mw = r.p_ref_mw >= 0.0 ? r.p_ref_mw - r.p_mw : r.p_mw - r.p_ref_mw;
-    const bool short_now = inside && short_mw > kShortfallFraction * std::abs(r.p_ref_mw) &&
-                           short_mw > kShortfallNoiseFraction * limit_mw;
-    shortfall_s_ = short_now ? shortfall_s_ + dt_s_ : 0.0;
+    const double noise_mw = kShortfallNoiseFraction * limit_mw;
+    const bool short_now =
+        inside && short_mw > kShortfallFraction * std::abs(r.p_ref_mw) && short_mw > noise_mw;
+    // A fleet whose power still moves towards its reference (a step it answers at its ramp,
+    // a climbing reference it follows at its ramp) is not saturated: the clock restarts
+    // whenever the power has moved that way by more than the noise since it last did.
+    const double toward_mw = r.p_ref_mw >= 0.0 ? r.p_mw : -r.p_mw;
+    if (!short_now) {
+        shortfall_s_ = 0.0;
+    } else {
+        if (shortfall_s_ == 0.0 || toward_mw > shortfall_mark_mw_ + noise_mw) {
+            shortfall_mark_mw_ = toward_mw;
+            shortfall_s_ = 0.0;
+        }
+        shortfall_s_ += dt_s_;
+    }
     const bool soc_at_bound = r.soc <= kSocSaturationBand || r.soc >= 1.0 - kSocSaturationBand;
     if (!first_saturation_s_ && (soc_at_bound || shortfall_s_ > kShortfallHoldS))
         first_saturation_s_ = t_end_s;

@@ -12,7 +12,8 @@ namespace packetgrid::sim {
 /// The figures a person compares VPP runs by, accumulated one period at a time.
 ///
 /// Saturation (docs/design.md, "Saturation") is SoC within 1 % of a bound, or a shortfall of more
-/// than 10 % of |P_ref| lasting over 60 s while P_ref lies inside the reported limits.
+/// than 10 % of |P_ref| lasting over 60 s, while the power does not move towards the reference
+/// by more than the noise, and P_ref lies inside the reported limits.
 class VppMetrics {
   public:
     /// `devices` is the fleet size (for the opt-out fraction); dt_s the period length.
@@ -40,7 +41,7 @@ class VppMetrics {
     std::int64_t qos_violations_ = 0, draw_excursions_ = 0, optout_events_ = 0;
     double optout_device_periods_ = 0.0;
     std::int64_t requests_ = 0, grants_ = 0;
-    double shortfall_s_ = 0.0;
+    double shortfall_s_ = 0.0, shortfall_mark_mw_ = 0.0;
     std::optional<double> first_saturation_s_;
 };
 

@@ -115,10 +115,11 @@ void Registry::publish(std::int64_t step,
                        const Period& period,
                        const pem::FleetStepStats& after,
                        std::int64_t missing) {
-    published.push_back({step,
-                         pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw,
-                                           period.requests, period.grants),
-                         missing});
+    published.push_back(
+        {step,
+         pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw, period.requests,
+                           period.grants, coordinator.peak_expiry_mw_per_s()),
+         missing});
     ++counters.steps_published;
     if (missing > 0) {
         ++counters.steps_incomplete;
