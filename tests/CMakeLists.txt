@@ -33,6 +33,8 @@ packetgrid_test(pem_tests LABEL unit
             pem/grid_battery_test.cpp pem/fleet_report_test.cpp pem/step_sums_test.cpp
             pem/grant_cutoff_test.cpp pem/cohort_test.cpp
     LIBS packetgrid::pem)
+packetgrid_test(pem_fleet_tests LABEL integration SOURCES pem/cohort_fleet_test.cpp
+    LIBS packetgrid::pem)
 packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)

@@ -45,25 +45,33 @@ inline double tank_baseline_w(double ua_w_per_k,
     return ua_w_per_k * (temp_c - ambient_c) + f_next * mean_draw_w_per_k * (temp_c - inlet_c);
 }
 
+// A tank's constants, read every step: one record per tank, so that the step streams one
+// array of them instead of thirteen (more streams than the prefetchers follow).
+struct TankConstants {
+    float t_min_c, inv_band_per_k, gain, tinf_off_c, tinf_on_c;
+    float capacity_j_per_k, ua_w_per_k, tol_k, mean_draw_w_per_k;
+    float power_w, inlet_c, ambient_c, band_k;
+};
+
+// A tank's state, read and written every step, likewise in one record.
+struct TankState {
+    // In double: a step changes a tank by ~1e-4 K, below float resolution at 50 C.
+    double temp_c = 0.0, draw_next = 0.0;
+    float req_budget = 0.0f;
+    std::int32_t timer = 0, lockout = 0, draw_steps_left = 0;
+    Mode mode = Mode::kOff;
+};
+
 struct WaterHeaterArrays {
-    // State in double (a step changes a tank by ~1e-4 K, below float resolution at 50 C);
-    // parameters in float, which halves the bytes streamed per device-step.
-    std::vector<double> temp_c, draw_next;
-    std::vector<float> t_min_c, inv_band_per_k, gain, tinf_off_c, tinf_on_c;
-    std::vector<float> capacity_j_per_k, ua_w_per_k, tol_k, mean_draw_w_per_k;
-    std::vector<float> power_w, inlet_c, ambient_c, draw_gap_s, draw_w_per_k, band_k;
-    std::vector<std::int32_t> draw_steps_left, timer, lockout;
-    std::vector<float> req_budget;
-    std::vector<Mode> mode;
+    // Parameters in float, which halves the bytes streamed per device-step.
+    std::vector<TankState> st;
+    std::vector<TankConstants> c;
+    std::vector<float> draw_gap_s, draw_w_per_k;
     std::vector<std::uint16_t> group;
     void resize(std::size_t n) {
-        for (auto* v : {&temp_c, &draw_next}) v->resize(n);
-        for (auto* v : {&t_min_c, &inv_band_per_k, &gain, &tinf_off_c, &tinf_on_c,
-                        &capacity_j_per_k, &ua_w_per_k, &tol_k, &mean_draw_w_per_k, &power_w,
-                        &inlet_c, &ambient_c, &draw_gap_s, &draw_w_per_k, &band_k, &req_budget})
-            v->resize(n);
-        for (auto* v : {&draw_steps_left, &timer, &lockout}) v->resize(n);
-        mode.resize(n, Mode::kOff);
+        st.resize(n);
+        c.resize(n);
+        for (auto* v : {&draw_gap_s, &draw_w_per_k}) v->resize(n);
         group.resize(n);
     }
 };
@@ -247,36 +255,38 @@ void Fleet::Impl::init_water_heaters() {
                          fahrenheit_to_celsius(g.inlet_f), fahrenheit_to_celsius(g.ambient_f)};
             // The tank's parameters are stored in float; derive everything from the stored
             // values so the model the fleet steps is exactly the one it books energy with.
-            wh.capacity_j_per_k[u] = static_cast<float>(p.capacity_j_per_k);
-            wh.ua_w_per_k[u] = static_cast<float>(p.ua_w_per_k);
-            p.capacity_j_per_k = wh.capacity_j_per_k[u];
-            p.ua_w_per_k = wh.ua_w_per_k[u];
-            wh.power_w[u] = static_cast<float>(p.power_w);
-            wh.inlet_c[u] = static_cast<float>(p.inlet_c);
-            wh.ambient_c[u] = static_cast<float>(p.ambient_c);
+            wh.c[u].capacity_j_per_k = static_cast<float>(p.capacity_j_per_k);
+            wh.c[u].ua_w_per_k = static_cast<float>(p.ua_w_per_k);
+            p.capacity_j_per_k = wh.c[u].capacity_j_per_k;
+            p.ua_w_per_k = wh.c[u].ua_w_per_k;
+            wh.c[u].power_w = static_cast<float>(p.power_w);
+            wh.c[u].inlet_c = static_cast<float>(p.inlet_c);
+            wh.c[u].ambient_c = static_cast<float>(p.ambient_c);
             const double band_k = fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
-            wh.band_k[u] = static_cast<float>(band_k);
-            wh.t_min_c[u] = static_cast<float>(fahrenheit_to_celsius(set_f - g.band_half_width_f));
-            wh.inv_band_per_k[u] = static_cast<float>(1.0 / band_k);
-            wh.gain[u] = static_cast<float>(-std::expm1(-dt_s * p.ua_w_per_k / p.capacity_j_per_k));
-            wh.tinf_off_c[u] = wh.ambient_c[u];
-            wh.tinf_on_c[u] = static_cast<float>(wh.ambient_c[u] + p.power_w / p.ua_w_per_k);
+            wh.c[u].band_k = static_cast<float>(band_k);
+            wh.c[u].t_min_c =
+                static_cast<float>(fahrenheit_to_celsius(set_f - g.band_half_width_f));
+            wh.c[u].inv_band_per_k = static_cast<float>(1.0 / band_k);
+            wh.c[u].gain =
+                static_cast<float>(-std::expm1(-dt_s * p.ua_w_per_k / p.capacity_j_per_k));
+            wh.c[u].tinf_off_c = wh.c[u].ambient_c;
+            wh.c[u].tinf_on_c = static_cast<float>(wh.c[u].ambient_c + p.power_w / p.ua_w_per_k);
             const double events_per_day = mean_event_gal > 0.0 ? gal_per_day / mean_event_gal : 0.0;
             wh.draw_gap_s[u] = events_per_day > 0.0 ? static_cast<float>(86400.0 / events_per_day)
                                                     : std::numeric_limits<float>::infinity();
-            wh.mean_draw_w_per_k[u] = static_cast<float>(
+            wh.c[u].mean_draw_w_per_k = static_cast<float>(
                 events_per_day / 86400.0 * gpm_to_heat_capacity_flow_w_per_k(mean_flow_gpm) *
                 mean_duration_min * 60.0);
             // Largest one-step drift: the element's heating or the steepest cooling (standby
             // at the band top plus the strongest draw), whichever is larger.
-            const double t_max_c = wh.t_min_c[u] + band_k;
+            const double t_max_c = wh.c[u].t_min_c + band_k;
             const double cool_w = p.ua_w_per_k * (t_max_c - p.ambient_c) +
                                   draw_models.back().flow_max_w_per_k * (t_max_c - p.inlet_c);
-            wh.tol_k[u] =
+            wh.c[u].tol_k =
                 static_cast<float>(dt_s * std::max(p.power_w, cool_w) / p.capacity_j_per_k);
-            wh.temp_c[u] = wh.t_min_c[u] + band_k * rng.uniform();
-            wh.req_budget[u] = static_cast<float>(rng.exponential());
-            wh.draw_next[u] = wh.draw_gap_s[u] * rng.exponential();
+            wh.st[u].temp_c = wh.c[u].t_min_c + band_k * rng.uniform();
+            wh.st[u].req_budget = static_cast<float>(rng.exponential());
+            wh.st[u].draw_next = wh.draw_gap_s[u] * rng.exponential();
             wh.group[u] = static_cast<std::uint16_t>(gi);
         }
     }
@@ -316,10 +326,10 @@ void Fleet::Impl::start_draw(std::int64_t i, core::RandomStream& rng) {
     const double steps = draw_duration_s(i, rng) / dt_s + rng.uniform();
     const auto n = static_cast<std::int32_t>(std::min(steps, 1e6));
     if (n <= 0) return;
-    if (wh.draw_steps_left[u] == 0)
+    if (wh.st[u].draw_steps_left == 0)
         wh.draw_w_per_k[u] =
             static_cast<float>(rng.uniform(m.flow_min_w_per_k, m.flow_max_w_per_k));
-    wh.draw_steps_left[u] += n;  // an event during a draw queues behind it at the same flow
+    wh.st[u].draw_steps_left += n;  // an event during a draw queues behind it at the same flow
 }
 
 template <bool kRecord>
@@ -332,34 +342,18 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
     // Raw pointers: the loop writes through `s` and `out`, and without restrict the compiler
     // reloads every vector's data pointer on each device. The two arrays start_draw() also
     // writes are left without restrict.
-    auto* __restrict w_ambient_c = wh.ambient_c.data();
-    auto* __restrict w_band_k = wh.band_k.data();
-    auto* __restrict w_capacity_j_per_k = wh.capacity_j_per_k.data();
     auto* __restrict w_draw_gap_s = wh.draw_gap_s.data();
-    auto* __restrict w_draw_next = wh.draw_next.data();
-    auto* w_draw_steps_left = wh.draw_steps_left.data();
     auto* w_draw_w_per_k = wh.draw_w_per_k.data();
-    auto* __restrict w_gain = wh.gain.data();
-    auto* __restrict w_inlet_c = wh.inlet_c.data();
-    auto* __restrict w_inv_band_per_k = wh.inv_band_per_k.data();
-    auto* __restrict w_lockout = wh.lockout.data();
-    auto* __restrict w_mean_draw_w_per_k = wh.mean_draw_w_per_k.data();
-    auto* __restrict w_mode = wh.mode.data();
-    auto* __restrict w_power_w = wh.power_w.data();
-    auto* __restrict w_req_budget = wh.req_budget.data();
-    auto* __restrict w_t_min_c = wh.t_min_c.data();
-    auto* __restrict w_temp_c = wh.temp_c.data();
-    auto* __restrict w_timer = wh.timer.data();
-    auto* __restrict w_tinf_off_c = wh.tinf_off_c.data();
-    auto* __restrict w_tinf_on_c = wh.tinf_on_c.data();
-    auto* __restrict w_tol_k = wh.tol_k.data();
-    auto* __restrict w_ua_w_per_k = wh.ua_w_per_k.data();
+    const TankConstants* __restrict w_c = wh.c.data();
+    TankState* w_st = wh.st.data();    // start_draw() writes it too: no restrict
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
     // The block's sums on the stack: written to `block` (shared with the other workers'
     // blocks in one vector) once, not once per device.
     StepSums sums;
     for (std::int64_t i = lo; i < hi; ++i) {
         const auto u = static_cast<std::size_t>(i);
+        const TankConstants& c = w_c[u];
+        TankState& st = w_st[u];
         // Recording, the device's terms go to its record first (what its status report
         // carries) and are rounded into the sums at its end; else straight into the sums,
         // each rounded as it is added. Each field gets at most one term per device, so
@@ -368,53 +362,52 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         auto& s = term_sink<kRecord>(terms, sums);
         // Hot-water draw events arriving in this step (non-homogeneous Poisson process,
         // advanced by comparing the profile's integral with the device's next threshold).
-        if (w_draw_next[u] < f_end) {
+        if (st.draw_next < f_end) {
             core::RandomStream rng(seed, static_cast<std::uint32_t>(i), step,
                                    core::RngPurpose::kHotWaterDraw);
             do {
                 start_draw(i, rng);
-                w_draw_next[u] += w_draw_gap_s[u] * rng.exponential();
-            } while (w_draw_next[u] < f_end);
+                st.draw_next += w_draw_gap_s[u] * rng.exponential();
+            } while (st.draw_next < f_end);
         }
-        Mode m = w_mode[u];
+        Mode m = st.mode;
         const bool on = is_on(m);
-        const double t0 = w_temp_c[u];
-        const double p_w = on ? w_power_w[u] : 0.0;
+        const double t0 = st.temp_c;
+        const double p_w = on ? c.power_w : 0.0;
         double t1;
-        if (w_draw_steps_left[u] > 0) {
-            const TankParams p{w_capacity_j_per_k[u], w_ua_w_per_k[u], w_power_w[u], w_inlet_c[u],
-                               w_ambient_c[u]};
+        if (st.draw_steps_left > 0) {
+            const TankParams p{c.capacity_j_per_k, c.ua_w_per_k, c.power_w, c.inlet_c, c.ambient_c};
             const TankStep r = advance_tank(p, t0, on, w_draw_w_per_k[u], dt_s);
             t1 = r.temp_c;
-            --w_draw_steps_left[u];
-            const double draw_j = w_draw_w_per_k[u] * (r.mean_temp_c - w_inlet_c[u]) * dt_s;
+            --st.draw_steps_left;
+            const double draw_j = w_draw_w_per_k[u] * (r.mean_temp_c - c.inlet_c) * dt_s;
             s.draw_j += draw_j;
-            s.standby_j += p_w * dt_s - w_capacity_j_per_k[u] * (t1 - t0) - draw_j;
+            s.standby_j += p_w * dt_s - c.capacity_j_per_k * (t1 - t0) - draw_j;
         } else {
             // Exact exponential step written as T + (T_inf - T)(1 - e^(-dt/tau)), the gain
             // held in float: its relative error (6e-8) is that of the tiny change, not of T.
-            const double tinf = on ? w_tinf_on_c[u] : w_tinf_off_c[u];
-            t1 = t0 + (tinf - t0) * static_cast<double>(w_gain[u]);
-            s.standby_j += p_w * dt_s - w_capacity_j_per_k[u] * (t1 - t0);
+            const double tinf = on ? c.tinf_on_c : c.tinf_off_c;
+            t1 = t0 + (tinf - t0) * static_cast<double>(c.gain);
+            s.standby_j += p_w * dt_s - c.capacity_j_per_k * (t1 - t0);
         }
-        w_temp_c[u] = t1;
+        st.temp_c = t1;
         s.p_w += p_w;
         s.grid_in_j += p_w * dt_s;
 
-        const double band = w_band_k[u];
-        const double below = w_t_min_c[u] - t1;
-        if (below > w_tol_k[u]) {
+        const double band = c.band_k;
+        const double below = c.t_min_c - t1;
+        if (below > c.tol_k) {
             on ? ++s.draw_excursions : ++s.qos_violations;
-        } else if (-below - band > w_tol_k[u] && on) {
+        } else if (-below - band > c.tol_k && on) {
             ++s.qos_violations;
         }
 
-        if (m == Mode::kCharge && --w_timer[u] == 0) {
+        if (m == Mode::kCharge && --st.timer == 0) {
             m = Mode::kOff;
-            w_lockout[u] = lockout_steps;
+            st.lockout = lockout_steps;
             ++s.expiries;
         }
-        const double z = (t1 - w_t_min_c[u]) * w_inv_band_per_k[u];
+        const double z = (t1 - c.t_min_c) * c.inv_band_per_k;
         if (z < 0.0 && m != Mode::kOptOutOn) {
             m = Mode::kOptOutOn;
             ++s.optout_events;
@@ -424,12 +417,12 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         } else if ((m == Mode::kOptOutOn && z >= margin) ||
                    (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
             m = Mode::kOff;
-            w_lockout[u] = lockout_steps;
+            st.lockout = lockout_steps;
         }
-        if (m != w_mode[u] && w_mode[u] == Mode::kCharge) w_timer[u] = 0;
-        w_mode[u] = m;
+        if (m != st.mode && st.mode == Mode::kCharge) st.timer = 0;
+        st.mode = m;
 
-        const double pw = w_power_w[u];
+        const double pw = c.power_w;
         // Charge hazard at this z (set-point z = 1/2), shared by the request draw and the
         // sustained-power estimate: one division per device-step on the hot path.
         const double mu = z <= 0.0   ? std::numeric_limits<double>::infinity()
@@ -437,20 +430,20 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                                      : (1.0 - z) / z * rate;
         if (m == Mode::kCharge || m == Mode::kOff) s.p_max_w += pw * renewal_on_fraction(z, mu);
         if (m == Mode::kOff) {
-            if (w_lockout[u] > 0) {
-                --w_lockout[u];
+            if (st.lockout > 0) {
+                --st.lockout;
             } else {
                 // Integrated-hazard form of the per-step Bernoulli draw: a request fires once
                 // the summed hazard passes an Exp(1) threshold, so P(request this step) is
                 // exactly 1 - exp(-mu dt) (docs/pem.md, "Request hazard") with one random draw per
                 // request.
                 s.ramp_up_w_per_s += pw * std::min(mu, 1.0 / dt_s);
-                w_req_budget[u] -= static_cast<float>(mu * dt_s);
-                if (w_req_budget[u] <= 0.0f) {
+                st.req_budget -= static_cast<float>(mu * dt_s);
+                if (st.req_budget <= 0.0f) {
                     out.push_back({static_cast<std::uint32_t>(i), static_cast<float>(pw * 1e-3)});
                     core::RandomStream rng(seed, static_cast<std::uint32_t>(i), step,
                                            core::RngPurpose::kRequest);
-                    w_req_budget[u] = static_cast<float>(rng.exponential());
+                    st.req_budget = static_cast<float>(rng.exponential());
                 }
             }
         } else if (m == Mode::kCharge) {
@@ -466,9 +459,9 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         } else {
             ++s.opted_out;
         }
-        s.e_j += w_capacity_j_per_k[u] * (t1 - w_t_min_c[u]);
-        s.p_base_w += tank_baseline_w(w_ua_w_per_k[u], t1, w_ambient_c[u], f_next,
-                                      w_mean_draw_w_per_k[u], w_inlet_c[u]);
+        s.e_j += c.capacity_j_per_k * (t1 - c.t_min_c);
+        s.p_base_w +=
+            tank_baseline_w(c.ua_w_per_k, t1, c.ambient_c, f_next, c.mean_draw_w_per_k, c.inlet_c);
         if constexpr (kRecord) {
             sums.add(terms);
             records[static_cast<std::size_t>(i)] = terms;
@@ -646,7 +639,7 @@ Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* 
     impl_->stats.e_capacity_mwh = e_cap.mwh();
     for (std::int64_t i = 0; i < impl_->nw; ++i) {
         const auto u = static_cast<std::size_t>(i);
-        e += impl_->wh.capacity_j_per_k[u] * (impl_->wh.temp_c[u] - impl_->wh.t_min_c[u]);
+        e += impl_->wh.c[u].capacity_j_per_k * (impl_->wh.st[u].temp_c - impl_->wh.c[u].t_min_c);
     }
     for (std::int64_t j = 0; j < impl_->nb; ++j) {
         const auto u = static_cast<std::size_t>(j);
@@ -676,7 +669,7 @@ double Fleet::e_capacity_j(std::int64_t d) const {
     const auto& im = *impl_;
     if (d < im.nw) {
         const auto u = static_cast<std::size_t>(d);
-        return im.wh.capacity_j_per_k[u] * im.wh.band_k[u];
+        return im.wh.c[u].capacity_j_per_k * im.wh.c[u].band_k;
     }
     return 3.6e6 / im.bat.inv_band_per_kwh[static_cast<std::size_t>(d - im.nw)];
 }
@@ -694,9 +687,9 @@ void Fleet::apply_grants(std::span<const std::uint8_t> granted) {
         const std::int64_t d = r.device;
         if (d < im.nw) {
             const auto u = static_cast<std::size_t>(d);
-            if (im.wh.mode[u] != Mode::kOff) continue;
-            im.wh.mode[u] = Mode::kCharge;
-            im.wh.timer[u] = im.packet_steps;
+            if (im.wh.st[u].mode != Mode::kOff) continue;
+            im.wh.st[u].mode = Mode::kCharge;
+            im.wh.st[u].timer = im.packet_steps;
         } else {
             const auto u = static_cast<std::size_t>(d - im.nw);
             const bool may_discharge = im.bat.mode[u] == Mode::kOptOutOff && r.power_kw < 0;
@@ -737,7 +730,7 @@ const EnergyLedger& Fleet::energy() const {
 }
 
 Mode Fleet::mode(std::int64_t d) const {
-    return d < impl_->nw ? impl_->wh.mode[static_cast<std::size_t>(d)]
+    return d < impl_->nw ? impl_->wh.st[static_cast<std::size_t>(d)].mode
                          : impl_->bat.mode[static_cast<std::size_t>(d - impl_->nw)];
 }
 
@@ -745,14 +738,14 @@ double Fleet::z(std::int64_t d) const {
     const auto& im = *impl_;
     if (d < im.nw) {
         const auto u = static_cast<std::size_t>(d);
-        return (im.wh.temp_c[u] - im.wh.t_min_c[u]) * im.wh.inv_band_per_k[u];
+        return (im.wh.st[u].temp_c - im.wh.c[u].t_min_c) * im.wh.c[u].inv_band_per_k;
     }
     const auto u = static_cast<std::size_t>(d - im.nw);
     return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * im.bat.inv_band_per_kwh[u];
 }
 
 double Fleet::temperature_f(std::int64_t d) const {
-    return d < impl_->nw ? celsius_to_fahrenheit(impl_->wh.temp_c[static_cast<std::size_t>(d)])
+    return d < impl_->nw ? celsius_to_fahrenheit(impl_->wh.st[static_cast<std::size_t>(d)].temp_c)
                          : std::numeric_limits<double>::quiet_NaN();
 }
 
@@ -762,7 +755,7 @@ DeviceReading Fleet::device(std::int64_t d) const {
     r.battery = d >= im.nw;
     // The same expressions as the packet requests' powers (PacketRequest::power_kw).
     r.rating_kw = r.battery ? im.bat.power_kw[static_cast<std::size_t>(d - im.nw)]
-                            : im.wh.power_w[static_cast<std::size_t>(d)] * 1e-3;
+                            : im.wh.c[static_cast<std::size_t>(d)].power_w * 1e-3;
     return r;
 }
 
