@@ -25,20 +25,50 @@ pem::FleetVppOptions million(std::int64_t heaters, std::int64_t batteries) {
     return o;
 }
 
-void BM_FleetStep(benchmark::State& state) {
-    const auto threads = static_cast<unsigned>(state.range(0));
-    core::ThreadPool pool(threads);
-    pem::FleetVpp vpp(million(950000, 50000), 1, &pool);
-    vpp.burn_in();  // 15 min: packets, draws and opt-outs in their usual mix
-    double p_ref = 0.0;
+// Steps a fleet tracking its baseline, after its burn-in (15 min: packets, draws and
+// opt-outs in their usual mix), on range(0) threads.
+void run_fleet_steps(benchmark::State& state, const pem::FleetVppOptions& options) {
+    core::ThreadPool pool(static_cast<unsigned>(state.range(0)));
+    pem::FleetVpp vpp(options, 1, &pool);
+    vpp.burn_in();
     for (auto _ : state) {
-        benchmark::DoNotOptimize(vpp.step(p_ref).p_total_mw);
+        benchmark::DoNotOptimize(vpp.step(0.0).p_total_mw);
     }
     state.counters["device_steps_per_s"] = benchmark::Counter(
         static_cast<double>(vpp.fleet().size()) * static_cast<double>(state.iterations()),
         benchmark::Counter::kIsRate);
 }
+
+void BM_FleetStep(benchmark::State& state) {
+    run_fleet_steps(state, million(950000, 50000));
+}
 BENCHMARK(BM_FleetStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+
+// The same million split as scenarios/fleet-mixed.toml splits its fleet: 50 % water heaters,
+// 4 % batteries, 25 % heat pumps, 21 % EV chargers (starting at 17:00, as cars arrive).
+pem::FleetVppOptions mixed_million() {
+    pem::FleetVppOptions o = million(500000, 40000);
+    pem::HeatPumpOptions h;
+    h.count = 250000;
+    h.power_kw = 4.5;
+    h.min_on_s = h.min_off_s = 60.0;
+    o.fleet.heat_pumps.push_back(h);
+    pem::EvChargerOptions e;
+    e.count = 210000;
+    o.fleet.ev_chargers.push_back(e);
+    o.fleet.start_hour = 17.0;
+    return o;
+}
+
+void BM_MixedFleetStep(benchmark::State& state) {
+    run_fleet_steps(state, mixed_million());
+}
+BENCHMARK(BM_MixedFleetStep)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(3.0);
 
 }  // namespace
 

@@ -31,7 +31,8 @@ packetgrid_test(pem_tests LABEL unit
     SOURCES pem/hazard_test.cpp pem/water_heater_test.cpp pem/battery_test.cpp
             pem/draw_profile_test.cpp pem/fleet_test.cpp pem/coordinator_test.cpp
             pem/grid_battery_test.cpp pem/fleet_report_test.cpp pem/step_sums_test.cpp
-            pem/grant_cutoff_test.cpp pem/cohort_test.cpp
+            pem/grant_cutoff_test.cpp pem/cohort_test.cpp pem/heat_pump_test.cpp
+            pem/device_classes_test.cpp
     LIBS packetgrid::pem)
 packetgrid_test(pem_fleet_tests LABEL integration SOURCES pem/cohort_fleet_test.cpp
     LIBS packetgrid::pem)

@@ -89,6 +89,16 @@ int run_command(const RunArgs& a) {
             if (!pg::report::write_vpp_tracking_figure(result.timeseries, v.name, out.stage(name),
                                                        sc.name + ": VPP '" + v.name + "'", &err))
                 fmt::print(stderr, "warning: figure {} not written: {}\n", name, err);
+            // A fleet reported by kind of device also gets its power split by kind.
+            const auto& j = result.summary["vpp"][v.name];
+            if (!j.contains("classes")) continue;
+            std::vector<std::string> classes;
+            for (const auto& [c, unused] : j["classes"].items()) classes.push_back(c);
+            const std::string split = "vpp_" + v.name + "_classes.png";
+            if (!pg::report::write_class_power_figure(
+                    result.timeseries, v.name, classes, out.stage(split),
+                    sc.name + ": VPP '" + v.name + "', power by kind of device", &err))
+                fmt::print(stderr, "warning: figure {} not written: {}\n", split, err);
         }
     } else {
         fmt::print(stderr, "warning: gnuplot not found; figures not written\n");

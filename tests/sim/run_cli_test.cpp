@@ -80,6 +80,37 @@ TEST(RunCli, FleetTrackingFollowsItsReferenceWithinTwoPercent) {
     EXPECT_TRUE(v["first_saturation_s"].is_null());
 }
 
+// The mixed fleet (docs/pem.md, "A mixed fleet"): every kind of device reported by class,
+// no QoS violation in any, every EV session that ended delivered by its departure (the issue
+// asks >= 0.99; by construction of the opt-out it is 1), the reference inside the reported
+// limits, and the split of power by class in the timeseries summing to the fleet's (each
+// column to 1e-6 MW in the CSV, four of them).
+TEST(RunCli, FleetMixedKeepsEveryClassInItsBandAndDeliversEveryEv) {
+    const fs::path out = scratch("fleet-mixed");
+    ASSERT_EQ(run("run " + (kSource / "scenarios/fleet-mixed.toml").string() + " --out " +
+                  out.string() + " -q"),
+              0);
+    const auto v = nlohmann::json::parse(slurp(out / "summary.json"))["vpp"]["mixed"];
+    EXPECT_EQ(v["qos_violations"], 0);
+    EXPECT_EQ(v["p_ref_outside_limits_periods"], 0);
+    ASSERT_EQ(v["classes"].size(), 4u);
+    for (const auto& [name, c] : v["classes"].items()) EXPECT_EQ(c["qos_violations"], 0) << name;
+    const auto& ev = v["classes"]["ev_charger"];
+    EXPECT_GT(ev["sessions_ended"].get<int>(), 100);  // 340 on this seed
+    EXPECT_GE(ev["on_time_fraction"].get<double>(), 0.99);
+    // A regression bar, not a claim of good tracking: measured 0.39 MW, most of it the heat
+    // pumps' cohort at their band floor in the first half hour.
+    EXPECT_LE(v["tracking_rmse_mw"].get<double>(), 0.5);
+    const auto ts = packetgrid::sim::read_csv_columns(out / "timeseries.csv");
+    const auto& total = ts.at("vpp_mixed_p_total_mw");
+    for (std::size_t k = 0; k < total.size(); k += 97) {
+        double sum = 0.0;
+        for (const char* c : {"water_heater", "battery", "heat_pump", "ev_charger"})
+            sum += ts.at(std::string("vpp_mixed_") + c + "_p_mw")[k];
+        EXPECT_NEAR(sum, total[k], 5e-6) << k;
+    }
+}
+
 TEST(RunCli, BadInputFailsWithoutWritingResults) {
     const fs::path bad = scratch("bad.toml");
     fs::create_directories(bad.parent_path());

@@ -90,8 +90,9 @@ TEST(Scenario, RefusesABandWithMinAboveMax) {
 }
 
 TEST(Scenario, RefusesAnUnknownDeviceType) {
-    expect_refused(replace(kBase, "type = \"battery\"", "type = \"heat_pump\""),
-                   {"case.toml:16:", "heat_pump", "water_heater, battery"});
+    expect_refused(
+        replace(kBase, "type = \"battery\"", "type = \"solar_panel\""),
+        {"case.toml:16:", "solar_panel", "water_heater, battery, heat_pump, ev_charger"});
 }
 
 TEST(Scenario, RefusesMalformedTomlWithItsPosition) {

@@ -37,6 +37,7 @@ enum class RngPurpose : std::uint16_t {
     kReference = 5,
     kSyntheticCase = 6,
     kPriority = 7,
+    kEvSession = 8,  // keyed by (charger, day)
     kTest = 100,
 };
 

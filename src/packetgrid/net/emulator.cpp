@@ -36,6 +36,20 @@ using clock = std::chrono::steady_clock;
 // Messages per frame at most: well inside the server's default size and batch limits.
 constexpr std::size_t kItemsPerFrame = 2000;
 
+DeviceKind device_kind(pem::DeviceClass c) {
+    switch (c) {
+        case pem::DeviceClass::kBattery:
+            return DeviceKind::kBattery;
+        case pem::DeviceClass::kHeatPump:
+            return DeviceKind::kHeatPump;
+        case pem::DeviceClass::kEvCharger:
+            return DeviceKind::kEvCharger;
+        case pem::DeviceClass::kWaterHeater:
+            break;
+    }
+    return DeviceKind::kWaterHeater;
+}
+
 DeviceMode device_mode(pem::Mode m) {
     switch (m) {
         case pem::Mode::kOff:
@@ -193,9 +207,8 @@ class Emulator {
             for (const std::uint32_t d : s.devices) {
                 const pem::DeviceReading r = fleet_.device(d);
                 const auto token = o_.tokens.find(d);
-                hellos.push_back(Hello{d,
-                                       r.battery ? DeviceKind::kBattery : DeviceKind::kWaterHeater,
-                                       r.rating_kw, fleet_.e_capacity_j(d), o_.vpp,
+                hellos.push_back(Hello{d, device_kind(r.device_class), r.rating_kw,
+                                       fleet_.e_capacity_j(d), o_.vpp,
                                        token != o_.tokens.end() ? token->second : std::string()});
             }
             for (std::size_t i = 0; i < hellos.size(); i += kItemsPerFrame) {

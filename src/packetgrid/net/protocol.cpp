@@ -80,7 +80,17 @@ pem::StepTerms step_terms(const Status& s) {
 }
 
 const char* to_string(DeviceKind kind) {
-    return kind == DeviceKind::kBattery ? "battery" : "water_heater";
+    switch (kind) {
+        case DeviceKind::kBattery:
+            return "battery";
+        case DeviceKind::kHeatPump:
+            return "heat_pump";
+        case DeviceKind::kEvCharger:
+            return "ev_charger";
+        case DeviceKind::kWaterHeater:
+            break;
+    }
+    return "water_heater";
 }
 const char* to_string(PacketMode mode) {
     return mode == PacketMode::kDischarge ? "discharge" : "charge";
@@ -226,7 +236,9 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
         h.device = static_cast<std::uint32_t>(device);
         if (!r.choice("kind",
                       {std::pair{"water_heater", DeviceKind::kWaterHeater},
-                       std::pair{"battery", DeviceKind::kBattery}},
+                       std::pair{"battery", DeviceKind::kBattery},
+                       std::pair{"heat_pump", DeviceKind::kHeatPump},
+                       std::pair{"ev_charger", DeviceKind::kEvCharger}},
                       &h.kind) ||
             !r.number("rating_kw", 1e-3, 1e4, &h.rating_kw) ||
             !r.number("e_cap_j", 0.0, 1e10, &h.e_cap_j, false) ||

@@ -41,7 +41,10 @@ enum class ErrorCode {
 inline constexpr int kErrorCodeCount = static_cast<int>(ErrorCode::kWrongShard) + 1;
 const char* to_string(ErrorCode code);
 
-enum class DeviceKind : std::uint8_t { kWaterHeater, kBattery };
+/// What a device is; only a battery may discharge. The values are stored (the server's
+/// state store): append, never renumber.
+enum class DeviceKind : std::uint8_t { kWaterHeater, kBattery, kHeatPump, kEvCharger };
+inline constexpr int kDeviceKindCount = 4;
 enum class PacketMode : std::uint8_t { kCharge, kDischarge };
 /// What a device is doing, as it reports it.
 enum class DeviceMode : std::uint8_t { kIdle, kCharging, kDischarging, kOptedOut };

@@ -6,6 +6,7 @@
 #include "packetgrid/pem/fleet.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -13,6 +14,9 @@
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/core/rng.hpp"
 #include "packetgrid/core/sim_time.hpp"
+#include "packetgrid/pem/detail/device_step.hpp"
+#include "packetgrid/pem/detail/ev_fleet.hpp"
+#include "packetgrid/pem/detail/heat_pump_fleet.hpp"
 
 namespace packetgrid::pem {
 
@@ -21,17 +25,11 @@ namespace {
 // Devices per parallel task (the sums are integers, so any split gives the same bits).
 constexpr std::int64_t kBlock = kFleetBlockDevices;
 
-// Where a device's terms are written: its record, or the block's sums (the same field names).
-template <bool kRecord>
-auto& term_sink(StepTerms& record, StepSums& sums) {
-    if constexpr (kRecord)
-        return record;
-    else
-        return sums;
-}
+using detail::is_on;
+using detail::term_sink;
 
-bool is_on(Mode m) {
-    return m == Mode::kCharge || m == Mode::kOptOutOn;
+std::int64_t blocks_of(std::int64_t devices) {
+    return (devices + kBlock - 1) / kBlock;
 }
 
 // A tank's forecast uncoordinated mean power, W: standby loss plus the expected draws of the
@@ -103,6 +101,7 @@ struct Fleet::Impl {
     std::uint64_t seed;
     core::ThreadPool* pool;
     DrawProfile profile;
+    double clock_start_hour;  // time of day at the start of the clock
     double dt_s;
     int packet_steps;
     int lockout_steps;
@@ -110,16 +109,21 @@ struct Fleet::Impl {
     double margin;
     std::int64_t burn_in_steps;
     std::uint64_t step = 0;  // steps simulated since the start of the burn-in
-    std::int64_t nw = 0, nb = 0;
+    std::int64_t nw = 0, nb = 0, nh = 0, ne = 0;
     WaterHeaterArrays wh;
     BatteryArrays bat;
+    detail::HeatPumpFleet hp;
+    detail::EvFleet ev;
     std::vector<DrawModel> draw_models;
     std::vector<StepSums> block_sums;
     bool record = false;
     std::vector<StepTerms> records;  // per device, when recording
     std::vector<std::vector<PacketRequest>> block_requests;
     std::vector<PacketRequest> requests;
+    std::vector<EvSessionTally> block_sessions;
+    EvSessionTally sessions;
     FleetStepStats stats;
+    std::array<FleetStepStats, kDeviceClasses> class_stats;
     EnergyLedger ledger;
 
     Impl(const FleetOptions& o, std::uint64_t s, core::ThreadPool* p)
@@ -128,6 +132,7 @@ struct Fleet::Impl {
           pool(p),
           profile(o.draw_profile,
                   std::fmod(o.start_hour - std::fmod(o.burn_in_h, 24.0) + 48.0, 24.0)),
+          clock_start_hour(std::fmod(o.start_hour - std::fmod(o.burn_in_h, 24.0) + 48.0, 24.0)),
           dt_s(o.device_step_s),
           packet_steps(static_cast<int>(std::llround(o.pem.packet_s / o.device_step_s))),
           lockout_steps(static_cast<int>(std::llround(o.pem.lockout_s / o.device_step_s))),
@@ -135,12 +140,33 @@ struct Fleet::Impl {
           margin(o.pem.reentry_margin),
           burn_in_steps(o.burn_in_steps()) {}
 
-    std::int64_t wh_blocks() const { return (nw + kBlock - 1) / kBlock; }
-    std::int64_t blocks() const { return wh_blocks() + (nb + kBlock - 1) / kBlock; }
+    std::array<std::int64_t, kDeviceClasses> counts() const { return {nw, nb, nh, ne}; }
+    std::int64_t blocks() const {
+        std::int64_t n = 0;
+        for (const auto c : counts()) n += blocks_of(c);
+        return n;
+    }
+    // Outdoor temperature at a time of the clock: the hourly profile, linear in between.
+    double outdoor_c(double clock_s) const {
+        const double hour = std::fmod(clock_start_hour + clock_s / 3600.0, 24.0);
+        const auto i = static_cast<std::size_t>(hour);
+        const auto& f = options.outdoor_temp_f;
+        const double frac = hour - static_cast<double>(i);
+        return fahrenheit_to_celsius(f[i % 24] + frac * (f[(i + 1) % 24] - f[i % 24]));
+    }
+    detail::StepContext step_context() const;
+    // A device's class and its index among its class.
+    std::pair<DeviceClass, std::size_t> locate(std::int64_t d) const {
+        const auto n = counts();
+        int k = 0;
+        while (k + 1 < kDeviceClasses && d >= n[static_cast<std::size_t>(k)])
+            d -= n[static_cast<std::size_t>(k++)];
+        return {static_cast<DeviceClass>(k), static_cast<std::size_t>(d)};
+    }
 
     void init_water_heaters();
     void init_batteries();
-    void run_block(std::int64_t b, double f_end, double f_next);
+    void run_block(std::int64_t b, double f_end, double f_next, const detail::StepContext& ctx);
     template <bool kRecord>
     void step_water_heaters(std::int64_t lo,
                             std::int64_t hi,
@@ -167,67 +193,9 @@ struct Fleet::Impl {
     }
     // The same from a hazard already computed (the water-heater loop shares its division).
     double renewal_on_fraction(double z, double mu) const {
-        if (z <= 0.0) return 1.0;
-        if (z >= 1.0) return 0.0;
-        const double dm = packet_steps * dt_s * mu;
-        return dm / (1.0 + dm);
+        return detail::renewal_on_fraction(z, mu, packet_steps * dt_s);
     }
 };
-
-std::int64_t FleetOptions::device_count() const {
-    std::int64_t n = 0;
-    for (const auto& g : water_heaters) n += g.count;
-    for (const auto& g : batteries) n += g.count;
-    return n;
-}
-
-std::int64_t FleetOptions::burn_in_steps() const {
-    return std::llround(burn_in_h * 3600.0 / device_step_s);
-}
-
-bool FleetOptions::is_valid(core::Refusal* why) const {
-    if (!core::check_rules(*this, why) || !pem.is_valid(why)) return false;
-    PG_CHECK_OPTION(why, device_step_s,
-                    core::is_whole_us(device_step_s) && device_step_s <= 3600.0);
-    const double packet_steps = pem.packet_s / device_step_s;
-    if (std::abs(packet_steps - std::round(packet_steps)) > 1e-9 || packet_steps < 1.0)
-        return core::refuse(why, "packet_s", pem.packet_s,
-                            "packet_s a whole multiple of device_step_s");
-    const double lockout_steps = pem.lockout_s / device_step_s;
-    if (std::abs(lockout_steps - std::round(lockout_steps)) > 1e-9)
-        return core::refuse(why, "lockout_s", pem.lockout_s,
-                            "lockout_s a whole multiple of device_step_s");
-    PG_CHECK_OPTION(why, start_hour, start_hour >= 0.0 && start_hour < 24.0);
-    const auto n_devices = device_count();
-    if (n_devices <= 0)
-        return core::refuse(why, "devices", n_devices, "a fleet has at least one device");
-    if (n_devices > std::numeric_limits<std::uint32_t>::max() / 2)
-        return core::refuse(why, "devices", n_devices, "at most 2^31 devices per fleet");
-    for (const auto& g : water_heaters)
-        if (!g.is_valid(why)) return false;
-    for (const auto& g : batteries)
-        if (!g.is_valid(why)) return false;
-    // The step sums are int64 in uW and mJ (step_sums.hpp). Bound the rated power and the
-    // band energy so that every sum keeps a factor of 9 of headroom (a baseline forecast or
-    // an energy beyond its band stays within it).
-    double rated_w = 0.0, band_j = 0.0;
-    for (const auto& g : water_heaters) {
-        rated_w += static_cast<double>(g.count) * g.power_kw * 1e3;
-        band_j += static_cast<double>(g.count) * gallons_to_heat_capacity_j_per_k(g.tank_gal) *
-                  fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
-    }
-    for (const auto& g : batteries) {
-        rated_w += static_cast<double>(g.count) * g.power_kw * 1e3;
-        band_j += static_cast<double>(g.count) * g.capacity_kwh * 3.6e6;
-    }
-    if (rated_w * kFixedPerW > 1e18)
-        return core::refuse(why, "devices", rated_w * 1e-9,
-                            "at most 1,000 GW of rated power per fleet (GW given)");
-    if (band_j * kFixedPerJ > 1e18)
-        return core::refuse(why, "devices", band_j / 3.6e12,
-                            "at most 278 GWh of band energy per fleet (GWh given)");
-    return true;
-}
 
 void Fleet::Impl::init_water_heaters() {
     wh.resize(static_cast<std::size_t>(nw));
@@ -576,24 +544,59 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
     block = sums;
 }
 
-void Fleet::Impl::run_block(std::int64_t b, double f_end, double f_next) {
-    StepSums& s = block_sums[static_cast<std::size_t>(b)];
+void Fleet::Impl::run_block(std::int64_t b,
+                            double f_end,
+                            double f_next,
+                            const detail::StepContext& ctx) {
+    const auto ub = static_cast<std::size_t>(b);
+    StepSums& s = block_sums[ub];
     s = StepSums{};
-    auto& out = block_requests[static_cast<std::size_t>(b)];
+    auto& out = block_requests[ub];
     out.clear();
-    if (b < wh_blocks()) {
-        const std::int64_t lo = b * kBlock;
-        if (record)
-            step_water_heaters<true>(lo, std::min(nw, lo + kBlock), s, out, f_end, f_next);
-        else
-            step_water_heaters<false>(lo, std::min(nw, lo + kBlock), s, out, f_end, f_next);
-    } else {
-        const std::int64_t lo = (b - wh_blocks()) * kBlock;
-        if (record)
-            step_batteries<true>(lo, std::min(nb, lo + kBlock), s, out);
-        else
-            step_batteries<false>(lo, std::min(nb, lo + kBlock), s, out);
+    block_sessions[ub] = EvSessionTally{};
+    // Blocks are numbered class by class; find this one's class and devices.
+    const auto n = counts();
+    int k = 0;
+    for (; b >= blocks_of(n[static_cast<std::size_t>(k)]); ++k)
+        b -= blocks_of(n[static_cast<std::size_t>(k)]);
+    const std::int64_t lo = b * kBlock;
+    const std::int64_t hi = std::min(n[static_cast<std::size_t>(k)], lo + kBlock);
+    StepTerms* rec = record ? records.data() : nullptr;
+    switch (static_cast<DeviceClass>(k)) {
+        case DeviceClass::kWaterHeater:
+            if (record)
+                step_water_heaters<true>(lo, hi, s, out, f_end, f_next);
+            else
+                step_water_heaters<false>(lo, hi, s, out, f_end, f_next);
+            break;
+        case DeviceClass::kBattery:
+            if (record)
+                step_batteries<true>(lo, hi, s, out);
+            else
+                step_batteries<false>(lo, hi, s, out);
+            break;
+        case DeviceClass::kHeatPump:
+            hp.step(lo, hi, ctx, s, out, rec);
+            break;
+        case DeviceClass::kEvCharger:
+            ev.step(lo, hi, ctx, s, block_sessions[ub], out, rec);
+            break;
     }
+}
+
+detail::StepContext Fleet::Impl::step_context() const {
+    detail::StepContext c;
+    c.seed = seed;
+    c.step = step;
+    c.dt_s = dt_s;
+    c.clock_s = static_cast<double>(step) * dt_s;
+    c.packet_steps = packet_steps;
+    c.lockout_steps = lockout_steps;
+    c.mttr_s = mttr_s;
+    c.margin = margin;
+    c.outdoor_c = outdoor_c(c.clock_s + 0.5 * dt_s);
+    c.outdoor_next_c = outdoor_c(c.clock_s + 1.5 * dt_s);
+    return c;
 }
 
 const FleetStepStats& Fleet::Impl::advance() {
@@ -601,18 +604,30 @@ const FleetStepStats& Fleet::Impl::advance() {
     const double f_end = profile.cumulative(t_start + dt_s);
     // Mean profile multiplier over the next step, for the baseline forecast.
     const double f_next = (profile.cumulative(t_start + 2.0 * dt_s) - f_end) / dt_s;
+    const detail::StepContext ctx = step_context();
     const auto nblocks = static_cast<std::size_t>(blocks());
-    auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_end, f_next); };
+    auto task = [&](std::size_t b) { run_block(static_cast<std::int64_t>(b), f_end, f_next, ctx); };
     if (pool != nullptr) {
         pool->parallel_for(nblocks, task);
     } else {
         for (std::size_t b = 0; b < nblocks; ++b) task(b);
     }
-    StepSums t;
+    // Integer sums: per class, then the fleet's as the sum of the classes, in any order.
+    std::array<StepSums, kDeviceClasses> by_class;
     requests.clear();
-    for (std::size_t b = 0; b < nblocks; ++b) {
-        t.add(block_sums[b]);
-        requests.insert(requests.end(), block_requests[b].begin(), block_requests[b].end());
+    std::size_t b = 0;
+    const auto n = counts();
+    for (std::size_t k = 0; k < by_class.size(); ++k) {
+        for (std::int64_t i = 0; i < blocks_of(n[k]); ++i, ++b) {
+            by_class[k].add(block_sums[b]);
+            requests.insert(requests.end(), block_requests[b].begin(), block_requests[b].end());
+            sessions.add(block_sessions[b]);
+        }
+    }
+    StepSums t;
+    for (std::size_t k = 0; k < by_class.size(); ++k) {
+        t.add(by_class[k]);
+        set_stats_from_sums(by_class[k], &class_stats[k]);
     }
     ++step;
     set_stats_from_sums(t, &stats);
@@ -626,26 +641,88 @@ const FleetStepStats& Fleet::Impl::advance() {
 
 Fleet::Fleet(const FleetOptions& options, std::uint64_t seed, core::ThreadPool* pool) {
     impl_ = std::make_unique<Impl>(core::require_valid(options, "fleet"), seed, pool);
-    for (const auto& g : options.water_heaters) impl_->nw += g.count;
-    for (const auto& g : options.batteries) impl_->nb += g.count;
-    impl_->init_water_heaters();
-    impl_->init_batteries();
-    impl_->block_sums.resize(static_cast<std::size_t>(impl_->blocks()));
-    impl_->block_requests.resize(static_cast<std::size_t>(impl_->blocks()));
+    auto& im = *impl_;
+    for (const auto& g : options.water_heaters) im.nw += g.count;
+    for (const auto& g : options.batteries) im.nb += g.count;
+    for (const auto& g : options.heat_pumps) im.nh += g.count;
+    for (const auto& g : options.ev_chargers) im.ne += g.count;
+    im.init_water_heaters();
+    im.init_batteries();
+    im.hp.init(options.heat_pumps, seed, static_cast<std::uint32_t>(im.nw + im.nb), im.dt_s);
+    im.ev.init(options.ev_chargers, seed, static_cast<std::uint32_t>(im.nw + im.nb + im.nh),
+               im.clock_start_hour);
+    const auto nblocks = static_cast<std::size_t>(im.blocks());
+    im.block_sums.resize(nblocks);
+    im.block_requests.resize(nblocks);
+    im.block_sessions.resize(nblocks);
     // Rounded per device like the step sums, so that a server summing the same capacities
-    // from its devices' reports gets the same bits.
-    FixedEnergy e_cap, e;
-    for (std::int64_t d = 0; d < size(); ++d) e_cap += e_capacity_j(d);
-    impl_->stats.e_capacity_mwh = e_cap.mwh();
-    for (std::int64_t i = 0; i < impl_->nw; ++i) {
-        const auto u = static_cast<std::size_t>(i);
-        e += impl_->wh.c[u].capacity_j_per_k * (impl_->wh.st[u].temp_c - impl_->wh.c[u].t_min_c);
+    // from its devices' reports gets the same bits. The state is the initial one, before
+    // any step.
+    std::array<FixedEnergy, kDeviceClasses> e_cap, e;
+    for (int k = 0; k < kDeviceClasses; ++k) {
+        const auto c = static_cast<DeviceClass>(k);
+        const std::int64_t first = class_first_device(c);
+        for (std::int64_t d = first; d < first + class_count(c); ++d) {
+            e_cap[static_cast<std::size_t>(k)] += e_capacity_j(d);
+            e[static_cast<std::size_t>(k)] += energy_j(d);
+        }
     }
-    for (std::int64_t j = 0; j < impl_->nb; ++j) {
-        const auto u = static_cast<std::size_t>(j);
-        e += (impl_->bat.e_kwh[u] - impl_->bat.e_min_kwh[u]) * 3.6e6;
+    FixedEnergy cap_total, e_total;
+    for (std::size_t k = 0; k < e.size(); ++k) {
+        cap_total += e_cap[k];
+        e_total += e[k];
+        im.class_stats[k].e_capacity_mwh = e_cap[k].mwh();
+        im.class_stats[k].e_mwh = e[k].mwh();
     }
-    impl_->stats.e_mwh = e.mwh();  // the initial state, before any step
+    im.stats.e_capacity_mwh = cap_total.mwh();
+    im.stats.e_mwh = e_total.mwh();
+}
+
+double Fleet::energy_j(std::int64_t d) const {
+    const auto& im = *impl_;
+    if (d < im.nw) {
+        const auto u = static_cast<std::size_t>(d);
+        return im.wh.c[u].capacity_j_per_k * (im.wh.st[u].temp_c - im.wh.c[u].t_min_c);
+    }
+    d -= im.nw;
+    if (d < im.nb) {
+        const auto u = static_cast<std::size_t>(d);
+        return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * 3.6e6;
+    }
+    d -= im.nb;
+    if (d < im.nh) return im.hp.e_j(d);
+    return im.ev.e_j(d - im.nh, static_cast<double>(im.step) * im.dt_s);
+}
+
+std::int64_t Fleet::class_count(DeviceClass c) const {
+    return impl_->counts()[static_cast<std::size_t>(c)];
+}
+
+std::int64_t Fleet::class_first_device(DeviceClass c) const {
+    std::int64_t first = 0;
+    for (int k = 0; k < static_cast<int>(c); ++k)
+        first += impl_->counts()[static_cast<std::size_t>(k)];
+    return first;
+}
+
+const FleetStepStats& Fleet::class_stats(DeviceClass c) const {
+    return impl_->class_stats[static_cast<std::size_t>(c)];
+}
+
+const EvSessionTally& Fleet::ev_sessions() const {
+    return impl_->sessions;
+}
+
+const EvSession& Fleet::ev_session(std::int64_t d) const {
+    const auto [c, u] = impl_->locate(d);
+    if (c != DeviceClass::kEvCharger)
+        throw core::ConfigError("fleet: device " + std::to_string(d) + " is not an EV charger");
+    return impl_->ev.session(static_cast<std::int64_t>(u));
+}
+
+bool Fleet::ev_plugged(std::int64_t d) const {
+    const auto [c, u] = impl_->locate(d);
+    return c == DeviceClass::kEvCharger && impl_->ev.plugged(static_cast<std::int64_t>(u));
 }
 
 Fleet::~Fleet() = default;
@@ -667,11 +744,18 @@ std::span<const StepTerms> Fleet::device_records() const {
 
 double Fleet::e_capacity_j(std::int64_t d) const {
     const auto& im = *impl_;
-    if (d < im.nw) {
-        const auto u = static_cast<std::size_t>(d);
-        return im.wh.c[u].capacity_j_per_k * im.wh.c[u].band_k;
+    const auto [c, u] = im.locate(d);
+    switch (c) {
+        case DeviceClass::kWaterHeater:
+            return im.wh.c[u].capacity_j_per_k * im.wh.c[u].band_k;
+        case DeviceClass::kBattery:
+            return 3.6e6 / im.bat.inv_band_per_kwh[u];
+        case DeviceClass::kHeatPump:
+            return im.hp.e_capacity_j(static_cast<std::int64_t>(u));
+        case DeviceClass::kEvCharger:
+            break;
     }
-    return 3.6e6 / im.bat.inv_band_per_kwh[static_cast<std::size_t>(d - im.nw)];
+    return im.ev.e_capacity_j(static_cast<std::int64_t>(u));
 }
 
 std::span<const PacketRequest> Fleet::requests() const {
@@ -684,24 +768,27 @@ void Fleet::apply_grants(std::span<const std::uint8_t> granted) {
     for (std::size_t k = 0; k < n; ++k) {
         if (granted[k] == 0) continue;
         const PacketRequest& r = im.requests[k];
-        const std::int64_t d = r.device;
-        if (d < im.nw) {
-            const auto u = static_cast<std::size_t>(d);
+        const auto [c, u] = im.locate(r.device);
+        const auto su = static_cast<std::int64_t>(u);
+        if (c == DeviceClass::kWaterHeater) {
             if (im.wh.st[u].mode != Mode::kOff) continue;
             im.wh.st[u].mode = Mode::kCharge;
             im.wh.st[u].timer = im.packet_steps;
-        } else {
-            const auto u = static_cast<std::size_t>(d - im.nw);
+        } else if (c == DeviceClass::kBattery) {
             const bool may_discharge = im.bat.mode[u] == Mode::kOptOutOff && r.power_kw < 0;
             if (im.bat.mode[u] != Mode::kOff && !may_discharge) continue;
             im.bat.mode[u] = r.power_kw > 0 ? Mode::kCharge : Mode::kDischarge;
             im.bat.timer[u] = im.packet_steps;
+        } else if (c == DeviceClass::kHeatPump) {
+            im.hp.grant(su, im.packet_steps);
+        } else {
+            im.ev.grant(su, im.packet_steps);
         }
     }
 }
 
 std::int64_t Fleet::size() const {
-    return impl_->nw + impl_->nb;
+    return impl_->nw + impl_->nb + impl_->nh + impl_->ne;
 }
 std::int64_t Fleet::water_heater_count() const {
     return impl_->nw;
@@ -730,32 +817,66 @@ const EnergyLedger& Fleet::energy() const {
 }
 
 Mode Fleet::mode(std::int64_t d) const {
-    return d < impl_->nw ? impl_->wh.st[static_cast<std::size_t>(d)].mode
-                         : impl_->bat.mode[static_cast<std::size_t>(d - impl_->nw)];
+    const auto& im = *impl_;
+    const auto [c, u] = im.locate(d);
+    switch (c) {
+        case DeviceClass::kWaterHeater:
+            return im.wh.st[u].mode;
+        case DeviceClass::kBattery:
+            return im.bat.mode[u];
+        case DeviceClass::kHeatPump:
+            return im.hp.mode(static_cast<std::int64_t>(u));
+        case DeviceClass::kEvCharger:
+            break;
+    }
+    return im.ev.mode(static_cast<std::int64_t>(u));
 }
 
 double Fleet::z(std::int64_t d) const {
     const auto& im = *impl_;
-    if (d < im.nw) {
-        const auto u = static_cast<std::size_t>(d);
-        return (im.wh.st[u].temp_c - im.wh.c[u].t_min_c) * im.wh.c[u].inv_band_per_k;
+    const auto [c, u] = im.locate(d);
+    switch (c) {
+        case DeviceClass::kWaterHeater:
+            return (im.wh.st[u].temp_c - im.wh.c[u].t_min_c) * im.wh.c[u].inv_band_per_k;
+        case DeviceClass::kBattery:
+            return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * im.bat.inv_band_per_kwh[u];
+        case DeviceClass::kHeatPump:
+            return im.hp.z(static_cast<std::int64_t>(u));
+        case DeviceClass::kEvCharger:
+            break;
     }
-    const auto u = static_cast<std::size_t>(d - im.nw);
-    return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * im.bat.inv_band_per_kwh[u];
+    return im.ev.z(static_cast<std::int64_t>(u), static_cast<double>(im.step) * im.dt_s);
 }
 
 double Fleet::temperature_f(std::int64_t d) const {
-    return d < impl_->nw ? celsius_to_fahrenheit(impl_->wh.st[static_cast<std::size_t>(d)].temp_c)
-                         : std::numeric_limits<double>::quiet_NaN();
+    const auto& im = *impl_;
+    const auto [c, u] = im.locate(d);
+    if (c == DeviceClass::kWaterHeater) return celsius_to_fahrenheit(im.wh.st[u].temp_c);
+    if (c == DeviceClass::kHeatPump)
+        return celsius_to_fahrenheit(im.hp.air_c(static_cast<std::int64_t>(u)));
+    return std::numeric_limits<double>::quiet_NaN();
 }
 
 DeviceReading Fleet::device(std::int64_t d) const {
     const auto& im = *impl_;
+    const auto [c, u] = im.locate(d);
     DeviceReading r;
-    r.battery = d >= im.nw;
+    r.device_class = c;
     // The same expressions as the packet requests' powers (PacketRequest::power_kw).
-    r.rating_kw = r.battery ? im.bat.power_kw[static_cast<std::size_t>(d - im.nw)]
-                            : im.wh.c[static_cast<std::size_t>(d)].power_w * 1e-3;
+    switch (c) {
+        case DeviceClass::kWaterHeater:
+            r.rating_kw = im.wh.c[u].power_w * 1e-3;
+            break;
+        case DeviceClass::kBattery:
+            r.rating_kw = im.bat.power_kw[u];
+            break;
+        case DeviceClass::kHeatPump:
+            r.rating_kw = im.hp.power_kw(static_cast<std::int64_t>(u));
+            break;
+        case DeviceClass::kEvCharger:
+            r.rating_kw = im.ev.power_kw(static_cast<std::int64_t>(u));
+            break;
+    }
     return r;
 }
 

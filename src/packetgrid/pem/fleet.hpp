@@ -4,16 +4,20 @@
 // Sign convention: fleet power is consumption-positive (W into the fleet > 0). A charge
 // request asks for +p, a battery's discharge request for -p.
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "packetgrid/core/fields.hpp"
 #include "packetgrid/core/thread_pool.hpp"
 #include "packetgrid/pem/battery.hpp"
 #include "packetgrid/pem/draw_profile.hpp"
+#include "packetgrid/pem/ev_charger.hpp"
+#include "packetgrid/pem/heat_pump.hpp"
 #include "packetgrid/pem/pem_policy.hpp"
 #include "packetgrid/pem/step_sums.hpp"
 #include "packetgrid/pem/water_heater.hpp"
@@ -26,10 +30,28 @@ struct PacketRequest {
     float power_kw = 0.0f;     ///< signed change in fleet power if granted
 };
 
+/// The kinds of device a fleet holds, in the order it numbers them.
+enum class DeviceClass : std::uint8_t { kWaterHeater, kBattery, kHeatPump, kEvCharger };
+inline constexpr int kDeviceClasses = 4;
+inline constexpr std::pair<DeviceClass, const char*> kDeviceClassNames[] = {
+    {DeviceClass::kWaterHeater, "water_heater"},
+    {DeviceClass::kBattery, "battery"},
+    {DeviceClass::kHeatPump, "heat_pump"},
+    {DeviceClass::kEvCharger, "ev_charger"},
+};
+const char* to_string(DeviceClass c);
+
+/// The 24 hourly outdoor temperatures of the default day, deg F: a cold winter day, 26 F
+/// before dawn to 42 F mid-afternoon.
+std::vector<double> default_outdoor_temp_f();
+
 struct FleetOptions {
-    /// Device groups; the fleet numbers water heaters first, then batteries, in group order.
+    /// Device groups; the fleet numbers water heaters first, then batteries, heat pumps and
+    /// EV chargers, each kind in group order.
     std::vector<WaterHeaterOptions> water_heaters;
     std::vector<BatteryOptions> batteries;
+    std::vector<HeatPumpOptions> heat_pumps;
+    std::vector<EvChargerOptions> ev_chargers;
     PemOptions pem;
     /// Device step (request and decision period), seconds; a whole number of microseconds.
     double device_step_s = 2.0;
@@ -41,6 +63,10 @@ struct FleetOptions {
     double start_hour = 6.0;
     /// The 24 hourly multipliers of hot-water use (see DrawProfile).
     std::vector<double> draw_profile = DrawProfile::default_hourly();
+    /// Outdoor temperature at each hour of the day, deg F (24 values, hour 0 first), linear
+    /// in between and held over each device step at its midpoint: what the heat pumps'
+    /// houses lose heat to (or gain it from).
+    std::vector<double> outdoor_temp_f = default_outdoor_temp_f();
 
     std::int64_t device_count() const;
     /// Device steps from the start of the clock to t = 0: the burn-in's length. The VPP
@@ -54,9 +80,15 @@ struct FleetOptions {
         v("burn_in_h", burn_in_h,
           {"h", "simulated before t = 0 so the fleet starts desynchronized"});
         v("draw_profile", draw_profile, {"", "24 hourly hot-water multipliers"});
+        v("outdoor_temp_f", outdoor_temp_f, {"F", "24 hourly outdoor temperatures"});
         PG_RULE(v, burn_in_h, burn_in_h >= 0.0 && burn_in_h <= 240.0);
         v.rule("draw_profile", draw_profile, DrawProfile::is_valid_hourly(draw_profile),
                "24 hourly values >= 0 with a positive sum");
+        v.rule("outdoor_temp_f", outdoor_temp_f,
+               outdoor_temp_f.size() == 24 &&
+                   std::all_of(outdoor_temp_f.begin(), outdoor_temp_f.end(),
+                               [](double f) { return f >= -60.0 && f <= 130.0; }),
+               "24 hourly values in [-60, 130] F");
     }
     /// The field list's rules, then those that tie the fleet to its step and devices.
     bool is_valid(core::Refusal* why = nullptr) const;
@@ -103,11 +135,23 @@ struct EnergyLedger {
 /// What a device says of itself when it registers (the network emulator's hello); its
 /// reports of each step are its StepTerms record.
 struct DeviceReading {
-    bool battery = false;
+    DeviceClass device_class = DeviceClass::kWaterHeater;
     double rating_kw = 0.0;  ///< packet power
 };
 
-/// A fleet of packetized water heaters and batteries as a structure of arrays.
+/// Charging sessions of a fleet's EV chargers that have ended (the car left), and how many of
+/// them had all their energy by then.
+struct EvSessionTally {
+    std::int64_t ended = 0, on_time = 0;
+    void add(const EvSessionTally& o) {
+        ended += o.ended;
+        on_time += o.on_time;
+    }
+};
+
+/// A fleet of packetized water heaters, batteries, heat pumps and EV chargers: the water
+/// heaters and batteries as structures of arrays (the hot loops), the others as arrays of
+/// records.
 ///
 /// Stepping is data-parallel over blocks of devices; the sums are integers (StepSums) and
 /// every random draw is keyed by (seed, device, step), so the results are bit-identical for
@@ -133,6 +177,17 @@ class Fleet {
 
     std::int64_t size() const;
     std::int64_t water_heater_count() const;
+    /// Devices of one class, and the fleet index of its first.
+    std::int64_t class_count(DeviceClass c) const;
+    std::int64_t class_first_device(DeviceClass c) const;
+    /// The step statistics of one class's devices alone (the fleet's are their sum).
+    const FleetStepStats& class_stats(DeviceClass c) const;
+    /// EV charging sessions ended so far, burn-in included.
+    const EvSessionTally& ev_sessions() const;
+    /// An EV charger's session: the one plugged in, else the next (clock seconds).
+    const EvSession& ev_session(std::int64_t device) const;
+    /// Whether an EV charger has a car plugged in.
+    bool ev_plugged(std::int64_t device) const;
     /// Seconds since t = 0 at the end of the last step (negative during burn-in).
     double time_s() const;
     double device_step_s() const;
@@ -152,12 +207,15 @@ class Fleet {
     std::span<const StepTerms> device_records() const;
     /// A device's stored energy at its band ceiling, J (the fleet's capacity sums it).
     double e_capacity_j(std::int64_t device) const;
+    /// A device's stored energy above its band floor now, J (the fleet's e_mwh sums it).
+    double energy_j(std::int64_t device) const;
 
     Mode mode(std::int64_t device) const;
     /// Normalized state z (0 at the band floor, 1 at the ceiling) of one device.
     double z(std::int64_t device) const;
     DeviceReading device(std::int64_t device) const;
-    /// Tank temperature in deg F (water heaters only).
+    /// Tank temperature (water heaters) or indoor air temperature (heat pumps), deg F; NaN
+    /// for the other classes.
     double temperature_f(std::int64_t device) const;
 
   private:

@@ -67,6 +67,28 @@ bool write_vpp_tracking_figure(const std::filesystem::path& csv,
     return run_gnuplot(s.str(), error);
 }
 
+bool write_class_power_figure(const std::filesystem::path& csv,
+                              const std::string& vpp,
+                              const std::vector<std::string>& classes,
+                              const std::filesystem::path& png,
+                              const std::string& title,
+                              std::string* error) {
+    static const char* const kColours[] = {"#1f77b4", "#2ca02c", "#d62728", "#9467bd"};
+    std::ostringstream s;
+    s << "set terminal pngcairo size 1200,500 font 'Sans,10' noenhanced\n"
+      << "set output " << quoted(png.string()) << "\n"
+      << "set datafile separator ','\nset datafile columnheaders\n"
+      << "set title " << quoted(title) << "\n"
+      << "set grid\nset key top right\nset lmargin 10\n"
+      << "set ylabel 'power (MW)'\nset xlabel 'time (min)'\nplot ";
+    for (std::size_t i = 0; i < classes.size(); ++i) {
+        s << (i == 0 ? quoted(csv.string()) : std::string("''")) << " using ($1/60):(column('vpp_"
+          << vpp << "_" << classes[i] << "_p_mw')) with lines lw 1.5 lc rgb '" << kColours[i % 4]
+          << "' title " << quoted(classes[i]) << (i + 1 < classes.size() ? ", " : "\n");
+    }
+    return run_gnuplot(s.str(), error);
+}
+
 }  // namespace packetgrid::report
 
 namespace packetgrid::report {

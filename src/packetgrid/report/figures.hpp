@@ -16,6 +16,15 @@ bool write_vpp_tracking_figure(const std::filesystem::path& csv,
                                const std::string& title,
                                std::string* error);
 
+/// Draws a mixed fleet's power by kind of device (the timeseries' vpp_<name>_<class>_p_mw
+/// columns, one line each, `classes` naming them) against time in minutes.
+bool write_class_power_figure(const std::filesystem::path& csv,
+                              const std::string& vpp,
+                              const std::vector<std::string>& classes,
+                              const std::filesystem::path& png,
+                              const std::string& title,
+                              std::string* error);
+
 /// The paper's four panels (Figs. 4 and 5): (a) PEM VPP power and reference, (b) battery
 /// power, reference and SoC, (c) generator outputs, (d) generators' mean frequency.
 struct PaperPanels {

@@ -174,8 +174,8 @@ void Engine::start(OutputDir& out) {
         if (e.mpc) e.mpc->start(*e.grid, e.setpoints);
     }
     e.result.timeseries = out.stage("timeseries.csv");
-    e.timeseries =
-        std::make_unique<detail::TimeseriesRecorder>(e.result.timeseries, e.sc, e.grid.get());
+    e.timeseries = std::make_unique<detail::TimeseriesRecorder>(e.result.timeseries, e.sc,
+                                                                e.grid.get(), e.vpps);
     e.steps = core::steps_per(core::SimTime::from_seconds(e.sc.duration_s), e.tick);
     e.record_every = std::max<std::int64_t>(
         1, core::steps_per(core::SimTime::from_seconds(e.sc.record_period_s), e.tick));
@@ -347,6 +347,7 @@ void Engine::Impl::write_summary(nlohmann::ordered_json& s) const {
             j["coordinator"] = pem::to_string(v.spec().vpp.coordinator.rule);
             j["offer_mw"] = v.spec().vpp.offer_mw;
         }
+        if (const auto* classes = v.class_metrics()) j["classes"] = classes->to_json();
         s["vpp"][v.name()] = j;
     }
     // Wall-clock values: the only keys that may differ between two runs of one scenario.

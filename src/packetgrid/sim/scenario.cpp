@@ -113,16 +113,22 @@ void read_fleet(TomlReader& r, VppSpec& spec, Scenario& sc) {
         TomlReader dr(*devices[i], index_path(r.path(), "devices", i), positions);
         std::string type;
         dr.read("type", type);
+        auto read_group = [&dr](auto& groups) {
+            dr.read_fields(groups.emplace_back());
+            dr.finish();
+            dr.check(groups.back());
+        };
         if (type == "water_heater") {
-            dr.read_fields(fo.water_heaters.emplace_back());
-            dr.finish();
-            dr.check(fo.water_heaters.back());
+            read_group(fo.water_heaters);
         } else if (type == "battery") {
-            dr.read_fields(fo.batteries.emplace_back());
-            dr.finish();
-            dr.check(fo.batteries.back());
+            read_group(fo.batteries);
+        } else if (type == "heat_pump") {
+            read_group(fo.heat_pumps);
+        } else if (type == "ev_charger") {
+            read_group(fo.ev_chargers);
         } else {
-            dr.refuse(Refusal::of("type", core::value_text(type), "one of water_heater, battery"));
+            dr.refuse(Refusal::of("type", core::value_text(type),
+                                  "one of water_heater, battery, heat_pump, ev_charger"));
         }
     }
     if (devices.empty())
@@ -368,16 +374,17 @@ toml::table vpp_table(const VppSpec& v) {
     t.insert("coordinator", fields_table(v.vpp.coordinator));
     t.insert("pem", fields_table(v.vpp.fleet.pem));
     toml::array devices;
-    for (const auto& g : v.vpp.fleet.water_heaters) {
-        toml::table d = fields_table(g);
-        d.insert("type", "water_heater");
-        devices.push_back(std::move(d));
-    }
-    for (const auto& g : v.vpp.fleet.batteries) {
-        toml::table d = fields_table(g);
-        d.insert("type", "battery");
-        devices.push_back(std::move(d));
-    }
+    auto add_groups = [&devices](const auto& groups, const char* type) {
+        for (const auto& g : groups) {
+            toml::table d = fields_table(g);
+            d.insert("type", type);
+            devices.push_back(std::move(d));
+        }
+    };
+    add_groups(v.vpp.fleet.water_heaters, "water_heater");
+    add_groups(v.vpp.fleet.batteries, "battery");
+    add_groups(v.vpp.fleet.heat_pumps, "heat_pump");
+    add_groups(v.vpp.fleet.ev_chargers, "ev_charger");
     t.insert("devices", std::move(devices));
     t.insert("reference", fields_table(v.reference));
     return t;

@@ -106,6 +106,8 @@ std::string scenario_key_tables() {
     md += table("`[vpp.pem]`", pem::PemOptions{});
     md += table("`[[vpp.devices]]` with `type = \"water_heater\"`", pem::WaterHeaterOptions{});
     md += table("`[[vpp.devices]]` with `type = \"battery\"`", pem::BatteryOptions{});
+    md += table("`[[vpp.devices]]` with `type = \"heat_pump\"`", pem::HeatPumpOptions{});
+    md += table("`[[vpp.devices]]` with `type = \"ev_charger\"`", pem::EvChargerOptions{});
     md += table("`[vpp.reference]`", ReferenceOptions{});
     md += table("`[[vpp]]` with `kind = \"battery\"`", pem::GridBatteryOptions{});
     md += table("`[grid]`", GridSpec{});

@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/net/detail/state_store.hpp"
 
+#include <fmt/format.h>
 #include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
+
+#include "packetgrid/core/errors.hpp"
 
 namespace packetgrid::net::detail {
 
@@ -73,7 +76,13 @@ StateStore::Saved StateStore::load(const TimeBase& base) {
     while (d.step()) {
         DurableDevice x;
         x.id = static_cast<std::uint32_t>(d.integer(1));
-        x.kind = d.integer(2) == 1 ? DeviceKind::kBattery : DeviceKind::kWaterHeater;
+        const std::int64_t kind = d.integer(2);
+        if (kind < 0 || kind >= kDeviceKindCount)
+            throw core::IoError(
+                fmt::format("state store: device {} of '{}' has kind {}, not one "
+                            "of 0-{}",
+                            x.id, d.text(0), kind, kDeviceKindCount - 1));
+        x.kind = static_cast<DeviceKind>(kind);
         x.rating_kw = d.real(3);
         x.e_cap_j = d.real(4);
         x.last_seq = static_cast<std::uint64_t>(d.integer(5));
@@ -97,7 +106,7 @@ void StateStore::write(const std::vector<std::pair<std::string, DurableHub>>& ch
         for (const DurableDevice& x : c.devices)
             put.bind(1, vpp)
                 .bind(2, static_cast<std::int64_t>(x.id))
-                .bind(3, std::int64_t{x.kind == DeviceKind::kBattery})
+                .bind(3, static_cast<std::int64_t>(x.kind))
                 .bind(4, x.rating_kw)
                 .bind(5, x.e_cap_j)
                 .bind(6, static_cast<std::int64_t>(x.last_seq))

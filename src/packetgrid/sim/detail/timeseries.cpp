@@ -5,7 +5,20 @@ namespace packetgrid::sim::detail {
 
 namespace {
 
-std::vector<CsvColumn> columns_for(const Scenario& sc, const grid::GridDynamics* g) {
+// The kinds of device a VPP's power is split into in the timeseries (none unless it reports
+// by class).
+std::vector<pem::DeviceClass> split_classes(const VppPort& v) {
+    std::vector<pem::DeviceClass> out;
+    if (v.class_metrics() == nullptr) return out;
+    for (int k = 0; k < pem::kDeviceClasses; ++k)
+        if (v.fleet()->class_count(static_cast<pem::DeviceClass>(k)) > 0)
+            out.push_back(static_cast<pem::DeviceClass>(k));
+    return out;
+}
+
+std::vector<CsvColumn> columns_for(const Scenario& sc,
+                                   const grid::GridDynamics* g,
+                                   const std::vector<VppPort>& vpps) {
     std::vector<CsvColumn> c{{"t_s", 3}};
     if (g) {
         c.push_back({"f_coi_hz", 7});
@@ -22,7 +35,8 @@ std::vector<CsvColumn> columns_for(const Scenario& sc, const grid::GridDynamics*
         c.push_back({"load_mw", 5});
         c.push_back({"renewables_mw", 5});
     }
-    for (const auto& v : sc.vpps) {
+    for (const auto& port : vpps) {
+        const VppSpec& v = port.spec();
         const std::string p = "vpp_" + v.name + "_";
         for (const char* name :
              {"p_mw", "p_ref_mw", "p_base_mw", "p_total_mw", "soc", "e_mwh", "p_ch_max_mw",
@@ -31,6 +45,8 @@ std::vector<CsvColumn> columns_for(const Scenario& sc, const grid::GridDynamics*
         for (const char* name :
              {"requests", "grants", "devices_on", "opted_out", "optout_events", "qos_violations"})
             c.push_back({p + name, -1});
+        for (const pem::DeviceClass k : split_classes(port))
+            c.push_back({p + pem::to_string(k) + "_p_mw", 6});
     }
     return c;
 }
@@ -46,8 +62,9 @@ void append_report(std::vector<double>& row, const pem::VirtualBatteryReport& r)
 
 TimeseriesRecorder::TimeseriesRecorder(const std::filesystem::path& file,
                                        const Scenario& sc,
-                                       const grid::GridDynamics* g)
-    : csv_(file, columns_for(sc, g)) {}
+                                       const grid::GridDynamics* g,
+                                       const std::vector<VppPort>& vpps)
+    : csv_(file, columns_for(sc, g, vpps)) {}
 
 void TimeseriesRecorder::record(double t_s,
                                 const grid::GridDynamics* g,
@@ -69,7 +86,11 @@ void TimeseriesRecorder::record(double t_s,
         row_.push_back(g->load_mw());
         row_.push_back(g->renewables_mw());
     }
-    for (const auto& v : vpps) append_report(row_, v.report());
+    for (const auto& v : vpps) {
+        append_report(row_, v.report());
+        for (const pem::DeviceClass k : split_classes(v))
+            row_.push_back(v.fleet()->class_stats(k).p_mw);
+    }
     csv_.write_row(row_);
 }
 

@@ -16,9 +16,12 @@ namespace packetgrid::sim::detail {
 /// there is a grid, then each VPP's. A row at t_s reports the step or period ending there.
 class TimeseriesRecorder {
   public:
+    /// Each VPP whose class_metrics() exist (burnt in) also gets one power column per kind
+    /// of device it holds.
     TimeseriesRecorder(const std::filesystem::path& file,
                        const Scenario& sc,
-                       const grid::GridDynamics* g);
+                       const grid::GridDynamics* g,
+                       const std::vector<VppPort>& vpps);
     void record(double t_s,
                 const grid::GridDynamics* g,
                 const GridMetrics& metrics,

@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::sim::detail {
 
@@ -81,13 +82,21 @@ void VppPort::burn_in(grid::GridDynamics* g, bool progress, const std::string& r
         fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h\n", run_name,
                    spec_->name, vpp_->devices(), spec_->vpp.fleet.burn_in_h);
     vpp_->burn_in();
+    if (const pem::Fleet* f = fleet(); f != nullptr && DeviceClassMetrics::wanted(*f))
+        class_metrics_.emplace(*f);
     if (g) g->set_injection_mw(injection_, -report().p_total_mw);
+}
+
+const pem::Fleet* VppPort::fleet() const {
+    const auto* v = dynamic_cast<const pem::FleetVpp*>(vpp_.get());
+    return v != nullptr ? &v->fleet() : nullptr;
 }
 
 void VppPort::step(double t_s, grid::GridDynamics* g) {
     const double ref = g ? p_ref_mw_ : signal_.at(t_s);
     const auto& r = vpp_->step(ref);
     metrics_.add(r, t_s + vpp_->period_s());
+    if (class_metrics_) class_metrics_->add(*fleet());
     if (g) g->set_injection_mw(injection_, -r.p_total_mw);
 }
 

@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "packetgrid/control/agc.hpp"
@@ -23,6 +24,7 @@
 #include "packetgrid/core/sim_time.hpp"
 #include "packetgrid/grid/dynamics.hpp"
 #include "packetgrid/pem/vpp.hpp"
+#include "packetgrid/sim/class_metrics.hpp"
 #include "packetgrid/sim/reference_signal.hpp"
 #include "packetgrid/sim/scenario.hpp"
 #include "packetgrid/sim/vpp_metrics.hpp"
@@ -46,6 +48,14 @@ class VppPort {
     /// Base steps per VPP period.
     std::int64_t period_ticks() const { return period_ticks_; }
     const VppMetrics& metrics() const { return metrics_; }
+    /// The fleet behind it when it runs in this process (null for a battery or a VPP over
+    /// the network).
+    const pem::Fleet* fleet() const;
+    /// Its figures by kind of device, once burnt in, when its fleet runs here and holds heat
+    /// pumps or EV chargers (else null).
+    const DeviceClassMetrics* class_metrics() const {
+        return class_metrics_ ? &*class_metrics_ : nullptr;
+    }
 
     // ---- commands to the VPP ----
     /// A reference in the VPP's own sign (consumption-positive regulation power): the MPC's
@@ -81,6 +91,7 @@ class VppPort {
     std::unique_ptr<pem::Vpp> vpp_;
     ReferenceSignal signal_;
     VppMetrics metrics_;
+    std::optional<DeviceClassMetrics> class_metrics_;
     std::int64_t period_ticks_ = 1;
     int injection_ = -1;
     double p_ref_mw_ = 0.0;
