@@ -81,10 +81,10 @@ TEST(RunCli, FleetTrackingFollowsItsReferenceWithinTwoPercent) {
 }
 
 // The mixed fleet (docs/pem.md, "A mixed fleet"): every kind of device reported by class,
-// no QoS violation in any, every EV session that ended delivered by its departure (the issue
-// asks >= 0.99; by construction of the opt-out it is 1), the reference inside the reported
-// limits, and the split of power by class in the timeseries summing to the fleet's (each
-// column to 1e-6 MW in the CSV, four of them).
+// no QoS violation in any, every EV session that ended delivered by its departure (>= 0.99
+// asked; by construction of the opt-out it is 1), the reference inside the reported limits
+// and followed as fleet-tracking's is, and the split of power by class in the timeseries
+// summing to the fleet's (each column printed to 1e-6 MW: four of them, 5e-6).
 TEST(RunCli, FleetMixedKeepsEveryClassInItsBandAndDeliversEveryEv) {
     const fs::path out = scratch("fleet-mixed");
     ASSERT_EQ(run("run " + (kSource / "scenarios/fleet-mixed.toml").string() + " --out " +
@@ -98,10 +98,13 @@ TEST(RunCli, FleetMixedKeepsEveryClassInItsBandAndDeliversEveryEv) {
     const auto& ev = v["classes"]["ev_charger"];
     EXPECT_GT(ev["sessions_ended"].get<int>(), 100);  // 340 on this seed
     EXPECT_GE(ev["on_time_fraction"].get<double>(), 0.99);
-    // A regression bar, not a claim of good tracking: measured 0.39 MW, most of it the heat
-    // pumps' cohort at their band floor in the first half hour.
-    EXPECT_LE(v["tracking_rmse_mw"].get<double>(), 0.5);
+    // The bar of fleet-tracking, 2 % of the mean reference magnitude (measured 0.84 %, and
+    // 0.65-1.0 % on seeds 1-3).
     const auto ts = packetgrid::sim::read_csv_columns(out / "timeseries.csv");
+    double sum_abs_ref = 0.0;
+    for (double r : ts.at("vpp_mixed_p_ref_mw")) sum_abs_ref += std::abs(r);
+    EXPECT_LE(v["tracking_rmse_mw"].get<double>(),
+              0.02 * sum_abs_ref / static_cast<double>(ts.at("t_s").size()));
     const auto& total = ts.at("vpp_mixed_p_total_mw");
     for (std::size_t k = 0; k < total.size(); k += 97) {
         double sum = 0.0;

@@ -51,6 +51,12 @@ struct HeatPumpOptions {
     /// device step; min_on_s at most the packet length.
     double min_on_s = 120.0;
     double min_off_s = 120.0;
+    /// Re-entry hysteresis of a house, as a fraction of its band, in place of the PEM
+    /// options' (which the water heaters and batteries keep). The air node crosses the band
+    /// in minutes, so a house that re-enters just inside its floor falls out again within
+    /// its lockout, and the houses at the floor chatter in step (docs/pem.md, "A mixed
+    /// fleet"); 0.3 lets a forced-on house heat a third of the band before it requests.
+    double reentry_margin = 0.3;
 
     template <class V>
     void visit(V& v) {
@@ -71,6 +77,7 @@ struct HeatPumpOptions {
         v("band_half_width_f", band_half_width_f, {"F", "comfort band half width"});
         v("min_on_s", min_on_s, {"s", "compressor minimum on time"});
         v("min_off_s", min_off_s, {"s", "compressor minimum off time"});
+        v("reentry_margin", reentry_margin, {"", "re-entry hysteresis, fraction of the band"});
         PG_RULE(v, count, count > 0 && count <= 100000000);
         PG_RULE(v, power_kw, power_kw > 0.0 && power_kw <= 100.0);
         PG_RULE(v, cop, cop >= 0.5 && cop <= 10.0);
@@ -88,6 +95,7 @@ struct HeatPumpOptions {
         PG_RULE(v, band_half_width_f, band_half_width_f >= 0.5 && band_half_width_f <= 10.0);
         PG_RULE(v, min_on_s, min_on_s >= 0.0 && min_on_s <= 3600.0);
         PG_RULE(v, min_off_s, min_off_s >= 0.0 && min_off_s <= 3600.0);
+        PG_RULE(v, reentry_margin, reentry_margin >= 0.0 && reentry_margin < 0.5);
     }
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
 };

@@ -41,6 +41,7 @@ void EvFleet::arrive(Charger& c, double t_s) const {
     // A car plugged in at the step boundary after its arrival: trim a need that the time
     // left at full power no longer covers, so every session starts deliverable.
     c.s.energy_j = std::min(c.s.energy_j, c.charge_w * (c.s.departure_s - t_s));
+    c.base_w = c.s.energy_j / c.efficiency / (c.s.departure_s - t_s);
 }
 
 void EvFleet::init(std::span<const EvChargerOptions> groups,
@@ -69,6 +70,7 @@ void EvFleet::init(std::span<const EvChargerOptions> groups,
                 arrive(c, 0.0);
                 c.e_del_j = std::min(c.s.energy_j, c.charge_w * -c.s.arrival_s);
                 c.done = c.e_del_j >= c.s.energy_j;
+                c.base_w = (c.s.energy_j - c.e_del_j) / c.efficiency / c.s.departure_s;
             }
             core::RandomStream rng(seed, d, 0, core::RngPurpose::kInitialState);
             c.req_budget = static_cast<float>(rng.exponential());
@@ -135,7 +137,6 @@ void EvFleet::decide(Charger& c,
     const double pw = c.power_w;
     const double packet_s = ctx.packet_steps * ctx.dt_s;
     const double mu = charge_hazard_per_s(z, 0.5, ctx.mttr_s);
-    t.p_base_w = std::clamp(remaining_j / c.efficiency / std::max(left_s, ctx.dt_s), 0.0, pw);
     if (c.mode == Mode::kOptOutOn) {
         t.p_max_w = pw;
         t.p_min_w = pw;
@@ -203,6 +204,7 @@ void EvFleet::step(std::int64_t lo,
             } else {
                 decide(c, u, t1, t, ctx, out);
                 t.e_j = c.e_del_j - late1;
+                t.p_base_w = c.base_w;
             }
         }
         if (records != nullptr) records[device] = t;

@@ -53,6 +53,12 @@ class EvFleet {
         EvSession s;
         double e_del_j = 0.0;   // delivered to the battery this session
         double charge_w = 0.0;  // eta P: battery power while charging
+        // The session's baseline, grid W: its energy spread evenly from plug-in to departure.
+        // Its integral over the session is the energy the car takes, whatever the schedule,
+        // so a fleet held at its baseline neither lends to nor borrows from its other
+        // devices (the remaining-over-time-left rate does not integrate to it: docs/pem.md,
+        // "EV charger").
+        double base_w = 0.0;
         float power_w = 0.0f, efficiency = 1.0f;
         float req_budget = 0.0f;
         std::int32_t timer = 0, lockout = 0;

@@ -34,6 +34,7 @@ void HeatPumpFleet::init(std::span<const HeatPumpOptions> groups,
             h.band_k = fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
             h.edge_c = fahrenheit_to_celsius(set_f - h.sign * g.band_half_width_f);
             h.cop = g.cop;
+            h.margin = g.reentry_margin;
             h.power_w = static_cast<float>(g.power_kw * 1e3);
             h.gain_w = static_cast<float>(g.internal_gain_w);
             h.min_on_steps = static_cast<std::int32_t>(std::llround(g.min_on_s / dt_s));
@@ -98,9 +99,9 @@ void HeatPumpFleet::transition(House& h, double z, StepTerms& t, const StepConte
             m = Mode::kOptOutOff;
             ++t.optout_events;
         }
-    } else if (m == Mode::kOptOutOn && z >= ctx.margin && may_stop) {
+    } else if (m == Mode::kOptOutOn && z >= h.margin && may_stop) {
         m = Mode::kOff;
-    } else if (m == Mode::kOptOutOff && z <= 1.0 - ctx.margin) {
+    } else if (m == Mode::kOptOutOff && z <= 1.0 - h.margin) {
         m = Mode::kOff;
     }
     if (m != Mode::kCharge && h.mode == Mode::kCharge) h.timer = 0;

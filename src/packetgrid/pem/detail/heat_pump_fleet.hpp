@@ -54,6 +54,7 @@ class HeatPumpFleet {
         double sign = 1.0;    // +1 heating, -1 cooling: z = sign (T_a - edge) / band
         double band_k = 0.0;
         double cop = 1.0;
+        double margin = 0.0;  // re-entry hysteresis, fraction of the band
         float power_w = 0.0f, gain_w = 0.0f;
         float req_budget = 0.0f;
         std::int32_t timer = 0, lockout = 0, on_steps = 0;
