@@ -56,6 +56,9 @@ struct TankState {
     // In double: a step changes a tank by ~1e-4 K, below float resolution at 50 C.
     double temp_c = 0.0, draw_next = 0.0;
     float req_budget = 0.0f;
+    // The running draw's heat-capacity flow: here, not in an array of its own, because the
+    // few tanks drawing at a step are scattered and each such read missed the cache.
+    float draw_w_per_k = 0.0f;
     std::int32_t timer = 0, lockout = 0, draw_steps_left = 0;
     Mode mode = Mode::kOff;
 };
@@ -64,27 +67,35 @@ struct WaterHeaterArrays {
     // Parameters in float, which halves the bytes streamed per device-step.
     std::vector<TankState> st;
     std::vector<TankConstants> c;
-    std::vector<float> draw_gap_s, draw_w_per_k;
+    std::vector<float> draw_gap_s;
     std::vector<std::uint16_t> group;
     void resize(std::size_t n) {
         st.resize(n);
         c.resize(n);
-        for (auto* v : {&draw_gap_s, &draw_w_per_k}) v->resize(n);
+        draw_gap_s.resize(n);
         group.resize(n);
     }
 };
 
+// A battery's constants and state, each in one record, as for the tanks.
+struct BatteryConstants {
+    double e_min_kwh = 0.0, inv_band_per_kwh = 0.0, tol_z = 0.0;
+    float power_kw = 0.0f, eta_ch = 0.0f, eta_dis = 0.0f, z_set = 0.0f;
+};
+
+struct BatteryState {
+    double e_kwh = 0.0;
+    float req_budget = 0.0f;
+    std::int32_t timer = 0, lockout = 0;
+    Mode mode = Mode::kOff;
+};
+
 struct BatteryArrays {
-    std::vector<double> e_kwh, e_min_kwh, inv_band_per_kwh, tol_z;
-    std::vector<float> power_kw, eta_ch, eta_dis, z_set, req_budget;
-    std::vector<std::int32_t> timer, lockout;
-    std::vector<Mode> mode;
+    std::vector<BatteryConstants> c;
+    std::vector<BatteryState> st;
     void resize(std::size_t n) {
-        for (auto* v : {&e_kwh, &e_min_kwh, &inv_band_per_kwh, &tol_z}) v->resize(n);
-        for (auto* v : {&power_kw, &eta_ch, &eta_dis, &z_set, &req_budget}) v->resize(n);
-        timer.resize(n);
-        lockout.resize(n);
-        mode.resize(n, Mode::kOff);
+        c.resize(n);
+        st.resize(n);
     }
 };
 
@@ -269,15 +280,15 @@ void Fleet::Impl::init_batteries() {
             core::RandomStream rng(seed, static_cast<std::uint32_t>(nw + j), 0,
                                    core::RngPurpose::kInitialState);
             const double band_kwh = g.capacity_kwh * (g.soc_max - g.soc_min);
-            bat.e_min_kwh[u] = g.capacity_kwh * g.soc_min;
-            bat.inv_band_per_kwh[u] = 1.0 / band_kwh;
-            bat.power_kw[u] = static_cast<float>(g.power_kw);
-            bat.eta_ch[u] = static_cast<float>(g.eta_ch);
-            bat.eta_dis[u] = static_cast<float>(g.eta_dis);
-            bat.z_set[u] = static_cast<float>((g.soc_set - g.soc_min) / (g.soc_max - g.soc_min));
-            bat.tol_z[u] = dt_s / 3600.0 * g.power_kw / band_kwh;
-            bat.e_kwh[u] = bat.e_min_kwh[u] + band_kwh * rng.uniform(0.2, 0.8);
-            bat.req_budget[u] = static_cast<float>(rng.exponential());
+            bat.c[u].e_min_kwh = g.capacity_kwh * g.soc_min;
+            bat.c[u].inv_band_per_kwh = 1.0 / band_kwh;
+            bat.c[u].power_kw = static_cast<float>(g.power_kw);
+            bat.c[u].eta_ch = static_cast<float>(g.eta_ch);
+            bat.c[u].eta_dis = static_cast<float>(g.eta_dis);
+            bat.c[u].z_set = static_cast<float>((g.soc_set - g.soc_min) / (g.soc_max - g.soc_min));
+            bat.c[u].tol_z = dt_s / 3600.0 * g.power_kw / band_kwh;
+            bat.st[u].e_kwh = bat.c[u].e_min_kwh + band_kwh * rng.uniform(0.2, 0.8);
+            bat.st[u].req_budget = static_cast<float>(rng.exponential());
         }
     }
 }
@@ -295,7 +306,7 @@ void Fleet::Impl::start_draw(std::int64_t i, core::RandomStream& rng) {
     const auto n = static_cast<std::int32_t>(std::min(steps, 1e6));
     if (n <= 0) return;
     if (wh.st[u].draw_steps_left == 0)
-        wh.draw_w_per_k[u] =
+        wh.st[u].draw_w_per_k =
             static_cast<float>(rng.uniform(m.flow_min_w_per_k, m.flow_max_w_per_k));
     wh.st[u].draw_steps_left += n;  // an event during a draw queues behind it at the same flow
 }
@@ -308,13 +319,13 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                                      double f_end,
                                      double f_next) {
     // Raw pointers: the loop writes through `s` and `out`, and without restrict the compiler
-    // reloads every vector's data pointer on each device. The two arrays start_draw() also
-    // writes are left without restrict.
+    // reloads every vector's data pointer on each device. The state, which start_draw() also
+    // writes, is left without restrict.
     auto* __restrict w_draw_gap_s = wh.draw_gap_s.data();
-    auto* w_draw_w_per_k = wh.draw_w_per_k.data();
     const TankConstants* __restrict w_c = wh.c.data();
     TankState* w_st = wh.st.data();    // start_draw() writes it too: no restrict
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
+    const double packet_rate = packet_steps * dt_s * rate;
     // The block's sums on the stack: written to `block` (shared with the other workers'
     // blocks in one vector) once, not once per device.
     StepSums sums;
@@ -345,10 +356,10 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         double t1;
         if (st.draw_steps_left > 0) {
             const TankParams p{c.capacity_j_per_k, c.ua_w_per_k, c.power_w, c.inlet_c, c.ambient_c};
-            const TankStep r = advance_tank(p, t0, on, w_draw_w_per_k[u], dt_s);
+            const TankStep r = advance_tank(p, t0, on, st.draw_w_per_k, dt_s);
             t1 = r.temp_c;
             --st.draw_steps_left;
-            const double draw_j = w_draw_w_per_k[u] * (r.mean_temp_c - c.inlet_c) * dt_s;
+            const double draw_j = st.draw_w_per_k * (r.mean_temp_c - c.inlet_c) * dt_s;
             s.draw_j += draw_j;
             s.standby_j += p_w * dt_s - c.capacity_j_per_k * (t1 - t0) - draw_j;
         } else {
@@ -391,12 +402,17 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         st.mode = m;
 
         const double pw = c.power_w;
-        // Charge hazard at this z (set-point z = 1/2), shared by the request draw and the
-        // sustained-power estimate: one division per device-step on the hot path.
+        // Charge hazard at this z (set-point z = 1/2) for the request draw, and the renewal
+        // fraction delta mu / (1 + delta mu) written as a / (z + a), a = delta rate (1 - z):
+        // two divisions that both start from z, not one waiting on the other (the chain was
+        // the loop's longest, docs/benchmarks.md "Fleet step").
         const double mu = z <= 0.0   ? std::numeric_limits<double>::infinity()
                           : z >= 1.0 ? 0.0
                                      : (1.0 - z) / z * rate;
-        if (m == Mode::kCharge || m == Mode::kOff) s.p_max_w += pw * renewal_on_fraction(z, mu);
+        if (m == Mode::kCharge || m == Mode::kOff) {
+            const double a = (1.0 - z) * packet_rate;
+            s.p_max_w += pw * (z <= 0.0 ? 1.0 : z >= 1.0 ? 0.0 : a / (z + a));
+        }
         if (m == Mode::kOff) {
             if (st.lockout > 0) {
                 --st.lockout;
@@ -452,24 +468,24 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
         // both round the same numbers.
         StepTerms terms;
         auto& s = term_sink<kRecord>(terms, sums);
-        Mode m = bat.mode[u];
-        const double p_kw =
-            is_on(m) ? bat.power_kw[u] : (m == Mode::kDischarge ? -bat.power_kw[u] : 0.0);
-        const double e0 = bat.e_kwh[u];
-        const double e1 = advance_battery_kwh(e0, p_kw, bat.eta_ch[u], bat.eta_dis[u], dt_s);
-        bat.e_kwh[u] = e1;
+        const BatteryConstants& k = bat.c[u];
+        BatteryState& b = bat.st[u];
+        Mode m = b.mode;
+        const double p_kw = is_on(m) ? k.power_kw : (m == Mode::kDischarge ? -k.power_kw : 0.0);
+        const double e0 = b.e_kwh;
+        const double e1 = advance_battery_kwh(e0, p_kw, k.eta_ch, k.eta_dis, dt_s);
+        b.e_kwh = e1;
         const double grid_kwh = p_kw * dt_s / 3600.0;
         s.p_w += p_kw * 1e3;
         s.grid_in_j += grid_kwh * 3.6e6;
         s.conversion_j += (grid_kwh - (e1 - e0)) * 3.6e6;
 
-        const double z = (e1 - bat.e_min_kwh[u]) * bat.inv_band_per_kwh[u];
-        if ((z < -bat.tol_z[u] && p_kw <= 0.0) || (z > 1.0 + bat.tol_z[u] && p_kw > 0.0))
-            ++s.qos_violations;
+        const double z = (e1 - k.e_min_kwh) * k.inv_band_per_kwh;
+        if ((z < -k.tol_z && p_kw <= 0.0) || (z > 1.0 + k.tol_z && p_kw > 0.0)) ++s.qos_violations;
 
-        if ((m == Mode::kCharge || m == Mode::kDischarge) && --bat.timer[u] == 0) {
+        if ((m == Mode::kCharge || m == Mode::kDischarge) && --b.timer == 0) {
             m = Mode::kOff;
-            bat.lockout[u] = lockout_steps;
+            b.lockout = lockout_steps;
             ++s.expiries;
         }
         if (z < 0.0 && m != Mode::kOptOutOn) {
@@ -485,29 +501,29 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
         } else if ((m == Mode::kOptOutOn && z >= margin) ||
                    (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
             m = Mode::kOff;
-            bat.lockout[u] = lockout_steps;
+            b.lockout = lockout_steps;
         }
-        if (m != bat.mode[u]) bat.timer[u] = 0;
-        bat.mode[u] = m;
+        if (m != b.mode) b.timer = 0;
+        b.mode = m;
 
-        const double pw = bat.power_kw[u] * 1e3;
+        const double pw = k.power_kw * 1e3;
         if (m != Mode::kOptOutOn) {
-            s.p_max_w += pw * sustained_on_fraction(z, bat.z_set[u]);
-            s.p_min_w -= pw * sustained_on_fraction(1.0 - z, 1.0 - bat.z_set[u]);
+            s.p_max_w += pw * sustained_on_fraction(z, k.z_set);
+            s.p_min_w -= pw * sustained_on_fraction(1.0 - z, 1.0 - k.z_set);
         }
         if (m == Mode::kOff || m == Mode::kOptOutOff) {
             if (m == Mode::kOptOutOff) ++s.opted_out;
-            if (bat.lockout[u] > 0) {
-                --bat.lockout[u];
+            if (b.lockout > 0) {
+                --b.lockout;
             } else {
-                const double zs = bat.z_set[u];
+                const double zs = k.z_set;
                 const double mu_c =
                     m == Mode::kOptOutOff ? 0.0 : charge_hazard_per_s(z, zs, mttr_s);
                 const double mu_d = discharge_hazard_per_s(z, zs, mttr_s);
                 s.ramp_up_w_per_s += pw * std::min(mu_c, 1.0 / dt_s);
                 s.ramp_down_w_per_s += pw * std::min(mu_d, 1.0 / dt_s);
-                bat.req_budget[u] -= static_cast<float>((mu_c + mu_d) * dt_s);
-                if (bat.req_budget[u] <= 0.0f) {
+                b.req_budget -= static_cast<float>((mu_c + mu_d) * dt_s);
+                if (b.req_budget <= 0.0f) {
                     core::RandomStream rng(seed, static_cast<std::uint32_t>(nw + j), step,
                                            core::RngPurpose::kRequest);
                     // One draw on the total hazard, then the direction in proportion to the
@@ -515,9 +531,9 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
                     // hazard").
                     const bool charge = std::isinf(mu_c) ||
                                         (!std::isinf(mu_d) && rng.uniform() * (mu_c + mu_d) < mu_c);
-                    const auto kw = static_cast<float>(bat.power_kw[u]);
+                    const auto kw = static_cast<float>(k.power_kw);
                     out.push_back({static_cast<std::uint32_t>(nw + j), charge ? kw : -kw});
-                    bat.req_budget[u] = static_cast<float>(rng.exponential());
+                    b.req_budget = static_cast<float>(rng.exponential());
                 }
             }
         } else if (m == Mode::kCharge || m == Mode::kOptOutOn) {
@@ -535,7 +551,7 @@ void Fleet::Impl::step_batteries(std::int64_t lo,
             ++s.devices_on;
             s.ramp_up_w_per_s += pw / (packet_steps * dt_s);
         }
-        s.e_j += (e1 - bat.e_min_kwh[u]) * 3.6e6;
+        s.e_j += (e1 - k.e_min_kwh) * 3.6e6;
         if constexpr (kRecord) {
             sums.add(terms);
             records[static_cast<std::size_t>(nw + j)] = terms;
@@ -687,7 +703,7 @@ double Fleet::energy_j(std::int64_t d) const {
     d -= im.nw;
     if (d < im.nb) {
         const auto u = static_cast<std::size_t>(d);
-        return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * 3.6e6;
+        return (im.bat.st[u].e_kwh - im.bat.c[u].e_min_kwh) * 3.6e6;
     }
     d -= im.nb;
     if (d < im.nh) return im.hp.e_j(d);
@@ -749,7 +765,7 @@ double Fleet::e_capacity_j(std::int64_t d) const {
         case DeviceClass::kWaterHeater:
             return im.wh.c[u].capacity_j_per_k * im.wh.c[u].band_k;
         case DeviceClass::kBattery:
-            return 3.6e6 / im.bat.inv_band_per_kwh[u];
+            return 3.6e6 / im.bat.c[u].inv_band_per_kwh;
         case DeviceClass::kHeatPump:
             return im.hp.e_capacity_j(static_cast<std::int64_t>(u));
         case DeviceClass::kEvCharger:
@@ -775,10 +791,10 @@ void Fleet::apply_grants(std::span<const std::uint8_t> granted) {
             im.wh.st[u].mode = Mode::kCharge;
             im.wh.st[u].timer = im.packet_steps;
         } else if (c == DeviceClass::kBattery) {
-            const bool may_discharge = im.bat.mode[u] == Mode::kOptOutOff && r.power_kw < 0;
-            if (im.bat.mode[u] != Mode::kOff && !may_discharge) continue;
-            im.bat.mode[u] = r.power_kw > 0 ? Mode::kCharge : Mode::kDischarge;
-            im.bat.timer[u] = im.packet_steps;
+            const bool may_discharge = im.bat.st[u].mode == Mode::kOptOutOff && r.power_kw < 0;
+            if (im.bat.st[u].mode != Mode::kOff && !may_discharge) continue;
+            im.bat.st[u].mode = r.power_kw > 0 ? Mode::kCharge : Mode::kDischarge;
+            im.bat.st[u].timer = im.packet_steps;
         } else if (c == DeviceClass::kHeatPump) {
             im.hp.grant(su, im.packet_steps);
         } else {
@@ -823,7 +839,7 @@ Mode Fleet::mode(std::int64_t d) const {
         case DeviceClass::kWaterHeater:
             return im.wh.st[u].mode;
         case DeviceClass::kBattery:
-            return im.bat.mode[u];
+            return im.bat.st[u].mode;
         case DeviceClass::kHeatPump:
             return im.hp.mode(static_cast<std::int64_t>(u));
         case DeviceClass::kEvCharger:
@@ -839,7 +855,7 @@ double Fleet::z(std::int64_t d) const {
         case DeviceClass::kWaterHeater:
             return (im.wh.st[u].temp_c - im.wh.c[u].t_min_c) * im.wh.c[u].inv_band_per_k;
         case DeviceClass::kBattery:
-            return (im.bat.e_kwh[u] - im.bat.e_min_kwh[u]) * im.bat.inv_band_per_kwh[u];
+            return (im.bat.st[u].e_kwh - im.bat.c[u].e_min_kwh) * im.bat.c[u].inv_band_per_kwh;
         case DeviceClass::kHeatPump:
             return im.hp.z(static_cast<std::int64_t>(u));
         case DeviceClass::kEvCharger:
@@ -868,7 +884,7 @@ DeviceReading Fleet::device(std::int64_t d) const {
             r.rating_kw = im.wh.c[u].power_w * 1e-3;
             break;
         case DeviceClass::kBattery:
-            r.rating_kw = im.bat.power_kw[u];
+            r.rating_kw = im.bat.c[u].power_kw;
             break;
         case DeviceClass::kHeatPump:
             r.rating_kw = im.hp.power_kw(static_cast<std::int64_t>(u));
