@@ -45,9 +45,10 @@ void Coordinator::begin_period(const DecisionInput& in) {
     max_grants_ = options_.max_grants_per_step > 0 ? options_.max_grants_per_step : INT64_MAX;
     max_mw_ = options_.max_ramp_mw_per_s > 0.0 ? options_.max_ramp_mw_per_s * decision_period_s_
                                                : INFINITY;
+    charge_cap_mw_ = period_charge_cap_mw();  // once per period, not per request
 }
 
-double Coordinator::charge_cap_mw() const {
+double Coordinator::period_charge_cap_mw() const {
     if (options_.rule != CoordinatorRule::kPredictive || options_.cohort_cap == 0.0) return max_mw_;
     // The target's share of one decision: what each decision grants when the ledger is
     // level. A decision may grant a multiple of it, or replace what expires now if that is
@@ -88,7 +89,7 @@ inline bool rule_grants(CoordinatorRule rule, double estimate, double p, double 
 
 bool Coordinator::decide_one(const PacketRequest& request) {
     const double p = request.power_kw * 1e-3;
-    const double cap_mw = p > 0.0 ? charge_cap_mw() : max_mw_;
+    const double cap_mw = p > 0.0 ? charge_cap_mw_ : max_mw_;
     const bool grant =
         period_.grant_all ||
         (period_grants_ < max_grants_ && granted_abs_mw_ + std::abs(p) <= cap_mw + 1e-9 &&
@@ -137,7 +138,7 @@ CutoffRule Coordinator::cutoff_rule(const DecisionInput& in) const {
     const bool all = in.grant_all || options_.rule == CoordinatorRule::kGrantAll;
     const double gap_mw = in.p_target_mw - estimate_mw_;
     return make_cutoff_rule(closest, gap_mw, options_.max_grants_per_step,
-                            gap_mw > 0.0 ? charge_cap_mw() : max_mw_, all);
+                            gap_mw > 0.0 ? charge_cap_mw_ : max_mw_, all);
 }
 
 DecisionResult Coordinator::apply_cutoff(const GrantCutoff& cutoff,

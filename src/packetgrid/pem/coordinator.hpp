@@ -151,7 +151,7 @@ class Coordinator {
     void record_grants(const GrantedTotals& granted);
 
   private:
-    double charge_cap_mw() const;
+    double period_charge_cap_mw() const;
     DecisionResult apply_cutoff(const GrantCutoff& cutoff,
                                 std::span<std::uint8_t> granted,
                                 DecisionResult r);
@@ -172,6 +172,7 @@ class Coordinator {
     std::int64_t period_grants_ = 0;
     std::int64_t max_grants_ = 0;  // the caps, per period
     double max_mw_ = 0.0;
+    double charge_cap_mw_ = 0.0;  // the charge a period may grant (period_charge_cap_mw)
 };
 
 }  // namespace packetgrid::pem
