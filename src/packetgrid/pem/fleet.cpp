@@ -20,6 +20,7 @@ using detail::blocks_of;
 using detail::is_on;
 using detail::kBlock;
 using detail::TankConstants;
+using detail::TankGroup;
 using detail::TankState;
 using detail::term_sink;
 
@@ -36,13 +37,13 @@ inline double tank_baseline_w(double ua_w_per_k,
 }  // namespace
 
 double Fleet::Impl::draw_duration_s(std::int64_t i, core::RandomStream& rng) const {
-    const auto& m = draw_models[wh.group[static_cast<std::size_t>(i)]];
+    const auto& m = draw_models[wh.st[static_cast<std::size_t>(i)].group];
     return rng.lognormal(m.duration_median_s, m.duration_sigma);
 }
 
 void Fleet::Impl::start_draw(std::int64_t i, core::RandomStream& rng) {
     const auto u = static_cast<std::size_t>(i);
-    const auto& m = draw_models[wh.group[u]];
+    const auto& m = draw_models[wh.st[u].group];
     // Stochastic rounding keeps the expected duration exact while events align to steps.
     const double steps = draw_duration_s(i, rng) / dt_s + rng.uniform();
     const auto n = static_cast<std::int32_t>(std::min(steps, 1e6));
@@ -65,6 +66,7 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
     // writes, is left without restrict.
     auto* __restrict w_draw_gap_s = wh.draw_gap_s.data();
     const TankConstants* __restrict w_c = wh.c.data();
+    const TankGroup* __restrict w_groups = wh.groups.data();
     TankState* w_st = wh.st.data();    // start_draw() writes it too: no restrict
     const double rate = 1.0 / mttr_s;  // z_set = 1/2 for a band centred on the set-point
     const double packet_rate = packet_steps * dt_s * rate;
@@ -75,6 +77,7 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         const auto u = static_cast<std::size_t>(i);
         const TankConstants& c = w_c[u];
         TankState& st = w_st[u];
+        const TankGroup& g = w_groups[st.group];
         // Recording, the device's terms go to its record first (what its status report
         // carries) and are rounded into the sums at its end; else straight into the sums,
         // each rounded as it is added. Each field gets at most one term per device, so
@@ -94,28 +97,28 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         Mode m = st.mode;
         const bool on = is_on(m);
         const double t0 = st.temp_c;
-        const double p_w = on ? c.power_w : 0.0;
+        const double p_w = on ? g.power_w : 0.0;
         double t1;
         if (st.draw_steps_left > 0) {
-            const TankParams p{c.capacity_j_per_k, c.ua_w_per_k, c.power_w, c.inlet_c, c.ambient_c};
+            const TankParams p{g.capacity_j_per_k, c.ua_w_per_k, g.power_w, g.inlet_c, g.ambient_c};
             const TankStep r = advance_tank(p, t0, on, st.draw_w_per_k, dt_s);
             t1 = r.temp_c;
             --st.draw_steps_left;
-            const double draw_j = st.draw_w_per_k * (r.mean_temp_c - c.inlet_c) * dt_s;
+            const double draw_j = st.draw_w_per_k * (r.mean_temp_c - g.inlet_c) * dt_s;
             s.draw_j += draw_j;
-            s.standby_j += p_w * dt_s - c.capacity_j_per_k * (t1 - t0) - draw_j;
+            s.standby_j += p_w * dt_s - g.capacity_j_per_k * (t1 - t0) - draw_j;
         } else {
             // Exact exponential step written as T + (T_inf - T)(1 - e^(-dt/tau)), the gain
             // held in float: its relative error (6e-8) is that of the tiny change, not of T.
-            const double tinf = on ? c.tinf_on_c : c.tinf_off_c;
+            const double tinf = on ? c.tinf_on_c : g.tinf_off_c;
             t1 = t0 + (tinf - t0) * static_cast<double>(c.gain);
-            s.standby_j += p_w * dt_s - c.capacity_j_per_k * (t1 - t0);
+            s.standby_j += p_w * dt_s - g.capacity_j_per_k * (t1 - t0);
         }
         st.temp_c = t1;
         s.p_w += p_w;
         s.grid_in_j += p_w * dt_s;
 
-        const double band = c.band_k;
+        const double band = g.band_k;
         const double below = c.t_min_c - t1;
         if (below > c.tol_k) {
             on ? ++s.draw_excursions : ++s.qos_violations;
@@ -128,7 +131,7 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
             st.lockout = lockout_steps;
             ++s.expiries;
         }
-        const double z = (t1 - c.t_min_c) * c.inv_band_per_k;
+        const double z = (t1 - c.t_min_c) * g.inv_band_per_k;
         if (z < 0.0 && m != Mode::kOptOutOn) {
             m = Mode::kOptOutOn;
             ++s.optout_events;
@@ -143,7 +146,7 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         if (m != st.mode && st.mode == Mode::kCharge) st.timer = 0;
         st.mode = m;
 
-        const double pw = c.power_w;
+        const double pw = g.power_w;
         // Charge hazard at this z (set-point z = 1/2) for the request draw, and the renewal
         // fraction delta mu / (1 + delta mu) written as a / (z + a), a = delta rate (1 - z):
         // two divisions that both start from z, not one waiting on the other (the chain was
@@ -185,9 +188,9 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
         } else {
             ++s.opted_out;
         }
-        s.e_j += c.capacity_j_per_k * (t1 - c.t_min_c);
+        s.e_j += g.capacity_j_per_k * (t1 - c.t_min_c);
         s.p_base_w +=
-            tank_baseline_w(c.ua_w_per_k, t1, c.ambient_c, f_next, c.mean_draw_w_per_k, c.inlet_c);
+            tank_baseline_w(c.ua_w_per_k, t1, g.ambient_c, f_next, c.mean_draw_w_per_k, g.inlet_c);
         if constexpr (kRecord) {
             sums.add(terms);
             records[static_cast<std::size_t>(i)] = terms;

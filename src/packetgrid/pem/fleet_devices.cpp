@@ -26,6 +26,17 @@ void Fleet::Impl::init_water_heaters() {
         draw_models.push_back({gpm_to_heat_capacity_flow_w_per_k(g.draw_flow_gpm_min),
                                gpm_to_heat_capacity_flow_w_per_k(g.draw_flow_gpm_max),
                                g.draw_duration_median_min * 60.0, g.draw_duration_sigma});
+        // The tank's parameters are stored in float; everything is derived from the stored
+        // values so the model the fleet steps is exactly the one it books energy with.
+        const double band_k = fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
+        detail::TankGroup& tg = wh.groups.emplace_back();
+        tg.capacity_j_per_k = static_cast<float>(gallons_to_heat_capacity_j_per_k(g.tank_gal));
+        tg.power_w = static_cast<float>(g.power_kw * 1e3);
+        tg.inlet_c = static_cast<float>(fahrenheit_to_celsius(g.inlet_f));
+        tg.ambient_c = static_cast<float>(fahrenheit_to_celsius(g.ambient_f));
+        tg.band_k = static_cast<float>(band_k);
+        tg.inv_band_per_k = static_cast<float>(1.0 / band_k);
+        tg.tinf_off_c = tg.ambient_c;
         for (std::int64_t k = 0; k < g.count; ++k, ++i) {
             core::RandomStream rng(seed, static_cast<std::uint32_t>(i), 0,
                                    core::RngPurpose::kInitialState);
@@ -34,44 +45,32 @@ void Fleet::Impl::init_water_heaters() {
             const double ua_scale = std::clamp(1.0 + g.ua_spread * rng.normal(), 0.5, 1.5);
             const double gal_per_day = rng.uniform(g.draw_gal_per_day_min, g.draw_gal_per_day_max);
             const auto u = static_cast<std::size_t>(i);
-            TankParams p{gallons_to_heat_capacity_j_per_k(g.tank_gal),
-                         btu_per_h_f_to_w_per_k(g.ua_btu_per_h_f) * ua_scale, g.power_kw * 1e3,
-                         fahrenheit_to_celsius(g.inlet_f), fahrenheit_to_celsius(g.ambient_f)};
-            // The tank's parameters are stored in float; derive everything from the stored
-            // values so the model the fleet steps is exactly the one it books energy with.
-            wh.c[u].capacity_j_per_k = static_cast<float>(p.capacity_j_per_k);
-            wh.c[u].ua_w_per_k = static_cast<float>(p.ua_w_per_k);
-            p.capacity_j_per_k = wh.c[u].capacity_j_per_k;
-            p.ua_w_per_k = wh.c[u].ua_w_per_k;
-            wh.c[u].power_w = static_cast<float>(p.power_w);
-            wh.c[u].inlet_c = static_cast<float>(p.inlet_c);
-            wh.c[u].ambient_c = static_cast<float>(p.ambient_c);
-            const double band_k = fahrenheit_delta_to_kelvin(2.0 * g.band_half_width_f);
-            wh.c[u].band_k = static_cast<float>(band_k);
-            wh.c[u].t_min_c =
-                static_cast<float>(fahrenheit_to_celsius(set_f - g.band_half_width_f));
-            wh.c[u].inv_band_per_k = static_cast<float>(1.0 / band_k);
-            wh.c[u].gain =
-                static_cast<float>(-std::expm1(-dt_s * p.ua_w_per_k / p.capacity_j_per_k));
-            wh.c[u].tinf_off_c = wh.c[u].ambient_c;
-            wh.c[u].tinf_on_c = static_cast<float>(wh.c[u].ambient_c + p.power_w / p.ua_w_per_k);
+            auto& c = wh.c[u];
+            c.ua_w_per_k = static_cast<float>(btu_per_h_f_to_w_per_k(g.ua_btu_per_h_f) * ua_scale);
+            // Capacity and UA as stored; power, inlet and ambient in double as given (the
+            // drift bound and T_inf are computed from them, then stored in float).
+            const TankParams p{tg.capacity_j_per_k, c.ua_w_per_k, g.power_kw * 1e3,
+                               fahrenheit_to_celsius(g.inlet_f),
+                               fahrenheit_to_celsius(g.ambient_f)};
+            c.t_min_c = static_cast<float>(fahrenheit_to_celsius(set_f - g.band_half_width_f));
+            c.gain = static_cast<float>(-std::expm1(-dt_s * p.ua_w_per_k / p.capacity_j_per_k));
+            c.tinf_on_c = static_cast<float>(tg.ambient_c + p.power_w / p.ua_w_per_k);
             const double events_per_day = mean_event_gal > 0.0 ? gal_per_day / mean_event_gal : 0.0;
             wh.draw_gap_s[u] = events_per_day > 0.0 ? static_cast<float>(86400.0 / events_per_day)
                                                     : std::numeric_limits<float>::infinity();
-            wh.c[u].mean_draw_w_per_k = static_cast<float>(
+            c.mean_draw_w_per_k = static_cast<float>(
                 events_per_day / 86400.0 * gpm_to_heat_capacity_flow_w_per_k(mean_flow_gpm) *
                 mean_duration_min * 60.0);
             // Largest one-step drift: the element's heating or the steepest cooling (standby
             // at the band top plus the strongest draw), whichever is larger.
-            const double t_max_c = wh.c[u].t_min_c + band_k;
+            const double t_max_c = c.t_min_c + band_k;
             const double cool_w = p.ua_w_per_k * (t_max_c - p.ambient_c) +
                                   draw_models.back().flow_max_w_per_k * (t_max_c - p.inlet_c);
-            wh.c[u].tol_k =
-                static_cast<float>(dt_s * std::max(p.power_w, cool_w) / p.capacity_j_per_k);
-            wh.st[u].temp_c = wh.c[u].t_min_c + band_k * rng.uniform();
+            c.tol_k = static_cast<float>(dt_s * std::max(p.power_w, cool_w) / p.capacity_j_per_k);
+            wh.st[u].temp_c = c.t_min_c + band_k * rng.uniform();
             wh.st[u].req_budget = static_cast<float>(rng.exponential());
             wh.st[u].draw_next = wh.draw_gap_s[u] * rng.exponential();
-            wh.group[u] = static_cast<std::uint16_t>(gi);
+            wh.st[u].group = static_cast<std::uint16_t>(gi);
         }
     }
 }
@@ -144,7 +143,7 @@ double Fleet::energy_j(std::int64_t d) const {
     const auto& im = *impl_;
     if (d < im.nw) {
         const auto u = static_cast<std::size_t>(d);
-        return im.wh.c[u].capacity_j_per_k * (im.wh.st[u].temp_c - im.wh.c[u].t_min_c);
+        return im.wh.group_of(u).capacity_j_per_k * (im.wh.st[u].temp_c - im.wh.c[u].t_min_c);
     }
     d -= im.nw;
     if (d < im.nb) {
@@ -205,7 +204,7 @@ double Fleet::e_capacity_j(std::int64_t d) const {
     const auto [c, u] = im.locate(d);
     switch (c) {
         case DeviceClass::kWaterHeater:
-            return im.wh.c[u].capacity_j_per_k * im.wh.c[u].band_k;
+            return im.wh.group_of(u).capacity_j_per_k * im.wh.group_of(u).band_k;
         case DeviceClass::kBattery:
             return 3.6e6 / im.bat.c[u].inv_band_per_kwh;
         case DeviceClass::kHeatPump:
@@ -295,7 +294,7 @@ double Fleet::z(std::int64_t d) const {
     const auto [c, u] = im.locate(d);
     switch (c) {
         case DeviceClass::kWaterHeater:
-            return (im.wh.st[u].temp_c - im.wh.c[u].t_min_c) * im.wh.c[u].inv_band_per_k;
+            return (im.wh.st[u].temp_c - im.wh.c[u].t_min_c) * im.wh.group_of(u).inv_band_per_k;
         case DeviceClass::kBattery:
             return (im.bat.st[u].e_kwh - im.bat.c[u].e_min_kwh) * im.bat.c[u].inv_band_per_kwh;
         case DeviceClass::kHeatPump:
@@ -323,7 +322,7 @@ DeviceReading Fleet::device(std::int64_t d) const {
     // The same expressions as the packet requests' powers (PacketRequest::power_kw).
     switch (c) {
         case DeviceClass::kWaterHeater:
-            r.rating_kw = im.wh.c[u].power_w * 1e-3;
+            r.rating_kw = im.wh.group_of(u).power_w * 1e-3;
             break;
         case DeviceClass::kBattery:
             r.rating_kw = im.bat.c[u].power_kw;

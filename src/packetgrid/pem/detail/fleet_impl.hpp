@@ -28,12 +28,16 @@ inline std::int64_t blocks_of(std::int64_t devices) {
     return (devices + kBlock - 1) / kBlock;
 }
 
-// A tank's constants, read every step: one record per tank, so that the step streams one
-// array of them instead of thirteen (more streams than the prefetchers follow).
+// A tank's own constants, read every step: one record per tank, so that the step streams
+// one array of them instead of one per constant (more streams than the prefetchers follow).
 struct TankConstants {
-    float t_min_c, inv_band_per_k, gain, tinf_off_c, tinf_on_c;
-    float capacity_j_per_k, ua_w_per_k, tol_k, mean_draw_w_per_k;
-    float power_w, inlet_c, ambient_c, band_k;
+    float t_min_c, gain, tinf_on_c, ua_w_per_k, tol_k, mean_draw_w_per_k;
+};
+
+// The constants a tank shares with its group, in a table of a few entries that stays in
+// cache: 28 bytes a tank does not stream (its group index rides in the state's padding).
+struct TankGroup {
+    float inv_band_per_k, tinf_off_c, capacity_j_per_k, power_w, inlet_c, ambient_c, band_k;
 };
 
 // A tank's state, read and written every step, likewise in one record.
@@ -46,20 +50,21 @@ struct TankState {
     float draw_w_per_k = 0.0f;
     std::int32_t timer = 0, lockout = 0, draw_steps_left = 0;
     Mode mode = Mode::kOff;
+    std::uint16_t group = 0;
 };
 
 struct WaterHeaterArrays {
     // Parameters in float, which halves the bytes streamed per device-step.
     std::vector<TankState> st;
     std::vector<TankConstants> c;
+    std::vector<TankGroup> groups;
     std::vector<float> draw_gap_s;
-    std::vector<std::uint16_t> group;
     void resize(std::size_t n) {
         st.resize(n);
         c.resize(n);
         draw_gap_s.resize(n);
-        group.resize(n);
     }
+    const TankGroup& group_of(std::size_t u) const { return groups[st[u].group]; }
 };
 
 // A battery's constants and state, each in one record, as for the tanks.
