@@ -92,6 +92,23 @@ TEST(DeviceHub, RefusesReplayedAndOutOfOrderSequenceNumbers) {
     EXPECT_EQ(hub.counters().errors_by_code[static_cast<int>(ErrorCode::kReplayedSequence)], 3);
 }
 
+// Heat pumps and EV chargers register with kinds of their own and, like tanks, only charge.
+TEST(DeviceHub, HeatPumpsAndEvChargersRegisterAndMayNotDischarge) {
+    DeviceHub hub(options());
+    std::vector<ServerMessage> r;
+    std::uint32_t d = 7;
+    for (const DeviceKind kind : {DeviceKind::kHeatPump, DeviceKind::kEvCharger}) {
+        Hello h = tank(d);
+        h.kind = kind;
+        hub.handle(1, h, 0.0, r);
+        hub.handle(1, status(d, 1, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
+        hub.handle(1, Request{d, 2, PacketMode::kDischarge, 0.5}, 0.0, r);
+        EXPECT_EQ(last_error(r), ErrorCode::kWrongMode) << to_string(kind);
+        ++d;
+    }
+    EXPECT_EQ(hub.counters().errors_by_code[static_cast<int>(ErrorCode::kWrongMode)], 2);
+}
+
 TEST(DeviceHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
     DeviceHub hub(options());
     std::vector<ServerMessage> r;

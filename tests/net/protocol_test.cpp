@@ -136,6 +136,24 @@ std::string describe(const ParsedItem& item) {
     return out;
 }
 
+// Every kind of device a fleet holds can say hello; an unknown kind is refused.
+TEST(Protocol, HelloNamesEveryKindOfDevice) {
+    const auto f =
+        parse_device_frame(R"({"v":1,"type":"batch","items":[)"
+                           R"({"type":"hello","device":1,"kind":"heat_pump","rating_kw":3.5},)"
+                           R"({"type":"hello","device":2,"kind":"ev_charger","rating_kw":7.2},)"
+                           R"({"type":"hello","device":3,"kind":"solar_panel","rating_kw":5}]})",
+                           100);
+    ASSERT_EQ(f.items.size(), 3u);
+    const auto* a = std::get_if<DeviceMessage>(&f.items[0]);
+    const auto* b = std::get_if<DeviceMessage>(&f.items[1]);
+    ASSERT_TRUE(a != nullptr && b != nullptr);
+    EXPECT_EQ(std::get<Hello>(*a).kind, DeviceKind::kHeatPump);
+    EXPECT_EQ(std::get<Hello>(*b).kind, DeviceKind::kEvCharger);
+    EXPECT_STREQ(to_string(DeviceKind::kEvCharger), "ev_charger");
+    EXPECT_TRUE(std::holds_alternative<ProtocolError>(f.items[2]));
+}
+
 // The flat scanner (compact frames, as our encoders write them) and the full parser (any
 // other spelling of the same JSON) must read every item alike, good or bad.
 TEST(Protocol, FastAndFullParsersReadEveryItemAlike) {
