@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
@@ -55,10 +56,9 @@ bool FleetOptions::is_valid(core::Refusal* why) const {
         if (!g.is_valid(why)) return false;
     for (const auto& g : heat_pumps) {
         if (!g.is_valid(why)) return false;
-        for (const double s : {g.min_on_s, g.min_off_s})
+        for (const auto& [key, s] : {std::pair{"min_on_s", g.min_on_s}, {"min_off_s", g.min_off_s}})
             if (std::abs(s / device_step_s - std::round(s / device_step_s)) > 1e-9)
-                return core::refuse(why, s == g.min_on_s ? "min_on_s" : "min_off_s", s,
-                                    "a whole multiple of device_step_s");
+                return core::refuse(why, key, s, "a whole multiple of device_step_s");
         // A granted packet is never cut short by the compressor's protection.
         if (g.min_on_s > pem.packet_s)
             return core::refuse(why, "min_on_s", g.min_on_s, "at most packet_s");

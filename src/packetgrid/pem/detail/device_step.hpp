@@ -67,6 +67,23 @@ inline double renewal_on_fraction(double z, double mu, double packet_s, double o
     return dm / (1.0 + (packet_s + off_s) * mu);
 }
 
+/// The flexibility terms of a device forced on by its opt-out (power pw, W): it is on, and
+/// both limits hold it there.
+inline void forced_on_terms(StepTerms& t, double pw) {
+    t.p_max_w = pw;
+    t.p_min_w = pw;
+    t.p_on_w = pw;
+    t.devices_on = 1;
+    t.opted_out = 1;
+}
+
+/// The terms of a device running a charge packet: on, and expiring at 1/packet_s.
+inline void charge_packet_terms(StepTerms& t, double pw, double packet_s) {
+    t.p_on_w = pw;
+    t.devices_on = 1;
+    t.ramp_down_w_per_s = pw / packet_s;
+}
+
 /// The request draw of an idle device (docs/pem.md, "Request hazard"), integrated-hazard
 /// form: the hazard mu over the step is taken from the device's budget, and once the budget
 /// is spent the device requests a packet of `power_kw` and draws its next Exp(1) budget.

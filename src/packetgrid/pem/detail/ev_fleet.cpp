@@ -138,18 +138,12 @@ void EvFleet::decide(Charger& c,
     const double packet_s = ctx.packet_steps * ctx.dt_s;
     const double mu = charge_hazard_per_s(z, 0.5, ctx.mttr_s);
     if (c.mode == Mode::kOptOutOn) {
-        t.p_max_w = pw;
-        t.p_min_w = pw;
-        t.p_on_w = pw;
-        t.devices_on = 1;
-        t.opted_out = 1;
+        forced_on_terms(t, pw);
         return;
     }
     t.p_max_w = pw * renewal_on_fraction(z, mu, packet_s);
     if (c.mode == Mode::kCharge) {
-        t.p_on_w = pw;
-        t.devices_on = 1;
-        t.ramp_down_w_per_s = pw / packet_s;
+        charge_packet_terms(t, pw, packet_s);
         return;
     }
     if (c.lockout > 0) {

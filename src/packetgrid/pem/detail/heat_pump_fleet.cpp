@@ -150,15 +150,9 @@ void HeatPumpFleet::request(House& h,
         draw_request(h.req_budget, mu, static_cast<std::uint32_t>(first_device_ + u),
                      h.power_w * 1e-3f, ctx, out);
     } else if (m == Mode::kCharge) {
-        t.p_on_w = pw;
-        t.devices_on = 1;
-        t.ramp_down_w_per_s = pw / packet_s;
+        charge_packet_terms(t, pw, packet_s);
     } else if (m == Mode::kOptOutOn) {
-        t.p_max_w = pw;
-        t.p_min_w = pw;
-        t.p_on_w = pw;
-        t.devices_on = 1;
-        t.opted_out = 1;
+        forced_on_terms(t, pw);
     } else {
         t.opted_out = 1;
     }
