@@ -10,6 +10,20 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)
 find_package(OpenSSL 3 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# SuiteSparse KLU (libsuitesparse-dev 5.12) for the phasor solver's sparse LU: Debian ships
+# neither a CMake package nor a pkg-config file for it, so its parts are found by hand.
+find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
+set(KLU_LIBRARIES "")
+foreach(part klu amd colamd btf suitesparseconfig)
+    find_library(KLU_${part}_LIBRARY ${part} REQUIRED)
+    list(APPEND KLU_LIBRARIES ${KLU_${part}_LIBRARY})
+endforeach()
+if(NOT TARGET SuiteSparse::KLU)
+    add_library(SuiteSparse::KLU INTERFACE IMPORTED)
+    set_target_properties(SuiteSparse::KLU PROPERTIES
+        INTERFACE_INCLUDE_DIRECTORIES "${KLU_INCLUDE_DIR}"
+        INTERFACE_LINK_LIBRARIES "${KLU_LIBRARIES}")
+endif()
 # Ipopt (coinor-libipopt-dev) ships a pkg-config file, no CMake package.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)

@@ -15,6 +15,7 @@
 #include "cli_options.hpp"
 #include "credential_commands.hpp"
 #include "net_commands.hpp"
+#include "tds_command.hpp"
 #include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/version.hpp"
@@ -388,6 +389,8 @@ int main(int argc, char** argv) {
     auto* keys_cmd = app.add_subcommand(
         "scenario-keys", "Print the key tables of docs/scenario.md (from the field lists)");
 
+    TdsArgs tds;
+    add_tds_command(app, tds);
     NetArgs net;
     add_net_commands(app, net);
     HilArgs hil;
@@ -412,6 +415,7 @@ int main(int argc, char** argv) {
         if (*hil.hil_cmd) return run_hil(hil);
         if (*hil.bridge_cmd) return run_bridge_command(hil);
         if (*opf_cmd) return opf_command(opf);
+        if (*tds.cmd) return run_tds(tds);
         if (credential_command_chosen(creds)) return run_credential_command(creds);
         if (*keys_cmd) {
             fmt::print("{}", pg::sim::scenario_key_tables());

@@ -3,6 +3,7 @@
 add_subdirectory(core)
 add_subdirectory(pem)
 add_subdirectory(grid)
+add_subdirectory(phasor)
 add_subdirectory(control)
 add_subdirectory(report)
 add_subdirectory(sim)

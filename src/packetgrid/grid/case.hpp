@@ -42,6 +42,12 @@ struct Generator {
     /// From the optional cell arrays mpc.gen_name and mpc.genfuel ("" when absent).
     std::string name;
     std::string fuel;
+    /// PSS/E machine id (RAW generator record, without quotes or spaces): with the bus it
+    /// names the machine in a DYR file. A MATPOWER case numbers a bus's generators "1", "2", ...
+    std::string id = "1";
+    /// PSS/E ZSORCE, per unit on mBase: the machine's source impedance (its subtransient, or
+    /// for GENCLS its transient, reactance). 0 when the case does not give it (MATPOWER).
+    double zsource_r_pu = 0.0, zsource_x_pu = 0.0;
     int line = 0;
 
     /// Wind and solar units are injections without inertia or droop in the dynamics.
@@ -55,6 +61,8 @@ struct Branch {
     double tap = 0.0;  ///< off-nominal ratio at the from end; 0 means 1
     double shift_deg = 0.0;
     bool in_service = true;
+    /// PSS/E circuit id (without quotes or spaces); "1" for a MATPOWER case.
+    std::string circuit = "1";
     int line = 0;
 
     double tap_or_one() const { return tap == 0.0 ? 1.0 : tap; }

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -330,6 +331,10 @@ Case build(const Fields& f, const std::filesystem::path& name) {
         c.generators[i].name = names.empty() ? fmt::format("gen{}", i + 1) : names[i];
         if (!fuels.empty()) c.generators[i].fuel = fuels[i];
     }
+    // PSS/E-style names, so a DYR file can refer to a MATPOWER case's machines and branches:
+    // a bus's machines "1", "2", ... and the parallel circuits of a bus pair the same way.
+    std::map<int, int> machines_at_bus;
+    for (Generator& x : c.generators) x.id = std::to_string(++machines_at_bus[x.bus]);
 
     const Matrix& branch = required(f, c, "branch");
     RowReader r(c, "branch", branch, 11);
@@ -349,6 +354,10 @@ Case build(const Fields& f, const std::filesystem::path& name) {
         x.line = r.line(i);
         c.branches.push_back(x);
     }
+    std::map<std::pair<int, int>, int> circuits;
+    for (Branch& x : c.branches)
+        x.circuit = std::to_string(
+            ++circuits[{std::min(x.f_bus, x.t_bus), std::max(x.f_bus, x.t_bus)}]);
 
     if (const auto it = f.matrices.find("gencost"); it != f.matrices.end()) {
         const Matrix& gc = it->second;

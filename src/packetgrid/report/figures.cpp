@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
+#include <type_traits>
 
 namespace packetgrid::report {
 
@@ -63,6 +64,54 @@ bool write_vpp_tracking_figure(const std::filesystem::path& csv,
       << "set ylabel 'state of charge'\nset xlabel 'time (min)'\nset yrange [0:1]\n"
       << "plot " << quoted(csv.string()) << " using ($1/60):(column('" << c << "soc'))"
       << " with lines lw 2 lc rgb '#2ca02c' title 'SoC (S / capacity)'\n"
+      << "unset multiplot\n";
+    return run_gnuplot(s.str(), error);
+}
+
+bool write_tds_figure(const std::filesystem::path& csv,
+                      const std::vector<std::string>& machines,
+                      const std::vector<int>& buses,
+                      const std::filesystem::path& png,
+                      const std::string& title,
+                      std::string* error) {
+    if (machines.empty()) {
+        if (error) *error = "no machines to draw";
+        return false;
+    }
+    const std::string data = quoted(csv.string());
+    auto label = [](const auto& item) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(item)>, int>)
+            return "bus " + std::to_string(item);
+        else
+            return std::string(item);
+    };
+    auto lines = [&](const std::string& first, const auto& items, auto column) {
+        std::string out = "plot ";
+        for (std::size_t i = 0; i < items.size(); ++i) {
+            out += (i == 0 ? first : std::string("''")) + " using 1:(" + column(items[i]) +
+                   ") with lines lw 1 title " + quoted(label(items[i]));
+            out += i + 1 < items.size() ? ", " : "\n";
+        }
+        return out;
+    };
+    const std::string ref = "column('" + machines.front() + "_delta_deg')";
+    std::ostringstream s;
+    s << "set terminal pngcairo size 1200,1000 font 'Sans,10' noenhanced\n"
+      << "set output " << quoted(png.string()) << "\n"
+      << "set datafile separator ','\nset datafile columnheaders\n"
+      << "set multiplot layout 3,1 title " << quoted(title) << "\n"
+      << "set grid\nset key outside right\nset lmargin 12\n"
+      << "set ylabel 'angle - " << machines.front() << " (deg)'\n"
+      << lines(data, machines,
+               [&](const std::string& m) {
+                   return "column('" + m + "_delta_deg')-" + ref;
+               })
+      << "set ylabel 'speed (pu)'\n"
+      << lines(data, machines,
+               [](const std::string& m) { return "column('" + m + "_omega_pu')"; })
+      << "set ylabel 'voltage (pu)'\nset xlabel 'time (s)'\n"
+      << lines(data, buses,
+               [](int b) { return "column('bus_" + std::to_string(b) + "_vm_pu')"; })
       << "unset multiplot\n";
     return run_gnuplot(s.str(), error);
 }

@@ -57,6 +57,17 @@ bool write_comparison_figure(const std::vector<ComparedRun>& runs,
                              const std::filesystem::path& png,
                              std::string* error);
 
+/// A transient-stability run's three panels from its timeseries.csv: machine angles
+/// relative to the first machine (deg), machine speeds (pu), bus voltage magnitudes (pu),
+/// against time in seconds. `machines` are the gen_<bus>_<id> stems, `buses` the bus numbers
+/// to draw (all of them up to a dozen; the caller picks).
+bool write_tds_figure(const std::filesystem::path& csv,
+                      const std::vector<std::string>& machines,
+                      const std::vector<int>& buses,
+                      const std::filesystem::path& png,
+                      const std::string& title,
+                      std::string* error);
+
 /// True when a gnuplot binary is on PATH.
 bool gnuplot_available();
 

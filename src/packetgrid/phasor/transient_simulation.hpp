@@ -1,0 +1,130 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+// Transient stability in the phasor domain (RMS, positive sequence), as ANDES, PSS/E and the
+// paper's ePHASORSIM do it: the DAE  T x' = f(x, y), 0 = g(x, y)  of the machines, exciters
+// and governors (x) and the network's bus voltages (y), stepped at a fixed step by the
+// implicit trapezoidal rule, each step's nonlinear equations solved by Newton's method with
+// the exact sparse Jacobian factored by KLU. The factorization is kept across iterations and
+// steps (a chord Newton) and refreshed only when Newton slows, after an event, or when the
+// step changes. Every state starts from the AC power flow in steady state. docs/dynamics.md
+// has the equations, the conventions and what was validated against what.
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "packetgrid/grid/case.hpp"
+#include "packetgrid/phasor/dynamic_models.hpp"
+
+namespace packetgrid::phasor {
+
+/// How the case's loads (Pd + jQd at the power-flow voltage V0) behave in time: fractions of
+/// constant impedance (Z), constant current (I) and constant power (P), each triple summing
+/// to 1. The default, all impedance, is what ANDES and the PSS/E benchmarks use.
+struct LoadModel {
+    double p_z = 1.0, p_i = 0.0, p_p = 0.0;
+    double q_z = 1.0, q_i = 0.0, q_p = 0.0;
+    /// Below this voltage (pu) the constant-power part turns into a constant impedance, as
+    /// PSS/E's PQBRAK does, so that a deep fault does not ask a load for infinite current.
+    double constant_power_floor_pu = 0.7;
+
+    /// Throws core::ConfigError naming the fraction that is out of [0, 1] or a triple that
+    /// does not sum to 1.
+    void validate() const;
+    bool all_impedance() const { return p_z == 1.0 && q_z == 1.0; }
+};
+
+struct TransientOptions {
+    /// Integration step, s. ANDES's default is 1/30 s; PSS/E's studies use a half cycle.
+    double step_s = 1.0 / 120.0;
+    /// Newton stops when the largest update of a step (per unit, rad) is below this.
+    double newton_tolerance = 1e-8;
+    /// Newton iterations allowed for one step, with the Jacobian refreshed at least once.
+    int max_newton_iterations = 25;
+    /// A step whose chord iterations have not converged after this many refreshes the
+    /// Jacobian at the current point.
+    int refresh_after_iterations = 4;
+    LoadModel loads;
+    /// Nominal frequency, Hz (the RAW header's BASFRQ).
+    double frequency_hz = 60.0;
+
+    /// Throws core::ConfigError naming the field and the rule it breaks.
+    void validate() const;
+};
+
+/// A disturbance at an exact time.
+struct Event {
+    enum class Kind { kToggleBranch, kTripBranch, kFaultOn, kFaultOff, kTripGenerator, kLoadStep };
+    Kind kind = Kind::kTripBranch;
+    double t_s = 0.0;
+    int branch = -1;     ///< row in Case::branches (branch events)
+    int bus = -1;        ///< bus row (faults, load steps)
+    int generator = -1;  ///< row in Case::generators (generator trips)
+    double r_pu = 0.0, x_pu = 0.0;  ///< fault impedance, system base
+    double delta_mw = 0.0;          ///< load step (positive: more load)
+    std::string label;              ///< for the event log ("trip branch 8-9 '2'")
+};
+
+/// What the solver did, for summary.json.
+struct SolverStats {
+    long steps = 0;
+    long newton_iterations = 0;
+    long jacobian_refreshes = 0;
+    long limit_changes = 0;  ///< states that reached or left an anti-windup limit
+    int events = 0;
+    int unknowns = 0;
+    long jacobian_nonzeros = 0;
+};
+
+class TransientSimulation {
+  public:
+    /// Solves the AC power flow of `c` and initializes every plant in steady state. Throws
+    /// core::ConfigError when the power flow does not converge, when a plant's initial point
+    /// violates one of its limits (naming the plant, the model and the limit), or when the
+    /// models leave the system outside steady state; core::SolverError for a singular network.
+    TransientSimulation(const grid::Case& c, const DynamicModels& models,
+                        const TransientOptions& options);
+    ~TransientSimulation();
+    TransientSimulation(const TransientSimulation&) = delete;
+    TransientSimulation& operator=(const TransientSimulation&) = delete;
+
+    /// Schedules an event (t_s > the current time). Throws core::ConfigError for an event in
+    /// the past or naming nothing in the case.
+    void add_event(const Event& e);
+    /// Steps to `t_s`, applying events at their exact times (the step before an event is
+    /// shortened to land on it; after it the algebraic variables are solved again at the same
+    /// time). `on_sample` is called after every step and after every event's re-solution.
+    /// Throws core::SolverError when Newton fails: the time, the step, the largest mismatch
+    /// and the equation it is in.
+    void advance_to(double t_s, const std::function<void()>& on_sample = {});
+
+    double time_s() const;
+    const SolverStats& stats() const;
+    /// Events applied so far, in order, with their times.
+    const std::vector<Event>& applied_events() const;
+
+    // Machines, in DYR order of their machine records.
+    int machine_count() const;
+    const std::string& machine_name(int m) const;  ///< "<bus>_<id>"
+    int machine_generator(int m) const;            ///< row in Case::generators
+    double delta_rad(int m) const;
+    double omega_pu(int m) const;
+    double pe_mw(int m) const;   ///< electrical power, system MW
+    double qe_mvar(int m) const;
+    double pm_mw(int m) const;   ///< mechanical torque times mBase (its power at 1 pu speed)
+    double efd_pu(int m) const;  ///< field voltage, machine base
+    bool machine_in_service(int m) const;
+
+    // Buses, in case order.
+    int bus_count() const;
+    double vm_pu(int bus_row) const;
+    double va_rad(int bus_row) const;
+
+  private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace packetgrid::phasor
