@@ -39,6 +39,9 @@ packetgrid_test(pem_fleet_tests LABEL integration SOURCES pem/cohort_fleet_test.
 packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)
+packetgrid_test(phasor_tests LABEL unit
+    SOURCES phasor/psse_input_test.cpp phasor/transient_validation_test.cpp
+    LIBS packetgrid::phasor packetgrid::sim)
 packetgrid_test(control_tests LABEL unit
     SOURCES control/agc_test.cpp control/qp_test.cpp control/mpc_test.cpp control/dc_opf_test.cpp
     LIBS packetgrid::control)

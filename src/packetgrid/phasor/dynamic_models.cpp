@@ -254,11 +254,12 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
         const auto it = plant_of.find(g);
         if (it == plant_of.end()) fail(r, "the generator has no machine model (GENROU, GENCLS)");
         PlantModel& p = out.plants[static_cast<std::size_t>(it->second)];
-        if (std::holds_alternative<Gencls>(p.machine))
-            fail(r, "a classical machine (GENCLS) takes no exciter or governor");
+        if (exciter && std::holds_alternative<Gencls>(p.machine))
+            fail(r, "a classical machine (GENCLS) has no field winding for an exciter");
         if (exciter) {
             if (!std::holds_alternative<std::monostate>(p.exciter))
                 fail(r, "the machine already has an exciter");
+            p.exciter_line = r.line;
             if (r.model == "EXDC2" || r.model == "IEEEX1")
                 p.exciter = read_exdc2(ParamReader(r, file, 16));
             else if (r.model == "ESAC1A")
@@ -270,6 +271,7 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
         } else {
             if (!std::holds_alternative<std::monostate>(p.governor))
                 fail(r, "the machine already has a governor");
+            p.governor_line = r.line;
             if (r.model == "TGOV1")
                 p.governor = read_tgov1(ParamReader(r, file, 7));
             else

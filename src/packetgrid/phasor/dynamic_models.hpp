@@ -76,7 +76,9 @@ struct PlantModel {
     ExciterModel exciter;
     GovernorModel governor;
     std::string name;  ///< "<bus>_<id>"
-    int line = 0;      ///< DYR line of the machine record
+    int line = 0;           ///< DYR line of the machine record
+    int exciter_line = 0;   ///< and of its exciter's and governor's (0 when absent)
+    int governor_line = 0;
 };
 
 /// A branch status change read from a DYR Toggle.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <string_view>
 
 #include "packetgrid/core/errors.hpp"
 
@@ -36,10 +37,12 @@ void add_windup(CompiledPlant& p, int state, double lo, double hi) {
 
 [[noreturn]] void limit_violation(const CompiledPlant& p, const char* model, const char* what,
                                   double v, double lo, double hi) {
+    const bool governor = std::string_view(model) == "TGOV1" || std::string_view(model) == "IEEEG1";
     throw core::ConfigError(fmt::format(
         "machine {} (DYR line {}): its initial {} {} = {:.6g} lies outside [{:.6g}, {:.6g}]; "
         "the power flow asks more of it than its limits allow",
-        p.model.name, p.model.line, model, what, v, lo, hi));
+        p.model.name, governor ? p.model.governor_line : p.model.exciter_line, model, what, v, lo,
+        hi));
 }
 
 void check_within(const CompiledPlant& p, const char* model, const char* what, double v,
