@@ -42,6 +42,8 @@ packetgrid_test(grid_tests LABEL unit
 packetgrid_test(phasor_tests LABEL unit
     SOURCES phasor/psse_input_test.cpp phasor/transient_validation_test.cpp
     LIBS packetgrid::phasor packetgrid::sim)
+packetgrid_test(phasor_cli_tests LABEL integration SOURCES phasor/tds_cli_test.cpp
+    LIBS packetgrid::sim nlohmann_json::nlohmann_json)
 packetgrid_test(control_tests LABEL unit
     SOURCES control/agc_test.cpp control/qp_test.cpp control/mpc_test.cpp control/dc_opf_test.cpp
     LIBS packetgrid::control)

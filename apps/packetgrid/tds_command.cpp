@@ -196,6 +196,10 @@ void add_tds_command(CLI::App& app, TdsArgs& a) {
     a.cmd->add_option("--load-step", a.load_step, "T,BUS,DELTA_MW: add load at a bus (repeatable)");
     a.cmd->add_option("--loads", a.loads,
                       "Load model in time: z (constant impedance, default) or zip:PZ,PI,PP[,QZ,QI,QP]");
+    a.cmd->add_option("--newton-iterations", a.newton_iterations,
+                      "Newton iterations allowed per step (default 25)");
+    a.cmd->add_option("--newton-tolerance", a.newton_tolerance,
+                      "Newton stops when its largest update is below this, pu (default 1e-8)");
     a.cmd->add_flag("--skip-unsupported", a.skip_unsupported,
                     "Skip DYR models that are not supported (with a warning) instead of failing");
     a.cmd->add_flag("--quiet,-q", a.quiet, "No progress output");
@@ -216,12 +220,14 @@ int run_tds(const TdsArgs& a) {
     pg::phasor::TransientOptions opt;
     opt.step_s = a.step_s;
     opt.loads = parse_loads(a.loads);
+    opt.max_newton_iterations = a.newton_iterations;
+    opt.newton_tolerance = a.newton_tolerance;
     if (a.case_file.size() > 4 && a.case_file.substr(a.case_file.size() - 4) == ".raw")
         opt.frequency_hz = pg::grid::read_psse_raw(a.case_file).base_frequency_hz;
     try {
         opt.validate();
     } catch (const pg::core::ConfigError& e) {
-        throw pg::core::ConfigError(fmt::format("--step {}: {}", a.step_s, e.what()));
+        throw pg::core::ConfigError(fmt::format("tds options: {}", e.what()));
     }
     const std::vector<Event> events = parse_events(a, c);
     pg::phasor::TransientSimulation sim(c, models, opt);

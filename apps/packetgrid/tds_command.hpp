@@ -13,6 +13,8 @@ struct TdsArgs {
     double step_s = 1.0 / 120.0;
     std::vector<std::string> trip_branch, fault_bus, trip_gen, load_step;
     std::string loads = "z";
+    int newton_iterations = 25;
+    double newton_tolerance = 1e-8;
     bool skip_unsupported = false;
     bool quiet = false;
 };

@@ -659,7 +659,9 @@ void TransientSimulation::advance_to(double t_end, const std::function<void()>& 
         double target = std::min(s.t + h, t_end);
         if (next_event < target + eps) target = next_event;
         if (t_end - target < eps) target = t_end;
-        s.step(target - s.t);
+        // A full step is exactly h (t + h - t is not), so the Jacobian's h stays the same.
+        const double dt = std::abs(target - s.t - h) < eps ? h : target - s.t;
+        s.step(dt);
         s.t = target;  // exact, not accumulated
         if (on_sample) on_sample();
         bool any = false;
