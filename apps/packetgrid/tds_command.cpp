@@ -135,44 +135,6 @@ std::vector<Event> parse_events(const TdsArgs& a, const pg::grid::Case& c) {
     return events;
 }
 
-// "z" or "zip:PZ,PI,PP[,QZ,QI,QP]" (Q's fractions default to P's).
-pg::phasor::LoadModel parse_loads(const std::string& s) {
-    pg::phasor::LoadModel m;
-    if (s == "z") return m;
-    if (s.rfind("zip:", 0) != 0)
-        throw pg::core::ConfigError(
-            fmt::format("--loads {}: give z or zip:PZ,PI,PP[,QZ,QI,QP] (fractions)", s));
-    const std::string body = s.substr(4);
-    std::stringstream ss(body);
-    std::string part;
-    std::vector<double> v;
-    while (std::getline(ss, part, ',')) {
-        std::size_t used = 0;
-        double x = 0.0;
-        try {
-            x = std::stod(part, &used);
-        } catch (const std::exception&) {
-            used = 0;
-        }
-        if (used != part.size())
-            throw pg::core::ConfigError(fmt::format("--loads {}: '{}' is not a number", s, part));
-        v.push_back(x);
-    }
-    if (v.size() != 3 && v.size() != 6)
-        throw pg::core::ConfigError(
-            fmt::format("--loads {}: give three fractions (P, and Q alike) or six", s));
-    m.p_z = v[0], m.p_i = v[1], m.p_p = v[2];
-    m.q_z = v.size() == 6 ? v[3] : v[0];
-    m.q_i = v.size() == 6 ? v[4] : v[1];
-    m.q_p = v.size() == 6 ? v[5] : v[2];
-    try {
-        m.validate();
-    } catch (const pg::core::ConfigError& e) {
-        throw pg::core::ConfigError(fmt::format("--loads {}: {}", s, e.what()));
-    }
-    return m;
-}
-
 std::string column_stem(const pg::grid::Generator& g) {
     return fmt::format("gen_{}_{}", g.bus, trim_id(g.id));
 }
@@ -219,7 +181,7 @@ int run_tds(const TdsArgs& a) {
         throw pg::core::ConfigError(fmt::format("--tf {} violates 0 < tf <= 1e6", a.tf_s));
     pg::phasor::TransientOptions opt;
     opt.step_s = a.step_s;
-    opt.loads = parse_loads(a.loads);
+    opt.loads = pg::phasor::parse_load_model(a.loads, "--loads");
     opt.max_newton_iterations = a.newton_iterations;
     opt.newton_tolerance = a.newton_tolerance;
     if (a.case_file.size() > 4 && a.case_file.substr(a.case_file.size() - 4) == ".raw")

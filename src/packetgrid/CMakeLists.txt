@@ -1,5 +1,5 @@
 # One static library per module; dependency arrows point one way:
-# core <- pem, grid <- control <- sim <- net, report <- apps (docs/architecture.md).
+# core <- pem, grid <- phasor, control <- sim <- net, report <- apps (docs/architecture.md).
 add_subdirectory(core)
 add_subdirectory(pem)
 add_subdirectory(grid)

@@ -70,15 +70,23 @@ TEST(PsseRaw, ReadsKundurIntoTheMatpowerModel) {
 // Each RAW file stores the voltages of PSS/E's (or ANDES's) solved power flow, rounded to
 // 5 decimals of pu and 4 of a degree; our Newton power flow of the case read from it must
 // land on them to that rounding (plus 1e-4 pu / 0.01 deg for the solvers' own tolerance).
-// Not ieee14 and ieee39: PSS/E solved them with machines at their reactive limits (ieee39's
-// machines 30-32 sit at QT), which our power flow does not enforce (docs/dynamics.md).
+// ieee14 and wecc were solved with the machines' reactive limits (ieee14's four PV machines
+// end at a limit), so they are solved with enforce_q_limits. Not ieee39: its stored voltages
+// are not a solution of its own data (machine 31 sits at QT with its bus at 0.906 pu, and
+// the angles differ by 13 degrees from any flow of its dispatch).
 TEST(PsseRaw, PowerFlowOfEachCaseReproducesItsStoredSolution) {
     PG_REQUIRE_SHARED_CASES(cases);
-    for (const char* name :
-         {"andes/kundur.raw", "andes/npcc.raw", "dynamics/psse_tgov1/ThreeBusMulti.raw"}) {
+    const std::pair<const char*, bool> runs[] = {{"andes/kundur.raw", false},
+                                                 {"andes/npcc.raw", false},
+                                                 {"dynamics/psse_tgov1/ThreeBusMulti.raw", false},
+                                                 {"andes/ieee14.raw", true},
+                                                 {"andes/wecc.raw", true}};
+    for (const auto& [name, limits] : runs) {
         SCOPED_TRACE(name);
         const pg::grid::PsseCase p = pg::grid::read_psse_raw(cases / name);
-        const auto r = pg::grid::solve_ac_power_flow(p.c);
+        pg::grid::AcPowerFlowOptions o;
+        o.enforce_q_limits = limits;
+        const auto r = pg::grid::solve_ac_power_flow(p.c, o);
         ASSERT_TRUE(r.converged);
         double dv = 0.0, da = 0.0;
         const double ref_angle = p.c.buses[0].va_deg - r.va_deg[0];
@@ -88,6 +96,14 @@ TEST(PsseRaw, PowerFlowOfEachCaseReproducesItsStoredSolution) {
         }
         EXPECT_LT(dv, 1e-4);
         EXPECT_LT(da, 1e-2);
+        if (limits) {  // every machine inside its range, or at a limit it is held at
+            for (std::size_t g = 0; g < p.c.generators.size(); ++g) {
+                const auto& gen = p.c.generators[g];
+                if (!gen.in_service) continue;
+                EXPECT_LE(r.qg_mvar[g], gen.qmax_mvar + 1e-6);
+                EXPECT_GE(r.qg_mvar[g], gen.qmin_mvar - 1e-6) << gen.bus;
+            }
+        }
     }
 }
 

@@ -55,9 +55,93 @@ Admittance make_ybus(const Case& c) {
     return a;
 }
 
+// Each generator's reactive output from the solved voltages: the bus's net reactive
+// injection plus its load, shared among the bus's machines in proportion to their ranges.
+std::vector<double> generator_q_mvar(const Case& c, const Admittance& adm,
+                                     const AcPowerFlowResult& r) {
+    const auto nb = static_cast<Eigen::Index>(c.buses.size());
+    Eigen::VectorXcd v(nb);
+    for (Eigen::Index i = 0; i < nb; ++i)
+        v[i] = std::polar(r.vm_pu[static_cast<std::size_t>(i)],
+                          r.va_deg[static_cast<std::size_t>(i)] * kDegToRad);
+    const Eigen::VectorXcd s = v.cwiseProduct((adm.ybus * v).conjugate());
+    std::vector<double> q(c.generators.size(), 0.0);
+    std::vector<double> range_sum(c.buses.size(), 0.0);
+    std::vector<int> count(c.buses.size(), 0);
+    std::vector<bool> finite(c.buses.size(), true);
+    for (const Generator& g : c.generators) {
+        if (!g.in_service) continue;
+        const auto k = static_cast<std::size_t>(c.bus_index(g.bus));
+        const double range = g.qmax_mvar - g.qmin_mvar;
+        finite[k] = finite[k] && std::isfinite(range) && range > 0.0;
+        range_sum[k] += range;
+        ++count[k];
+    }
+    for (std::size_t g = 0; g < c.generators.size(); ++g) {
+        const Generator& gen = c.generators[g];
+        if (!gen.in_service) continue;
+        const auto k = static_cast<std::size_t>(c.bus_index(gen.bus));
+        const double total =
+            s[static_cast<Eigen::Index>(k)].imag() * c.base_mva + c.buses[k].qd_mvar;
+        q[g] = total * (finite[k] ? (gen.qmax_mvar - gen.qmin_mvar) / range_sum[k]
+                                  : 1.0 / static_cast<double>(count[k]));
+    }
+    return q;
+}
+
+AcPowerFlowResult solve_unlimited(const Case& c, const AcPowerFlowOptions& options);
+
 }  // namespace
 
 AcPowerFlowResult solve_ac_power_flow(const Case& c, const AcPowerFlowOptions& options) {
+    AcPowerFlowResult r = solve_unlimited(c, options);
+    r.qg_mvar = generator_q_mvar(c, make_ybus(c), r);
+    r.at_q_limit.assign(c.generators.size(), false);
+    if (!options.enforce_q_limits || !r.converged) return r;
+    // Machines put at a limit leave the flow as fixed injections at a PQ bus.
+    Case work = c;
+    std::vector<bool> fixed(c.generators.size(), false);
+    std::vector<double> q_fixed(c.generators.size(), 0.0);
+    const Islands islands = find_islands(c);
+    std::vector<bool> is_ref(c.buses.size(), false);
+    for (int k : islands.ref_bus) is_ref[static_cast<std::size_t>(k)] = true;
+    for (std::size_t pass = 0; pass < c.generators.size(); ++pass) {
+        bool any = false;
+        for (std::size_t g = 0; g < c.generators.size(); ++g) {
+            const Generator& gen = c.generators[g];
+            const auto k = static_cast<std::size_t>(c.bus_index(gen.bus));
+            if (!gen.in_service || fixed[g] || is_ref[k] || c.buses[k].type != BusType::kPv)
+                continue;
+            const double q = r.qg_mvar[g];
+            if (q <= gen.qmax_mvar + 1e-6 && q >= gen.qmin_mvar - 1e-6) continue;
+            fixed[g] = true;
+            any = true;
+            q_fixed[g] = q > gen.qmax_mvar ? gen.qmax_mvar : gen.qmin_mvar;
+            Generator& w = work.generators[g];
+            w.in_service = false;
+            work.buses[k].pd_mw -= gen.pg_mw;
+            work.buses[k].qd_mvar -= q_fixed[g];
+        }
+        if (!any) break;
+        const AcPowerFlowResult next = solve_unlimited(work, options);
+        const std::vector<double> q_next = generator_q_mvar(work, make_ybus(work), next);
+        const std::vector<double> pg = r.pg_mw;
+        r = next;
+        r.qg_mvar = q_next;
+        for (std::size_t g = 0; g < c.generators.size(); ++g)
+            if (fixed[g]) {
+                r.qg_mvar[g] = q_fixed[g];
+                r.pg_mw[g] = c.generators[g].pg_mw;
+            }
+        if (!r.converged) break;
+    }
+    r.at_q_limit = fixed;
+    return r;
+}
+
+namespace {
+
+AcPowerFlowResult solve_unlimited(const Case& c, const AcPowerFlowOptions& options) {
     const Islands islands = find_islands(c);
     const Admittance adm = make_ybus(c);
     const std::size_t nb = c.buses.size();
@@ -192,5 +276,7 @@ AcPowerFlowResult solve_ac_power_flow(const Case& c, const AcPowerFlowOptions& o
     }
     return res;
 }
+
+}  // namespace
 
 }  // namespace packetgrid::grid

@@ -23,6 +23,7 @@
 #include "packetgrid/core/fields.hpp"
 #include "packetgrid/core/sim_time.hpp"
 #include "packetgrid/grid/case.hpp"
+#include "packetgrid/grid/grid_model.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 
 namespace packetgrid::grid {
@@ -96,7 +97,7 @@ struct MachineSpec {
     MachineParams params;
 };
 
-class GridDynamics {
+class GridDynamics final : public GridModel {
   public:
     /// Every in-service generator that is not renewable must appear in `machines`;
     /// renewables become flat injections at their case output.
@@ -104,57 +105,60 @@ class GridDynamics {
 
     /// A named injection (a VPP) spread evenly over `bus_numbers`; returns its handle.
     /// Call before initialize().
-    int add_injection(const std::vector<int>& bus_numbers);
-    void set_injection_mw(int handle, double p_mw);
+    int add_injection(const std::vector<int>& bus_numbers) override;
+    void set_injection_mw(int handle, double p_mw) override;
 
     /// Steady state at t = 0 (docs/design.md, "Burn-in"): a DC power flow with the case's dispatch,
     /// the current injections, and the REF machine taking the residual; machine angles and
     /// governors consistent with it; interchange schedules equal to the initial flows.
-    void initialize();
+    void initialize() override;
 
     /// One RK4 step of step_s with inputs held over it.
-    void step();
+    void step() override;
 
     // Inputs.
-    void set_p_ref_mw(int machine, double p_mw);  ///< governor reference
+    void set_p_ref_mw(int machine, double p_mw) override;  ///< governor reference
     /// Adds `delta_mw` of load at `bus_rows`, in proportion to their load (evenly if none).
-    void step_load(const std::vector<int>& bus_rows, double delta_mw);
-    void trip_machine(int machine);
-    void trip_branch(int branch_row);
+    void step_load(const std::vector<int>& bus_rows, double delta_mw) override;
+    void trip_machine(int machine) override;
+    void trip_branch(int branch_row) override;
 
     // Outputs.
-    double time_s() const { return t_s_; }
-    double f_coi_hz() const;
-    double area_f_hz(int area) const;
+    double time_s() const override { return t_s_; }
+    double f_coi_hz() const override;
+    double area_f_hz(int area) const override;
     /// Net export of an area over its tie lines, MW.
-    double p_tie_mw(int area) const;
-    double p_tie_scheduled_mw(int area) const { return tie_schedule_mw_[area]; }
-    double machine_pe_mw(int machine) const;
-    double machine_pm_mw(int machine) const;
-    double machine_p_ref_mw(int machine) const { return p_ref_mw_[machine]; }
-    double machine_p_initial_mw(int machine) const { return p_initial_mw_[machine]; }
-    bool machine_in_service(int machine) const { return in_service_[machine]; }
-    double load_mw() const;
-    double renewables_mw() const { return renewables_mw_; }
+    double p_tie_mw(int area) const override;
+    double p_tie_scheduled_mw(int area) const override { return tie_schedule_mw_[area]; }
+    double machine_pe_mw(int machine) const override;
+    double machine_pm_mw(int machine) const override;
+    double machine_p_ref_mw(int machine) const override { return p_ref_mw_[machine]; }
+    double machine_p_initial_mw(int machine) const override { return p_initial_mw_[machine]; }
+    bool machine_in_service(int machine) const override { return in_service_[machine]; }
+    double load_mw() const override;
+    double renewables_mw() const override { return renewables_mw_; }
     /// Net injection per bus (MW, generation-positive, case order) of loads, shunts and
     /// renewables at nominal frequency, load steps included: what meters of the loads and
     /// renewables report. Machines and VPP injections are not in it.
-    Eigen::VectorXd metered_injection_mw() const { return p_fixed_ * case_.base_mva; }
+    Eigen::VectorXd metered_injection_mw() const override { return p_fixed_ * case_.base_mva; }
     /// Branch flows (MW, case order) from a full network solve.
-    std::vector<double> branch_flows_mw() const;
+    std::vector<double> branch_flows_mw() const override;
+    std::optional<std::pair<double, double>> voltage_range_pu() const override {
+        return std::nullopt;
+    }
 
-    int machines() const { return static_cast<int>(specs_.size()); }
-    int machine_area(int machine) const { return machine_area_[machine]; }
-    const std::string& machine_name(int machine) const;
+    int machines() const override { return static_cast<int>(specs_.size()); }
+    int machine_area(int machine) const override { return machine_area_[machine]; }
+    const std::string& machine_name(int machine) const override;
     /// The case generator a machine stands for (limits, ramp, cost).
-    const Generator& machine_generator(int machine) const;
+    const Generator& machine_generator(int machine) const override;
     /// Areas in ascending number; `area` arguments index this list.
-    const std::vector<int>& area_numbers() const { return area_numbers_; }
-    int area_index(int number) const;
+    const std::vector<int>& area_numbers() const override { return area_numbers_; }
+    int area_index(int number) const override;
     /// Frequency bias beta = (sum S_i (1/R_i + D_i) + D_L P_L) / f0 of an area, MW/Hz.
-    double natural_bias_mw_per_hz(int area) const;
-    const Case& grid_case() const { return case_; }
-    const GridOptions& options() const { return options_; }
+    double natural_bias_mw_per_hz(int area) const override;
+    const Case& grid_case() const override { return case_; }
+    const GridOptions& options() const override { return options_; }
 
   private:
     void build_network();

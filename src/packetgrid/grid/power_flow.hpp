@@ -53,6 +53,10 @@ struct AcPowerFlowOptions {
     /// default is 1e-8; we go further so the answer is MATPOWER's to its own accuracy.
     double tolerance_pu = 1e-10;
     int max_iterations = 20;
+    /// MATPOWER's ENFORCE_Q_LIMS: a PV bus whose machines would exceed their reactive range
+    /// becomes PQ with them at the limit, and the flow is solved again (all violators at
+    /// once, until none is left). The REF bus is never limited.
+    bool enforce_q_limits = false;
 };
 
 struct AcPowerFlowResult {
@@ -62,8 +66,12 @@ struct AcPowerFlowResult {
     std::vector<double> vm_pu, va_deg;  ///< per bus
     std::vector<double> pf_mw;          ///< per branch, from-end active flow
     std::vector<double> pg_mw;          ///< per generator (REF generator updated)
+    /// Per generator: its reactive output (a bus's shared in proportion to the machines'
+    /// reactive ranges, equally when a range is not finite), and whether it sits at a limit.
+    std::vector<double> qg_mvar;
+    std::vector<bool> at_q_limit;
 };
-/// Newton-Raphson in polar form; no generator reactive limits. Convergence is a status (a
+/// Newton-Raphson in polar form; reactive limits only with enforce_q_limits. Convergence is a status (a
 /// case that does not converge is a result, not an exception).
 AcPowerFlowResult solve_ac_power_flow(const Case& c, const AcPowerFlowOptions& options = {});
 

@@ -1,5 +1,5 @@
 packetgrid_module(phasor
-    SOURCES dyr_reader.cpp dynamic_models.cpp transient_simulation.cpp detail/network.cpp
+    SOURCES ac_grid_dynamics.cpp dyr_reader.cpp dynamic_models.cpp transient_simulation.cpp detail/network.cpp
             detail/plant_init.cpp
     PUBLIC packetgrid::grid
     PRIVATE fmt::fmt SuiteSparse::KLU)

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <map>
 
 #include "packetgrid/core/errors.hpp"
@@ -194,6 +195,7 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
                                   const DynamicModelOptions& options) {
     const std::string file = dyr.source.string();
     DynamicModels out;
+    out.static_generators = options.static_generators;
     std::map<std::pair<int, std::string>, int> gen_of;  // (bus, id) -> generator row
     for (std::size_t g = 0; g < c.generators.size(); ++g)
         if (c.generators[g].in_service)
@@ -279,7 +281,9 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
         }
     }
     for (std::size_t g = 0; g < c.generators.size(); ++g)
-        if (c.generators[g].in_service && !plant_of.count(static_cast<int>(g)))
+        if (c.generators[g].in_service && !plant_of.count(static_cast<int>(g)) &&
+            std::find(out.static_generators.begin(), out.static_generators.end(),
+                      static_cast<int>(g)) == out.static_generators.end())
             throw core::ConfigError(fmt::format(
                 "{}: generator at bus {} id '{}' ({}) has no machine model in the DYR file", file,
                 c.generators[g].bus, c.generators[g].id, c.where(c.generators[g].line)));

@@ -65,7 +65,12 @@ struct Ieeeg1 {
            k8 = 0;
 };
 
-using MachineModel = std::variant<Gencls, Genrou>;
+/// A generator without dynamics (a renewable plant in the engine): it holds its power-flow
+/// active power and, by reactive power within [Qmin, Qmax], its bus voltage, as a PV bus of
+/// the power flow does; at a reactive limit it holds the limit instead.
+struct StaticSource {};
+
+using MachineModel = std::variant<Gencls, Genrou, StaticSource>;
 using ExciterModel = std::variant<std::monostate, Exdc2, Esac1a, Sexs, Exst1>;
 using GovernorModel = std::variant<std::monostate, Tgov1, Ieeeg1>;
 
@@ -90,6 +95,9 @@ struct ToggleEvent {
 
 struct DynamicModels {
     std::vector<PlantModel> plants;
+    /// Generators without dynamics (rows in Case::generators): StaticSource plants, appended
+    /// after the plants of the machine records (the engine's renewables).
+    std::vector<int> static_generators;
     std::vector<ToggleEvent> toggles;
     std::vector<std::string> warnings;
 };
@@ -99,6 +107,8 @@ struct DynamicModelOptions {
     /// and its line; with this set it is skipped with a warning instead (the machine then runs
     /// without it).
     bool skip_unsupported = false;
+    /// Generators that need no machine record: they become DynamicModels::static_generators.
+    std::vector<int> static_generators;
 };
 
 /// Binds a DYR file to a case: each machine record to the in-service generator with its bus

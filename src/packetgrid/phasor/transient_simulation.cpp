@@ -74,6 +74,44 @@ void LoadModel::validate() const {
                                                   "0 < x <= 1"));
 }
 
+LoadModel parse_load_model(const std::string& s, const std::string& what) {
+    LoadModel m;
+    if (s == "z") return m;
+    if (s.rfind("zip:", 0) != 0)
+        throw core::ConfigError(
+            fmt::format("{} {}: give z or zip:PZ,PI,PP[,QZ,QI,QP] (fractions)", what, s));
+    std::vector<double> v;
+    std::size_t pos = 4;
+    while (pos <= s.size()) {
+        const std::size_t comma = std::min(s.find(',', pos), s.size());
+        const std::string part = s.substr(pos, comma - pos);
+        std::size_t used = 0;
+        double x = 0.0;
+        try {
+            x = std::stod(part, &used);
+        } catch (const std::exception&) {
+            used = 0;
+        }
+        if (used != part.size() || part.empty())
+            throw core::ConfigError(fmt::format("{} {}: '{}' is not a number", what, s, part));
+        v.push_back(x);
+        pos = comma + 1;
+    }
+    if (v.size() != 3 && v.size() != 6)
+        throw core::ConfigError(
+            fmt::format("{} {}: give three fractions (P, and Q alike) or six", what, s));
+    m.p_z = v[0], m.p_i = v[1], m.p_p = v[2];
+    m.q_z = v.size() == 6 ? v[3] : v[0];
+    m.q_i = v.size() == 6 ? v[4] : v[1];
+    m.q_p = v.size() == 6 ? v[5] : v[2];
+    try {
+        m.validate();
+    } catch (const core::ConfigError& e) {
+        throw core::ConfigError(fmt::format("{} {}: {}", what, s, e.what()));
+    }
+    return m;
+}
+
 void TransientOptions::validate() const {
     auto refuse = [](const char* key, double v, const char* rule) {
         throw core::ConfigError(core::Refusal::of(key, fmt::format("{}", v), rule));
@@ -103,6 +141,10 @@ struct TransientSimulation::Impl {
     std::unique_ptr<detail::Network> net;
     std::vector<Complex> load_y, fault_y;
     std::vector<ZipLoad> zip;
+    // Constant-power injections, one per bus (a ZIP entry with only its constant-power part,
+    // negative: it supplies), and what they are set to before the load-frequency term.
+    std::vector<ZipLoad> injections;
+    std::vector<double> injection_pu, load_p0_pu;
     std::vector<double> v0;
 
     Eigen::SparseMatrix<double> jac;
@@ -117,8 +159,17 @@ struct TransientSimulation::Impl {
     SolverStats stats;
     std::vector<Event> pending, applied;
 
-    Impl(const grid::Case& cs, const DynamicModels& models, const TransientOptions& o);
+    Impl(const grid::Case& cs, const DynamicModels& models, const TransientOptions& o,
+         const std::vector<double>& injection_mw);
     void initialize(const DynamicModels& models);
+    double coi_dw() const;
+    void refresh_injections();
+    template <class F>
+    void for_each_zip(F&& f) const {
+        for (const ZipLoad& l : zip) f(l);
+        for (const ZipLoad& l : injections)
+            if (l.p_p != 0.0 || l.q_p != 0.0) f(l);
+    }
     void build_pattern();
     int slot(int row, int col) const;
     void eval_residual(double h);
@@ -128,6 +179,7 @@ struct TransientSimulation::Impl {
     void step(double h);
     void accept();
     void apply(const Event& e);
+    void resolve_network();
     void rebuild_network();
     std::string where(int row) const;
     double v_r(int k) const { return z[nx + 2 * k]; }
@@ -135,23 +187,38 @@ struct TransientSimulation::Impl {
 };
 
 TransientSimulation::Impl::Impl(const grid::Case& cs, const DynamicModels& models,
-                                const TransientOptions& o)
+                                const TransientOptions& o, const std::vector<double>& injection_mw)
     : c(cs), opt(o) {
     opt.validate();
     c.reindex();
+    nb = static_cast<int>(c.buses.size());
+    injection_pu.assign(static_cast<std::size_t>(nb), 0.0);
+    if (!injection_mw.empty()) {
+        if (injection_mw.size() != c.buses.size())
+            throw core::ConfigError(fmt::format("{} injections for {} buses", injection_mw.size(),
+                                                c.buses.size()));
+        for (int k = 0; k < nb; ++k)
+            injection_pu[static_cast<std::size_t>(k)] =
+                injection_mw[static_cast<std::size_t>(k)] / c.base_mva;
+    }
     initialize(models);
     build_pattern();
     accept();
 }
 
 void TransientSimulation::Impl::initialize(const DynamicModels& models) {
-    const grid::AcPowerFlowResult pf = grid::solve_ac_power_flow(c);
+    grid::Case pf_case = c;  // the injections enter the power flow as negative load
+    for (int k = 0; k < nb; ++k)
+        pf_case.buses[static_cast<std::size_t>(k)].pd_mw -=
+            injection_pu[static_cast<std::size_t>(k)] * c.base_mva;
+    grid::AcPowerFlowOptions pfo;
+    pfo.enforce_q_limits = opt.enforce_q_limits;
+    const grid::AcPowerFlowResult pf = grid::solve_ac_power_flow(pf_case, pfo);
     if (!pf.converged)
         throw core::ConfigError(fmt::format(
             "{}: the AC power flow does not converge (largest mismatch {:.3g} pu after {} "
             "iterations); a transient simulation needs a steady state to start from",
             c.source.string(), pf.max_mismatch_pu, pf.iterations));
-    nb = static_cast<int>(c.buses.size());
     const grid::Islands islands = grid::find_islands(c);
     bus_isolated.resize(static_cast<std::size_t>(nb));
     Eigen::VectorXcd v(nb);
@@ -163,13 +230,16 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
         v0[ku] = pf.vm_pu[ku];
     }
     net = std::make_unique<detail::Network>(c);
-    const Eigen::VectorXcd s_net = v.cwiseProduct((net->ybus() * v).conjugate());
     // Loads: the constant-impedance part into the network, the rest as ZIP devices.
     load_y.assign(static_cast<std::size_t>(nb), 0.0);
     fault_y.assign(static_cast<std::size_t>(nb), 0.0);
+    load_p0_pu.assign(static_cast<std::size_t>(nb), 0.0);
+    injections.resize(static_cast<std::size_t>(nb));
     const LoadModel& lm = opt.loads;
     for (int k = 0; k < nb; ++k) {
         const grid::Bus& b = c.buses[static_cast<std::size_t>(k)];
+        injections[static_cast<std::size_t>(k)] = {k, v0[static_cast<std::size_t>(k)], 0, 0, 0, 0};
+        load_p0_pu[static_cast<std::size_t>(k)] = b.pd_mw / c.base_mva;
         if (b.pd_mw == 0.0 && b.qd_mvar == 0.0) continue;
         const double p = b.pd_mw / c.base_mva, q = b.qd_mvar / c.base_mva;
         const double vm = v0[static_cast<std::size_t>(k)];
@@ -177,32 +247,16 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
         if (!lm.all_impedance())
             zip.push_back({k, vm, lm.p_i * p, lm.q_i * q, lm.p_p * p, lm.q_p * q});
     }
-    // Each generator's power: P from the power flow, the bus's reactive power shared in
-    // proportion to the machines' reactive ranges (equally when a range is not finite).
-    std::vector<double> q_gen(c.generators.size(), 0.0);
-    for (int k = 0; k < nb; ++k) {
-        std::vector<int> at;
-        double range_sum = 0.0;
-        bool finite = true;
-        for (std::size_t g = 0; g < c.generators.size(); ++g)
-            if (c.generators[g].in_service && c.bus_index(c.generators[g].bus) == k) {
-                at.push_back(static_cast<int>(g));
-                const double r = c.generators[g].qmax_mvar - c.generators[g].qmin_mvar;
-                finite = finite && std::isfinite(r) && r > 0.0;
-                range_sum += r;
-            }
-        if (at.empty()) continue;
-        const double q_total =
-            s_net[k].imag() + c.buses[static_cast<std::size_t>(k)].qd_mvar / c.base_mva;
-        for (int g : at) {
-            const grid::Generator& gen = c.generators[static_cast<std::size_t>(g)];
-            q_gen[static_cast<std::size_t>(g)] =
-                q_total * (finite ? (gen.qmax_mvar - gen.qmin_mvar) / range_sum
-                                  : 1.0 / static_cast<double>(at.size()));
-        }
-    }
     for (const PlantModel& pm : models.plants)
         plants.push_back(detail::compile_plant(pm, c, opt.frequency_hz));
+    for (int g : models.static_generators) {
+        if (!c.generators[static_cast<std::size_t>(g)].in_service) continue;
+        PlantModel pm;
+        pm.generator = g;
+        pm.machine = StaticSource{};
+        pm.name = c.generators[static_cast<std::size_t>(g)].name;
+        plants.push_back(detail::compile_plant(pm, c, opt.frequency_hz));
+    }
     nx = 0;
     for (const CompiledPlant& p : plants) {
         first_state.push_back(nx);
@@ -213,15 +267,25 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
     for (std::size_t i = 0; i < plants.size(); ++i) {
         CompiledPlant& p = plants[i];
         const auto g = static_cast<std::size_t>(p.model.generator);
-        const Complex s(pf.pg_mw[g] / c.base_mva, q_gen[g]);
+        const Complex s(pf.pg_mw[g] / c.base_mva, pf.qg_mvar[g] / c.base_mva);
         detail::initialize_plant(p, v[p.bus], s, z.data() + first_state[i]);
+    }
+    pinned.assign(plants.size(), {0, 0, 0, 0});
+    for (std::size_t i = 0; i < plants.size(); ++i) {
+        // A static source the power flow put at a reactive limit starts held there, its
+        // voltage set-point the generator's (it takes over if the voltage comes back).
+        CompiledPlant& p = plants[i];
+        const auto g = static_cast<std::size_t>(p.model.generator);
+        if (!std::holds_alternative<StaticSource>(p.model.machine) || !pf.at_q_limit[g]) continue;
+        p.v_set = c.generators[g].vg_pu;
+        pinned[i][0] = z[first_state[i]] >= p.windup[0].hi ? 1 : -1;
     }
     for (int k = 0; k < nb; ++k) {
         z[nx + 2 * k] = v[k].real();
         z[nx + 2 * k + 1] = v[k].imag();
     }
-    pinned.assign(plants.size(), {0, 0, 0, 0});
     monitors.resize(plants.size());
+    refresh_injections();
     rebuild_network();
     z_prev = z;
     f_prev = Eigen::VectorXd::Zero(nx);
@@ -237,6 +301,9 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
         const CompiledPlant& p = plants[i];
         detail::plant_equations(p, z.data() + first_state[i], v_r(p.bus), v_i(p.bus), f.data(), ir,
                                 ii);
+        for (int w = 0; w < p.n_windup; ++w)
+            if (pinned[i][static_cast<std::size_t>(w)] != 0)
+                f[static_cast<std::size_t>(p.windup[static_cast<std::size_t>(w)].state)] = 0.0;
         for (int k = 0; k < p.n_states; ++k)
             if (std::abs(f[static_cast<std::size_t>(k)]) > worst) {
                 worst = std::abs(f[static_cast<std::size_t>(k)]);
@@ -349,12 +416,12 @@ void TransientSimulation::Impl::eval_residual(double h) {
         residual[nx + 2 * p.bus] += ir;
         residual[nx + 2 * p.bus + 1] += ii;
     }
-    for (const ZipLoad& l : zip) {
+    for_each_zip([&](const ZipLoad& l) {
         double ir = 0, ii = 0;
         zip_current(l, opt.loads.constant_power_floor_pu, v_r(l.bus), v_i(l.bus), ir, ii);
         residual[nx + 2 * l.bus] += ir;
         residual[nx + 2 * l.bus + 1] += ii;
-    }
+    });
     const auto& y = net->ybus();
     for (int j = 0; j < y.outerSize(); ++j) {
         const double vr = v_r(j), vi = v_i(j);
@@ -409,7 +476,7 @@ void TransientSimulation::Impl::refresh_jacobian(double h) {
             at(ns + 1, col) += derivative(ii, col);
         }
     }
-    for (const ZipLoad& l : zip) {
+    for_each_zip([&](const ZipLoad& l) {
         const Dual vr(v_r(l.bus), 2, 0), vi(v_i(l.bus), 2, 1);
         Dual ir, ii;
         zip_current(l, opt.loads.constant_power_floor_pu, vr, vi, ir, ii);
@@ -418,7 +485,7 @@ void TransientSimulation::Impl::refresh_jacobian(double h) {
         val[d[1]] += derivative(ir, 1);
         val[d[2]] += derivative(ii, 0);
         val[d[3]] += derivative(ii, 1);
-    }
+    });
     const auto& y = net->ybus();
     std::size_t q = 0;
     for (int j = 0; j < y.outerSize(); ++j)
@@ -537,7 +604,28 @@ bool TransientSimulation::Impl::update_limits() {
     return changed;
 }
 
+// Centre-of-inertia speed deviation of the machines in service (infinite buses excluded).
+double TransientSimulation::Impl::coi_dw() const {
+    double num = 0.0, den = 0.0;
+    for (std::size_t i = 0; i < plants.size(); ++i) {
+        const CompiledPlant& p = plants[i];
+        if (!p.in_service) continue;
+        const double m = p.two_h_s * p.scale;
+        num += m * (z[first_state[i] + 1] - 1.0);
+        den += m;
+    }
+    return den > 0.0 ? num / den : 0.0;
+}
+
+// The injections with the loads' frequency term, D_L dw P_L0 of extra consumption per bus.
+void TransientSimulation::Impl::refresh_injections() {
+    const double dw = opt.load_damping > 0.0 ? coi_dw() : 0.0;
+    for (std::size_t k = 0; k < injections.size(); ++k)
+        injections[k].p_p = -(injection_pu[k] - opt.load_damping * dw * load_p0_pu[k]);
+}
+
 void TransientSimulation::Impl::step(double h) {
+    refresh_injections();
     for (int pass = 0; pass < 4; ++pass) {
         newton(h, "a time step");
         if (!update_limits()) break;
@@ -590,6 +678,7 @@ void TransientSimulation::Impl::apply(const Event& e) {
             const auto k = static_cast<std::size_t>(e.bus);
             const double dp = e.delta_mw / c.base_mva;
             load_y[k] += opt.loads.p_z * dp / (v0[k] * v0[k]);
+            load_p0_pu[k] += dp;
             if (!opt.loads.all_impedance()) {
                 auto it = std::find_if(zip.begin(), zip.end(),
                                        [&](const ZipLoad& l) { return l.bus == e.bus; });
@@ -609,9 +698,19 @@ void TransientSimulation::Impl::apply(const Event& e) {
     applied.back().t_s = t;
 }
 
+// After an event the algebraic variables jump with the network; the states do not (h = 0).
+void TransientSimulation::Impl::resolve_network() {
+    for (int pass = 0; pass < 4; ++pass) {
+        newton(0.0, "the re-solution after an event");
+        if (!update_limits()) break;
+    }
+    accept();
+}
+
 TransientSimulation::TransientSimulation(const grid::Case& c, const DynamicModels& models,
-                                         const TransientOptions& options)
-    : impl_(std::make_unique<Impl>(c, models, options)) {
+                                         const TransientOptions& options,
+                                         const std::vector<double>& injection_mw)
+    : impl_(std::make_unique<Impl>(c, models, options, injection_mw)) {
     for (const ToggleEvent& tg : models.toggles) {
         Event e;
         e.kind = Event::Kind::kToggleBranch;
@@ -626,24 +725,35 @@ TransientSimulation::TransientSimulation(const grid::Case& c, const DynamicModel
 
 TransientSimulation::~TransientSimulation() = default;
 
-void TransientSimulation::add_event(const Event& e) {
-    Impl& s = *impl_;
+namespace {
+
+// What an event names must exist; throws core::ConfigError naming the event otherwise.
+void check_event(const Event& e, const grid::Case& c, const std::vector<CompiledPlant>& plants) {
     auto refuse = [&](const std::string& what) {
         throw core::ConfigError(fmt::format("event '{}' at t = {} s: {}", e.label, e.t_s, what));
     };
-    if (!(e.t_s > s.t) || !std::isfinite(e.t_s)) refuse("events must come after the current time");
     const bool branch_event = e.kind == Event::Kind::kToggleBranch || e.kind == Event::Kind::kTripBranch;
-    if (branch_event && (e.branch < 0 || e.branch >= static_cast<int>(s.c.branches.size())))
+    if (branch_event && (e.branch < 0 || e.branch >= static_cast<int>(c.branches.size())))
         refuse("no such branch");
     const bool bus_event = e.kind == Event::Kind::kFaultOn || e.kind == Event::Kind::kFaultOff ||
                            e.kind == Event::Kind::kLoadStep;
-    if (bus_event && (e.bus < 0 || e.bus >= s.nb)) refuse("no such bus");
+    if (bus_event && (e.bus < 0 || e.bus >= static_cast<int>(c.buses.size()))) refuse("no such bus");
     if (e.kind == Event::Kind::kFaultOn && !(std::abs(Complex(e.r_pu, e.x_pu)) > 0.0))
         refuse("a fault needs a non-zero impedance (R, X in pu; 1e-4 is near bolted)");
     if (e.kind == Event::Kind::kTripGenerator &&
-        std::none_of(s.plants.begin(), s.plants.end(),
+        std::none_of(plants.begin(), plants.end(),
                      [&](const CompiledPlant& p) { return p.model.generator == e.generator; }))
         refuse("no machine of the dynamic data is that generator");
+}
+
+}  // namespace
+
+void TransientSimulation::add_event(const Event& e) {
+    Impl& s = *impl_;
+    if (!(e.t_s > s.t) || !std::isfinite(e.t_s))
+        throw core::ConfigError(fmt::format(
+            "event '{}' at t = {} s: events must come after the current time", e.label, e.t_s));
+    check_event(e, s.c, s.plants);
     const auto pos = std::upper_bound(s.pending.begin(), s.pending.end(), e,
                                       [](const Event& a, const Event& b) { return a.t_s < b.t_s; });
     s.pending.insert(pos, e);
@@ -671,15 +781,64 @@ void TransientSimulation::advance_to(double t_end, const std::function<void()>& 
             any = true;
         }
         if (any) {
-            // The algebraic variables jump with the network; the states do not (h = 0).
-            for (int pass = 0; pass < 4; ++pass) {
-                s.newton(0.0, "the re-solution after an event");
-                if (!s.update_limits()) break;
-            }
-            s.accept();
+            s.resolve_network();
             if (on_sample) on_sample();
         }
     }
+}
+
+void TransientSimulation::apply_now(const Event& e) {
+    check_event(e, impl_->c, impl_->plants);
+    impl_->apply(e);
+    impl_->resolve_network();
+}
+
+void TransientSimulation::set_injection_mw(int bus_row, double p_mw) {
+    impl_->injection_pu[static_cast<std::size_t>(bus_row)] = p_mw / impl_->c.base_mva;
+}
+
+void TransientSimulation::set_power_reference_mw(int m, double p_mw) {
+    CompiledPlant& p = impl_->plants[static_cast<std::size_t>(m)];
+    const double pu = p_mw / (p.scale * impl_->c.base_mva);
+    if (const auto* tg = std::get_if<Tgov1>(&p.model.governor))
+        p.pref = pu * tg->r_pu;
+    else if (const auto* ie = std::get_if<Ieeeg1>(&p.model.governor))
+        p.pref = pu / (ie->k1 + ie->k3 + ie->k5 + ie->k7);
+    else
+        p.tm_fixed = pu;
+}
+
+double TransientSimulation::inertia_mws(int m) const {
+    const CompiledPlant& p = impl_->plants[static_cast<std::size_t>(m)];
+    return p.two_h_s * p.scale * impl_->c.base_mva;
+}
+
+double TransientSimulation::load_mw(int k) const {
+    const Impl& s = *impl_;
+    const auto ku = static_cast<std::size_t>(k);
+    const double v2 = s.v_r(k) * s.v_r(k) + s.v_i(k) * s.v_i(k);
+    double p = s.load_y[ku].real() * v2;
+    for (const ZipLoad& l : s.zip) {
+        if (l.bus != k) continue;
+        double ir = 0, ii = 0;
+        zip_current(l, s.opt.loads.constant_power_floor_pu, s.v_r(k), s.v_i(k), ir, ii);
+        p -= ir * s.v_r(k) + ii * s.v_i(k);
+    }
+    p += s.opt.load_damping * s.coi_dw() * s.load_p0_pu[ku];
+    return p * s.c.base_mva;
+}
+
+double TransientSimulation::shunt_mw(int k) const {
+    const Impl& s = *impl_;
+    return s.c.buses[static_cast<std::size_t>(k)].gs_mw *
+           (s.v_r(k) * s.v_r(k) + s.v_i(k) * s.v_i(k));
+}
+
+double TransientSimulation::branch_flow_mw(int branch) const {
+    const Impl& s = *impl_;
+    Eigen::VectorXcd v(s.nb);
+    for (int k = 0; k < s.nb; ++k) v[k] = Complex(s.v_r(k), s.v_i(k));
+    return s.net->branch_flow(branch, v).real() * s.c.base_mva;
 }
 
 double TransientSimulation::time_s() const { return impl_->t; }

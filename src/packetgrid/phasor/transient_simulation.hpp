@@ -36,6 +36,10 @@ struct LoadModel {
     bool all_impedance() const { return p_z == 1.0 && q_z == 1.0; }
 };
 
+/// Reads "z" or "zip:PZ,PI,PP[,QZ,QI,QP]" (Q's fractions default to P's). Throws
+/// core::ConfigError naming `what` (the flag or key) and the fault.
+LoadModel parse_load_model(const std::string& text, const std::string& what);
+
 struct TransientOptions {
     /// Integration step, s. ANDES's default is 1/30 s; PSS/E's studies use a half cycle.
     double step_s = 1.0 / 120.0;
@@ -49,6 +53,15 @@ struct TransientOptions {
     LoadModel loads;
     /// Nominal frequency, Hz (the RAW header's BASFRQ).
     double frequency_hz = 60.0;
+    /// Load frequency sensitivity D_L, % of load per % of frequency, on the centre-of-inertia
+    /// speed of the step before (a one-step lag keeps the Jacobian sparse: the term would
+    /// otherwise tie every load to every machine). 0, as ANDES and PSS/E's benchmarks, by
+    /// default; the engine passes its [grid] load_damping.
+    double load_damping = 0.0;
+    /// Solve the initial power flow with the machines' reactive limits (MATPOWER's
+    /// ENFORCE_Q_LIMS); a static source found at a limit starts held there. Off by default,
+    /// as in ANDES; the engine turns it on.
+    bool enforce_q_limits = false;
 
     /// Throws core::ConfigError naming the field and the rule it breaks.
     void validate() const;
@@ -84,8 +97,12 @@ class TransientSimulation {
     /// core::ConfigError when the power flow does not converge, when a plant's initial point
     /// violates one of its limits (naming the plant, the model and the limit), or when the
     /// models leave the system outside steady state; core::SolverError for a singular network.
+    /// `injection_mw` (per bus row, generation-positive, may be empty) are constant-power
+    /// injections present in the power flow and kept as such in time (a VPP, a renewable
+    /// plant); set_injection_mw changes them.
     TransientSimulation(const grid::Case& c, const DynamicModels& models,
-                        const TransientOptions& options);
+                        const TransientOptions& options,
+                        const std::vector<double>& injection_mw = {});
     ~TransientSimulation();
     TransientSimulation(const TransientSimulation&) = delete;
     TransientSimulation& operator=(const TransientSimulation&) = delete;
@@ -99,6 +116,14 @@ class TransientSimulation {
     /// Throws core::SolverError when Newton fails: the time, the step, the largest mismatch
     /// and the equation it is in.
     void advance_to(double t_s, const std::function<void()>& on_sample = {});
+
+    /// Applies an event now, at time_s(), and solves the network again.
+    void apply_now(const Event& e);
+    /// A bus's constant-power injection, MW (held until changed).
+    void set_injection_mw(int bus_row, double p_mw);
+    /// A machine's governor load reference as the power it settles at with no speed error,
+    /// MW (its torque when it has no governor).
+    void set_power_reference_mw(int m, double p_mw);
 
     double time_s() const;
     const SolverStats& stats() const;
@@ -117,10 +142,21 @@ class TransientSimulation {
     double efd_pu(int m) const;  ///< field voltage, machine base
     bool machine_in_service(int m) const;
 
+    /// Inertia 2 H mBase of a machine, MW s (0 for an infinite bus): the weight of its speed
+    /// in a centre-of-inertia frequency.
+    double inertia_mws(int m) const;
+
     // Buses, in case order.
     int bus_count() const;
     double vm_pu(int bus_row) const;
     double va_rad(int bus_row) const;
+    /// Active power a bus's loads draw now (their constant-impedance, -current and -power
+    /// parts at the present voltage, and the frequency term), MW.
+    double load_mw(int bus_row) const;
+    /// Active power of a bus's shunts (Gs) now, MW consumed.
+    double shunt_mw(int bus_row) const;
+    /// From-end active power of a branch, MW (0 when out of service).
+    double branch_flow_mw(int branch) const;
 
   private:
     struct Impl;

@@ -6,4 +6,4 @@ packetgrid_module(sim
             detail/toml_fields.cpp detail/vpp_port.cpp detail/agc_loop.cpp detail/mpc_loop.cpp
             detail/events.cpp detail/timeseries.cpp
     PUBLIC packetgrid::pem packetgrid::control nlohmann_json::nlohmann_json
-    PRIVATE tomlplusplus::tomlplusplus fmt::fmt)
+    PRIVATE packetgrid::phasor tomlplusplus::tomlplusplus fmt::fmt)

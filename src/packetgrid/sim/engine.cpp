@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/sim_time.hpp"
@@ -13,6 +14,8 @@
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 #include "packetgrid/pem/grid_battery.hpp"
+#include "packetgrid/phasor/ac_grid_dynamics.hpp"
+#include "packetgrid/phasor/transient_simulation.hpp"
 #include "packetgrid/sim/detail/agc_loop.hpp"
 #include "packetgrid/sim/detail/event_log.hpp"
 #include "packetgrid/sim/detail/events.hpp"
@@ -35,7 +38,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // The case's machines with the scenario's parameters; every [[grid.machine]] must name one.
-std::unique_ptr<grid::GridDynamics> make_grid(const Scenario& sc) {
+std::unique_ptr<grid::GridModel> make_grid(const Scenario& sc) {
     const auto file = std::filesystem::path(sc.grid.case_file).is_absolute()
                           ? std::filesystem::path(sc.grid.case_file)
                           : sc.source.parent_path() / sc.grid.case_file;
@@ -59,7 +62,20 @@ std::unique_ptr<grid::GridDynamics> make_grid(const Scenario& sc) {
             sc.refuse(fmt::format("grid.machine[{}]", k), "name",
                       core::value_text(sc.grid.machines[k].name),
                       "a machine of the case (in service, not renewable)");
-    return std::make_unique<grid::GridDynamics>(std::move(c), std::move(machines), sc.grid.options);
+    if (sc.grid.model == "ac") {
+        std::optional<phasor::DyrFile> dyr;
+        if (!sc.grid.dyr.empty()) {
+            const auto path = std::filesystem::path(sc.grid.dyr).is_absolute()
+                                  ? std::filesystem::path(sc.grid.dyr)
+                                  : sc.source.parent_path() / sc.grid.dyr;
+            dyr = phasor::read_dyr(path);
+        }
+        return std::make_unique<phasor::AcGridDynamics>(
+            std::move(c), std::move(machines), sc.grid.options, dyr,
+            phasor::parse_load_model(sc.grid.loads, "grid.loads"));
+    }
+    return std::make_unique<grid::GridDynamics>(std::move(c), std::move(machines),
+                                                sc.grid.options);
 }
 
 }  // namespace
@@ -69,7 +85,7 @@ struct Engine::Impl {
     RunOptions options;
     Clock::time_point wall_start = Clock::now();
     core::ThreadPool pool;
-    std::unique_ptr<grid::GridDynamics> grid;
+    std::unique_ptr<grid::GridModel> grid;
     core::SimTime tick;
     std::vector<VppPort> vpps;
     detail::MachineSetpoints setpoints;
@@ -333,6 +349,7 @@ void Engine::Impl::write_summary(nlohmann::ordered_json& s) const {
     s["device_step_s"] = sc.device_step_s;
     if (grid) {
         s["grid_step_s"] = sc.grid.options.step_s;
+        s["grid_model"] = sc.grid.model;
         grid_metrics.to_json(
             *grid, [&](int number) { return sc.area_name(number); }, s);
         s["events"] = log.entries();

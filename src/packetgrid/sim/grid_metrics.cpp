@@ -6,7 +6,7 @@
 
 namespace packetgrid::sim {
 
-GridMetrics::GridMetrics(const grid::GridDynamics& g) : f0_hz_(g.options().frequency_hz) {
+GridMetrics::GridMetrics(const grid::GridModel& g) : f0_hz_(g.options().frequency_hz) {
     const std::size_t na = g.area_numbers().size();
     last_ace_.assign(na, 0.0);
     ace_sq_.assign(na, 0.0);
@@ -26,7 +26,7 @@ GridMetrics::GridMetrics(const grid::GridDynamics& g) : f0_hz_(g.options().frequ
     gen_cost_.assign(static_cast<std::size_t>(g.machines()), 0.0);
 }
 
-void GridMetrics::add(const grid::GridDynamics& g,
+void GridMetrics::add(const grid::GridModel& g,
                       double dt_s,
                       const std::function<double(int)>& ace_mw) {
     const double f = g.f_coi_hz();
@@ -35,6 +35,10 @@ void GridMetrics::add(const grid::GridDynamics& g,
     max_abs_dev_hz_ = std::max(max_abs_dev_hz_, std::abs(f - f0_hz_));
     sq_dev_ += (f - f0_hz_) * (f - f0_hz_) * dt_s;
     time_s_ += dt_s;
+    if (const auto v = g.voltage_range_pu()) {
+        vm_min_pu_ = std::min(vm_min_pu_, v->first);
+        vm_max_pu_ = std::max(vm_max_pu_, v->second);
+    }
     for (std::size_t a = 0; a < last_ace_.size(); ++a) {
         const double ace = ace_mw(static_cast<int>(a));
         last_ace_[a] = ace;
@@ -49,7 +53,7 @@ void GridMetrics::add(const grid::GridDynamics& g,
     }
 }
 
-void GridMetrics::to_json(const grid::GridDynamics& g,
+void GridMetrics::to_json(const grid::GridModel& g,
                           const std::function<std::string(int)>& area_name,
                           nlohmann::ordered_json& s) const {
     const double t = std::max(time_s_, 1e-12);
@@ -57,6 +61,8 @@ void GridMetrics::to_json(const grid::GridDynamics& g,
                       {"zenith_hz", zenith_hz_},
                       {"max_abs_dev_hz", max_abs_dev_hz_},
                       {"rms_dev_hz", std::sqrt(sq_dev_ / t)}};
+    if (g.voltage_range_pu())
+        s["voltage"] = {{"vm_min_pu", vm_min_pu_}, {"vm_max_pu", vm_max_pu_}};
     for (std::size_t a = 0; a < last_ace_.size(); ++a)
         s["ace"][area_name(g.area_numbers()[a])] = {{"rms_mw", std::sqrt(ace_sq_[a] / t)},
                                                     {"max_abs_mw", ace_max_[a]}};

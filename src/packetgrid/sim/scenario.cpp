@@ -8,6 +8,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/sim_time.hpp"
+#include "packetgrid/phasor/transient_simulation.hpp"
 #include "packetgrid/sim/detail/toml_fields.hpp"
 
 namespace packetgrid::sim {
@@ -16,6 +17,15 @@ using core::ConfigError;
 using core::Refusal;
 using detail::TomlReader;
 using detail::TomlWriter;
+
+bool is_load_model(const std::string& s) {
+    try {
+        phasor::parse_load_model(s, "loads");
+        return true;
+    } catch (const core::ConfigError&) {
+        return false;
+    }
+}
 
 bool is_identifier(const std::string& s) {
     if (s.empty() || s.size() > 32) return false;

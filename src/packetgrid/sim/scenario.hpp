@@ -24,6 +24,8 @@ namespace packetgrid::sim {
 
 /// A name of 1-32 characters from [a-z0-9_]: VPP and area names, which name CSV columns.
 bool is_identifier(const std::string& s);
+/// "z" or "zip:PZ,PI,PP[,QZ,QI,QP]" with fractions in [0, 1] summing to 1 (phasor::LoadModel).
+bool is_load_model(const std::string& s);
 /// Every entry a bus number >= 1.
 bool are_bus_numbers(const std::vector<int>& buses);
 
@@ -90,6 +92,15 @@ struct GridSpec {
     bool enabled = false;
     /// MATPOWER case, relative to the scenario file's folder.
     std::string case_file;
+    /// "dc": the DC network with classical machines (docs/grid.md); "ac": the phasor-domain
+    /// AC network with GENROU machines, exciters and governors (docs/dynamics.md).
+    std::string model = "dc";
+    /// With model = "ac": a PSS/E DYR file of the machines' models, relative to the scenario
+    /// file; empty: typical models built from the [[grid.machine]] parameters.
+    std::string dyr;
+    /// With model = "ac": the loads in time. P at constant power by default, as the DC model
+    /// has it, so the two models differ by the network alone; Q at constant impedance.
+    std::string loads = "zip:0,0,1,1,0,0";
     grid::GridOptions options;
     /// Machine parameters by name; machines not listed take MachineParams' defaults.
     std::vector<NamedMachine> machines;
@@ -99,8 +110,15 @@ struct GridSpec {
     template <class V>
     void visit(V& v) {
         v("case", case_file, {"", "MATPOWER case, relative to the scenario file"});
+        v("model", model, {"", "dc (DC network, classical machines) or ac (phasor dynamics)"});
+        v("dyr", dyr, {"", "ac only: PSS/E DYR file of the machines (default: typical models)"});
+        v("loads", loads, {"", "ac only: z or zip:PZ,PI,PP[,QZ,QI,QP] (fractions)"});
         options.visit(v);
         v.rule("case", case_file, !case_file.empty(), "[grid] names a MATPOWER case file");
+        v.rule("model", model, model == "dc" || model == "ac", "model is \"dc\" or \"ac\"");
+        v.rule("dyr", dyr, dyr.empty() || model == "ac", "dyr only with model = \"ac\"");
+        v.rule("loads", loads, is_load_model(loads),
+               "z or zip:PZ,PI,PP[,QZ,QI,QP], fractions in [0, 1] summing to 1");
     }
 };
 

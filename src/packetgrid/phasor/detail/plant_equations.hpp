@@ -56,12 +56,15 @@ struct CompiledPlant {
     int bus = 0;              ///< bus row
     double scale = 1.0;       ///< mBase / SBASE
     double omega_base = 0.0;  ///< 2 pi f, rad/s
+    double two_h_s = 0.0;     ///< M = 2H on mBase, s (0: an infinite bus)
     double ra = 0.0;          ///< armature resistance (ZSORCE R)
     double xs = 0.0;          ///< x''d (GENROU) or x'd (GENCLS, ZSORCE X)
     // GENROU's flux coefficients (ANDES's gd1, gq1, gd2, gq2, gqd).
     double gd1 = 0, gq1 = 0, gd2 = 0, gq2 = 0, gqd = 0;
     QuadraticSaturation machine_sat, exciter_sat;
     double e1q_classical = 0.0;  ///< GENCLS's constant internal voltage
+    double p_static = 0.0;       ///< a StaticSource's active power, mBase pu
+    double v_set = 1.0;          ///< and the voltage it holds, pu
     double vf_fixed = 0.0;       ///< field voltage when there is no exciter
     double tm_fixed = 0.0;       ///< mechanical torque when there is no governor
     double vref = 0.0;           ///< exciter voltage reference
@@ -264,6 +267,16 @@ void plant_equations(const CompiledPlant& p, const S* x, const S& vr, const S& v
                      S& ii, PlantMonitor* monitor = nullptr) {
     using std::sqrt;
     const S vt = sqrt(vr * vr + vi * vi);
+    if (std::holds_alternative<StaticSource>(p.model.machine)) {
+        // One algebraic state, its reactive power q: V = v_set while q is inside its limits.
+        // I = conj(S / V) = (P - jq)(vr + jvi) / |V|^2.
+        const S v2 = vr * vr + vi * vi;
+        f[0] = p.v_set - vt;
+        ir = p.scale * (p.p_static * vr + x[0] * vi) / v2;
+        ii = p.scale * (p.p_static * vi - x[0] * vr) / v2;
+        if (monitor) *monitor = {p.p_static, value_of(x[0]), 0.0, 0.0, 0.0, 0.0};
+        return;
+    }
     // The exciter's output depends on IFD only through EXST1's and ESAC1A's rectifier terms;
     // IFD itself depends on the field voltage only through the states, so one pass with the
     // previous IFD is exact: XadIfd is an explicit function of the states and the voltage.

@@ -132,6 +132,13 @@ CompiledPlant compile_plant(const PlantModel& model, const grid::Case& c, double
     p.omega_base = 2.0 * std::numbers::pi * frequency_hz;
     p.ra = gen.zsource_r_pu;
     int n = 0;
+    if (std::holds_alternative<StaticSource>(model.machine)) {
+        p.n_states = 1;
+        p.exciter_first = p.governor_first = 1;
+        p.t_const[0] = 0.0;  // algebraic: the reactive power that holds the voltage
+        add_windup(p, 0, gen.qmin_mvar / gen.mbase_mva, gen.qmax_mvar / gen.mbase_mva);
+        return p;
+    }
     if (const auto* g = std::get_if<Genrou>(&model.machine)) {
         p.xs = g->xdpp;
         p.gd1 = (g->xdpp - g->xl) / (g->xdp - g->xl);
@@ -143,12 +150,14 @@ CompiledPlant compile_plant(const PlantModel& model, const grid::Case& c, double
         p.machine_sat = fit_saturation(1.0, g->s10, 1.2, g->s12 == 0.0 ? 1.0 : g->s12,
                                        "GENROU " + model.name);
         p.t_const = {1.0,       2.0 * g->h_s, g->td0p_s, g->tq0p_s, g->td0pp_s, g->tq0pp_s};
+        p.two_h_s = 2.0 * g->h_s;
         n = 6;
     } else {
         const Gencls& cls = std::get<Gencls>(model.machine);
         p.xs = gen.zsource_x_pu;
         p.t_const[0] = 1.0;
         p.t_const[1] = cls.h_s > 0.0 ? 2.0 * cls.h_s : 1.0;
+        p.two_h_s = 2.0 * cls.h_s;
         n = 2;
     }
     p.exciter_first = n;
@@ -186,6 +195,14 @@ void initialize_plant(CompiledPlant& p, Complex v, Complex s, double* x) {
     // Terminal current on the machine base.
     const Complex it = std::conj(s / p.scale / v);
     double vf0 = 0.0, tm0 = 0.0, ifd0 = 0.0;
+    if (std::holds_alternative<StaticSource>(p.model.machine)) {
+        p.p_static = s.real() / p.scale;
+        p.v_set = std::abs(v);
+        x[0] = s.imag() / p.scale;
+        check_within(p, "static source", "reactive power (mBase pu)", x[0], p.windup[0].lo,
+                     p.windup[0].hi);
+        return;
+    }
     if (const auto* g = std::get_if<Genrou>(&p.model.machine)) {
         // ANDES's GENROU initialization (after OpenIPSL): the rotor angle from the
         // subtransient flux with saturation, then the dq quantities and the four EMFs.
@@ -234,6 +251,7 @@ std::string state_name(const CompiledPlant& p, int k) {
     static const char* const exst1[] = {"vm_sensed", "lead_lag", "vr", "rate_feedback"};
     static const char* const tgov1[] = {"valve", "turbine"};
     static const char* const ieeeg1[] = {"speed_lead_lag", "gate", "x4", "x5", "x6", "x7"};
+    if (std::holds_alternative<StaticSource>(p.model.machine)) return "static source.q";
     if (k < p.exciter_first)
         return fmt::format("{}.{}", std::holds_alternative<Genrou>(p.model.machine) ? "GENROU" : "GENCLS",
                            genrou[k]);

@@ -5,7 +5,7 @@
 
 namespace packetgrid::sim::detail {
 
-AgcLoop::AgcLoop(const Scenario& sc, const grid::GridDynamics& g, const std::vector<VppPort>& vpps)
+AgcLoop::AgcLoop(const Scenario& sc, const grid::GridModel& g, const std::vector<VppPort>& vpps)
     : period_s_(sc.agc.period_s) {
     for (std::size_t i = 0; i < sc.agc.areas.size(); ++i) {
         const auto& o = sc.agc.areas[i];
@@ -54,7 +54,7 @@ double AgcLoop::bias_mw_per_hz(int area) const {
 }
 
 control::ParticipantState AgcLoop::state_of(const Unit& u,
-                                            const grid::GridDynamics& g,
+                                            const grid::GridModel& g,
                                             const std::vector<VppPort>& vpps,
                                             const MachineSetpoints& setpoints) const {
     if (u.machine < 0) return vpps[static_cast<std::size_t>(u.vpp)].agc_state();
@@ -72,7 +72,7 @@ control::ParticipantState AgcLoop::state_of(const Unit& u,
 }
 
 void AgcLoop::cycle(double t_s,
-                    grid::GridDynamics& g,
+                    grid::GridModel& g,
                     std::vector<VppPort>& vpps,
                     MachineSetpoints& setpoints,
                     const std::function<double(int)>& ace_mw,

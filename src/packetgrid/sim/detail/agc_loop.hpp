@@ -26,7 +26,7 @@ class AgcLoop {
   public:
     /// Resolves every [[agc.area]] and participant against the grid and the VPPs; throws
     /// ConfigError at the key that names something that is not there.
-    AgcLoop(const Scenario& sc, const grid::GridDynamics& g, const std::vector<VppPort>& vpps);
+    AgcLoop(const Scenario& sc, const grid::GridModel& g, const std::vector<VppPort>& vpps);
 
     bool empty() const { return areas_.empty(); }
     /// The frequency bias an area's AGC sets (0: none, the natural beta applies).
@@ -34,7 +34,7 @@ class AgcLoop {
 
     /// One AGC cycle at t_s; `ace_mw(area)` measures an area's ACE.
     void cycle(double t_s,
-               grid::GridDynamics& g,
+               grid::GridModel& g,
                std::vector<VppPort>& vpps,
                MachineSetpoints& setpoints,
                const std::function<double(int)>& ace_mw,
@@ -65,7 +65,7 @@ class AgcLoop {
         void rebuild(double period_s);
     };
     control::ParticipantState state_of(const Unit& u,
-                                       const grid::GridDynamics& g,
+                                       const grid::GridModel& g,
                                        const std::vector<VppPort>& vpps,
                                        const MachineSetpoints& setpoints) const;
 

@@ -20,7 +20,7 @@ std::vector<int> load_rows(const Scenario& sc,
     return rows;
 }
 
-std::vector<ScheduledEvent> schedule_events(const Scenario& sc, const grid::GridDynamics& g) {
+std::vector<ScheduledEvent> schedule_events(const Scenario& sc, const grid::GridModel& g) {
     const auto& c = g.grid_case();
     std::vector<ScheduledEvent> out;
     for (std::size_t i = 0; i < sc.events.size(); ++i) {
@@ -57,7 +57,7 @@ std::vector<ScheduledEvent> schedule_events(const Scenario& sc, const grid::Grid
     return out;
 }
 
-void apply_event(const ScheduledEvent& e, grid::GridDynamics& g) {
+void apply_event(const ScheduledEvent& e, grid::GridModel& g) {
     switch (e.kind) {
         case EventKind::kLoadStep:
             g.step_load(e.bus_rows, e.delta_mw);

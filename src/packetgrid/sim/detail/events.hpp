@@ -22,7 +22,7 @@ struct ScheduledEvent {
 
 /// Resolves every [[event]]; throws ConfigError at the key that names something the case
 /// does not have (an area, a bus, a machine, a branch row).
-std::vector<ScheduledEvent> schedule_events(const Scenario& sc, const grid::GridDynamics& g);
+std::vector<ScheduledEvent> schedule_events(const Scenario& sc, const grid::GridModel& g);
 
 /// The rows of the buses in the area named `area` (none if "") and of the buses numbered
 /// `buses` (those the case has), in case order.
@@ -31,6 +31,6 @@ std::vector<int> load_rows(const Scenario& sc,
                            const std::string& area,
                            const std::vector<int>& buses);
 
-void apply_event(const ScheduledEvent& e, grid::GridDynamics& g);
+void apply_event(const ScheduledEvent& e, grid::GridModel& g);
 
 }  // namespace packetgrid::sim::detail

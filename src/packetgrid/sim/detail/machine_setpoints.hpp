@@ -25,12 +25,12 @@ class MachineSetpoints {
     std::vector<double>& targets_mw() { return target_mw_; }
 
     /// Where the machine's AGC range is measured from: its target, or its initial dispatch.
-    double base_mw(int machine, const grid::GridDynamics& g) const {
+    double base_mw(int machine, const grid::GridModel& g) const {
         const int s = slot_[static_cast<std::size_t>(machine)];
         return s >= 0 ? target_mw_[static_cast<std::size_t>(s)] : g.machine_p_initial_mw(machine);
     }
     /// An AGC share (generation-positive MW) for `machine`.
-    void apply_agc_share(int machine, double share_mw, grid::GridDynamics& g) {
+    void apply_agc_share(int machine, double share_mw, grid::GridModel& g) {
         if (by_mpc(machine))
             agc_share_mw_[static_cast<std::size_t>(machine)] = share_mw;
         else
@@ -40,7 +40,7 @@ class MachineSetpoints {
     void clear_agc_shares() { std::fill(agc_share_mw_.begin(), agc_share_mw_.end(), 0.0); }
 
     /// One grid step of the MPC's machines toward target + AGC share, at their ramp rates.
-    void ramp(grid::GridDynamics& g, double dt_s) const {
+    void ramp(grid::GridModel& g, double dt_s) const {
         for (std::size_t m = 0; m < slot_.size(); ++m) {
             const int s = slot_[m];
             if (s < 0) continue;

@@ -52,7 +52,7 @@ struct MpcLoop::State {
 namespace {
 
 // c_G of Eq. (1a) for a machine: the scenario's, else its gencost quadratic coefficient.
-double deviation_cost(const Scenario& sc, const grid::GridDynamics& g, int m, std::size_t gi) {
+double deviation_cost(const Scenario& sc, const grid::GridModel& g, int m, std::size_t gi) {
     const auto& gc = g.grid_case();
     for (const auto& [name, c] : sc.mpc.deviation_cost)
         if (name == g.machine_name(m)) return c;
@@ -65,7 +65,7 @@ double deviation_cost(const Scenario& sc, const grid::GridDynamics& g, int m, st
 }  // namespace
 
 MpcLoop::MpcLoop(const Scenario& sc,
-                 const grid::GridDynamics& g,
+                 const grid::GridModel& g,
                  const std::vector<VppPort>& vpps,
                  core::SimTime tick,
                  bool off_thread,
@@ -144,14 +144,14 @@ MpcLoop::~MpcLoop() {
     if (s_ && s_->solving.valid()) s_->solving.wait();
 }
 
-void MpcLoop::start(const grid::GridDynamics& g, MachineSetpoints& setpoints) {
+void MpcLoop::start(const grid::GridModel& g, MachineSetpoints& setpoints) {
     auto& s = *s_;
     if (s.schedule_source == ScheduleSource::kInitialDispatch)
         for (int m : s.machines) s.schedule_mw.push_back(g.machine_p_initial_mw(m));
     setpoints.targets_mw() = s.schedule_mw;
 }
 
-control::MpcInput MpcLoop::input(const grid::GridDynamics& g,
+control::MpcInput MpcLoop::input(const grid::GridModel& g,
                                  const std::vector<VppPort>& vpps) const {
     const auto& s = *s_;
     control::MpcInput in;
@@ -170,7 +170,7 @@ control::MpcInput MpcLoop::input(const grid::GridDynamics& g,
 }
 
 void MpcLoop::sample(
-    std::int64_t k, double t_s, const grid::GridDynamics& g, PlanTargets targets, EventLog& log) {
+    std::int64_t k, double t_s, const grid::GridModel& g, PlanTargets targets, EventLog& log) {
     auto& s = *s_;
     if (s.active && (k % s.every == 0 || s.solve_now)) {
         s.solve_now = false;
@@ -227,7 +227,7 @@ void MpcLoop::apply(control::MpcPlan plan, double t_s, PlanTargets targets, Even
     targets.setpoints.clear_agc_shares();
 }
 
-std::string MpcLoop::tune(const OperatorCommand& c, const grid::GridDynamics& g) {
+std::string MpcLoop::tune(const OperatorCommand& c, const grid::GridModel& g) {
     auto& s = *s_;
     if (s.solving.valid()) s.solving.wait();  // the worker's controller is replaced
     control::MpcOptions o = s.mpc->options();
@@ -285,7 +285,7 @@ nlohmann::ordered_json MpcLoop::live_plan() const {
     return j;
 }
 
-void MpcLoop::write_summary(nlohmann::ordered_json& m, const grid::GridDynamics& g) const {
+void MpcLoop::write_summary(nlohmann::ordered_json& m, const grid::GridModel& g) const {
     const auto& s = *s_;
     const auto& spec = s.sc->mpc;
     m["area"] = spec.area;

@@ -37,7 +37,7 @@ class MpcLoop {
     /// `setpoints` and the area's AGC to residual mode. `off_thread`: solve on a worker
     /// (real-time runs). Throws ConfigError at the key.
     MpcLoop(const Scenario& sc,
-            const grid::GridDynamics& g,
+            const grid::GridModel& g,
             const std::vector<VppPort>& vpps,
             core::SimTime tick,
             bool off_thread,
@@ -47,23 +47,23 @@ class MpcLoop {
 
     /// After the grid's initialization: the schedule of a case without costs (its initial
     /// dispatch), and the first targets.
-    void start(const grid::GridDynamics& g, MachineSetpoints& setpoints);
+    void start(const grid::GridModel& g, MachineSetpoints& setpoints);
 
     /// The sample at base step k: solves when it is time (or when asked to by an operator's
     /// command); in-process the plan applies now, off-thread (real time) it applies at the
     /// first step after it is ready. A sample that finds the last solve running is skipped.
     void sample(std::int64_t k,
                 double t_s,
-                const grid::GridDynamics& g,
+                const grid::GridModel& g,
                 PlanTargets targets,
                 EventLog& log);
 
     /// The operator's commands for the MPC ("" when applied, else why not).
-    std::string tune(const OperatorCommand& c, const grid::GridDynamics& g);
+    std::string tune(const OperatorCommand& c, const grid::GridModel& g);
     std::string switch_to(Controller c, PlanTargets targets);
 
     /// The "mpc" section of summary.json, without its wall-clock keys.
-    void write_summary(nlohmann::ordered_json& mpc, const grid::GridDynamics& g) const;
+    void write_summary(nlohmann::ordered_json& mpc, const grid::GridModel& g) const;
     /// Its wall-clock keys (solve times).
     void write_wall_clock(nlohmann::ordered_json& mpc) const;
 
@@ -75,7 +75,7 @@ class MpcLoop {
     nlohmann::ordered_json live_plan() const;
 
   private:
-    control::MpcInput input(const grid::GridDynamics& g, const std::vector<VppPort>& vpps) const;
+    control::MpcInput input(const grid::GridModel& g, const std::vector<VppPort>& vpps) const;
     void apply(control::MpcPlan plan, double t_s, PlanTargets targets, EventLog& log);
 
     struct State;

@@ -17,7 +17,7 @@ std::vector<pem::DeviceClass> split_classes(const VppPort& v) {
 }
 
 std::vector<CsvColumn> columns_for(const Scenario& sc,
-                                   const grid::GridDynamics* g,
+                                   const grid::GridModel* g,
                                    const std::vector<VppPort>& vpps) {
     std::vector<CsvColumn> c{{"t_s", 3}};
     if (g) {
@@ -34,6 +34,10 @@ std::vector<CsvColumn> columns_for(const Scenario& sc,
         }
         c.push_back({"load_mw", 5});
         c.push_back({"renewables_mw", 5});
+        if (g->voltage_range_pu()) {  // an AC grid: its lowest and highest bus voltage
+            c.push_back({"vm_min_pu", 6});
+            c.push_back({"vm_max_pu", 6});
+        }
     }
     for (const auto& port : vpps) {
         const VppSpec& v = port.spec();
@@ -62,12 +66,12 @@ void append_report(std::vector<double>& row, const pem::VirtualBatteryReport& r)
 
 TimeseriesRecorder::TimeseriesRecorder(const std::filesystem::path& file,
                                        const Scenario& sc,
-                                       const grid::GridDynamics* g,
+                                       const grid::GridModel* g,
                                        const std::vector<VppPort>& vpps)
     : csv_(file, columns_for(sc, g, vpps)) {}
 
 void TimeseriesRecorder::record(double t_s,
-                                const grid::GridDynamics* g,
+                                const grid::GridModel* g,
                                 const GridMetrics& metrics,
                                 const std::vector<VppPort>& vpps) {
     row_.assign(1, t_s);
@@ -85,6 +89,10 @@ void TimeseriesRecorder::record(double t_s,
         }
         row_.push_back(g->load_mw());
         row_.push_back(g->renewables_mw());
+        if (const auto v = g->voltage_range_pu()) {
+            row_.push_back(v->first);
+            row_.push_back(v->second);
+        }
     }
     for (const auto& v : vpps) {
         append_report(row_, v.report());

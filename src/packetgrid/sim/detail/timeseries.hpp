@@ -20,10 +20,10 @@ class TimeseriesRecorder {
     /// of device it holds.
     TimeseriesRecorder(const std::filesystem::path& file,
                        const Scenario& sc,
-                       const grid::GridDynamics* g,
+                       const grid::GridModel* g,
                        const std::vector<VppPort>& vpps);
     void record(double t_s,
-                const grid::GridDynamics* g,
+                const grid::GridModel* g,
                 const GridMetrics& metrics,
                 const std::vector<VppPort>& vpps);
     void close() { csv_.close(); }

@@ -73,11 +73,11 @@ void VppPort::add_baseline(Eigen::VectorXd& inj, const grid::Case& c) const {
         inj[c.bus_index(bus)] -= p_base_mw / static_cast<double>(spec_->buses.size());
 }
 
-void VppPort::connect(grid::GridDynamics& g) {
+void VppPort::connect(grid::GridModel& g) {
     injection_ = g.add_injection(spec_->buses);
 }
 
-void VppPort::burn_in(grid::GridDynamics* g, bool progress, const std::string& run_name) {
+void VppPort::burn_in(grid::GridModel* g, bool progress, const std::string& run_name) {
     if (progress && vpp_->devices() > 1)
         fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h\n", run_name,
                    spec_->name, vpp_->devices(), spec_->vpp.fleet.burn_in_h);
@@ -92,7 +92,7 @@ const pem::Fleet* VppPort::fleet() const {
     return v != nullptr ? &v->fleet() : nullptr;
 }
 
-void VppPort::step(double t_s, grid::GridDynamics* g) {
+void VppPort::step(double t_s, grid::GridModel* g) {
     const double ref = g ? p_ref_mw_ : signal_.at(t_s);
     const auto& r = vpp_->step(ref);
     metrics_.add(r, t_s + vpp_->period_s());

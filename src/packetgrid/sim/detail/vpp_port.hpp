@@ -80,11 +80,11 @@ class VppPort {
 
     // ---- stepping ----
     /// Connects it to the grid as a named injection (its buses must exist in the case).
-    void connect(grid::GridDynamics& g);
+    void connect(grid::GridModel& g);
     /// Brings it to t = 0 and puts its power on the grid (if connected).
-    void burn_in(grid::GridDynamics* g, bool progress, const std::string& run_name);
+    void burn_in(grid::GridModel* g, bool progress, const std::string& run_name);
     /// One of its periods from t_s: on a grid it follows its reference, alone its own signal.
-    void step(double t_s, grid::GridDynamics* g);
+    void step(double t_s, grid::GridModel* g);
 
   private:
     const VppSpec* spec_;

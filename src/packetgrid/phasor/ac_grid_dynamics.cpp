@@ -1,0 +1,351 @@
+// SPDX-License-Identifier: MIT
+#include "packetgrid/phasor/ac_grid_dynamics.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <limits>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/options.hpp"
+#include "packetgrid/core/sim_time.hpp"
+#include "packetgrid/phasor/transient_simulation.hpp"
+
+namespace packetgrid::phasor {
+
+PlantModel typical_plant(const grid::MachineParams& mp, const grid::Generator& gen, int row) {
+    PlantModel p;
+    p.generator = row;
+    p.name = gen.name;
+    Genrou g;
+    g.td0p_s = 8.0;
+    g.td0pp_s = 0.03;
+    g.tq0p_s = 0.4;
+    g.tq0pp_s = 0.05;
+    g.h_s = mp.h_s;
+    g.d_pu = mp.d_pu;
+    g.xd = 1.8;
+    g.xq = 1.7;
+    g.xdp = mp.xd_pu;
+    g.xqp = std::max(0.55, 1.1 * mp.xd_pu);
+    g.xdpp = mp.xd_pu * 5.0 / 6.0;
+    g.xl = std::min(0.2, 0.5 * g.xdpp);
+    if (!(g.xdp < g.xq))
+        throw core::ConfigError(fmt::format(
+            "grid: machine '{}': xd_pu = {} is too large for the AC model's GENROU (x'd < Xq = "
+            "1.7)",
+            gen.name, mp.xd_pu));
+    p.machine = g;
+    Sexs e;
+    e.ta_tb = 0.1;
+    e.tb_s = 10.0;
+    e.k = 100.0;
+    e.te_s = 0.05;
+    e.emin = 0.0;
+    e.emax = 5.0;
+    p.exciter = e;
+    Tgov1 t;
+    t.r_pu = mp.r_pu;
+    t.t1_s = mp.t1_s;
+    t.t2_s = mp.t2_s;
+    t.t3_s = mp.t3_s;
+    t.dt = mp.dt_pu;
+    t.vmax = gen.pmax_mw / gen.mbase_mva;
+    t.vmin = gen.pmin_mw / gen.mbase_mva;
+    p.governor = t;
+    return p;
+}
+
+AcGridDynamics::AcGridDynamics(grid::Case c, std::vector<grid::MachineSpec> machines,
+                               const grid::GridOptions& options, const std::optional<DyrFile>& dyr,
+                               const LoadModel& loads)
+    : case_(std::move(c)), specs_(std::move(machines)), options_(options), loads_(loads) {
+    core::require_valid(options_, "grid");
+    std::vector<bool> covered(case_.generators.size(), false);
+    for (const grid::MachineSpec& s : specs_) {
+        if (s.generator < 0 || s.generator >= static_cast<int>(case_.generators.size()))
+            throw core::ConfigError(fmt::format("grid: machine row {} is not a generator of {}",
+                                                s.generator + 1, case_.source.string()));
+        const grid::Generator& g = case_.generators[static_cast<std::size_t>(s.generator)];
+        core::require_valid(s.params, fmt::format("grid: machine '{}'", g.name).c_str());
+        covered[static_cast<std::size_t>(s.generator)] = true;
+    }
+    for (std::size_t i = 0; i < case_.generators.size(); ++i) {
+        const grid::Generator& g = case_.generators[i];
+        if (g.in_service && !g.is_renewable() && !covered[i])
+            throw core::ConfigError(fmt::format(
+                "{}: generator '{}' (row {}) is neither renewable nor a machine of the grid",
+                case_.where(g.line), g.name, i + 1));
+    }
+    // Renewables hold their power-flow P and Q in time (their voltage support is in the
+    // power flow, as PV buses).
+    DynamicModelOptions dmo;
+    for (std::size_t i = 0; i < case_.generators.size(); ++i)
+        if (case_.generators[i].in_service && case_.generators[i].is_renewable())
+            dmo.static_generators.push_back(static_cast<int>(i));
+    if (dyr) {
+        models_ = bind_dynamic_models(case_, *dyr, dmo);
+    } else {
+        models_.static_generators = dmo.static_generators;
+        for (const grid::MachineSpec& s : specs_)
+            models_.plants.push_back(typical_plant(
+                s.params, case_.generators[static_cast<std::size_t>(s.generator)], s.generator));
+    }
+    for (const grid::MachineSpec& s : specs_) {
+        int found = -1;
+        for (std::size_t k = 0; k < models_.plants.size(); ++k)
+            if (models_.plants[k].generator == s.generator) found = static_cast<int>(k);
+        plant_of_machine_.push_back(found);
+    }
+    // Areas and tie lines, as the DC model has them.
+    for (const grid::Bus& b : case_.buses) area_numbers_.push_back(b.area);
+    std::sort(area_numbers_.begin(), area_numbers_.end());
+    area_numbers_.erase(std::unique(area_numbers_.begin(), area_numbers_.end()),
+                        area_numbers_.end());
+    for (const grid::Bus& b : case_.buses) bus_area_.push_back(area_index(b.area));
+    for (const grid::MachineSpec& s : specs_)
+        machine_area_.push_back(bus_area_[static_cast<std::size_t>(case_.bus_index(
+            case_.generators[static_cast<std::size_t>(s.generator)].bus))]);
+    ties_.resize(area_numbers_.size());
+    for (std::size_t l = 0; l < case_.branches.size(); ++l) {
+        const grid::Branch& br = case_.branches[l];
+        const int af = bus_area_[static_cast<std::size_t>(case_.bus_index(br.f_bus))];
+        const int at = bus_area_[static_cast<std::size_t>(case_.bus_index(br.t_bus))];
+        if (af == at) continue;
+        ties_[static_cast<std::size_t>(af)].emplace_back(static_cast<int>(l), 1.0);
+        ties_[static_cast<std::size_t>(at)].emplace_back(static_cast<int>(l), -1.0);
+    }
+    tie_schedule_mw_.assign(area_numbers_.size(), 0.0);
+    p_ref_mw_.assign(specs_.size(), 0.0);
+    p_initial_mw_.assign(specs_.size(), 0.0);
+    tripped_.assign(specs_.size(), false);
+}
+
+AcGridDynamics::~AcGridDynamics() = default;
+
+int AcGridDynamics::area_index(int number) const {
+    const auto it = std::lower_bound(area_numbers_.begin(), area_numbers_.end(), number);
+    return it != area_numbers_.end() && *it == number ? static_cast<int>(it - area_numbers_.begin())
+                                                      : -1;
+}
+
+int AcGridDynamics::add_injection(const std::vector<int>& bus_numbers) {
+    if (bus_numbers.empty()) throw core::ConfigError("grid: an injection needs at least one bus");
+    std::vector<std::pair<int, double>> shape;
+    for (int number : bus_numbers) {
+        const int row = case_.bus_index(number);
+        if (row < 0)
+            throw core::ConfigError(
+                fmt::format("grid: bus {} does not exist in {}", number, case_.source.string()));
+        shape.emplace_back(row, 1.0 / static_cast<double>(bus_numbers.size()));
+    }
+    injection_shape_.push_back(std::move(shape));
+    injection_mw_.push_back(0.0);
+    return static_cast<int>(injection_shape_.size()) - 1;
+}
+
+void AcGridDynamics::set_injection_mw(int handle, double p_mw) {
+    injection_mw_[static_cast<std::size_t>(handle)] = p_mw;
+}
+
+void AcGridDynamics::initialize() {
+    renewable_mw_.assign(case_.buses.size(), 0.0);
+    renewables_mw_ = 0.0;
+    for (const grid::Generator& g : case_.generators)
+        if (g.is_renewable() && g.in_service) {
+            renewable_mw_[static_cast<std::size_t>(case_.bus_index(g.bus))] += g.pg_mw;
+            renewables_mw_ += g.pg_mw;
+        }
+    TransientOptions o;
+    o.step_s = options_.step_s;
+    o.frequency_hz = options_.frequency_hz;
+    o.load_damping = options_.load_damping;
+    o.loads = loads_;
+    o.enforce_q_limits = true;
+    sim_ = std::make_unique<TransientSimulation>(case_, models_, o, vpp_injection_per_bus());
+    for (std::size_t m = 0; m < specs_.size(); ++m) {
+        p_initial_mw_[m] = sim_->pe_mw(plant_of_machine_[m]);
+        p_ref_mw_[m] = p_initial_mw_[m];
+        sim_->set_power_reference_mw(plant_of_machine_[m], p_ref_mw_[m]);
+    }
+    for (std::size_t a = 0; a < area_numbers_.size(); ++a)
+        tie_schedule_mw_[a] = p_tie_mw(static_cast<int>(a));
+    t_s_ = 0.0;
+    steps_ = 0;
+}
+
+std::vector<double> AcGridDynamics::vpp_injection_per_bus() const {
+    std::vector<double> injection(case_.buses.size(), 0.0);
+    for (std::size_t h = 0; h < injection_shape_.size(); ++h)
+        for (auto [row, share] : injection_shape_[h])
+            injection[static_cast<std::size_t>(row)] += share * injection_mw_[h];
+    return injection;
+}
+
+void AcGridDynamics::apply_bus_injections() {
+    const std::vector<double> injection = vpp_injection_per_bus();
+    for (std::size_t k = 0; k < injection.size(); ++k)
+        sim_->set_injection_mw(static_cast<int>(k), injection[k]);
+}
+
+void AcGridDynamics::step() {
+    apply_bus_injections();
+    ++steps_;
+    // Time from the step count, on the integer-microsecond clock, as the DC model keeps it.
+    t_s_ = (steps_ * core::SimTime::from_seconds(options_.step_s)).seconds();
+    sim_->advance_to(t_s_);
+}
+
+void AcGridDynamics::set_p_ref_mw(int machine, double p_mw) {
+    p_ref_mw_[static_cast<std::size_t>(machine)] = p_mw;
+    sim_->set_power_reference_mw(plant_of_machine_[static_cast<std::size_t>(machine)], p_mw);
+}
+
+void AcGridDynamics::step_load(const std::vector<int>& bus_rows, double delta_mw) {
+    double total = 0.0;
+    for (int b : bus_rows) total += case_.buses[static_cast<std::size_t>(b)].pd_mw;
+    for (int b : bus_rows) {
+        grid::Bus& bus = case_.buses[static_cast<std::size_t>(b)];
+        const double share =
+            total > 0.0 ? bus.pd_mw / total : 1.0 / static_cast<double>(bus_rows.size());
+        bus.pd_mw += share * delta_mw;
+        Event e;
+        e.kind = Event::Kind::kLoadStep;
+        e.bus = b;
+        e.delta_mw = share * delta_mw;
+        e.label = fmt::format("load step at bus {}", bus.number);
+        sim_->apply_now(e);
+    }
+}
+
+void AcGridDynamics::trip_machine(int machine) {
+    Event e;
+    e.kind = Event::Kind::kTripGenerator;
+    e.generator = specs_[static_cast<std::size_t>(machine)].generator;
+    e.label = fmt::format("trip {}", machine_name(machine));
+    sim_->apply_now(e);
+    tripped_[static_cast<std::size_t>(machine)] = true;
+}
+
+void AcGridDynamics::trip_branch(int branch_row) {
+    case_.branches[static_cast<std::size_t>(branch_row)].in_service = false;
+    Event e;
+    e.kind = Event::Kind::kTripBranch;
+    e.branch = branch_row;
+    e.label = fmt::format("trip branch row {}", branch_row + 1);
+    sim_->apply_now(e);
+}
+
+double AcGridDynamics::frequency_of(const std::vector<int>& machines) const {
+    double num = 0.0, den = 0.0;
+    for (int m : machines) {
+        if (tripped_[static_cast<std::size_t>(m)]) continue;
+        const int p = plant_of_machine_[static_cast<std::size_t>(m)];
+        num += sim_->inertia_mws(p) * (sim_->omega_pu(p) - 1.0);
+        den += sim_->inertia_mws(p);
+    }
+    return options_.frequency_hz * (1.0 + (den > 0.0 ? num / den : 0.0));
+}
+
+double AcGridDynamics::f_coi_hz() const {
+    std::vector<int> all(specs_.size());
+    for (std::size_t m = 0; m < all.size(); ++m) all[m] = static_cast<int>(m);
+    return frequency_of(all);
+}
+
+double AcGridDynamics::area_f_hz(int area) const {
+    std::vector<int> in_area;
+    for (std::size_t m = 0; m < specs_.size(); ++m)
+        if (machine_area_[m] == area && !tripped_[m]) in_area.push_back(static_cast<int>(m));
+    return in_area.empty() ? f_coi_hz() : frequency_of(in_area);
+}
+
+double AcGridDynamics::p_tie_mw(int area) const {
+    double p = 0.0;
+    for (auto [l, sign] : ties_[static_cast<std::size_t>(area)]) {
+        // The from-end flow, signed out of the area: as the DC model's (lossless) tie flow.
+        p += sign * sim_->branch_flow_mw(l);
+    }
+    return p;
+}
+
+double AcGridDynamics::p_tie_scheduled_mw(int area) const {
+    return tie_schedule_mw_[static_cast<std::size_t>(area)];
+}
+
+double AcGridDynamics::machine_pe_mw(int machine) const {
+    if (tripped_[static_cast<std::size_t>(machine)]) return 0.0;
+    return sim_->pe_mw(plant_of_machine_[static_cast<std::size_t>(machine)]);
+}
+
+double AcGridDynamics::machine_pm_mw(int machine) const {
+    if (tripped_[static_cast<std::size_t>(machine)]) return 0.0;
+    return sim_->pm_mw(plant_of_machine_[static_cast<std::size_t>(machine)]);
+}
+
+double AcGridDynamics::machine_p_ref_mw(int machine) const {
+    return p_ref_mw_[static_cast<std::size_t>(machine)];
+}
+
+double AcGridDynamics::machine_p_initial_mw(int machine) const {
+    return p_initial_mw_[static_cast<std::size_t>(machine)];
+}
+
+bool AcGridDynamics::machine_in_service(int machine) const {
+    return !tripped_[static_cast<std::size_t>(machine)];
+}
+
+double AcGridDynamics::load_mw() const {
+    double p = 0.0;
+    for (int k = 0; k < sim_->bus_count(); ++k) p += sim_->load_mw(k);
+    return p;
+}
+
+Eigen::VectorXd AcGridDynamics::metered_injection_mw() const {
+    Eigen::VectorXd p(sim_->bus_count());
+    for (int k = 0; k < sim_->bus_count(); ++k)
+        p[k] = renewable_mw_[static_cast<std::size_t>(k)] - sim_->load_mw(k) - sim_->shunt_mw(k);
+    return p;
+}
+
+std::vector<double> AcGridDynamics::branch_flows_mw() const {
+    std::vector<double> f(case_.branches.size());
+    for (std::size_t l = 0; l < f.size(); ++l) f[l] = sim_->branch_flow_mw(static_cast<int>(l));
+    return f;
+}
+
+std::optional<std::pair<double, double>> AcGridDynamics::voltage_range_pu() const {
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (int k = 0; k < sim_->bus_count(); ++k) {
+        lo = std::min(lo, sim_->vm_pu(k));
+        hi = std::max(hi, sim_->vm_pu(k));
+    }
+    return std::pair{lo, hi};
+}
+
+int AcGridDynamics::machine_area(int machine) const {
+    return machine_area_[static_cast<std::size_t>(machine)];
+}
+
+const grid::Generator& AcGridDynamics::machine_generator(int machine) const {
+    return case_.generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)];
+}
+
+const std::string& AcGridDynamics::machine_name(int machine) const {
+    return machine_generator(machine).name;
+}
+
+double AcGridDynamics::natural_bias_mw_per_hz(int area) const {
+    double beta = 0.0;
+    for (std::size_t m = 0; m < specs_.size(); ++m) {
+        if (tripped_[m] || machine_area_[m] != area) continue;
+        const auto& g = case_.generators[static_cast<std::size_t>(specs_[m].generator)];
+        beta += (1.0 / specs_[m].params.r_pu + specs_[m].params.d_pu) * g.mbase_mva;
+    }
+    double load = 0.0;
+    for (std::size_t b = 0; b < case_.buses.size(); ++b)
+        if (bus_area_[b] == area) load += case_.buses[b].pd_mw;
+    return (beta + options_.load_damping * load) / options_.frequency_hz;
+}
+
+}  // namespace packetgrid::phasor
