@@ -40,7 +40,7 @@ packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)
 packetgrid_test(phasor_tests LABEL unit
-    SOURCES phasor/psse_input_test.cpp phasor/transient_validation_test.cpp
+    SOURCES phasor/psse_input_test.cpp phasor/transient_validation_test.cpp phasor/ac_grid_test.cpp
     LIBS packetgrid::phasor packetgrid::sim)
 packetgrid_test(phasor_cli_tests LABEL integration SOURCES phasor/tds_cli_test.cpp
     LIBS packetgrid::sim nlohmann_json::nlohmann_json)
@@ -53,9 +53,17 @@ packetgrid_test(sim_tests LABEL unit
             sim/vpp_port_test.cpp sim/engine_build_test.cpp sim/output_dir_test.cpp
     LIBS packetgrid::sim)
 packetgrid_test(sim_integration_tests LABEL integration
-    SOURCES sim/run_cli_test.cpp sim/paper_agc_test.cpp sim/paper_mpc_test.cpp
-            sim/operator_run_test.cpp
+    SOURCES sim/run_cli_test.cpp sim/paper_agc_test.cpp sim/operator_run_test.cpp
     LIBS packetgrid::sim packetgrid::report)
+# The demo's suite as one CTest test: its fixture runs `packetgrid demo` (four runs, DC and
+# AC, about 50 s) once for all its checks instead of once per discovered test.
+add_executable(paper_demo_tests sim/paper_mpc_test.cpp)
+target_link_libraries(paper_demo_tests PRIVATE packetgrid::sim packetgrid::report
+                      packetgrid_test_support GTest::gtest_main packetgrid_warnings)
+target_compile_definitions(paper_demo_tests PRIVATE PACKETGRID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(paper_demo_tests packetgrid)
+add_test(NAME PaperDemo.AllChecks COMMAND paper_demo_tests)
+set_tests_properties(PaperDemo.AllChecks PROPERTIES LABELS integration)
 packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp LIBS packetgrid::core)
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp

@@ -237,8 +237,25 @@ nlohmann::ordered_json comparison_row(const std::filesystem::path& dir) {
     }
     nlohmann::ordered_json r;
     r["controller"] = s["controller"];
-    for (const auto& [name, v] : s["vpp"].items())
+    r["grid_model"] = s.value("grid_model", "dc");
+    for (const auto& [name, v] : s["vpp"].items()) {
         r["first_saturation_s"][name] = v["first_saturation_s"];
+        // When the VPP's reference first comes down (0.5 MW below its running peak, from
+        // minute 4): the MPC's turn-down; for AGC, its saturation.
+        const auto& ref = ts.at("vpp_" + name + "_p_ref_mw");
+        double peak = 0.0;
+        r["turn_down_s"][name] = nullptr;
+        for (std::size_t i = 0; i < t.size(); ++i) {
+            if (t[i] < 240.0) continue;
+            peak = std::max(peak, ref[i]);
+            if (ref[i] < peak - 0.5) {
+                r["turn_down_s"][name] = t[i];
+                break;
+            }
+        }
+    }
+    r["vm_min_pu"] = s.contains("voltage") ? s["voltage"]["vm_min_pu"] : nlohmann::json();
+    r["vm_max_pu"] = s.contains("voltage") ? s["voltage"]["vm_max_pu"] : nlohmann::json();
     r["max_abs_df_after_step_hz"] = after_step;
     r["max_abs_df_after_30_min_hz"] = after_30;
     for (const auto& [name, a] : s["ace"].items()) r["ace_rms_mw"][name] = a["rms_mw"];
@@ -270,47 +287,56 @@ int demo_command(const DemoArgs& a) {
     if (dir.empty())
         dir = fs::exists("scenarios/paper-agc.toml") ? fs::path("scenarios")
                                                      : fs::path(PACKETGRID_SOURCE_DIR "/scenarios");
+    // Each experiment on the DC grid (the paper's frequency model) and on the AC phasor grid.
     nlohmann::ordered_json rows;
-    for (const char* name : {"paper-agc", "paper-mpc"}) {
+    const std::vector<std::string> runs = {"paper-agc", "paper-mpc", "paper-agc-ac", "paper-mpc-ac"};
+    for (const std::string& name : runs) {
+        const bool ac = name.size() > 3 && name.substr(name.size() - 3) == "-ac";
         RunArgs r;
-        r.scenario = (dir / (std::string(name) + ".toml")).string();
+        r.scenario = (dir / (name.substr(0, 9) + ".toml")).string();
         r.out = (fs::path(a.out) / name).string();
         r.threads = a.threads;
         r.quiet = a.quiet;
+        if (ac) r.overrides.push_back("grid.model=ac");
         run_command(r);
         rows[name] = comparison_row(r.out);
     }
     const auto& agc = rows["paper-agc"];
-    const auto& mpc = rows["paper-mpc"];
     std::string md = "# packetgrid demo: AGC against the energy-aware MPC\n\n";
     md +=
         "The paper's two experiments on the same system, fleet, seed and 50 MW load drop at "
         "t = 3 min (scenarios/paper-agc.toml, scenarios/paper-mpc.toml). Figures: "
         "comparison.png (the two runs overlaid panel by panel), paper-agc/paper_panels.png and "
-        "paper-mpc/paper_panels.png (each run's four panels, the paper's Figs. 4 and 5).\n\n";
-    md += "| figure | AGC | MPC |\n| --- | --- | --- |\n";
-    auto row = [&](const std::string& label, const nlohmann::ordered_json& x,
-                   const nlohmann::ordered_json& y, const char* f = "{:.4g}",
-                   const char* null_text = "never") {
-        md +=
-            fmt::format("| {} | {} | {} |\n", label, cell(x, f, null_text), cell(y, f, null_text));
+        "paper-mpc/paper_panels.png (each run's four panels, the paper's Figs. 4 and 5). The "
+        "two AC columns run the same scenarios with grid.model = \"ac\": the transmission grid "
+        "in phasor dynamics, GENROU machines with exciters and governors (docs/dynamics.md).\n\n";
+    md += "| figure | AGC | MPC | AGC (AC grid) | MPC (AC grid) |\n| --- | --- | --- | --- | --- |\n";
+    // One table row from a key path of each run's comparison row.
+    auto row = [&](const std::string& label, const std::vector<std::string>& path,
+                   const char* f = "{:.4g}", const char* null_text = "never") {
+        md += "| " + label;
+        for (const std::string& name : runs) {
+            const nlohmann::ordered_json* v = &rows[name];
+            for (const std::string& k : path) v = &(*v)[k];
+            md += " | " + cell(*v, f, null_text);
+        }
+        md += " |\n";
     };
-    for (const auto& [vpp, _] : agc["first_saturation_s"].items())
-        row(fmt::format("VPP `{}` first saturation, s", vpp), agc["first_saturation_s"][vpp],
-            mpc["first_saturation_s"][vpp], "{:.1f}");
-    row("largest abs(f - f0) after the load step, Hz", agc["max_abs_df_after_step_hz"],
-        mpc["max_abs_df_after_step_hz"]);
-    row("largest abs(f - f0) after minute 30, Hz", agc["max_abs_df_after_30_min_hz"],
-        mpc["max_abs_df_after_30_min_hz"]);
+    for (const auto& [vpp, _] : agc["first_saturation_s"].items()) {
+        row(fmt::format("VPP `{}` first saturation, s", vpp), {"first_saturation_s", vpp},
+            "{:.1f}");
+        row(fmt::format("VPP `{}` reference first comes down, s", vpp), {"turn_down_s", vpp},
+            "{:.1f}");
+    }
+    row("largest abs(f - f0) after the load step, Hz", {"max_abs_df_after_step_hz"});
+    row("largest abs(f - f0) after minute 30, Hz", {"max_abs_df_after_30_min_hz"});
     for (const auto& [area, _] : agc["ace_rms_mw"].items())
-        row(fmt::format("ACE RMS, area `{}`, MW", area), agc["ace_rms_mw"][area],
-            mpc["ace_rms_mw"][area]);
-    row("generator deviation cost, $ (sum c_G (P - P0)^2 dt)", agc["generator_deviation_cost"],
-        mpc["generator_deviation_cost"]);
-    row("MPC solve time, median, ms", agc["mpc_solve_ms_median"], mpc["mpc_solve_ms_median"],
-        "{:.3g}", "n/a");
-    row("MPC solve time, max, ms", agc["mpc_solve_ms_max"], mpc["mpc_solve_ms_max"], "{:.3g}",
-        "n/a");
+        row(fmt::format("ACE RMS, area `{}`, MW", area), {"ace_rms_mw", area});
+    row("generator deviation cost, $ (sum c_G (P - P0)^2 dt)", {"generator_deviation_cost"});
+    row("lowest bus voltage, pu", {"vm_min_pu"}, "{:.4f}", "n/a (DC)");
+    row("highest bus voltage, pu", {"vm_max_pu"}, "{:.4f}", "n/a (DC)");
+    row("MPC solve time, median, ms", {"mpc_solve_ms_median"}, "{:.3g}", "n/a");
+    row("MPC solve time, max, ms", {"mpc_solve_ms_max"}, "{:.3g}", "n/a");
     md +=
         "\n\"never\" means the VPP did not saturate during the run; solve times are wall "
         "clock, the only values that differ between two runs.\n";

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The paper's MPC experiment (Fig. 5) end to end through `packetgrid demo`, which runs
-// paper-agc and paper-mpc (about 7 s of wall time) and compares them.
+// paper-agc and paper-mpc on the DC and on the AC grid (about 50 s of wall time) and compares
+// them.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -116,6 +117,29 @@ TEST_F(PaperMpc, UsesItsHeadroomYetNeitherVppSaturatesBeforeMinute65) {
     // The schedule P_G^r is the case's DC OPF, which for synth161 is its dispatch (dc_opf_test).
     EXPECT_EQ(summary_["mpc"]["schedule"], "dc_opf");
     EXPECT_NEAR(summary_["mpc"]["schedule_mw"]["g2"].get<double>(), 150.0, 1e-4);
+}
+
+// The demo runs both experiments again on the AC phasor grid (GENROU machines with SEXS and
+// TGOV1, renewables holding their voltage, loads at constant power and impedance): the
+// paper's bars hold there too (measured: AGC saturates at 36.9 min; MPC not before 66.2 min,
+// its reference coming down at 11.0 min), with every bus voltage in 0.95-1.05 pu (measured
+// 0.9625-1.0200).
+TEST_F(PaperMpc, TheAcGridKeepsBothExperimentsBarsAndItsVoltages) {
+    const auto& agc = comparison_["paper-agc-ac"];
+    const auto& mpc = comparison_["paper-mpc-ac"];
+    EXPECT_EQ(agc["grid_model"], "ac");
+    const double agc_sat = agc["first_saturation_s"]["battery"].get<double>();
+    EXPECT_GE(agc_sat, 33.0 * 60.0);
+    EXPECT_LE(agc_sat, 39.0 * 60.0);
+    const auto& mpc_sat = mpc["first_saturation_s"]["battery"];
+    EXPECT_TRUE(mpc_sat.is_null() || mpc_sat.get<double>() > 65.0 * 60.0) << mpc_sat;
+    const double turn = mpc["turn_down_s"]["battery"].get<double>();
+    EXPECT_GE(turn, 10.0 * 60.0);
+    EXPECT_LE(turn, 16.0 * 60.0);
+    for (const auto* run : {&agc, &mpc}) {
+        EXPECT_GE((*run)["vm_min_pu"].get<double>(), 0.95);
+        EXPECT_LE((*run)["vm_max_pu"].get<double>(), 1.05);
+    }
 }
 
 TEST_F(PaperMpc, G2NeverMovesFasterThanItsRampLimit) {

@@ -98,44 +98,48 @@ AcPowerFlowResult solve_ac_power_flow(const Case& c, const AcPowerFlowOptions& o
     r.qg_mvar = generator_q_mvar(c, make_ybus(c), r);
     r.at_q_limit.assign(c.generators.size(), false);
     if (!options.enforce_q_limits || !r.converged) return r;
-    // Machines put at a limit leave the flow as fixed injections at a PQ bus.
-    Case work = c;
-    std::vector<bool> fixed(c.generators.size(), false);
-    std::vector<double> q_fixed(c.generators.size(), 0.0);
+    // A machine at a limit leaves the flow as a fixed injection at a PQ bus; one whose bus
+    // voltage has crossed its set-point since (above it at Qmax, below it at Qmin) comes
+    // back, as PSS/E's PV-PQ switching does, so that the limits found are consistent.
     const Islands islands = find_islands(c);
     std::vector<bool> is_ref(c.buses.size(), false);
     for (int k : islands.ref_bus) is_ref[static_cast<std::size_t>(k)] = true;
-    for (std::size_t pass = 0; pass < c.generators.size(); ++pass) {
-        bool any = false;
+    std::vector<int> side(c.generators.size(), 0);  // +1 at Qmax, -1 at Qmin
+    for (std::size_t pass = 0; pass < 4 * c.generators.size() + 4; ++pass) {
+        bool changed = false;
         for (std::size_t g = 0; g < c.generators.size(); ++g) {
             const Generator& gen = c.generators[g];
             const auto k = static_cast<std::size_t>(c.bus_index(gen.bus));
-            if (!gen.in_service || fixed[g] || is_ref[k] || c.buses[k].type != BusType::kPv)
-                continue;
-            const double q = r.qg_mvar[g];
-            if (q <= gen.qmax_mvar + 1e-6 && q >= gen.qmin_mvar - 1e-6) continue;
-            fixed[g] = true;
-            any = true;
-            q_fixed[g] = q > gen.qmax_mvar ? gen.qmax_mvar : gen.qmin_mvar;
-            Generator& w = work.generators[g];
-            w.in_service = false;
-            work.buses[k].pd_mw -= gen.pg_mw;
-            work.buses[k].qd_mvar -= q_fixed[g];
+            if (!gen.in_service || is_ref[k] || c.buses[k].type != BusType::kPv) continue;
+            int next = side[g];
+            if (side[g] == 0 && r.qg_mvar[g] > gen.qmax_mvar + 1e-6) next = 1;
+            if (side[g] == 0 && r.qg_mvar[g] < gen.qmin_mvar - 1e-6) next = -1;
+            if (side[g] > 0 && r.vm_pu[k] > gen.vg_pu + 1e-9) next = 0;
+            if (side[g] < 0 && r.vm_pu[k] < gen.vg_pu - 1e-9) next = 0;
+            changed = changed || next != side[g];
+            side[g] = next;
         }
-        if (!any) break;
-        const AcPowerFlowResult next = solve_unlimited(work, options);
-        const std::vector<double> q_next = generator_q_mvar(work, make_ybus(work), next);
-        const std::vector<double> pg = r.pg_mw;
-        r = next;
-        r.qg_mvar = q_next;
+        if (!changed) break;
+        Case work = c;
+        for (std::size_t g = 0; g < c.generators.size(); ++g) {
+            if (side[g] == 0) continue;
+            const Generator& gen = c.generators[g];
+            const auto k = static_cast<std::size_t>(c.bus_index(gen.bus));
+            work.generators[g].in_service = false;
+            work.buses[k].pd_mw -= gen.pg_mw;
+            work.buses[k].qd_mvar -= side[g] > 0 ? gen.qmax_mvar : gen.qmin_mvar;
+        }
+        r = solve_unlimited(work, options);
+        r.qg_mvar = generator_q_mvar(work, make_ybus(work), r);
         for (std::size_t g = 0; g < c.generators.size(); ++g)
-            if (fixed[g]) {
-                r.qg_mvar[g] = q_fixed[g];
+            if (side[g] != 0) {
+                r.qg_mvar[g] = side[g] > 0 ? c.generators[g].qmax_mvar : c.generators[g].qmin_mvar;
                 r.pg_mw[g] = c.generators[g].pg_mw;
             }
         if (!r.converged) break;
     }
-    r.at_q_limit = fixed;
+    r.at_q_limit.assign(c.generators.size(), false);
+    for (std::size_t g = 0; g < c.generators.size(); ++g) r.at_q_limit[g] = side[g] != 0;
     return r;
 }
 

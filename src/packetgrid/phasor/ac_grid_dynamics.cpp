@@ -170,6 +170,7 @@ void AcGridDynamics::initialize() {
     }
     for (std::size_t a = 0; a < area_numbers_.size(); ++a)
         tie_schedule_mw_[a] = p_tie_mw(static_cast<int>(a));
+    loss_allowance_mw_ = area_losses_mw();
     t_s_ = 0.0;
     steps_ = 0;
 }
@@ -301,11 +302,44 @@ double AcGridDynamics::load_mw() const {
     return p;
 }
 
+// Loads and renewables as metered, with each area's loss allowance added to its loads in
+// proportion to them: the area's network losses at the initial operating point (generation
+// minus net interchange minus load), which an operator carries as a constant. The MPC's
+// lossless balance then closes; a loss measured anew at every sample would carry the
+// transient flows of the moment into the plan.
 Eigen::VectorXd AcGridDynamics::metered_injection_mw() const {
-    Eigen::VectorXd p(sim_->bus_count());
-    for (int k = 0; k < sim_->bus_count(); ++k)
-        p[k] = renewable_mw_[static_cast<std::size_t>(k)] - sim_->load_mw(k) - sim_->shunt_mw(k);
+    const int nb = sim_->bus_count();
+    Eigen::VectorXd p(nb);
+    std::vector<double> load(static_cast<std::size_t>(nb));
+    std::vector<double> area_load(area_numbers_.size(), 0.0);
+    for (int k = 0; k < nb; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        load[ku] = sim_->load_mw(k);
+        p[k] = renewable_mw_[ku] - load[ku] - sim_->shunt_mw(k);
+        area_load[static_cast<std::size_t>(bus_area_[ku])] += load[ku];
+    }
+    for (int k = 0; k < nb; ++k) {
+        const auto a = static_cast<std::size_t>(bus_area_[static_cast<std::size_t>(k)]);
+        if (area_load[a] > 0.0)
+            p[k] -= loss_allowance_mw_[a] * load[static_cast<std::size_t>(k)] / area_load[a];
+    }
     return p;
+}
+
+// Generation minus net interchange minus what the meters see, per area, now.
+std::vector<double> AcGridDynamics::area_losses_mw() const {
+    const int nb = sim_->bus_count();
+    const std::vector<double> vpp = vpp_injection_per_bus();
+    std::vector<double> losses(area_numbers_.size(), 0.0);
+    for (std::size_t m = 0; m < specs_.size(); ++m)
+        losses[static_cast<std::size_t>(machine_area_[m])] += machine_pe_mw(static_cast<int>(m));
+    for (int k = 0; k < nb; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        losses[static_cast<std::size_t>(bus_area_[ku])] +=
+            vpp[ku] + renewable_mw_[ku] - sim_->load_mw(k) - sim_->shunt_mw(k);
+    }
+    for (std::size_t a = 0; a < losses.size(); ++a) losses[a] -= p_tie_mw(static_cast<int>(a));
+    return losses;
 }
 
 std::vector<double> AcGridDynamics::branch_flows_mw() const {

@@ -76,6 +76,7 @@ class AcGridDynamics final : public grid::GridModel {
 
   private:
     std::vector<double> vpp_injection_per_bus() const;
+    std::vector<double> area_losses_mw() const;
     void apply_bus_injections();
     double frequency_of(const std::vector<int>& machines) const;
 
@@ -93,6 +94,7 @@ class AcGridDynamics final : public grid::GridModel {
     std::vector<int> machine_area_, bus_area_, area_numbers_;
     std::vector<std::vector<std::pair<int, double>>> ties_;
     std::vector<double> tie_schedule_mw_, p_ref_mw_, p_initial_mw_;
+    std::vector<double> loss_allowance_mw_;  ///< per area, at the initial operating point
     std::vector<bool> tripped_;
     double t_s_ = 0.0;
     std::int64_t steps_ = 0;

@@ -278,7 +278,8 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
         const auto g = static_cast<std::size_t>(p.model.generator);
         if (!std::holds_alternative<StaticSource>(p.model.machine) || !pf.at_q_limit[g]) continue;
         p.v_set = c.generators[g].vg_pu;
-        pinned[i][0] = z[first_state[i]] >= p.windup[0].hi ? 1 : -1;
+        const double mid = 0.5 * (p.windup[0].lo + p.windup[0].hi);
+        pinned[i][0] = z[first_state[i]] > mid ? 1 : -1;
     }
     for (int k = 0; k < nb; ++k) {
         z[nx + 2 * k] = v[k].real();
