@@ -30,7 +30,8 @@ std::filesystem::path shared_cases() {
 // The engine's AC grid on synth161 with the battery VPP ramping every step (the paper's
 // worst case: its injection changes at every grid step), after the 50 MW load drop.
 void BM_AcGridStep161(benchmark::State& state) {
-    const pg::grid::Case c = pg::grid::read_matpower(PACKETGRID_SOURCE_DIR "/data/cases/synth161.m");
+    const pg::grid::Case c =
+        pg::grid::read_matpower(PACKETGRID_SOURCE_DIR "/data/cases/synth161.m");
     std::vector<pg::grid::MachineSpec> machines;
     for (std::size_t g = 0; g < c.generators.size(); ++g)
         if (!c.generators[g].is_renewable()) machines.push_back({static_cast<int>(g), {}});
@@ -56,8 +57,8 @@ void BM_AcGridStep161(benchmark::State& state) {
 BENCHMARK(BM_AcGridStep161)->Unit(benchmark::kMicrosecond);
 
 // A PSS/E case for `seconds` at `step_s` with a fault at 1 s cleared at 1.1 s, per iteration.
-void run_case(benchmark::State& state, const char* raw, const char* dyr, double step_s,
-              double seconds) {
+void run_case(
+    benchmark::State& state, const char* raw, const char* dyr, double step_s, double seconds) {
     const auto dir = shared_cases();
     if (dir.empty()) {
         state.SkipWithError("../shared/cases not found");

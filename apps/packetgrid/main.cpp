@@ -15,7 +15,6 @@
 #include "cli_options.hpp"
 #include "credential_commands.hpp"
 #include "net_commands.hpp"
-#include "tds_command.hpp"
 #include "packetgrid/control/dc_opf.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/version.hpp"
@@ -28,6 +27,7 @@
 #include "packetgrid/sim/csv_reader.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
 #include "packetgrid/sim/engine.hpp"
+#include "tds_command.hpp"
 
 namespace {
 
@@ -289,7 +289,8 @@ int demo_command(const DemoArgs& a) {
                                                      : fs::path(PACKETGRID_SOURCE_DIR "/scenarios");
     // Each experiment on the DC grid (the paper's frequency model) and on the AC phasor grid.
     nlohmann::ordered_json rows;
-    const std::vector<std::string> runs = {"paper-agc", "paper-mpc", "paper-agc-ac", "paper-mpc-ac"};
+    const std::vector<std::string> runs = {"paper-agc", "paper-mpc", "paper-agc-ac",
+                                           "paper-mpc-ac"};
     for (const std::string& name : runs) {
         const bool ac = name.size() > 3 && name.substr(name.size() - 3) == "-ac";
         RunArgs r;
@@ -310,7 +311,8 @@ int demo_command(const DemoArgs& a) {
         "paper-mpc/paper_panels.png (each run's four panels, the paper's Figs. 4 and 5). The "
         "two AC columns run the same scenarios with grid.model = \"ac\": the transmission grid "
         "in phasor dynamics, GENROU machines with exciters and governors (docs/dynamics.md).\n\n";
-    md += "| figure | AGC | MPC | AGC (AC grid) | MPC (AC grid) |\n| --- | --- | --- | --- | --- |\n";
+    md +=
+        "| figure | AGC | MPC | AGC (AC grid) | MPC (AC grid) |\n| --- | --- | --- | --- | --- |\n";
     // One table row from a key path of each run's comparison row.
     auto row = [&](const std::string& label, const std::vector<std::string>& path,
                    const char* f = "{:.4g}", const char* null_text = "never") {

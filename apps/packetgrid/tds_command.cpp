@@ -5,16 +5,16 @@
 #include <fmt/ranges.h>
 
 #include <chrono>
-#include <filesystem>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/grid/psse_raw_reader.hpp"
-#include "packetgrid/phasor/dyr_reader.hpp"
 #include "packetgrid/phasor/dynamic_models.hpp"
+#include "packetgrid/phasor/dyr_reader.hpp"
 #include "packetgrid/phasor/transient_simulation.hpp"
 #include "packetgrid/report/figures.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
@@ -30,7 +30,8 @@ struct FlagFields {
     std::string flag, text;
     std::vector<std::string> parts;
 
-    FlagFields(std::string f, const std::string& t, std::size_t count) : flag(std::move(f)), text(t) {
+    FlagFields(std::string f, const std::string& t, std::size_t count)
+        : flag(std::move(f)), text(t) {
         std::stringstream s(t);
         std::string p;
         while (std::getline(s, p, ',')) parts.push_back(p);
@@ -70,7 +71,8 @@ std::vector<Event> parse_events(const TdsArgs& a, const pg::grid::Case& c) {
     std::vector<Event> events;
     for (const std::string& t : a.trip_branch) {
         const FlagFields f("--trip-branch", t, 4);
-        const int from = static_cast<int>(f.number(1, "FROM")), to = static_cast<int>(f.number(2, "TO"));
+        const int from = static_cast<int>(f.number(1, "FROM")),
+                  to = static_cast<int>(f.number(2, "TO"));
         const std::string ckt = trim_id(f.parts[3]);
         Event e;
         e.kind = Event::Kind::kTripBranch;
@@ -81,7 +83,8 @@ std::vector<Event> parse_events(const TdsArgs& a, const pg::grid::Case& c) {
                 br.circuit == ckt)
                 e.branch = static_cast<int>(l);
         }
-        if (e.branch < 0) f.fail(fmt::format("no branch {}-{} circuit '{}' in the case", from, to, ckt));
+        if (e.branch < 0)
+            f.fail(fmt::format("no branch {}-{} circuit '{}' in the case", from, to, ckt));
         e.label = fmt::format("trip branch {}-{} '{}'", from, to, ckt);
         events.push_back(e);
     }
@@ -111,9 +114,11 @@ std::vector<Event> parse_events(const TdsArgs& a, const pg::grid::Case& c) {
         e.kind = Event::Kind::kTripGenerator;
         e.t_s = f.number(0, "T");
         for (std::size_t g = 0; g < c.generators.size(); ++g)
-            if (c.generators[g].bus == bus && c.generators[g].id == id && c.generators[g].in_service)
+            if (c.generators[g].bus == bus && c.generators[g].id == id &&
+                c.generators[g].in_service)
                 e.generator = static_cast<int>(g);
-        if (e.generator < 0) f.fail(fmt::format("no in-service generator at bus {} with id '{}'", bus, id));
+        if (e.generator < 0)
+            f.fail(fmt::format("no in-service generator at bus {} with id '{}'", bus, id));
         e.label = fmt::format("trip generator {} '{}'", bus, id);
         events.push_back(e);
     }
@@ -156,8 +161,9 @@ void add_tds_command(CLI::App& app, TdsArgs& a) {
                       "T_ON,T_OFF,BUS,R_PU,X_PU: a shunt fault and its clearing (repeatable)");
     a.cmd->add_option("--trip-gen", a.trip_gen, "T,BUS,ID: trip a machine (repeatable)");
     a.cmd->add_option("--load-step", a.load_step, "T,BUS,DELTA_MW: add load at a bus (repeatable)");
-    a.cmd->add_option("--loads", a.loads,
-                      "Load model in time: z (constant impedance, default) or zip:PZ,PI,PP[,QZ,QI,QP]");
+    a.cmd->add_option(
+        "--loads", a.loads,
+        "Load model in time: z (constant impedance, default) or zip:PZ,PI,PP[,QZ,QI,QP]");
     a.cmd->add_option("--newton-iterations", a.newton_iterations,
                       "Newton iterations allowed per step (default 25)");
     a.cmd->add_option("--newton-tolerance", a.newton_tolerance,
@@ -274,8 +280,7 @@ int run_tds(const TdsArgs& a) {
         for (std::size_t b = 0; b < c.buses.size() && buses.size() < 12; ++b)
             buses.push_back(c.buses[b].number);
         std::string err;
-        if (!pg::report::write_tds_figure(csv_path, stems, buses,
-                                          out.stage("tds.png"),
+        if (!pg::report::write_tds_figure(csv_path, stems, buses, out.stage("tds.png"),
                                           fmt::format("{}: transient stability", c.name), &err))
             fmt::print(stderr, "warning: tds.png not drawn: {}\n", err);
     }

@@ -29,8 +29,8 @@ std::string error_of(const std::function<void()>& f) {
 }
 
 // A two-bus v33 case: a slack and a load bus joined by a line, with one generator.
-std::string two_bus(const std::string& extra_transformer = "", const std::string& gen_tail =
-                                                                   "0.0, 0.0, 1.0, 1, 100.0") {
+std::string two_bus(const std::string& extra_transformer = "",
+                    const std::string& gen_tail = "0.0, 0.0, 1.0, 1, 100.0") {
     return "0, 100.00, 33, 0, 0, 60.00 / test\ntitle one\ntitle two\n"
            "1,'A', 138.0, 3, 1, 1, 1, 1.00, 0.0, 1.1, 0.9, 1.1, 0.9\n"
            "2,'B', 138.0, 1, 1, 1, 1, 1.00, 0.0, 1.1, 0.9, 1.1, 0.9\n"
@@ -108,20 +108,24 @@ TEST(PsseRaw, PowerFlowOfEachCaseReproducesItsStoredSolution) {
 }
 
 TEST(PsseRaw, ErrorsNameFileLineRecordAndField) {
-    EXPECT_NE(error_of([] { parse_psse_raw("0, 100.0, 31, 0, 0, 60\na\nb\n0\nQ\n", "old.raw"); })
-                  .find("old.raw:1: header: REV = 31 is not read"),
+    EXPECT_NE(error_of([] {
+                  parse_psse_raw("0, 100.0, 31, 0, 0, 60\na\nb\n0\nQ\n", "old.raw");
+              }).find("old.raw:1: header: REV = 31 is not read"),
               std::string::npos);
     const std::string bad_number = two_bus("", "0.0, 0.0, 1.0, x1, 100.0");
-    EXPECT_NE(error_of([&] { parse_psse_raw(bad_number, "g.raw"); })
-                  .find("g.raw:10: generator record: field 15 (STAT) = 'x1' is not a number"),
+    EXPECT_NE(error_of([&] {
+                  parse_psse_raw(bad_number, "g.raw");
+              }).find("g.raw:10: generator record: field 15 (STAT) = 'x1' is not a number"),
               std::string::npos);
     const std::string three_winding = two_bus("1, 2, 3,'1',1,1,1, 0, 0, 2,'T',1\n");
-    EXPECT_NE(error_of([&] { parse_psse_raw(three_winding, "t.raw"); })
-                  .find("t.raw:14: transformer 1-2-3: three-winding transformers are not modelled"),
+    EXPECT_NE(error_of([&] {
+                  parse_psse_raw(three_winding, "t.raw");
+              }).find("t.raw:14: transformer 1-2-3: three-winding transformers are not modelled"),
               std::string::npos);
     const std::string step_up = two_bus("", "0.0, 0.1, 1.0, 1, 100.0");
-    EXPECT_NE(error_of([&] { parse_psse_raw(step_up, "s.raw"); })
-                  .find("generator 1 '1': a step-up transformer"),
+    EXPECT_NE(error_of([&] {
+                  parse_psse_raw(step_up, "s.raw");
+              }).find("generator 1 '1': a step-up transformer"),
               std::string::npos);
     EXPECT_NO_THROW(parse_psse_raw(two_bus(), "ok.raw"));
 }
@@ -143,8 +147,8 @@ TEST(PsseRaw, AnIslandWithoutASlackIsRefusedByThePowerFlow) {
 TEST(Dyr, BindsKundursMachinesExcitersGovernorsAndItsToggle) {
     PG_REQUIRE_SHARED_CASES(cases);
     const auto p = pg::grid::read_psse_raw(cases / "andes/kundur.raw");
-    const auto m = pg::phasor::bind_dynamic_models(
-        p.c, pg::phasor::read_dyr(cases / "andes/kundur_full.dyr"));
+    const auto m =
+        pg::phasor::bind_dynamic_models(p.c, pg::phasor::read_dyr(cases / "andes/kundur_full.dyr"));
     ASSERT_EQ(m.plants.size(), 4u);
     for (const auto& plant : m.plants) {
         EXPECT_TRUE(std::holds_alternative<pg::phasor::Genrou>(plant.machine));
@@ -162,9 +166,8 @@ TEST(Dyr, RefusesWhatItCannotBindNamingTheLine) {
     const std::string raw = two_bus();
     const pg::grid::Case c = parse_psse_raw(raw, "two.raw").c;
     auto bind = [&](const std::string& dyr) {
-        return error_of([&] {
-            pg::phasor::bind_dynamic_models(c, pg::phasor::parse_dyr(dyr, "t.dyr"));
-        });
+        return error_of(
+            [&] { pg::phasor::bind_dynamic_models(c, pg::phasor::parse_dyr(dyr, "t.dyr")); });
     };
     const std::string genrou =
         "1 'GENROU' 1 8.0 0.03 0.4 0.05 6.5 0.0 1.8 1.7 0.3 0.55 0.25 0.06 0.0 0.0 /\n";
@@ -180,12 +183,12 @@ TEST(Dyr, RefusesWhatItCannotBindNamingTheLine) {
     EXPECT_NE(bind("2 'GENROU' 1 8.0 0.03 0.4 0.05 6.5 0.0 1.8 1.7 0.3 0.55 0.25 0.06 0 0 /\n")
                   .find("no in-service generator of two.raw has bus 2 and id '1'"),
               std::string::npos);
-    EXPECT_NE(bind("1 'TGOV1' 1 0.05 0.5 1.0 0.0 2.1 7.0 0.0 /\n")
-                  .find("has no machine model"),
+    EXPECT_NE(bind("1 'TGOV1' 1 0.05 0.5 1.0 0.0 2.1 7.0 0.0 /\n").find("has no machine model"),
               std::string::npos);
     EXPECT_NE(bind("").find("generator at bus 1 id '1'"), std::string::npos);
-    EXPECT_NE(error_of([] { pg::phasor::parse_dyr("1 'GENROU' 1 8.0\n", "u.dyr"); })
-                  .find("u.dyr:1: the last DYR record ('GENROU' ...) is not ended by '/'"),
+    EXPECT_NE(error_of([] {
+                  pg::phasor::parse_dyr("1 'GENROU' 1 8.0\n", "u.dyr");
+              }).find("u.dyr:1: the last DYR record ('GENROU' ...) is not ended by '/'"),
               std::string::npos);
     // With --skip-unsupported the stabilizer is dropped with a warning.
     pg::phasor::DynamicModelOptions skip;

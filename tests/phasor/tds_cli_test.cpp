@@ -18,11 +18,11 @@ TEST(TdsCli, KundurWritesTheTimeseriesSummaryAndFigure) {
     PG_REQUIRE_SHARED_CASES(cases);
     const fs::path out = pg::testing::temp_dir("tds_kundur");
     int status = -1;
-    const std::string log = run_capture(
-        cli() + " tds " + (cases / "andes/kundur.raw").string() + " " +
-            (cases / "andes/kundur_full.dyr").string() + " --tf 5 --step 0.0333333333333333 " +
-            "--fault-bus 3,3.1,8,0,0.05 --out " + out.string(),
-        &status);
+    const std::string log = run_capture(cli() + " tds " + (cases / "andes/kundur.raw").string() +
+                                            " " + (cases / "andes/kundur_full.dyr").string() +
+                                            " --tf 5 --step 0.0333333333333333 " +
+                                            "--fault-bus 3,3.1,8,0,0.05 --out " + out.string(),
+                                        &status);
     ASSERT_EQ(status, 0) << log;
     const auto cols = pg::sim::read_csv_columns(out / "timeseries.csv");
     for (const char* c : {"t_s", "gen_1_1_delta_deg", "gen_1_1_omega_pu", "gen_1_1_pe_mw",

@@ -37,7 +37,8 @@ Trajectory simulate(TransientSimulation& sim, double tf) {
             tr.omega[static_cast<std::size_t>(m)].push_back(sim.omega_pu(m));
             tr.delta[static_cast<std::size_t>(m)].push_back(sim.delta_rad(m));
         }
-        for (int b = 0; b < sim.bus_count(); ++b) tr.vm[static_cast<std::size_t>(b)].push_back(sim.vm_pu(b));
+        for (int b = 0; b < sim.bus_count(); ++b)
+            tr.vm[static_cast<std::size_t>(b)].push_back(sim.vm_pu(b));
     };
     sample();
     sim.advance_to(tf, sample);
@@ -77,12 +78,12 @@ TEST(PhasorValidation, KundurMatchesAndesSpeedsAndVoltages) {
         if (std::abs(t[k] - 2.0) < 2e-4) continue;  // ANDES's pre/post-event rows at 2 s
         for (int m = 0; m < 4; ++m)
             worst_omega = std::max(
-                worst_omega,
-                std::abs(ref.at("omega GENROU " + std::to_string(m + 1))[k] -
-                         at(mine.t, mine.omega[static_cast<std::size_t>(m)], t[k])));
+                worst_omega, std::abs(ref.at("omega GENROU " + std::to_string(m + 1))[k] -
+                                      at(mine.t, mine.omega[static_cast<std::size_t>(m)], t[k])));
         for (int b = 0; b < 10; ++b)
-            worst_v = std::max(worst_v, std::abs(ref.at("v Bus " + std::to_string(b + 1))[k] -
-                                                 at(mine.t, mine.vm[static_cast<std::size_t>(b)], t[k])));
+            worst_v =
+                std::max(worst_v, std::abs(ref.at("v Bus " + std::to_string(b + 1))[k] -
+                                           at(mine.t, mine.vm[static_cast<std::size_t>(b)], t[k])));
     }
     EXPECT_LT(worst_omega, 1e-5);
     EXPECT_LT(worst_v, 1e-4);
@@ -101,8 +102,8 @@ TEST(PhasorValidation, ThreeBusGenrouEsac1aTgov1MatchesPsse) {
     PG_REQUIRE_SHARED_CASES(cases);
     const auto dir = cases / "dynamics/psse_tgov1";
     const auto raw = pg::grid::read_psse_raw(dir / "ThreeBusMulti.raw");
-    const auto models = pg::phasor::bind_dynamic_models(
-        raw.c, pg::phasor::read_dyr(dir / "ThreeBus_TGOV1.dyr"));
+    const auto models =
+        pg::phasor::bind_dynamic_models(raw.c, pg::phasor::read_dyr(dir / "ThreeBus_TGOV1.dyr"));
     pg::phasor::TransientOptions o;
     o.step_s = 0.005;
     TransientSimulation sim(raw.c, models, o);
@@ -134,8 +135,10 @@ TEST(PhasorValidation, ClassicalMachineSwingsAtTheLinearizedFrequency) {
         "1,'INF', 138.0, 3, 1, 1, 1, 1.00, 0.0, 1.1, 0.9, 1.1, 0.9\n"
         "2,'GEN', 138.0, 2, 1, 1, 1, 1.00, 0.0, 1.1, 0.9, 1.1, 0.9\n"
         "0 / END OF BUS DATA\n0 / END OF LOAD DATA\n0 / END OF FIXED SHUNT DATA\n"
-        "1,'1', -80.0, 0.0, 999.0, -999.0, 1.0, 0, 100.0, 0.0, 0.0001, 0.0, 0.0, 1.0, 1, 100.0, 999.0, -999.0\n"
-        "2,'1', 80.0, 0.0, 999.0, -999.0, 1.0, 0, 100.0, 0.0, 0.3, 0.0, 0.0, 1.0, 1, 100.0, 999.0, -999.0\n"
+        "1,'1', -80.0, 0.0, 999.0, -999.0, 1.0, 0, 100.0, 0.0, 0.0001, 0.0, 0.0, 1.0, 1, 100.0, "
+        "999.0, -999.0\n"
+        "2,'1', 80.0, 0.0, 999.0, -999.0, 1.0, 0, 100.0, 0.0, 0.3, 0.0, 0.0, 1.0, 1, 100.0, 999.0, "
+        "-999.0\n"
         "0 / END OF GENERATOR DATA\n"
         "1, 2,'1', 0.0, 0.2, 0.0, 0, 0, 0, 0, 0, 0, 0, 1\n"
         "1, 2,'2', 0.0, 10.0, 0.0, 0, 0, 0, 0, 0, 0, 0, 1\n"
@@ -176,8 +179,8 @@ TEST(PhasorValidation, ClassicalMachineSwingsAtTheLinearizedFrequency) {
 TEST(PhasorValidation, NpccStartsInSteadyStateAndRidesThroughAFault) {
     PG_REQUIRE_SHARED_CASES(cases);
     const auto raw = pg::grid::read_psse_raw(cases / "andes/npcc.raw");
-    const auto models = pg::phasor::bind_dynamic_models(
-        raw.c, pg::phasor::read_dyr(cases / "andes/npcc_full.dyr"));
+    const auto models =
+        pg::phasor::bind_dynamic_models(raw.c, pg::phasor::read_dyr(cases / "andes/npcc_full.dyr"));
     ASSERT_EQ(models.plants.size(), 48u);
     pg::phasor::TransientOptions o;
     o.step_s = 1.0 / 120.0;
@@ -226,8 +229,8 @@ TEST(PhasorErrors, ANewtonFailureNamesTheTimeAndTheEquation) {
     PG_REQUIRE_SHARED_CASES(cases);
     const auto dir = cases / "dynamics/psse_tgov1";
     const auto raw = pg::grid::read_psse_raw(dir / "ThreeBusMulti.raw");
-    const auto models = pg::phasor::bind_dynamic_models(
-        raw.c, pg::phasor::read_dyr(dir / "ThreeBus_TGOV1.dyr"));
+    const auto models =
+        pg::phasor::bind_dynamic_models(raw.c, pg::phasor::read_dyr(dir / "ThreeBus_TGOV1.dyr"));
     pg::phasor::TransientOptions o;
     o.max_newton_iterations = 3;  // too few for the step after a fault
     TransientSimulation sim(raw.c, models, o);

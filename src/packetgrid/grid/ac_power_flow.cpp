@@ -57,7 +57,8 @@ Admittance make_ybus(const Case& c) {
 
 // Each generator's reactive output from the solved voltages: the bus's net reactive
 // injection plus its load, shared among the bus's machines in proportion to their ranges.
-std::vector<double> generator_q_mvar(const Case& c, const Admittance& adm,
+std::vector<double> generator_q_mvar(const Case& c,
+                                     const Admittance& adm,
                                      const AcPowerFlowResult& r) {
     const auto nb = static_cast<Eigen::Index>(c.buses.size());
     Eigen::VectorXcd v(nb);

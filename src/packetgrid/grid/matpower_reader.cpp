@@ -356,8 +356,8 @@ Case build(const Fields& f, const std::filesystem::path& name) {
     }
     std::map<std::pair<int, int>, int> circuits;
     for (Branch& x : c.branches)
-        x.circuit = std::to_string(
-            ++circuits[{std::min(x.f_bus, x.t_bus), std::max(x.f_bus, x.t_bus)}]);
+        x.circuit =
+            std::to_string(++circuits[{std::min(x.f_bus, x.t_bus), std::max(x.f_bus, x.t_bus)}]);
 
     if (const auto it = f.matrices.find("gencost"); it != f.matrices.end()) {
         const Matrix& gc = it->second;

@@ -71,8 +71,8 @@ struct AcPowerFlowResult {
     std::vector<double> qg_mvar;
     std::vector<bool> at_q_limit;
 };
-/// Newton-Raphson in polar form; reactive limits only with enforce_q_limits. Convergence is a status (a
-/// case that does not converge is a result, not an exception).
+/// Newton-Raphson in polar form; reactive limits only with enforce_q_limits. Convergence is a
+/// status (a case that does not converge is a result, not an exception).
 AcPowerFlowResult solve_ac_power_flow(const Case& c, const AcPowerFlowOptions& options = {});
 
 }  // namespace packetgrid::grid

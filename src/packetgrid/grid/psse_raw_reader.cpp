@@ -132,7 +132,9 @@ class RawParser {
         fail(first.line, fmt::format("{} record ends before its {}", current_, what));
     }
 
-    std::string text(const Record& r, std::size_t k, const char* field,
+    std::string text(const Record& r,
+                     std::size_t k,
+                     const char* field,
                      const char* fallback = nullptr) const {
         if (k < r.fields.size() && !trimmed(r.fields[k]).empty()) {
             std::string v = trimmed(r.fields[k]);
@@ -142,11 +144,14 @@ class RawParser {
         if (fallback) return fallback;
         fail(r.line, fmt::format("{} record: field {} ({}) is missing", current_, k + 1, field));
     }
-    double real(const Record& r, std::size_t k, const char* field,
+    double real(const Record& r,
+                std::size_t k,
+                const char* field,
                 std::optional<double> fallback = std::nullopt) const {
         if (k >= r.fields.size() || trimmed(r.fields[k]).empty()) {
             if (fallback) return *fallback;
-            fail(r.line, fmt::format("{} record: field {} ({}) is missing", current_, k + 1, field));
+            fail(r.line,
+                 fmt::format("{} record: field {} ({}) is missing", current_, k + 1, field));
         }
         const std::string s = trimmed(r.fields[k]);
         char* end = nullptr;
@@ -157,10 +162,12 @@ class RawParser {
                                      k + 1, field, s));
         return v;
     }
-    int integer(const Record& r, std::size_t k, const char* field,
+    int integer(const Record& r,
+                std::size_t k,
+                const char* field,
                 std::optional<int> fallback = std::nullopt) const {
-        const double v = real(r, k, field,
-                              fallback ? std::optional<double>(*fallback) : std::nullopt);
+        const double v =
+            real(r, k, field, fallback ? std::optional<double>(*fallback) : std::nullopt);
         if (v != std::floor(v) || std::abs(v) > 2e9)
             fail(r.line, fmt::format("{} record: field {} ({}) = {} is not an integer", current_,
                                      k + 1, field, v));
@@ -169,8 +176,8 @@ class RawParser {
     Bus& bus_at(const Record& r, int number, const char* field) {
         const int k = out_.c.bus_index(number);
         if (k < 0)
-            fail(r.line,
-                 fmt::format("{} record: {} = {} is not a bus of the case", current_, field, number));
+            fail(r.line, fmt::format("{} record: {} = {} is not a bus of the case", current_, field,
+                                     number));
         return out_.c.buses[static_cast<std::size_t>(k)];
     }
 
@@ -181,11 +188,13 @@ class RawParser {
         current_ = "header";
         const Record h{split_fields(lines_[k]), static_cast<int>(k + 1)};
         if (integer(h, 0, "IC", 0) != 0)
-            fail(h.line, "header: IC = 1 (a change case) is not a base case; only base cases are read");
+            fail(h.line,
+                 "header: IC = 1 (a change case) is not a base case; only base cases are read");
         out_.c.base_mva = real(h, 1, "SBASE", 100.0);
         version_ = integer(h, 2, "REV", 33);
         if (version_ != 32 && version_ != 33)
-            fail(h.line, fmt::format("header: REV = {} is not read; versions 32 and 33 are", version_));
+            fail(h.line,
+                 fmt::format("header: REV = {} is not read; versions 32 and 33 are", version_));
         out_.base_frequency_hz = real(h, 5, "BASFRQ", 60.0);
         pos_ = k + 3;  // the header and its two title lines
     }
@@ -361,10 +370,11 @@ class RawParser {
             const double mag1 = real(*r1, 7, "MAG1", 0.0), mag2 = real(*r1, 8, "MAG2", 0.0);
             if (mag1 != 0.0 || mag2 != 0.0) {
                 if (cm != 1)
-                    fail(r1->line, fmt::format("transformer {}-{}: CM = {} (magnetizing data on the "
-                                               "winding base) is not read; give MAG1, MAG2 with "
-                                               "CM = 1",
-                                               i, j, cm));
+                    fail(r1->line,
+                         fmt::format("transformer {}-{}: CM = {} (magnetizing data on the "
+                                     "winding base) is not read; give MAG1, MAG2 with "
+                                     "CM = 1",
+                                     i, j, cm));
                 if (br.in_service) {
                     Bus& f = bus_at(*r1, i, "I");
                     f.gs_mw += mag1 * out_.c.base_mva;
@@ -400,8 +410,7 @@ class RawParser {
                     fail(r->line, fmt::format("{} data are not modelled; remove the records or "
                                               "represent them as generators or loads",
                                               name));
-                if (action == Action::kWarn)
-                    warn(r->line, fmt::format("{} record skipped", name));
+                if (action == Action::kWarn) warn(r->line, fmt::format("{} record skipped", name));
                 if (action == Action::kSwitchedShunt) switched_shunt(*r);
             }
         }
@@ -412,7 +421,8 @@ class RawParser {
         if (integer(r, 3, "STAT", 1) == 0) return;
         const double binit = real(r, 9, "BINIT", 0.0);
         b.bs_mvar += binit;
-        warn(r.line, fmt::format("switched shunt at bus {} held at BINIT = {} Mvar", b.number, binit));
+        warn(r.line,
+             fmt::format("switched shunt at bus {} held at BINIT = {} Mvar", b.number, binit));
     }
 
     std::filesystem::path name_;
@@ -440,9 +450,8 @@ PsseCase read_psse_raw(const std::filesystem::path& file) {
 
 Case read_case_file(const std::filesystem::path& file, std::vector<std::string>* warnings) {
     std::string ext = file.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) {
-        return static_cast<char>(std::tolower(ch));
-    });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
     if (ext != ".raw") return read_matpower(file);
     PsseCase p = read_psse_raw(file);
     if (warnings) warnings->insert(warnings->end(), p.warnings.begin(), p.warnings.end());

@@ -36,6 +36,7 @@ PsseCase parse_psse_raw(const std::string& text, const std::filesystem::path& na
 
 /// Reads a case by its extension: `.raw` as PSS/E (warnings appended to `warnings` when it
 /// is given), anything else as MATPOWER.
-Case read_case_file(const std::filesystem::path& file, std::vector<std::string>* warnings = nullptr);
+Case read_case_file(const std::filesystem::path& file,
+                    std::vector<std::string>* warnings = nullptr);
 
 }  // namespace packetgrid::grid

@@ -1,5 +1,6 @@
 packetgrid_module(phasor
-    SOURCES ac_grid_dynamics.cpp dyr_reader.cpp dynamic_models.cpp transient_simulation.cpp detail/network.cpp
+    SOURCES ac_grid_dynamics.cpp dyr_reader.cpp dynamic_models.cpp transient_simulation.cpp
+            detail/simulation_impl.cpp detail/network.cpp
             detail/plant_init.cpp
     PUBLIC packetgrid::grid
     PRIVATE fmt::fmt SuiteSparse::KLU)

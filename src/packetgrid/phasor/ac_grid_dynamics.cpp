@@ -56,8 +56,10 @@ PlantModel typical_plant(const grid::MachineParams& mp, const grid::Generator& g
     return p;
 }
 
-AcGridDynamics::AcGridDynamics(grid::Case c, std::vector<grid::MachineSpec> machines,
-                               const grid::GridOptions& options, const std::optional<DyrFile>& dyr,
+AcGridDynamics::AcGridDynamics(grid::Case c,
+                               std::vector<grid::MachineSpec> machines,
+                               const grid::GridOptions& options,
+                               const std::optional<DyrFile>& dyr,
                                const LoadModel& loads)
     : case_(std::move(c)), specs_(std::move(machines)), options_(options), loads_(loads) {
     core::require_valid(options_, "grid");
@@ -104,8 +106,8 @@ AcGridDynamics::AcGridDynamics(grid::Case c, std::vector<grid::MachineSpec> mach
                         area_numbers_.end());
     for (const grid::Bus& b : case_.buses) bus_area_.push_back(area_index(b.area));
     for (const grid::MachineSpec& s : specs_)
-        machine_area_.push_back(bus_area_[static_cast<std::size_t>(case_.bus_index(
-            case_.generators[static_cast<std::size_t>(s.generator)].bus))]);
+        machine_area_.push_back(bus_area_[static_cast<std::size_t>(
+            case_.bus_index(case_.generators[static_cast<std::size_t>(s.generator)].bus))]);
     ties_.resize(area_numbers_.size());
     for (std::size_t l = 0; l < case_.branches.size(); ++l) {
         const grid::Branch& br = case_.branches[l];
@@ -362,7 +364,8 @@ int AcGridDynamics::machine_area(int machine) const {
 }
 
 const grid::Generator& AcGridDynamics::machine_generator(int machine) const {
-    return case_.generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)];
+    return case_
+        .generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)];
 }
 
 const std::string& AcGridDynamics::machine_name(int machine) const {

@@ -6,16 +6,17 @@
 // phasor solver. Machines get a GENROU with a SEXS exciter and a TGOV1 governor built from
 // their [[grid.machine]] parameters (H, D, x'd, R, T1-T3, Dt) and the typical values of
 // typical_plant(), or the models of a DYR file. Renewables hold their power-flow P and Q
-// (their buses are PV in the power flow); VPPs are constant-power injections at their buses; loads are constant impedance with the [grid] load_damping
-// frequency term. Area frequency is the centre of inertia of the area's machines.
+// (their buses are PV in the power flow); VPPs are constant-power injections at their buses; loads
+// are constant impedance with the [grid] load_damping frequency term. Area frequency is the centre
+// of inertia of the area's machines.
 
 #include <memory>
 #include <optional>
 
 #include "packetgrid/grid/dynamics.hpp"
 #include "packetgrid/grid/grid_model.hpp"
-#include "packetgrid/phasor/dyr_reader.hpp"
 #include "packetgrid/phasor/dynamic_models.hpp"
+#include "packetgrid/phasor/dyr_reader.hpp"
 #include "packetgrid/phasor/transient_simulation.hpp"
 
 namespace packetgrid::phasor {
@@ -31,8 +32,10 @@ class AcGridDynamics final : public grid::GridModel {
   public:
     /// `machines` as for grid::GridDynamics; with `dyr` the machines' models come from it
     /// (every machine must have one), else from typical_plant().
-    AcGridDynamics(grid::Case c, std::vector<grid::MachineSpec> machines,
-                   const grid::GridOptions& options, const std::optional<DyrFile>& dyr,
+    AcGridDynamics(grid::Case c,
+                   std::vector<grid::MachineSpec> machines,
+                   const grid::GridOptions& options,
+                   const std::optional<DyrFile>& dyr,
                    const LoadModel& loads);
     ~AcGridDynamics() override;
 

@@ -191,7 +191,8 @@ std::vector<std::string> supported_dyr_models() {
     return {"GENCLS", "GENROU", "EXDC2", "IEEEX1", "ESAC1A", "SEXS", "EXST1", "TGOV1", "IEEEG1"};
 }
 
-DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
+DynamicModels bind_dynamic_models(const grid::Case& c,
+                                  const DyrFile& dyr,
                                   const DynamicModelOptions& options) {
     const std::string file = dyr.source.string();
     DynamicModels out;
@@ -202,9 +203,8 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
             gen_of.emplace(std::pair{c.generators[g].bus, c.generators[g].id}, static_cast<int>(g));
     std::map<int, int> plant_of;  // generator row -> plant
     auto fail = [&](const DyrRecord& r, const std::string& what) {
-        throw core::ConfigError(
-            fmt::format("{}:{}: {} at bus {} machine '{}': {}", file, r.line, r.model, r.bus, r.id,
-                        what));
+        throw core::ConfigError(fmt::format("{}:{}: {} at bus {} machine '{}': {}", file, r.line,
+                                            r.model, r.bus, r.id, what));
     };
     auto generator = [&](const DyrRecord& r) {
         const auto it = gen_of.find({r.bus, r.id});
@@ -228,8 +228,9 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
             m.h_s = pr.next("H", ">=0");
             m.d_pu = pr.next("D", ">=0");
             if (!(c.generators[static_cast<std::size_t>(g)].zsource_x_pu > 0.0))
-                pr.fail("GENCLS needs the generator's source reactance ZX > 0 (RAW generator "
-                        "record); this case gives none");
+                pr.fail(
+                    "GENCLS needs the generator's source reactance ZX > 0 (RAW generator "
+                    "record); this case gives none");
             p.machine = m;
         } else {
             p.machine = read_genrou(ParamReader(r, file, 14));
@@ -247,9 +248,10 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
                 fail(r, fmt::format("model {} is not supported (supported: {}); --skip-unsupported "
                                     "runs without it",
                                     r.model, fmt::join(supported_dyr_models(), ", ")));
-            out.warnings.push_back(fmt::format("{}:{}: {} at bus {} machine '{}' skipped (not "
-                                               "supported)",
-                                               file, r.line, r.model, r.bus, r.id));
+            out.warnings.push_back(
+                fmt::format("{}:{}: {} at bus {} machine '{}' skipped (not "
+                            "supported)",
+                            file, r.line, r.model, r.bus, r.id));
             continue;
         }
         const int g = generator(r);
@@ -304,9 +306,8 @@ DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
                 "toggled",
                 file, t.line, t.model, t.device, c.branches.size() - 1));
         if (!(t.t_s > 0.0))
-            throw core::ConfigError(
-                fmt::format("{}:{}: Toggle at t = {} s; events must come after t = 0", file,
-                            t.line, t.t_s));
+            throw core::ConfigError(fmt::format(
+                "{}:{}: Toggle at t = {} s; events must come after t = 0", file, t.line, t.t_s));
         out.toggles.push_back({t.t_s, k, t.line});
     }
     return out;

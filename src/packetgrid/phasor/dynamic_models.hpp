@@ -30,15 +30,14 @@ struct Genrou {
 
 /// IEEE type DC2 (EXDC2; IEEEX1 has the same structure and is read into it).
 struct Exdc2 {
-    double tr_s = 0, ka = 0, ta_s = 0, tb_s = 0, tc_s = 0, vrmax = 0, vrmin = 0, ke = 0,
-           te_s = 0, kf = 0, tf1_s = 0, sw = 0, e1 = 0, se1 = 0, e2 = 0, se2 = 0;
+    double tr_s = 0, ka = 0, ta_s = 0, tb_s = 0, tc_s = 0, vrmax = 0, vrmin = 0, ke = 0, te_s = 0,
+           kf = 0, tf1_s = 0, sw = 0, e1 = 0, se1 = 0, e2 = 0, se2 = 0;
 };
 
 /// IEEE type AC1A with its rectifier regulation FEX(IN).
 struct Esac1a {
-    double tr_s = 0, tb_s = 0, tc_s = 0, ka = 0, ta_s = 0, vamax = 0, vamin = 0, te_s = 0,
-           kf = 0, tf_s = 0, kc = 0, kd = 0, ke = 0, e1 = 0, se1 = 0, e2 = 0, se2 = 0,
-           vrmax = 0, vrmin = 0;
+    double tr_s = 0, tb_s = 0, tc_s = 0, ka = 0, ta_s = 0, vamax = 0, vamin = 0, te_s = 0, kf = 0,
+           tf_s = 0, kc = 0, kd = 0, ke = 0, e1 = 0, se1 = 0, e2 = 0, se2 = 0, vrmax = 0, vrmin = 0;
 };
 
 /// Simplified excitation system.
@@ -80,9 +79,9 @@ struct PlantModel {
     MachineModel machine;
     ExciterModel exciter;
     GovernorModel governor;
-    std::string name;  ///< "<bus>_<id>"
-    int line = 0;           ///< DYR line of the machine record
-    int exciter_line = 0;   ///< and of its exciter's and governor's (0 when absent)
+    std::string name;      ///< "<bus>_<id>"
+    int line = 0;          ///< DYR line of the machine record
+    int exciter_line = 0;  ///< and of its exciter's and governor's (0 when absent)
     int governor_line = 0;
 };
 
@@ -118,7 +117,8 @@ struct DynamicModelOptions {
 /// the case, a second machine model for one generator, an exciter or governor without a
 /// machine. In-service generators without a machine record are refused too: a transient
 /// simulation needs every source's dynamics.
-DynamicModels bind_dynamic_models(const grid::Case& c, const DyrFile& dyr,
+DynamicModels bind_dynamic_models(const grid::Case& c,
+                                  const DyrFile& dyr,
                                   const DynamicModelOptions& options = {});
 
 /// The DYR model names that bind_dynamic_models reads.

@@ -74,9 +74,9 @@ std::vector<std::vector<Token>> tokenize(const std::string& text, const std::str
         }
     }
     if (!cur.empty())
-        throw core::ConfigError(fmt::format(
-            "{}:{}: the last DYR record ('{}' ...) is not ended by '/'", file, cur.front().line,
-            cur.size() > 1 ? cur[1].text : cur[0].text));
+        throw core::ConfigError(
+            fmt::format("{}:{}: the last DYR record ('{}' ...) is not ended by '/'", file,
+                        cur.front().line, cur.size() > 1 ? cur[1].text : cur[0].text));
     return records;
 }
 
@@ -116,13 +116,13 @@ DyrFile parse_dyr(const std::string& text, const std::filesystem::path& name) {
         r.line = line;
         double bus = 0.0;
         if (!to_number(rec[0].text, &bus) || bus != std::floor(bus) || bus <= 0.0 || bus > 2e9)
-            throw core::ConfigError(fmt::format(
-                "{}:{}: DYR record '{}': the bus '{}' is not a positive integer", file, line,
-                model, rec[0].text));
+            throw core::ConfigError(
+                fmt::format("{}:{}: DYR record '{}': the bus '{}' is not a positive integer", file,
+                            line, model, rec[0].text));
         r.bus = static_cast<int>(bus);
         if (rec.size() < 3)
-            throw core::ConfigError(
-                fmt::format("{}:{}: DYR record {} '{}' has no machine id", file, line, r.bus, model));
+            throw core::ConfigError(fmt::format("{}:{}: DYR record {} '{}' has no machine id", file,
+                                                line, r.bus, model));
         r.id = squeezed(rec[2].text);
         for (std::size_t k = 3; k < rec.size(); ++k) {
             double v = 0.0;

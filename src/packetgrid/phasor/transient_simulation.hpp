@@ -72,9 +72,9 @@ struct Event {
     enum class Kind { kToggleBranch, kTripBranch, kFaultOn, kFaultOff, kTripGenerator, kLoadStep };
     Kind kind = Kind::kTripBranch;
     double t_s = 0.0;
-    int branch = -1;     ///< row in Case::branches (branch events)
-    int bus = -1;        ///< bus row (faults, load steps)
-    int generator = -1;  ///< row in Case::generators (generator trips)
+    int branch = -1;                ///< row in Case::branches (branch events)
+    int bus = -1;                   ///< bus row (faults, load steps)
+    int generator = -1;             ///< row in Case::generators (generator trips)
     double r_pu = 0.0, x_pu = 0.0;  ///< fault impedance, system base
     double delta_mw = 0.0;          ///< load step (positive: more load)
     std::string label;              ///< for the event log ("trip branch 8-9 '2'")
@@ -100,7 +100,8 @@ class TransientSimulation {
     /// `injection_mw` (per bus row, generation-positive, may be empty) are constant-power
     /// injections present in the power flow and kept as such in time (a VPP, a renewable
     /// plant); set_injection_mw changes them.
-    TransientSimulation(const grid::Case& c, const DynamicModels& models,
+    TransientSimulation(const grid::Case& c,
+                        const DynamicModels& models,
                         const TransientOptions& options,
                         const std::vector<double>& injection_mw = {});
     ~TransientSimulation();
@@ -136,7 +137,7 @@ class TransientSimulation {
     int machine_generator(int m) const;            ///< row in Case::generators
     double delta_rad(int m) const;
     double omega_pu(int m) const;
-    double pe_mw(int m) const;   ///< electrical power, system MW
+    double pe_mw(int m) const;  ///< electrical power, system MW
     double qe_mvar(int m) const;
     double pm_mw(int m) const;   ///< mechanical torque times mBase (its power at 1 pu speed)
     double efd_pu(int m) const;  ///< field voltage, machine base

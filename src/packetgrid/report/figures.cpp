@@ -103,15 +103,11 @@ bool write_tds_figure(const std::filesystem::path& csv,
       << "set grid\nset key outside right\nset lmargin 12\n"
       << "set ylabel 'angle - " << machines.front() << " (deg)'\n"
       << lines(data, machines,
-               [&](const std::string& m) {
-                   return "column('" + m + "_delta_deg')-" + ref;
-               })
+               [&](const std::string& m) { return "column('" + m + "_delta_deg')-" + ref; })
       << "set ylabel 'speed (pu)'\n"
-      << lines(data, machines,
-               [](const std::string& m) { return "column('" + m + "_omega_pu')"; })
+      << lines(data, machines, [](const std::string& m) { return "column('" + m + "_omega_pu')"; })
       << "set ylabel 'voltage (pu)'\nset xlabel 'time (s)'\n"
-      << lines(data, buses,
-               [](int b) { return "column('bus_" + std::to_string(b) + "_vm_pu')"; })
+      << lines(data, buses, [](int b) { return "column('bus_" + std::to_string(b) + "_vm_pu')"; })
       << "unset multiplot\n";
     return run_gnuplot(s.str(), error);
 }

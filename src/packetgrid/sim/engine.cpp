@@ -74,8 +74,7 @@ std::unique_ptr<grid::GridModel> make_grid(const Scenario& sc) {
             std::move(c), std::move(machines), sc.grid.options, dyr,
             phasor::parse_load_model(sc.grid.loads, "grid.loads"));
     }
-    return std::make_unique<grid::GridDynamics>(std::move(c), std::move(machines),
-                                                sc.grid.options);
+    return std::make_unique<grid::GridDynamics>(std::move(c), std::move(machines), sc.grid.options);
 }
 
 }  // namespace

@@ -61,8 +61,7 @@ void GridMetrics::to_json(const grid::GridModel& g,
                       {"zenith_hz", zenith_hz_},
                       {"max_abs_dev_hz", max_abs_dev_hz_},
                       {"rms_dev_hz", std::sqrt(sq_dev_ / t)}};
-    if (g.voltage_range_pu())
-        s["voltage"] = {{"vm_min_pu", vm_min_pu_}, {"vm_max_pu", vm_max_pu_}};
+    if (g.voltage_range_pu()) s["voltage"] = {{"vm_min_pu", vm_min_pu_}, {"vm_max_pu", vm_max_pu_}};
     for (std::size_t a = 0; a < last_ace_.size(); ++a)
         s["ace"][area_name(g.area_numbers()[a])] = {{"rms_mw", std::sqrt(ace_sq_[a] / t)},
                                                     {"max_abs_mw", ace_max_[a]}};

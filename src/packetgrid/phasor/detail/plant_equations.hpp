@@ -25,7 +25,9 @@ namespace packetgrid::phasor::detail {
 constexpr int kMaxPlantStates = 17;  // GENROU 6 + an exciter's 5 + IEEEG1's 6
 constexpr int kMaxPlantLocals = kMaxPlantStates + 2;
 
-inline double value_of(double x) { return x; }
+inline double value_of(double x) {
+    return x;
+}
 template <class S>
 double value_of(const S& x) {
     return x.value();
@@ -113,8 +115,8 @@ struct MachineTerms {
 
 /// Stator algebra and rotor equations of the machine. Writes f[0 .. machine states).
 template <class S>
-MachineTerms<S> machine_equations(const CompiledPlant& p, const S* x, const S& vr, const S& vi,
-                                  const S& vf, const S& tm, S* f) {
+MachineTerms<S> machine_equations(
+    const CompiledPlant& p, const S* x, const S& vr, const S& vi, const S& vf, const S& tm, S* f) {
     using std::cos;
     using std::sin;
     using std::sqrt;
@@ -158,8 +160,8 @@ MachineTerms<S> machine_equations(const CompiledPlant& p, const S* x, const S& v
     }
     const S se = p.machine_sat(S(sqrt(psi2d * psi2d + psi2q * psi2q)));
     m.xadifd = x[2] + (g->xd - g->xdp) * (p.gd1 * m.id - p.gd2 * x[4] + p.gd2 * x[2]) + se * psi2d;
-    const S xaqi1q = x[3] + (g->xq - g->xqp) * (p.gq2 * x[3] - p.gq2 * x[5] - p.gq1 * m.iq) +
-                     se * psi2q * p.gqd;
+    const S xaqi1q =
+        x[3] + (g->xq - g->xqp) * (p.gq2 * x[3] - p.gq2 * x[5] - p.gq1 * m.iq) + se * psi2q * p.gqd;
     f[2] = vf - m.xadifd;
     f[3] = -xaqi1q;
     f[4] = -x[4] + x[2] - (g->xdp - g->xl) * m.id;
@@ -169,8 +171,7 @@ MachineTerms<S> machine_equations(const CompiledPlant& p, const S* x, const S& v
 
 /// The exciter's field voltage from its states (output only; no derivatives).
 template <class S>
-S exciter_output(const CompiledPlant& p, const S* x, const S& omega, const S& vt,
-                 const S& xadifd) {
+S exciter_output(const CompiledPlant& p, const S* x, const S& omega, const S& vt, const S& xadifd) {
     const int e = p.exciter_first;
     if (const auto* ex = std::get_if<Exdc2>(&p.model.exciter)) {
         (void)ex;
@@ -190,8 +191,8 @@ S exciter_output(const CompiledPlant& p, const S* x, const S& omega, const S& vt
 
 /// The exciter's derivatives, f[exciter_first ..].
 template <class S>
-void exciter_equations(const CompiledPlant& p, const S* x, const S& vt, const S& xadifd,
-                       const S& efd, S* f) {
+void exciter_equations(
+    const CompiledPlant& p, const S* x, const S& vt, const S& xadifd, const S& efd, S* f) {
     const int e = p.exciter_first;
     if (const auto* ex = std::get_if<Exdc2>(&p.model.exciter)) {
         // states: sensed voltage, lead-lag, regulator (windup), exciter vp, rate feedback
@@ -263,8 +264,14 @@ void governor_equations(const CompiledPlant& p, const S* x, S* f) {
 
 /// The whole plant: f (n_states) and the current it injects into its bus (system base).
 template <class S>
-void plant_equations(const CompiledPlant& p, const S* x, const S& vr, const S& vi, S* f, S& ir,
-                     S& ii, PlantMonitor* monitor = nullptr) {
+void plant_equations(const CompiledPlant& p,
+                     const S* x,
+                     const S& vr,
+                     const S& vi,
+                     S* f,
+                     S& ir,
+                     S& ii,
+                     PlantMonitor* monitor = nullptr) {
     using std::sqrt;
     const S vt = sqrt(vr * vr + vi * vi);
     if (std::holds_alternative<StaticSource>(p.model.machine)) {

@@ -17,15 +17,15 @@ namespace {
 using Complex = std::complex<double>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-QuadraticSaturation fit_saturation(double e1, double se1, double e2, double se2,
-                                   const std::string& who) {
+QuadraticSaturation fit_saturation(
+    double e1, double se1, double e2, double se2, const std::string& who) {
     QuadraticSaturation s;
     if (!(e1 * se1 > 0.0) || !(e2 * se2 > 0.0)) return s;  // a zero point: no saturation
     const double a = std::sqrt(se1 * e1 / (se2 * e2));
     if (std::abs(a - 1.0) < 1e-12 || e1 == e2)
-        throw core::ConfigError(fmt::format(
-            "{}: the saturation points ({}, {}) and ({}, {}) admit no quadratic fit", who, e1,
-            se1, e2, se2));
+        throw core::ConfigError(
+            fmt::format("{}: the saturation points ({}, {}) and ({}, {}) admit no quadratic fit",
+                        who, e1, se1, e2, se2));
     s.a = e2 - (e1 - e2) / (a - 1.0);
     s.b = se2 * e2 * (a - 1.0) * (a - 1.0) / ((e1 - e2) * (e1 - e2));
     return s;
@@ -35,8 +35,8 @@ void add_windup(CompiledPlant& p, int state, double lo, double hi) {
     p.windup[static_cast<std::size_t>(p.n_windup++)] = {state, lo, hi};
 }
 
-[[noreturn]] void limit_violation(const CompiledPlant& p, const char* model, const char* what,
-                                  double v, double lo, double hi) {
+[[noreturn]] void limit_violation(
+    const CompiledPlant& p, const char* model, const char* what, double v, double lo, double hi) {
     const bool governor = std::string_view(model) == "TGOV1" || std::string_view(model) == "IEEEG1";
     throw core::ConfigError(fmt::format(
         "machine {} (DYR line {}): its initial {} {} = {:.6g} lies outside [{:.6g}, {:.6g}]; "
@@ -45,8 +45,8 @@ void add_windup(CompiledPlant& p, int state, double lo, double hi) {
         hi));
 }
 
-void check_within(const CompiledPlant& p, const char* model, const char* what, double v,
-                  double lo, double hi) {
+void check_within(
+    const CompiledPlant& p, const char* model, const char* what, double v, double lo, double hi) {
     const double slack = 1e-9 * std::max(1.0, std::abs(v));
     if (v < lo - slack || v > hi + slack) limit_violation(p, model, what, v, lo, hi);
 }
@@ -147,9 +147,9 @@ CompiledPlant compile_plant(const PlantModel& model, const grid::Case& c, double
         p.gq2 = (g->xqp - g->xdpp) / ((g->xqp - g->xl) * (g->xqp - g->xl));
         p.gqd = (g->xq - g->xl) / (g->xd - g->xl);
         // ANDES: S(1.2) = 0 is read as 1, so S(1.0) = 0 alone turns saturation off.
-        p.machine_sat = fit_saturation(1.0, g->s10, 1.2, g->s12 == 0.0 ? 1.0 : g->s12,
-                                       "GENROU " + model.name);
-        p.t_const = {1.0,       2.0 * g->h_s, g->td0p_s, g->tq0p_s, g->td0pp_s, g->tq0pp_s};
+        p.machine_sat =
+            fit_saturation(1.0, g->s10, 1.2, g->s12 == 0.0 ? 1.0 : g->s12, "GENROU " + model.name);
+        p.t_const = {1.0, 2.0 * g->h_s, g->td0p_s, g->tq0p_s, g->td0pp_s, g->tq0pp_s};
         p.two_h_s = 2.0 * g->h_s;
         n = 6;
     } else {
@@ -253,11 +253,13 @@ std::string state_name(const CompiledPlant& p, int k) {
     static const char* const ieeeg1[] = {"speed_lead_lag", "gate", "x4", "x5", "x6", "x7"};
     if (std::holds_alternative<StaticSource>(p.model.machine)) return "static source.q";
     if (k < p.exciter_first)
-        return fmt::format("{}.{}", std::holds_alternative<Genrou>(p.model.machine) ? "GENROU" : "GENCLS",
+        return fmt::format("{}.{}",
+                           std::holds_alternative<Genrou>(p.model.machine) ? "GENROU" : "GENCLS",
                            genrou[k]);
     if (k < p.governor_first) {
         const int j = k - p.exciter_first;
-        if (std::holds_alternative<Exdc2>(p.model.exciter)) return fmt::format("EXDC2.{}", exdc2[j]);
+        if (std::holds_alternative<Exdc2>(p.model.exciter))
+            return fmt::format("EXDC2.{}", exdc2[j]);
         if (std::holds_alternative<Esac1a>(p.model.exciter))
             return fmt::format("ESAC1A.{}", esac1a[j]);
         if (std::holds_alternative<Sexs>(p.model.exciter)) return fmt::format("SEXS.{}", sexs[j]);

@@ -151,8 +151,7 @@ void MpcLoop::start(const grid::GridModel& g, MachineSetpoints& setpoints) {
     setpoints.targets_mw() = s.schedule_mw;
 }
 
-control::MpcInput MpcLoop::input(const grid::GridModel& g,
-                                 const std::vector<VppPort>& vpps) const {
+control::MpcInput MpcLoop::input(const grid::GridModel& g, const std::vector<VppPort>& vpps) const {
     const auto& s = *s_;
     control::MpcInput in;
     for (int m : s.machines) in.gen_p_mw.push_back(g.machine_p_ref_mw(m));

@@ -52,11 +52,8 @@ class MpcLoop {
     /// The sample at base step k: solves when it is time (or when asked to by an operator's
     /// command); in-process the plan applies now, off-thread (real time) it applies at the
     /// first step after it is ready. A sample that finds the last solve running is skipped.
-    void sample(std::int64_t k,
-                double t_s,
-                const grid::GridModel& g,
-                PlanTargets targets,
-                EventLog& log);
+    void sample(
+        std::int64_t k, double t_s, const grid::GridModel& g, PlanTargets targets, EventLog& log);
 
     /// The operator's commands for the MPC ("" when applied, else why not).
     std::string tune(const OperatorCommand& c, const grid::GridModel& g);
