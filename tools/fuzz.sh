@@ -10,8 +10,8 @@ cd "$(dirname "$0")/.."
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
 FUZZ_SECONDS=${FUZZ_SECONDS:-60}
 JOBS=$(nproc)
-FUZZERS=(device_frame device_flat grid_message operator_api scenario matpower shard_message)
-UNIT_TESTS=(core_tests pem_tests grid_tests control_tests sim_tests docs_tests net_tests)
+FUZZERS=(device_frame device_flat grid_message operator_api scenario matpower psse shard_message)
+UNIT_TESTS=(core_tests pem_tests grid_tests phasor_tests control_tests sim_tests docs_tests net_tests)
 
 # -O0 by default: the sanitized build of the Beast-heavy files takes half the time of -O1
 # (CI builds it on two cores); FUZZ_OPT=-O1 fuzzes about twice as fast for longer runs.

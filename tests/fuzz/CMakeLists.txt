@@ -14,4 +14,5 @@ packetgrid_fuzzer(grid_message_fuzz SOURCES grid_message_fuzz.cpp LIBS packetgri
 packetgrid_fuzzer(operator_api_fuzz SOURCES operator_api_fuzz.cpp LIBS packetgrid::net packetgrid::sim)
 packetgrid_fuzzer(scenario_fuzz SOURCES scenario_fuzz.cpp LIBS packetgrid::sim)
 packetgrid_fuzzer(matpower_fuzz SOURCES matpower_fuzz.cpp LIBS packetgrid::grid)
+packetgrid_fuzzer(psse_fuzz SOURCES psse_fuzz.cpp LIBS packetgrid::phasor)
 packetgrid_fuzzer(shard_message_fuzz SOURCES shard_message_fuzz.cpp LIBS packetgrid::net)

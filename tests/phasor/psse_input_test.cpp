@@ -130,6 +130,32 @@ TEST(PsseRaw, ErrorsNameFileLineRecordAndField) {
     EXPECT_NO_THROW(parse_psse_raw(two_bus(), "ok.raw"));
 }
 
+// A transformer given in kV (CW = 2) on its own base (CZ = 2), loads with constant-current
+// and admittance parts, a fixed and a switched shunt, by hand: ratio (140/138) / (13.5/13.8),
+// X = 0.1 * 100/50 * (13.5/13.8)^2 on the system base, shunts 0.5 + j(10 + 5) at bus 3.
+TEST(PsseRaw, ConvertsTransformerCodesLoadPartsAndShunts) {
+    const auto p =
+        pg::grid::read_psse_raw(pg::testing::source_dir() / "tests/fuzz/corpus/psse/three_bus.raw");
+    const pg::grid::Branch& t = p.c.branches.at(1);
+    const double t2 = 13.5 / 13.8;
+    EXPECT_NEAR(t.tap, (140.0 / 138.0) / t2, 1e-12);
+    EXPECT_NEAR(t.x_pu, 0.1 * 2.0 * t2 * t2, 1e-12);
+    EXPECT_NEAR(t.r_pu, 0.001 * 2.0 * t2 * t2, 1e-12);
+    EXPECT_DOUBLE_EQ(t.shift_deg, 5.0);
+    const pg::grid::Bus& b2 = p.c.buses[1];
+    EXPECT_DOUBLE_EQ(b2.pd_mw, 51.0);    // PL + IP
+    EXPECT_DOUBLE_EQ(b2.qd_mvar, 10.5);  // QL + IQ
+    // YP + jYQ and the transformer's magnetizing admittance 0.001 - j0.01 pu at its I bus;
+    // the line's shunt 0.01 + j0.02 pu at its I bus, bus 1.
+    EXPECT_NEAR(b2.gs_mw, 2.0 + 0.1, 1e-12);
+    EXPECT_NEAR(b2.bs_mvar, -1.0 - 1.0, 1e-12);
+    EXPECT_NEAR(p.c.buses[0].gs_mw, 1.0, 1e-12);
+    EXPECT_NEAR(p.c.buses[0].bs_mvar, 2.0, 1e-12);
+    EXPECT_NEAR(p.c.buses[2].gs_mw, 0.5, 1e-12);
+    EXPECT_NEAR(p.c.buses[2].bs_mvar, 15.0, 1e-12);
+    ASSERT_EQ(p.warnings.size(), 2u);  // the constant-current part and the switched shunt
+}
+
 TEST(PsseRaw, AnIslandWithoutASlackIsRefusedByThePowerFlow) {
     // Bus 3 hangs off bus 4 with no generator and no branch to the rest.
     std::string raw = two_bus();

@@ -41,6 +41,23 @@ TEST(TdsCli, KundurWritesTheTimeseriesSummaryAndFigure) {
     fs::remove_all(out);
 }
 
+// A MATPOWER case with a DYR file: its machines are "1" at each bus, its branches numbered
+// as ANDES numbers them, so kundur_full.dyr's records and its Toggle bind to case11kundur.
+TEST(TdsCli, AMatpowerCaseTakesADyrFile) {
+    PG_REQUIRE_SHARED_CASES(cases);
+    const fs::path out = pg::testing::temp_dir("tds_matpower");
+    int status = -1;
+    const std::string log = run_capture(
+        cli() + " tds " + (cases / "matpower/case11kundur.m").string() + " " +
+            (cases / "andes/kundur_full.dyr").string() + " --tf 3 -q --out " + out.string(),
+        &status);
+    ASSERT_EQ(status, 0) << log;
+    const auto s = nlohmann::json::parse(pg::testing::slurp(out / "summary.json"));
+    EXPECT_EQ(s["machines"].get<int>(), 4);
+    EXPECT_EQ(s["events"].size(), 1u);
+    fs::remove_all(out);
+}
+
 TEST(TdsCli, BadInputExitsNonZeroAndWritesNothing) {
     PG_REQUIRE_SHARED_CASES(cases);
     const fs::path out = pg::testing::temp_dir("tds_bad");

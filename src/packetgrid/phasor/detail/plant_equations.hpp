@@ -113,10 +113,12 @@ struct MachineTerms {
     S id, iq, vd, vq, te, xadifd, pe, qe;
 };
 
-/// Stator algebra and rotor equations of the machine. Writes f[0 .. machine states).
+/// Stator algebra and rotor equations of the machine. Writes f[0 .. machine states), the
+/// field winding's without its field voltage (f[2] = -XadIfd), which the caller adds once
+/// the exciter's output, itself a function of XadIfd, is known.
 template <class S>
 MachineTerms<S> machine_equations(
-    const CompiledPlant& p, const S* x, const S& vr, const S& vi, const S& vf, const S& tm, S* f) {
+    const CompiledPlant& p, const S* x, const S& vr, const S& vi, const S& tm, S* f) {
     using std::cos;
     using std::sin;
     using std::sqrt;
@@ -162,7 +164,7 @@ MachineTerms<S> machine_equations(
     m.xadifd = x[2] + (g->xd - g->xdp) * (p.gd1 * m.id - p.gd2 * x[4] + p.gd2 * x[2]) + se * psi2d;
     const S xaqi1q =
         x[3] + (g->xq - g->xqp) * (p.gq2 * x[3] - p.gq2 * x[5] - p.gq1 * m.iq) + se * psi2q * p.gqd;
-    f[2] = vf - m.xadifd;
+    f[2] = -m.xadifd;
     f[3] = -xaqi1q;
     f[4] = -x[4] + x[2] - (g->xdp - g->xl) * m.id;
     f[5] = -x[5] + x[3] + (g->xqp - g->xl) * m.iq;
@@ -284,14 +286,13 @@ void plant_equations(const CompiledPlant& p,
         if (monitor) *monitor = {p.p_static, value_of(x[0]), 0.0, 0.0, 0.0, 0.0};
         return;
     }
-    // The exciter's output depends on IFD only through EXST1's and ESAC1A's rectifier terms;
-    // IFD itself depends on the field voltage only through the states, so one pass with the
-    // previous IFD is exact: XadIfd is an explicit function of the states and the voltage.
+    // XadIfd is an explicit function of the states and the voltage (the field voltage acts
+    // only through e'q's derivative), so the exciter's output, which EXST1's and ESAC1A's
+    // rectifier terms make depend on IFD, follows it in one pass.
     const S tm = governor_output(p, x);
-    S vf_guess = S(p.vf_fixed);
-    MachineTerms<S> m = machine_equations(p, x, vr, vi, vf_guess, tm, f);
+    MachineTerms<S> m = machine_equations(p, x, vr, vi, tm, f);
     const S vf = exciter_output(p, x, x[1], vt, m.xadifd);
-    if (std::holds_alternative<Genrou>(p.model.machine)) f[2] = vf - m.xadifd;
+    if (std::holds_alternative<Genrou>(p.model.machine)) f[2] += vf;
     exciter_equations(p, x, vt, m.xadifd, vf, f);
     governor_equations(p, x, f);
     using std::cos;

@@ -145,6 +145,15 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
     eval_residual(0.0);
     double worst = 0.0;
     int worst_row = -1;
+    // The largest magnitude, a value that is not a number counting as infinitely large.
+    auto consider = [&](double value, int row) {
+        const double a =
+            std::isfinite(value) ? std::abs(value) : std::numeric_limits<double>::infinity();
+        if (a > worst || worst_row < 0) {
+            worst = a;
+            worst_row = row;
+        }
+    };
     for (std::size_t i = 0; i < plants.size(); ++i) {
         std::array<double, kMaxPlantStates> f{};
         double ir = 0, ii = 0;
@@ -155,16 +164,9 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
             if (pinned[i][static_cast<std::size_t>(w)] != 0)
                 f[static_cast<std::size_t>(p.windup[static_cast<std::size_t>(w)].state)] = 0.0;
         for (int k = 0; k < p.n_states; ++k)
-            if (std::abs(f[static_cast<std::size_t>(k)]) > worst) {
-                worst = std::abs(f[static_cast<std::size_t>(k)]);
-                worst_row = first_state[i] + k;
-            }
+            consider(f[static_cast<std::size_t>(k)], first_state[i] + k);
     }
-    for (int r = nx; r < n; ++r)
-        if (std::abs(residual[r]) > worst) {
-            worst = std::abs(residual[r]);
-            worst_row = r;
-        }
+    for (int r = nx; r < n; ++r) consider(residual[r], r);
     if (worst > 1e-6)
         throw core::SolverError(fmt::format(
             "the initial point is not a steady state: {:.3g} pu in {} (a model's data or "
