@@ -33,13 +33,23 @@ double value_of(const S& x) {
     return x.value();
 }
 
+/// A constant as a scalar of `ref`'s kind: a dual number gets a zero derivative of `ref`'s
+/// size, since Eigen's dual numbers do not combine an empty derivative with a sized one.
+inline double constant_like(double, double v) {
+    return v;
+}
+template <class S>
+S constant_like(const S& ref, double v) {
+    return S(v, S::DerType::Zero(ref.derivatives().size()));
+}
+
 /// PSS/E's quadratic saturation S(x) = B (x - A)^2 / x above A, from two points (E1, S(E1)),
 /// (E2, S(E2)) as ANDES fits them; a zero point turns it off.
 struct QuadraticSaturation {
     double a = 0.0, b = 0.0;
     template <class S>
     S operator()(const S& x) const {
-        if (b == 0.0 || !(value_of(x) > a)) return S(0.0);
+        if (b == 0.0 || !(value_of(x) > a)) return constant_like(x, 0.0);
         return b * (x - a) * (x - a) / x;
     }
 };
@@ -91,8 +101,8 @@ S lead_lag(const S& u, const S& x, double t_lead, double t_lag) {
 }
 template <class S>
 S clamped(const S& v, double lo, double hi) {
-    if (value_of(v) < lo) return S(lo);
-    if (value_of(v) > hi) return S(hi);
+    if (value_of(v) < lo) return constant_like(v, lo);
+    if (value_of(v) > hi) return constant_like(v, hi);
     return v;
 }
 
@@ -101,11 +111,11 @@ template <class S>
 S rectifier_fex(const S& in) {
     using std::sqrt;
     const double v = value_of(in);
-    if (v <= 0.0) return S(1.0);
+    if (v <= 0.0) return constant_like(in, 1.0);
     if (v <= 0.433) return 1.0 - 0.577 * in;
     if (v <= 0.75) return sqrt(0.75 - in * in);
     if (v <= 1.0) return 1.732 * (1.0 - in);
-    return S(0.0);
+    return constant_like(in, 0.0);
 }
 
 template <class S>
@@ -134,8 +144,8 @@ MachineTerms<S> machine_equations(
         psi2d = p.gd1 * x[2] + p.gd2 * (g->xdp - g->xl) * x[4];
         psi2q = p.gq1 * x[3] + (1.0 - p.gq1) * x[5];
     } else {
-        psi2d = S(p.e1q_classical);
-        psi2q = S(0.0);
+        psi2d = constant_like(vr, p.e1q_classical);
+        psi2q = constant_like(vr, 0.0);
     }
     // [xs ra; -ra xs] [Id; Iq] = [psi2d - vq; vd - psi2q]  (x''q = x''d = xs)
     const double det = p.xs * p.xs + p.ra * p.ra;
@@ -150,14 +160,14 @@ MachineTerms<S> machine_equations(
     const double h = g ? g->h_s : std::get<Gencls>(p.model.machine).h_s;
     const double d = g ? g->d_pu : std::get<Gencls>(p.model.machine).d_pu;
     if (h == 0.0) {  // PSS/E's infinite bus: angle and speed fixed
-        f[0] = S(0.0);
-        f[1] = S(0.0);
+        f[0] = constant_like(vr, 0.0);
+        f[1] = constant_like(vr, 0.0);
     } else {
         f[0] = p.omega_base * (omega - 1.0);
         f[1] = tm - m.te - d * (omega - 1.0);
     }
     if (!g) {
-        m.xadifd = S(p.e1q_classical);
+        m.xadifd = constant_like(vr, p.e1q_classical);
         return m;
     }
     const S se = p.machine_sat(S(sqrt(psi2d * psi2d + psi2q * psi2q)));
@@ -188,7 +198,7 @@ S exciter_output(const CompiledPlant& p, const S* x, const S& omega, const S& vt
     if (const auto* st = std::get_if<Exst1>(&p.model.exciter))
         return clamped(x[e + 2], value_of(vt) * st->vrmin,
                        value_of(vt) * st->vrmax - st->kc * value_of(xadifd));
-    return S(p.vf_fixed);
+    return constant_like(vt, p.vf_fixed);
 }
 
 /// The exciter's derivatives, f[exciter_first ..].
@@ -241,7 +251,7 @@ S governor_output(const CompiledPlant& p, const S* x) {
         return lead_lag(x[k], x[k + 1], tg->t2_s, tg->t3_s) - tg->dt * (omega - 1.0);
     if (const auto* ie = std::get_if<Ieeeg1>(&p.model.governor))
         return ie->k1 * x[k + 2] + ie->k3 * x[k + 3] + ie->k5 * x[k + 4] + ie->k7 * x[k + 5];
-    return S(p.tm_fixed);
+    return constant_like(x[0], p.tm_fixed);
 }
 
 template <class S>

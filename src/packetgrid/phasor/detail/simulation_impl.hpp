@@ -33,7 +33,8 @@ template <class S>
 void zip_current(const ZipLoad& l, double floor_pu, const S& vr, const S& vi, S& ir, S& ii) {
     using std::sqrt;
     const S vm = sqrt(vr * vr + vi * vi);
-    const S g = detail::value_of(vm) >= floor_pu ? S(1.0) : (vm * vm) / (floor_pu * floor_pu);
+    const S g = detail::value_of(vm) >= floor_pu ? constant_like(vm, 1.0)
+                                                 : S((vm * vm) / (floor_pu * floor_pu));
     const S p = l.p_i * vm / l.v0 + l.p_p * g;
     const S q = l.q_i * vm / l.v0 + l.q_p * g;
     // I = conj(S / V) drawn, so injected -conj(S) / conj(V) = -(p - jq)(vr + jvi) / |V|^2
