@@ -176,7 +176,8 @@ void add_tds_command(CLI::App& app, TdsArgs& a) {
 int run_tds(const TdsArgs& a) {
     const auto wall0 = std::chrono::steady_clock::now();
     std::vector<std::string> warnings;
-    const pg::grid::Case c = pg::grid::read_case_file(a.case_file, &warnings);
+    double frequency_hz = 60.0;
+    const pg::grid::Case c = pg::grid::read_case_file(a.case_file, &warnings, &frequency_hz);
     const pg::phasor::DyrFile dyr = pg::phasor::read_dyr(a.dyr_file);
     pg::phasor::DynamicModelOptions dmo;
     dmo.skip_unsupported = a.skip_unsupported;
@@ -190,8 +191,7 @@ int run_tds(const TdsArgs& a) {
     opt.loads = pg::phasor::parse_load_model(a.loads, "--loads");
     opt.max_newton_iterations = a.newton_iterations;
     opt.newton_tolerance = a.newton_tolerance;
-    if (a.case_file.size() > 4 && a.case_file.substr(a.case_file.size() - 4) == ".raw")
-        opt.frequency_hz = pg::grid::read_psse_raw(a.case_file).base_frequency_hz;
+    opt.frequency_hz = frequency_hz;
     try {
         opt.validate();
     } catch (const pg::core::ConfigError& e) {

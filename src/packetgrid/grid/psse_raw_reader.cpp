@@ -448,12 +448,16 @@ PsseCase read_psse_raw(const std::filesystem::path& file) {
     return parse_psse_raw(s.str(), file);
 }
 
-Case read_case_file(const std::filesystem::path& file, std::vector<std::string>* warnings) {
+Case read_case_file(const std::filesystem::path& file,
+                    std::vector<std::string>* warnings,
+                    double* base_frequency_hz) {
+    if (base_frequency_hz) *base_frequency_hz = 60.0;
     std::string ext = file.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(),
                    [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
     if (ext != ".raw") return read_matpower(file);
     PsseCase p = read_psse_raw(file);
+    if (base_frequency_hz) *base_frequency_hz = p.base_frequency_hz;
     if (warnings) warnings->insert(warnings->end(), p.warnings.begin(), p.warnings.end());
     return std::move(p.c);
 }

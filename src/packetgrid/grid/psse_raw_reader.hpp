@@ -34,9 +34,11 @@ PsseCase read_psse_raw(const std::filesystem::path& file);
 /// The same from text; `name` stands in for the file name in messages.
 PsseCase parse_psse_raw(const std::string& text, const std::filesystem::path& name);
 
-/// Reads a case by its extension: `.raw` as PSS/E (warnings appended to `warnings` when it
-/// is given), anything else as MATPOWER.
+/// Reads a case by its extension: `.raw` as PSS/E (its warnings appended to `warnings` and
+/// its BASFRQ written to `base_frequency_hz` when they are given), anything else as MATPOWER
+/// (60 Hz).
 Case read_case_file(const std::filesystem::path& file,
-                    std::vector<std::string>* warnings = nullptr);
+                    std::vector<std::string>* warnings = nullptr,
+                    double* base_frequency_hz = nullptr);
 
 }  // namespace packetgrid::grid
