@@ -80,6 +80,24 @@ TEST(HilCli, LockstepWithOneConnectionPerDeviceGivesTheSameOutputs) {
     fs::remove_all(dir);
 }
 
+// The HIL layout over the AC phasor grid (docs/dynamics.md, "In the engine"): the MPC's run
+// with the grid in GENROU machines, exciters and governors gives, in lockstep, the in-process
+// run's outputs byte for byte, as over the DC grid.
+TEST(HilCli, LockstepOverTheAcGridGivesTheInProcessRunsOutputs) {
+    const fs::path dir = temp_dir("pg-hil-ac");
+    const std::string scenario = kScenarios + "paper-mpc.toml";
+    const std::string ac = kSmall + " --set grid.model=ac";
+    ASSERT_EQ(shell(kCli + " run " + scenario + " --out " + (dir / "run").string() + " -q" + ac),
+              0);
+    ASSERT_EQ(shell(kCli + " hil " + scenario + " --lockstep --out " + (dir / "hil").string() +
+                    " -q" + ac),
+              0);
+    const std::string a = slurp(dir / "run" / "timeseries.csv");
+    ASSERT_NE(a.find("vm_min_pu"), std::string::npos);
+    EXPECT_TRUE(a == slurp(dir / "hil" / "timeseries.csv"));
+    fs::remove_all(dir);
+}
+
 // Starts hil in the background; returns its pid.
 pid_t start_hil(const fs::path& out) {
     const pid_t pid = fork();
