@@ -73,7 +73,7 @@ TEST(AcGrid, ClassicalMachinesSettleWhereTheDroopFormulaAndTheDcModelSay) {
     step.kind = pg::phasor::Event::Kind::kLoadStep;
     step.bus = bus7;
     step.delta_mw = 50.0;
-    ac.apply_now(step);
+    ac.apply_now({step});
     dc.step_load({bus7}, 50.0);
     ac.advance_to(61.0);
     for (int k = 0; k < 6000; ++k) dc.step();

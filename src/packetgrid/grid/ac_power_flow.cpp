@@ -20,6 +20,17 @@ struct Admittance {
     std::vector<Complex> yff, yft;
 };
 
+}  // namespace
+
+BranchAdmittance branch_admittance(const Branch& br) {
+    const Complex ys = 1.0 / Complex(br.r_pu, br.x_pu);
+    const Complex tap = std::polar(br.tap_or_one(), br.shift_deg * kDegToRad);
+    const Complex ytt = ys + Complex(0.0, br.b_pu / 2.0);
+    return {ytt / (tap * std::conj(tap)), -ys / std::conj(tap), -ys / tap, ytt};
+}
+
+namespace {
+
 Admittance make_ybus(const Case& c) {
     const auto nb = static_cast<Eigen::Index>(c.buses.size());
     Admittance a;
@@ -29,19 +40,14 @@ Admittance make_ybus(const Case& c) {
     for (std::size_t l = 0; l < c.branches.size(); ++l) {
         const Branch& br = c.branches[l];
         if (!br.in_service) continue;
-        const Complex ys = 1.0 / Complex(br.r_pu, br.x_pu);
-        const Complex tap = std::polar(br.tap_or_one(), br.shift_deg * kDegToRad);
-        const Complex ytt = ys + Complex(0.0, br.b_pu / 2.0);
-        const Complex yff = ytt / (tap * std::conj(tap));
-        const Complex yft = -ys / std::conj(tap);
-        const Complex ytf = -ys / tap;
-        a.yff[l] = yff;
-        a.yft[l] = yft;
+        const BranchAdmittance y = branch_admittance(br);
+        a.yff[l] = y.yff;
+        a.yft[l] = y.yft;
         const int f = c.bus_index(br.f_bus), to = c.bus_index(br.t_bus);
-        t.emplace_back(f, f, yff);
-        t.emplace_back(f, to, yft);
-        t.emplace_back(to, f, ytf);
-        t.emplace_back(to, to, ytt);
+        t.emplace_back(f, f, y.yff);
+        t.emplace_back(f, to, y.yft);
+        t.emplace_back(to, f, y.ytf);
+        t.emplace_back(to, to, y.ytt);
     }
     for (std::size_t i = 0; i < c.buses.size(); ++i) {
         const Bus& b = c.buses[i];

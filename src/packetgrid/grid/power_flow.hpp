@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
+#include <complex>
 #include <vector>
 
 #include "packetgrid/grid/case.hpp"
@@ -47,6 +48,14 @@ DcPowerFlowResult solve_dc_power_flow(const Case& c);
 /// MATPOWER's makePTDF with each island's REF bus as slack: nbranch x nbus, MW of branch
 /// flow per MW injected at a bus and withdrawn at the slack (slack columns are zero).
 Eigen::MatrixXd make_ptdf(const Case& c);
+
+/// A branch's two-port in MATPOWER's model (makeYbus.m): series admittance, charging split
+/// between the ends, an off-nominal tap and phase shift at the from end; I_f = yff V_f + yft
+/// V_t, I_t = ytf V_f + ytt V_t, per unit on the system base.
+struct BranchAdmittance {
+    std::complex<double> yff, yft, ytf, ytt;
+};
+BranchAdmittance branch_admittance(const Branch& br);
 
 struct AcPowerFlowOptions {
     /// Newton-Raphson stops when the largest mismatch (per unit) is below this. MATPOWER's

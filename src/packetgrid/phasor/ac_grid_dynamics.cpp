@@ -207,6 +207,7 @@ void AcGridDynamics::set_p_ref_mw(int machine, double p_mw) {
 void AcGridDynamics::step_load(const std::vector<int>& bus_rows, double delta_mw) {
     double total = 0.0;
     for (int b : bus_rows) total += case_.buses[static_cast<std::size_t>(b)].pd_mw;
+    std::vector<Event> steps;
     for (int b : bus_rows) {
         grid::Bus& bus = case_.buses[static_cast<std::size_t>(b)];
         const double share =
@@ -217,8 +218,9 @@ void AcGridDynamics::step_load(const std::vector<int>& bus_rows, double delta_mw
         e.bus = b;
         e.delta_mw = share * delta_mw;
         e.label = fmt::format("load step at bus {}", bus.number);
-        sim_->apply_now(e);
+        steps.push_back(e);
     }
+    sim_->apply_now(steps);  // one re-solution of the network for the whole step
 }
 
 void AcGridDynamics::trip_machine(int machine) {
@@ -226,7 +228,7 @@ void AcGridDynamics::trip_machine(int machine) {
     e.kind = Event::Kind::kTripGenerator;
     e.generator = specs_[static_cast<std::size_t>(machine)].generator;
     e.label = fmt::format("trip {}", machine_name(machine));
-    sim_->apply_now(e);
+    sim_->apply_now({e});
     tripped_[static_cast<std::size_t>(machine)] = true;
 }
 
@@ -236,7 +238,7 @@ void AcGridDynamics::trip_branch(int branch_row) {
     e.kind = Event::Kind::kTripBranch;
     e.branch = branch_row;
     e.label = fmt::format("trip branch row {}", branch_row + 1);
-    sim_->apply_now(e);
+    sim_->apply_now({e});
 }
 
 double AcGridDynamics::frequency_of(const std::vector<int>& machines) const {

@@ -173,9 +173,9 @@ void TransientSimulation::advance_to(double t_end, const std::function<void()>& 
     }
 }
 
-void TransientSimulation::apply_now(const Event& e) {
-    check_event(e, impl_->c, impl_->plants);
-    impl_->apply(e);
+void TransientSimulation::apply_now(const std::vector<Event>& events) {
+    for (const Event& e : events) check_event(e, impl_->c, impl_->plants);
+    for (const Event& e : events) impl_->apply(e);
     impl_->resolve_network();
 }
 
@@ -222,9 +222,11 @@ double TransientSimulation::shunt_mw(int k) const {
 
 double TransientSimulation::branch_flow_mw(int branch) const {
     const Impl& s = *impl_;
-    Eigen::VectorXcd v(s.nb);
-    for (int k = 0; k < s.nb; ++k) v[k] = Complex(s.v_r(k), s.v_i(k));
-    return s.net->branch_flow(branch, v).real() * s.c.base_mva;
+    const grid::Branch& br = s.c.branches[static_cast<std::size_t>(branch)];
+    const int f = s.c.bus_index(br.f_bus), t = s.c.bus_index(br.t_bus);
+    return s.net->branch_flow(branch, Complex(s.v_r(f), s.v_i(f)), Complex(s.v_r(t), s.v_i(t)))
+               .real() *
+           s.c.base_mva;
 }
 
 double TransientSimulation::time_s() const {

@@ -118,8 +118,8 @@ class TransientSimulation {
     /// and the equation it is in.
     void advance_to(double t_s, const std::function<void()>& on_sample = {});
 
-    /// Applies an event now, at time_s(), and solves the network again.
-    void apply_now(const Event& e);
+    /// Applies events now, at time_s(), and solves the network again once.
+    void apply_now(const std::vector<Event>& events);
     /// A bus's constant-power injection, MW (held until changed).
     void set_injection_mw(int bus_row, double p_mw);
     /// A machine's governor load reference as the power it settles at with no speed error,

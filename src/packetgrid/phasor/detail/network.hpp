@@ -25,8 +25,8 @@ class Network {
     const Eigen::SparseMatrix<Complex>& ybus() const { return y_; }
     std::vector<bool>& branch_in_service() { return in_service_; }
     const std::vector<bool>& branch_in_service() const { return in_service_; }
-    /// From-end complex power of a branch at voltages `v`, system pu.
-    Complex branch_flow(int branch, const Eigen::VectorXcd& v) const;
+    /// From-end complex power of a branch with voltages `vf`, `vt` at its ends, system pu.
+    Complex branch_flow(int branch, Complex vf, Complex vt) const;
 
   private:
     const grid::Case& c_;
