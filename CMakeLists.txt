@@ -17,6 +17,7 @@ option(PACKETGRID_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PACKETGRID_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(PACKETGRID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PACKETGRID_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; tools/fuzz.sh)" OFF)
+option(PACKETGRID_BUILD_PYTHON "Build the Python front (python/, docs/python.md)" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
@@ -27,6 +28,9 @@ include(PacketgridModule)
 
 add_subdirectory(src/packetgrid)
 add_subdirectory(apps/packetgrid)
+if(PACKETGRID_BUILD_PYTHON)
+    add_subdirectory(python)
+endif()
 
 if(PACKETGRID_BUILD_TESTS)
     enable_testing()

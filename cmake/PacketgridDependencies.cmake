@@ -33,6 +33,13 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)
 # Devices over MQTT (libmosquitto-dev): the emulator's MQTT links.
 pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
+# The Python front: Debian's Python 3 (/usr/bin/python3, whatever python3 comes first on
+# PATH) with python3-dev, python3-numpy, and pybind11-dev's CMake package.
+if(PACKETGRID_BUILD_PYTHON)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the front is built for")
+    find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+    find_package(pybind11 2.10 CONFIG REQUIRED)
+endif()
 if(PACKETGRID_BUILD_TESTS)
     find_package(GTest REQUIRED)
 endif()

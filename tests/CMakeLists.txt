@@ -85,9 +85,27 @@ add_test(NAME Install.FindPackageFromTheInstallTree
             -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
             -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test
             -DGENERATOR=${CMAKE_GENERATOR}
+            -DPYTHON=$<$<BOOL:${PACKETGRID_BUILD_PYTHON}>:${Python_EXECUTABLE}>
+            -DPYTHON_DIR=${PACKETGRID_PYTHON_INSTALL_DIR}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(Install.FindPackageFromTheInstallTree PROPERTIES LABELS integration
     TIMEOUT 600)
+
+# The Python front (python/, docs/python.md) with Debian's python3-pytest, against the CLI it
+# must agree with. The parallel-runs test compares wall times, so it runs alone.
+if(PACKETGRID_BUILD_PYTHON)
+    set(packetgrid_pytest ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider)
+    set(packetgrid_python_env "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+        "PACKETGRID_CLI=$<TARGET_FILE:packetgrid>")
+    add_test(NAME Python.Front
+        COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python
+                --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_parallel.py)
+    add_test(NAME Python.ParallelRuns
+        COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_parallel.py)
+    set_tests_properties(Python.Front Python.ParallelRuns PROPERTIES LABELS integration
+        TIMEOUT 900 ENVIRONMENT "${packetgrid_python_env}")
+    set_tests_properties(Python.ParallelRuns PROPERTIES RUN_SERIAL TRUE)
+endif()
 
 # The operator's dashboard in Debian's Chromium, driven by playwright-core from web/ (npm ci):
 # a live `packetgrid hil` run of paper-mpc at 4x real time, about two and a half minutes.

@@ -20,7 +20,7 @@ FUZZ_OPT=${FUZZ_OPT:--O0}
 echo "== sanitizer build (clang-14, ASan + UBSan + libFuzzer coverage, $FUZZ_OPT) in $BUILD"
 cmake -S . -B "$BUILD" -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=None \
     -DCMAKE_CXX_FLAGS="$FUZZ_OPT" -DPACKETGRID_WERROR=ON -DPACKETGRID_SANITIZE=ON \
-    -DPACKETGRID_FUZZ=ON -DPACKETGRID_BUILD_BENCHMARKS=OFF >/dev/null
+    -DPACKETGRID_FUZZ=ON -DPACKETGRID_BUILD_BENCHMARKS=OFF -DPACKETGRID_BUILD_PYTHON=OFF >/dev/null
 cmake --build "$BUILD" -j "$JOBS" --target "${UNIT_TESTS[@]}" "${FUZZERS[@]/%/_fuzz}"
 
 echo "== unit tests under the sanitizers"

@@ -6,7 +6,8 @@ PACKAGES=(build-essential cmake ninja-build pkg-config clang-format universal-ct
           libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
           coinor-libipopt-dev gnuplot-nox libssl-dev openssl libsqlite3-dev
           clang-14 libclang-rt-14-dev nats-server libnats-dev libmosquitto-dev
-          libsuitesparse-dev chromium)
+          libsuitesparse-dev chromium
+          python3-dev python3-numpy pybind11-dev python3-pytest python3-matplotlib)
 missing=()
 for p in "${PACKAGES[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -24,6 +24,7 @@
 #include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/layout.hpp"
 #include "packetgrid/report/figures.hpp"
+#include "packetgrid/report/run_figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
 #include "packetgrid/sim/csv_writer.hpp"
 #include "packetgrid/sim/engine.hpp"
@@ -39,6 +40,7 @@ struct RunArgs {
     std::vector<std::string> overrides;
     unsigned threads = 0;
     bool quiet = false;
+    bool no_figures = false;
     packetgrid::net::GridSideOptions grid_side;
 };
 
@@ -64,46 +66,7 @@ int run_command(const RunArgs& a) {
     side.grid_token = pg::net::token_from_environment(pg::net::Role::kGrid);
     pg::net::GridSide grid_side(side, sc, opts);
     const auto result = pg::sim::run_scenario(sc, out, opts);
-    if (pg::report::gnuplot_available()) {
-        bool has_battery = false, has_fleet = false;
-        for (const auto& v : sc.vpps)
-            (v.kind == pg::sim::VppKind::kBattery ? has_battery : has_fleet) = true;
-        // The paper's four panels need a grid, a battery and a PEM fleet.
-        const bool has = sc.grid.enabled && has_battery && has_fleet;
-        if (has) {
-            pg::report::PaperPanels panels;
-            panels.title = sc.name + " (" + pg::sim::to_string(sc.controller) + ")";
-            for (const auto& v : sc.vpps)
-                (v.kind == pg::sim::VppKind::kBattery ? panels.battery : panels.pem) = v.name;
-            for (const auto& [name, g] : result.summary["generators"].items()) {
-                panels.machines.push_back(name);
-                panels.initial_mw.push_back(g["p_initial_mw"].get<double>());
-            }
-            std::string err;
-            if (!pg::report::write_paper_panels_figure(result.timeseries, panels,
-                                                       out.stage("paper_panels.png"), &err))
-                fmt::print(stderr, "warning: figure paper_panels.png not written: {}\n", err);
-        }
-        for (const auto& v : sc.vpps) {
-            std::string err;
-            const std::string name = "vpp_" + v.name + "_tracking.png";
-            if (!pg::report::write_vpp_tracking_figure(result.timeseries, v.name, out.stage(name),
-                                                       sc.name + ": VPP '" + v.name + "'", &err))
-                fmt::print(stderr, "warning: figure {} not written: {}\n", name, err);
-            // A fleet reported by kind of device also gets its power split by kind.
-            const auto& j = result.summary["vpp"][v.name];
-            if (!j.contains("classes")) continue;
-            std::vector<std::string> classes;
-            for (const auto& [c, unused] : j["classes"].items()) classes.push_back(c);
-            const std::string split = "vpp_" + v.name + "_classes.png";
-            if (!pg::report::write_class_power_figure(
-                    result.timeseries, v.name, classes, out.stage(split),
-                    sc.name + ": VPP '" + v.name + "', power by kind of device", &err))
-                fmt::print(stderr, "warning: figure {} not written: {}\n", split, err);
-        }
-    } else {
-        fmt::print(stderr, "warning: gnuplot not found; figures not written\n");
-    }
+    if (!a.no_figures) pg::report::write_run_figures(sc, result.summary, result.timeseries, out);
     out.commit();
     if (!a.quiet) {
         fmt::print(stderr, "[{}] done in {:.2f} s; outputs in {}\n", sc.name,
@@ -378,6 +341,7 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--threads", run.threads,
                         "Worker threads (0 = all cores); results do not depend on it");
     run_cmd->add_flag("--quiet,-q", run.quiet, "No progress output");
+    run_cmd->add_flag("--no-figures", run.no_figures, "Write the numbers only (no PNG figures)");
     run_cmd->add_option("--vpp-server", run.grid_side.vpp_server,
                         "HIL: the fleet VPPs are run by the VPP server at ws[s]://host:port (its "
                         "/ws/grid; the grid credential from PACKETGRID_GRID_TOKEN)");

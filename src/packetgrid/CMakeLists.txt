@@ -1,12 +1,13 @@
 # One static library per module; dependency arrows point one way:
-# core <- pem, grid <- phasor, control <- sim <- net, report <- apps (docs/architecture.md).
+# core <- pem, grid <- phasor, control <- sim <- net, sim <- report <- apps, python
+# (docs/architecture.md).
 add_subdirectory(core)
 add_subdirectory(pem)
 add_subdirectory(grid)
 add_subdirectory(phasor)
 add_subdirectory(control)
-add_subdirectory(report)
 add_subdirectory(sim)
+add_subdirectory(report)
 add_subdirectory(net)
 
 # `cmake --install`: the libraries, the public headers (never a module's detail/) and a

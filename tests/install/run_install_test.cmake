@@ -22,3 +22,13 @@ if(NOT rc EQUAL 0 OR NOT out MATCHES "ok")
     message(FATAL_ERROR "the consumer failed (${rc}): ${out}")
 endif()
 message(STATUS "${out}")
+# The Python package from the install tree, when the build has the Python front.
+if(PYTHON)
+    execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${prefix}/${PYTHON_DIR}
+            ${PYTHON} -c "import packetgrid, pathlib; f = packetgrid.Fleet({'burn_in_h': 0.5, 'devices': [{'type': 'water_heater', 'count': 100}]}, seed=3); r = f.step(0.0); assert pathlib.Path(packetgrid.__file__).is_relative_to('${prefix}'); print('python ok', r.devices_on >= 0)"
+        RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+    if(NOT rc EQUAL 0 OR NOT out MATCHES "python ok True")
+        message(FATAL_ERROR "the installed Python package failed (${rc}): ${out}\n${err}")
+    endif()
+    message(STATUS "${out}")
+endif()

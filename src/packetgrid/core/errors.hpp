@@ -62,7 +62,14 @@ class ConfigError : public Error {
     /// A refusal under a heading of its own ("fleet: power_kw = -1 violates ...").
     ConfigError(const std::string& heading, Refusal refusal)
         : Error(heading + ": " + refusal.message()), refusal_(std::move(refusal)) {}
-    /// The refused value, when the error is a rule's refusal.
+    /// A refusal worded on its own (a wrong type, an unknown key): `what` is the message, the
+    /// refusal the same facts as data.
+    static ConfigError worded(const std::string& what, Refusal refusal) {
+        ConfigError e(what);
+        e.refusal_ = std::move(refusal);
+        return e;
+    }
+    /// The refused value, when the error is a rule's refusal (or worded with one).
     const std::optional<Refusal>& refusal() const { return refusal_; }
 
   private:

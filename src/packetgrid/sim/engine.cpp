@@ -177,7 +177,7 @@ Engine::~Engine() = default;
 
 void Engine::start(OutputDir& out) {
     Impl& e = *impl_;
-    for (auto& v : e.vpps) v.burn_in(e.grid.get(), e.options.progress, e.sc.name);
+    for (auto& v : e.vpps) v.burn_in(e.grid.get(), e.options.progress, e.sc.name, e.options.stop);
     if (e.grid) {
         e.grid->initialize();
         for (int a = 0; a < static_cast<int>(e.grid->area_numbers().size()); ++a) {

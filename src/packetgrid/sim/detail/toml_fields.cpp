@@ -26,6 +26,17 @@ std::string where(const SourcePosition& p) {
     return os.str();
 }
 
+namespace {
+// A refusal placed at the table `path` and the position `p` it was written at.
+core::Refusal located(core::Refusal why, const std::string& path, const SourcePosition& p) {
+    why.file = p.file;
+    why.line = p.line;
+    why.column = p.column;
+    why.path = path;
+    return why;
+}
+}  // namespace
+
 TomlReader::TomlReader(const toml::table& table,
                        std::string path,
                        std::map<std::string, SourcePosition>* positions)
@@ -43,10 +54,14 @@ const toml::node* TomlReader::find(const char* key) {
 }
 
 void TomlReader::type_error(const char* key, const toml::node& node, const char* expected) const {
-    std::ostringstream os;
-    os << where(position_of(node.source())) << ": " << path_ << (path_.empty() ? "" : ".") << key
-       << " must be " << expected << ", got " << node.type();
-    throw ConfigError(os.str());
+    std::ostringstream os, type;
+    const SourcePosition p = position_of(node.source());
+    os << where(p) << ": " << path_ << (path_.empty() ? "" : ".") << key << " must be " << expected
+       << ", got " << node.type();
+    type << node.type();
+    throw ConfigError::worded(
+        os.str(),
+        located(core::Refusal::of(key, type.str(), std::string("must be ") + expected), path_, p));
 }
 
 namespace {
@@ -217,23 +232,24 @@ void TomlReader::finish() const {
     for (const auto& [k, v] : table_) {
         if (used_.count(std::string(k.str())) == 0) {
             std::ostringstream os;
-            os << where(position_of(k.source())) << ": unknown key '" << k.str() << "' in "
+            // A key an override added has no position of its own; its value has the --set.
+            const SourcePosition p = position_of(k.source().path ? k.source() : v.source());
+            os << where(p) << ": unknown key '" << k.str() << "' in "
                << (path_.empty() ? std::string("the scenario's top level") : path_)
                << "; known keys:";
             for (const auto& u : used_) os << ' ' << u;
-            throw ConfigError(os.str());
+            throw ConfigError::worded(
+                os.str(), located(core::Refusal::of(std::string(k.str()), "(unknown key)",
+                                                    "a known key of its table"),
+                                  path_, p));
         }
     }
 }
 
 void TomlReader::refuse(core::Refusal why) const {
     const toml::node* n = table_.get(why.key);
-    const SourcePosition p = position_of(n != nullptr ? n->source() : table_.source());
-    why.file = p.file;
-    why.line = p.line;
-    why.column = p.column;
-    why.path = path_;
-    throw ConfigError(std::move(why));
+    throw ConfigError(
+        located(std::move(why), path_, position_of(n != nullptr ? n->source() : table_.source())));
 }
 
 void TomlWriter::put(const char* key, const std::vector<double>& value) {

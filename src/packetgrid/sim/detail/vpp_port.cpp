@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
@@ -77,10 +78,23 @@ void VppPort::connect(grid::GridModel& g) {
     injection_ = g.add_injection(spec_->buses);
 }
 
-void VppPort::burn_in(grid::GridModel* g, bool progress, const std::string& run_name) {
+void VppPort::burn_in(grid::GridModel* g,
+                      bool progress,
+                      const std::string& run_name,
+                      const std::atomic<bool>* stop) {
     if (progress && vpp_->devices() > 1)
         fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h\n", run_name,
                    spec_->name, vpp_->devices(), spec_->vpp.fleet.burn_in_h);
+    // An in-process fleet burns in an hour of device steps at a time, so that a stop request
+    // (Ctrl-C) is heard within the burn-in too; the steps are the same in any chunks.
+    if (auto* f = dynamic_cast<pem::FleetVpp*>(vpp_.get()); f != nullptr && stop != nullptr) {
+        const auto chunk = std::max<std::int64_t>(1, std::llround(3600.0 / f->period_s()));
+        for (std::int64_t done = 0; done < f->fleet().burn_in_steps(); done += chunk) {
+            if (stop->load())
+                throw core::Interrupted(run_name + ": run interrupted; no outputs written");
+            f->burn_in_until(done + chunk);
+        }
+    }
     vpp_->burn_in();
     if (const pem::Fleet* f = fleet(); f != nullptr && DeviceClassMetrics::wanted(*f))
         class_metrics_.emplace(*f);

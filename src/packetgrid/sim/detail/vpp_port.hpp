@@ -14,6 +14,7 @@
 //     a fleet's baseline belongs to the load forecast (-P_base at its buses).
 
 #include <Eigen/Dense>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -81,8 +82,12 @@ class VppPort {
     // ---- stepping ----
     /// Connects it to the grid as a named injection (its buses must exist in the case).
     void connect(grid::GridModel& g);
-    /// Brings it to t = 0 and puts its power on the grid (if connected).
-    void burn_in(grid::GridModel* g, bool progress, const std::string& run_name);
+    /// Brings it to t = 0 and puts its power on the grid (if connected). `stop` (may be null)
+    /// set during the burn-in throws core::Interrupted.
+    void burn_in(grid::GridModel* g,
+                 bool progress,
+                 const std::string& run_name,
+                 const std::atomic<bool>* stop = nullptr);
     /// One of its periods from t_s: on a grid it follows its reference, alone its own signal.
     void step(double t_s, grid::GridModel* g);
 

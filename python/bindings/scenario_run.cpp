@@ -1,0 +1,268 @@
+// SPDX-License-Identifier: MIT
+#include "scenario_run.hpp"
+
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+#include <stdlib.h>
+
+#include <atomic>
+#include <charconv>
+#include <chrono>
+#include <condition_variable>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/report/run_figures.hpp"
+#include "packetgrid/sim/engine.hpp"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+
+namespace packetgrid::python {
+
+namespace {
+
+// The files of a run, as `packetgrid run` writes them (figures aside: write_outputs draws
+// them on request).
+const char* const kRunFiles[] = {"timeseries.csv", "summary.json", "scenario.resolved.toml"};
+
+// A scratch folder of its own under the system's temporary folder, removed with everything in
+// it when the run's files have been read.
+class ScratchDir {
+  public:
+    ScratchDir() {
+        std::string pattern = (fs::temp_directory_path() / "packetgrid-run-XXXXXX").string();
+        if (mkdtemp(pattern.data()) == nullptr)
+            throw core::IoError(pattern + ": cannot create a scratch folder for the run");
+        path_ = pattern;
+    }
+    ~ScratchDir() {
+        std::error_code ec;
+        fs::remove_all(path_, ec);
+    }
+    ScratchDir(const ScratchDir&) = delete;
+    ScratchDir& operator=(const ScratchDir&) = delete;
+    const fs::path& path() const { return path_; }
+
+  private:
+    fs::path path_;
+};
+
+std::string read_file(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    if (!in) throw core::IoError(p.string() + ": cannot read the run's output");
+    std::ostringstream os;
+    os << in.rdbuf();
+    return os.str();
+}
+
+// One column of timeseries.csv: a count column (written without decimals) as int64, every
+// other as float64, each value the nearest double to its text (from_chars rounds correctly,
+// as Python's float() does).
+struct Column {
+    std::string name;
+    bool integer = false;
+    std::vector<double> real;
+    std::vector<std::int64_t> count;
+};
+
+std::vector<Column> parse_timeseries(const std::string& text) {
+    std::vector<Column> cols;
+    std::size_t pos = text.find('\n');
+    if (pos == std::string::npos) throw core::IoError("timeseries.csv: no header row");
+    {
+        std::stringstream header(text.substr(0, pos));
+        for (std::string name; std::getline(header, name, ',');) cols.emplace_back().name = name;
+    }
+    bool first = true;
+    for (++pos; pos < text.size();) {
+        const std::size_t end = std::min(text.find('\n', pos), text.size());
+        std::size_t field = pos;
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+            const std::size_t stop = c + 1 < cols.size() ? text.find(',', field) : end;
+            const char* b = text.data() + field;
+            const char* e = text.data() + std::min(stop, end);
+            if (first)
+                cols[c].integer =
+                    std::string_view(b, std::size_t(e - b)).find('.') == std::string_view::npos;
+            std::from_chars_result r{};
+            if (cols[c].integer) {
+                std::int64_t v = 0;
+                r = std::from_chars(b, e, v);
+                cols[c].count.push_back(v);
+            } else {
+                double v = 0.0;
+                r = std::from_chars(b, e, v);
+                cols[c].real.push_back(v);
+            }
+            if (r.ec != std::errc() || r.ptr != e)
+                throw core::IoError("timeseries.csv: column " + cols[c].name + ": not a number: '" +
+                                    std::string(b, e) + "'");
+            field = stop + 1;
+        }
+        first = false;
+        pos = end + 1;
+    }
+    return cols;
+}
+
+// A vector handed to NumPy without a copy: the array owns it through a capsule.
+template <class T>
+py::array adopt(std::vector<T>&& values) {
+    auto* owned = new std::vector<T>(std::move(values));
+    py::capsule owner(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    return py::array_t<T>(static_cast<py::ssize_t>(owned->size()), owned->data(), owner);
+}
+
+struct RunFiles {
+    std::map<std::string, std::string> text;
+};
+
+// Stops runs from another thread: sweep() sets it when one of its runs fails or Ctrl-C comes.
+class StopToken {
+  public:
+    void set() { stop_ = true; }
+    bool is_set() const { return stop_; }
+
+  private:
+    std::atomic<bool> stop_{false};
+};
+
+// Runs the engine on a thread of its own while this one, the caller's, waits without the GIL
+// and looks for a signal every 50 ms: Ctrl-C (KeyboardInterrupt, or whatever the program's
+// SIGINT handler raises) stops the engine at its next step, and the exception goes up once
+// the engine has stopped. PyErr_CheckSignals does nothing on a thread other than the main
+// one, so a run in a worker thread just waits.
+RunFiles run_interruptible(const sim::Scenario& sc,
+                           unsigned threads,
+                           bool progress,
+                           const StopToken* token) {
+    ScratchDir scratch;
+    std::atomic<bool> stop{false};
+    std::mutex m;
+    std::condition_variable cv;
+    bool done = false;
+    std::exception_ptr failure;
+    std::optional<py::error_already_set> signal;
+    {
+        py::gil_scoped_release no_gil;
+        std::thread engine([&] {
+            try {
+                sim::OutputDir out(scratch.path());
+                sim::RunOptions options;
+                options.threads = threads;
+                options.progress = progress;
+                options.stop = &stop;
+                sim::run_scenario(sc, out, options);
+                out.commit();
+            } catch (...) {
+                failure = std::current_exception();
+            }
+            std::lock_guard lock(m);
+            done = true;
+            cv.notify_one();
+        });
+        std::unique_lock lock(m);
+        while (!cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) {
+            if (token != nullptr && token->is_set()) stop = true;
+            if (signal) continue;
+            lock.unlock();
+            {
+                py::gil_scoped_acquire gil;
+                if (PyErr_CheckSignals() != 0) {
+                    signal.emplace();
+                    stop = true;
+                }
+            }
+            lock.lock();
+        }
+        lock.unlock();
+        engine.join();
+    }
+    if (signal) throw std::move(*signal);
+    if (failure) std::rethrow_exception(failure);
+    RunFiles files;
+    for (const char* name : kRunFiles) files.text[name] = read_file(scratch.path() / name);
+    return files;
+}
+
+py::dict run(const sim::Scenario& sc, unsigned threads, bool progress, const StopToken* token) {
+    RunFiles files = run_interruptible(sc, threads, progress, token);
+    std::vector<Column> cols;
+    {
+        py::gil_scoped_release no_gil;
+        cols = parse_timeseries(files.text.at("timeseries.csv"));
+    }
+    py::list names, arrays;
+    for (auto& c : cols) {
+        names.append(c.name);
+        arrays.append(c.integer ? adopt(std::move(c.count)) : adopt(std::move(c.real)));
+    }
+    py::dict file_bytes;
+    for (const auto& [name, text] : files.text) file_bytes[py::str(name)] = py::bytes(text);
+    py::dict out;
+    out["columns"] = names;
+    out["arrays"] = arrays;
+    out["files"] = file_bytes;
+    return out;
+}
+
+// The run's files into `dir`, all or nothing (sim::OutputDir), and its figures if asked.
+void write_outputs(const sim::Scenario& sc,
+                   const std::map<std::string, std::string>& files,
+                   const fs::path& dir,
+                   bool figures) {
+    py::gil_scoped_release no_gil;
+    sim::OutputDir out(dir);
+    for (const auto& [name, text] : files) out.write_text(name, text);
+    if (figures) {
+        const nlohmann::ordered_json summary =
+            nlohmann::ordered_json::parse(files.at("summary.json"));
+        const fs::path csv = out.stage("timeseries.csv");
+        report::write_run_figures(sc, summary, csv, out);
+    }
+    out.commit();
+}
+
+}  // namespace
+
+void register_scenario_run(py::module_& m) {
+    py::class_<StopToken>(m, "StopToken",
+                          "Stops the runs given it (run(..., stop=token)) at their next step.")
+        .def(py::init<>())
+        .def("set", &StopToken::set)
+        .def("is_set", &StopToken::is_set);
+    py::class_<sim::Scenario, std::shared_ptr<sim::Scenario>>(
+        m, "LoadedScenario", "A scenario as the CLI loads it (wrapped by packetgrid.Scenario).")
+        .def_property_readonly("name", [](const sim::Scenario& s) { return s.name; })
+        .def_property_readonly("source", [](const sim::Scenario& s) { return s.source; })
+        .def_property_readonly("overrides", [](const sim::Scenario& s) { return s.overrides; })
+        .def_property_readonly("resolved_toml", &sim::resolved_toml,
+                               "Every value the run uses, as TOML.");
+    m.def(
+        "load_scenario",
+        [](const fs::path& path, const std::vector<std::string>& overrides) {
+            return std::make_shared<sim::Scenario>(sim::load_scenario(path, overrides));
+        },
+        py::arg("path"), py::arg("overrides"),
+        "Loads a scenario file with 'key=value' overrides as `--set` applies them.");
+    m.def(
+        "parse_scenario",
+        [](const std::string& text, const std::string& name) {
+            return std::make_shared<sim::Scenario>(sim::parse_scenario(text, name));
+        },
+        py::arg("text"), py::arg("name"),
+        "Reads a scenario from TOML text; `name` stands for the file in messages.");
+    m.def("run", &run, py::arg("scenario"), py::arg("threads"), py::arg("progress"),
+          py::arg("stop").none(true),
+          "Runs a scenario; returns its columns, their arrays and its files.");
+    m.def("write_outputs", &write_outputs, py::arg("scenario"), py::arg("files"), py::arg("dir"),
+          py::arg("figures"), "Writes a run's files (and figures) into a folder, all or nothing.");
+}
+
+}  // namespace packetgrid::python

@@ -1,0 +1,42 @@
+"""sweep(): the cartesian product, each row what a run of its own gives."""
+
+import pytest
+
+import packetgrid
+from conftest import SOURCE_DIR, without_wall_clock
+
+# paper-mpc shortened: 8 minutes after a 1 h burn-in of a smaller fleet (the MPC solves 8
+# times), so that four runs and their four twins take seconds.
+SHORT = {"duration_s": 480, "vpp[1].burn_in_h": 1.0, "vpp[1].devices[0].count": 2000,
+         "vpp[1].devices[1].count": 100, "vpp[1].offer_mw": 1.0}
+
+
+@pytest.fixture(scope="module")
+def base():
+    return packetgrid.load_scenario(SOURCE_DIR / "scenarios" / "paper-mpc.toml", set=SHORT)
+
+
+def test_a_2x2_sweep_equals_four_runs(base):
+    values = {"mpc.horizon_steps": [10, 25], "vpp[0].capacity_mwh": [30.0, 45.0]}
+    rows = packetgrid.sweep(base, values, workers=2)
+    combos = [(10, 30.0), (10, 45.0), (25, 30.0), (25, 45.0)]
+    assert [(r["mpc.horizon_steps"], r["vpp[0].capacity_mwh"]) for r in rows] == combos
+    for row, (h, e) in zip(rows, combos):
+        one = packetgrid.run(
+            base.copy().set({"mpc.horizon_steps": h, "vpp[0].capacity_mwh": e}), threads=1)
+        flat = {}
+        packetgrid._flatten("", without_wall_clock(one.summary), flat)
+        swept = {k: v for k, v in without_wall_clock(row).items() if k in flat}
+        assert swept == flat  # every summary figure bit for bit, whatever the threads
+        assert row["vpp.battery.energy_mwh"] == e
+    # The runs differ where they should: a larger battery ends at a lower SoC.
+    assert rows[0]["vpp.battery.soc_end"] > rows[1]["vpp.battery.soc_end"]
+
+
+def test_a_bad_value_is_refused_before_any_run(base):
+    with pytest.raises(packetgrid.ScenarioError, match="horizon_steps"):
+        packetgrid.sweep(base, {"mpc.horizon_steps": [10, -1]})
+    with pytest.raises(TypeError, match="a list of values"):
+        packetgrid.sweep(base, {"mpc.horizon_steps": 10})
+    with pytest.raises(TypeError, match="workers"):
+        packetgrid.sweep(base, {"mpc.horizon_steps": [10]}, workers=0)
