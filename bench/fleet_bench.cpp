@@ -6,6 +6,7 @@
 #include <benchmark/benchmark.h>
 
 #include "packetgrid/pem/fleet_vpp.hpp"
+#include "packetgrid/sim/engine.hpp"
 
 namespace {
 
@@ -27,9 +28,11 @@ pem::FleetVppOptions million(std::int64_t heaters, std::int64_t batteries) {
 
 // Steps a fleet tracking its baseline, after its burn-in (15 min: packets, draws and
 // opt-outs in their usual mix), on range(0) threads.
-void run_fleet_steps(benchmark::State& state, const pem::FleetVppOptions& options) {
+void run_fleet_steps(benchmark::State& state,
+                     const pem::FleetVppOptions& options,
+                     std::uint64_t seed = 1) {
     core::ThreadPool pool(static_cast<unsigned>(state.range(0)));
-    pem::FleetVpp vpp(options, 1, &pool);
+    pem::FleetVpp vpp(options, seed, &pool);
     vpp.burn_in();
     for (auto _ : state) {
         benchmark::DoNotOptimize(vpp.step(0.0).p_total_mw);
@@ -69,6 +72,20 @@ BENCHMARK(BM_MixedFleetStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(3.0);
+
+// The fleet of the Python front's overhead figure (bench/python_bench.py steps the same one
+// through packetgrid.Fleet): 9,500 water heaters and 500 batteries, one hour of device steps
+// after the burn-in, with the seed packetgrid.Fleet(spec, seed=1) gives it (VPP 0 of a
+// scenario of seed 1), so both sides do the same work.
+void BM_FleetVppStep10k(benchmark::State& state) {
+    run_fleet_steps(state, million(9500, 500), sim::vpp_seed(1, 0));
+}
+BENCHMARK(BM_FleetVppStep10k)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime()
+    ->Iterations(1800);
 
 }  // namespace
 

@@ -2,7 +2,9 @@
 # pybind11-dev) and the pure-Python package around it, laid out in build/python/packetgrid so
 # that PYTHONPATH=build/python imports it; `cmake --install` puts the same package under the
 # prefix's dist-packages.
-pybind11_add_module(packetgrid_python MODULE
+# NO_EXTRAS: no LTO or stripping of the bindings alone (the engine is in the static
+# libraries, built as everywhere else).
+pybind11_add_module(packetgrid_python MODULE NO_EXTRAS
     bindings/module.cpp bindings/errors.cpp bindings/scenario_run.cpp bindings/fleet.cpp
     bindings/power_flow.cpp)
 set_target_properties(packetgrid_python PROPERTIES OUTPUT_NAME _core

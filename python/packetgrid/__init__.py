@@ -495,9 +495,10 @@ class Fleet:
 
     def step(self, p_ref_mw):
         """One device step under reference ``p_ref_mw`` (MW); returns its Report."""
-        if isinstance(p_ref_mw, bool) or not isinstance(p_ref_mw, numbers.Real):
-            raise TypeError(f"p_ref_mw: a number of MW, got {type(p_ref_mw).__name__}")
-        return self._core.step(float(p_ref_mw))
+        try:  # the C++ side converts the number: nothing more on the path of every step
+            return self._core.step(p_ref_mw)
+        except TypeError:
+            raise TypeError(f"p_ref_mw: a number of MW, got {type(p_ref_mw).__name__}") from None
 
     def reference(self, t_s):
         """The scenario's reference for this VPP at ``t_s`` (its points and regulation signal)."""
