@@ -40,3 +40,22 @@ def test_a_bad_value_is_refused_before_any_run(base):
         packetgrid.sweep(base, {"mpc.horizon_steps": 10})
     with pytest.raises(TypeError, match="workers"):
         packetgrid.sweep(base, {"mpc.horizon_steps": [10]}, workers=0)
+
+
+def test_runs_that_start_together_in_a_fresh_interpreter_finish():
+    """Two runs in two threads as the first NumPy arrays the module makes: a first use of
+    NumPy's C API from two threads at once once deadlocked (it is set up at import now)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import packetgrid\n"
+        f"sc = packetgrid.load_scenario({str(SOURCE_DIR / 'scenarios' / 'fleet-tracking.toml')!r},\n"
+        "    set={'duration_s': 20, 'vpp[0].burn_in_h': 0.0, 'vpp[0].devices[0].count': 100,\n"
+        "         'vpp[0].devices[1].count': 10})\n"
+        "rows = packetgrid.sweep(sc, {'seed': [1, 2, 3, 4]}, workers=4, threads=1)\n"
+        "print(len(rows))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "4"
