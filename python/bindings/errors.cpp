@@ -51,6 +51,11 @@ void register_errors(py::module_& m) {
         "CLI's message. Attributes: file, line, column (where the key was written, or the "
         "'--set key=value' that set it), path (its table, e.g. 'vpp[0]'), key, value and rule; "
         "None where unknown.");
+    // The facts default to None on the class, so that one raised from Python code (the
+    // package's own checks) reads the same as one from C++.
+    for (const char* fact : {"file", "line", "column", "path", "key", "value", "rule"})
+        if (PyObject_SetAttrString(g_scenario_error, fact, Py_None) != 0)
+            throw py::error_already_set();
     g_io_error = new_class(m, "IoError", PyExc_OSError,
                            "A file that cannot be read or written; the message names it.");
     g_solver_error = new_class(m, "SolverError", PyExc_RuntimeError,

@@ -8,8 +8,6 @@ import os
 import pathlib
 import subprocess
 
-import pytest
-
 SOURCE_DIR = pathlib.Path(__file__).resolve().parents[2]
 
 
@@ -64,8 +62,3 @@ def without_wall_clock(node):
     if isinstance(node, list):
         return [without_wall_clock(v) for v in node]
     return node
-
-
-@pytest.fixture
-def scenarios():
-    return SOURCE_DIR / "scenarios"

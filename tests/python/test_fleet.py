@@ -57,5 +57,6 @@ def test_bad_input_raises_naming_it():
     with pytest.raises(packetgrid.ScenarioError, match="p_ref_mw"):
         fleet.step(float("nan"))
     sc = packetgrid.load_scenario(SOURCE_DIR / "scenarios" / "paper-agc.toml")
-    with pytest.raises(packetgrid.ScenarioError, match="not a fleet"):
+    with pytest.raises(packetgrid.ScenarioError, match="not a fleet") as e:
         packetgrid.Fleet(sc, vpp="battery")
+    assert e.value.key is None  # the facts are None where the message has none

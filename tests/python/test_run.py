@@ -52,11 +52,14 @@ def test_summary_equals_the_clis_but_the_wall_clock(paper_agc):
 def test_write_gives_the_clis_files(paper_agc, tmp_path):
     out, result = paper_agc
     result.write(tmp_path / "py")
-    for name in ["timeseries.csv", "scenario.resolved.toml"]:
-        assert filecmp.cmp(out / name, tmp_path / "py" / name, shallow=False), name
     cli_files = sorted(p.name for p in out.iterdir())
     assert sorted(p.name for p in (tmp_path / "py").iterdir()) == cli_files
     assert "paper_panels.png" in cli_files
+    # Byte for byte, the figures included (gnuplot draws the same numbers the same way);
+    # summary.json differs by its wall-clock figures (the test above).
+    for name in cli_files:
+        if name != "summary.json":
+            assert filecmp.cmp(out / name, tmp_path / "py" / name, shallow=False), name
     result.write(tmp_path / "bare", figures=False)
     assert sorted(p.name for p in (tmp_path / "bare").iterdir()) == [
         "scenario.resolved.toml", "summary.json", "timeseries.csv"]
