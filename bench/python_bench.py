@@ -72,7 +72,9 @@ def cpp_steps_us(threads):
 
 def fleet_overhead(pairs, threads, steps=1800):
     """C++ and Python in alternation, pair by pair: this machine's speed drifts by tens of
-    percent over minutes, so only adjacent measurements compare."""
+    percent over minutes, and a process may land in a mode about 1.45x slower than the
+    last (the same C++ benchmark, run four times in a row: 115, 122, 167, 173 us), so the
+    pairs' ratios and the two sides' fastest runs are both given."""
     spec = {"burn_in_h": 0.25, "devices": [{"type": "water_heater", "count": 9500},
                                           {"type": "battery", "count": 500}]}
     cpp, py = [], []
@@ -83,7 +85,8 @@ def fleet_overhead(pairs, threads, steps=1800):
     print(f"Fleet.step(), 10,000 devices, {threads} thread(s), {pairs} pairs: C++ "
           f"{statistics.median(cpp):.1f} us ({min(cpp):.1f}-{max(cpp):.1f}), Python "
           f"{statistics.median(py):.1f} us ({min(py):.1f}-{max(py):.1f}); ratio of each pair "
-          f"median {statistics.median(ratios):.3f} ({ratios[0]:.3f}-{ratios[-1]:.3f})")
+          f"median {statistics.median(ratios):.3f} ({ratios[0]:.3f}-{ratios[-1]:.3f}); "
+          f"fastest against fastest {min(py) / min(cpp):.3f}")
 
 
 def main():

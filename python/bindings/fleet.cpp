@@ -60,29 +60,6 @@ class SteppableFleet {
     std::int64_t steps_ = 0;
 };
 
-py::dict report_dict(const pem::VirtualBatteryReport& r) {
-    py::dict d;
-    d["p_mw"] = r.p_mw;
-    d["p_ref_mw"] = r.p_ref_mw;
-    d["p_total_mw"] = r.p_total_mw;
-    d["p_base_mw"] = r.p_base_mw;
-    d["e_mwh"] = r.e_mwh;
-    d["e_capacity_mwh"] = r.e_capacity_mwh;
-    d["soc"] = r.soc;
-    d["p_ch_max_mw"] = r.p_ch_max_mw;
-    d["p_dis_max_mw"] = r.p_dis_max_mw;
-    d["ramp_ch_mw_per_s"] = r.ramp_ch_mw_per_s;
-    d["ramp_dis_mw_per_s"] = r.ramp_dis_mw_per_s;
-    d["requests"] = r.requests;
-    d["grants"] = r.grants;
-    d["devices_on"] = r.devices_on;
-    d["opted_out"] = r.opted_out;
-    d["optout_events"] = r.optout_events;
-    d["qos_violations"] = r.qos_violations;
-    d["draw_excursions"] = r.draw_excursions;
-    return d;
-}
-
 void register_report(py::module_& m) {
     using R = pem::VirtualBatteryReport;
     py::class_<R>(m, "Report",
@@ -106,7 +83,6 @@ void register_report(py::module_& m) {
         .def_readonly("optout_events", &R::optout_events, "opt-outs that began")
         .def_readonly("qos_violations", &R::qos_violations, "quality-of-service violations")
         .def_readonly("draw_excursions", &R::draw_excursions, "water draws past a band")
-        .def("as_dict", &report_dict, "The fields as a dict.")
         .def("__repr__", [](const R& r) {
             return "Report(p_mw=" + std::to_string(r.p_mw) +
                    ", p_ref_mw=" + std::to_string(r.p_ref_mw) + ", soc=" + std::to_string(r.soc) +

@@ -7,7 +7,6 @@
 #include <stdlib.h>
 
 #include <atomic>
-#include <charconv>
 #include <chrono>
 #include <condition_variable>
 #include <fstream>
@@ -18,6 +17,7 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/report/run_figures.hpp"
+#include "packetgrid/sim/csv_reader.hpp"
 #include "packetgrid/sim/engine.hpp"
 
 namespace py = pybind11;
@@ -59,56 +59,6 @@ std::string read_file(const fs::path& p) {
     std::ostringstream os;
     os << in.rdbuf();
     return os.str();
-}
-
-// One column of timeseries.csv: a count column (written without decimals) as int64, every
-// other as float64, each value the nearest double to its text (from_chars rounds correctly,
-// as Python's float() does).
-struct Column {
-    std::string name;
-    bool integer = false;
-    std::vector<double> real;
-    std::vector<std::int64_t> count;
-};
-
-std::vector<Column> parse_timeseries(const std::string& text) {
-    std::vector<Column> cols;
-    std::size_t pos = text.find('\n');
-    if (pos == std::string::npos) throw core::IoError("timeseries.csv: no header row");
-    {
-        std::stringstream header(text.substr(0, pos));
-        for (std::string name; std::getline(header, name, ',');) cols.emplace_back().name = name;
-    }
-    bool first = true;
-    for (++pos; pos < text.size();) {
-        const std::size_t end = std::min(text.find('\n', pos), text.size());
-        std::size_t field = pos;
-        for (std::size_t c = 0; c < cols.size(); ++c) {
-            const std::size_t stop = c + 1 < cols.size() ? text.find(',', field) : end;
-            const char* b = text.data() + field;
-            const char* e = text.data() + std::min(stop, end);
-            if (first)
-                cols[c].integer =
-                    std::string_view(b, std::size_t(e - b)).find('.') == std::string_view::npos;
-            std::from_chars_result r{};
-            if (cols[c].integer) {
-                std::int64_t v = 0;
-                r = std::from_chars(b, e, v);
-                cols[c].count.push_back(v);
-            } else {
-                double v = 0.0;
-                r = std::from_chars(b, e, v);
-                cols[c].real.push_back(v);
-            }
-            if (r.ec != std::errc() || r.ptr != e)
-                throw core::IoError("timeseries.csv: column " + cols[c].name + ": not a number: '" +
-                                    std::string(b, e) + "'");
-            field = stop + 1;
-        }
-        first = false;
-        pos = end + 1;
-    }
-    return cols;
 }
 
 // A vector handed to NumPy without a copy: the array owns it through a capsule.
@@ -193,15 +143,18 @@ RunFiles run_interruptible(const sim::Scenario& sc,
 
 py::dict run(const sim::Scenario& sc, unsigned threads, bool progress, const StopToken* token) {
     RunFiles files = run_interruptible(sc, threads, progress, token);
-    std::vector<Column> cols;
+    std::vector<sim::CsvColumnValues> cols;
     {
         py::gil_scoped_release no_gil;
-        cols = parse_timeseries(files.text.at("timeseries.csv"));
+        cols = sim::parse_csv_columns(files.text.at("timeseries.csv"), "timeseries.csv");
     }
     py::list names, arrays;
     for (auto& c : cols) {
         names.append(c.name);
-        arrays.append(c.integer ? adopt(std::move(c.count)) : adopt(std::move(c.real)));
+        if (c.integer)  // a count column as int64 (its doubles are whole numbers below 2^53)
+            arrays.append(adopt(std::vector<std::int64_t>(c.values.begin(), c.values.end())));
+        else
+            arrays.append(adopt(std::move(c.values)));
     }
     py::dict file_bytes;
     for (const auto& [name, text] : files.text) file_bytes[py::str(name)] = py::bytes(text);

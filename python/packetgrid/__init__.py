@@ -51,6 +51,14 @@ __all__ = [
 StopToken = _core.StopToken
 
 
+def _report_as_dict(report):
+    """The Report's fields as a dict, in their order."""
+    return {k: getattr(report, k) for k, v in vars(Report).items() if isinstance(v, property)}
+
+
+Report.as_dict = _report_as_dict
+
+
 def _toml_literal(value, key):
     """A Python value as the TOML text of a ``--set key=value`` override."""
     if isinstance(value, bool):
@@ -504,28 +512,15 @@ class Fleet:
         """The scenario's reference for this VPP at ``t_s`` (its points and regulation signal)."""
         return self._core.reference_mw(float(t_s))
 
-    @property
-    def report(self):
-        """The last step's Report."""
-        return self._core.report
+    def _forward(name, doc):
+        return property(lambda self: getattr(self._core, name), doc=doc)
 
-    @property
-    def t_s(self):
-        """Simulated time since t = 0 (the end of the last step)."""
-        return self._core.t_s
-
-    @property
-    def period_s(self):
-        return self._core.period_s
-
-    @property
-    def devices(self):
-        return self._core.devices
-
-    @property
-    def seed(self):
-        """The fleet's own seed (the scenario's seed and the VPP's index, as the run has it)."""
-        return self._core.seed
+    report = _forward("report", "The last step's Report.")
+    t_s = _forward("t_s", "Simulated time since t = 0 (the end of the last step).")
+    period_s = _forward("period_s", "The device step, s.")
+    devices = _forward("devices", "How many devices the fleet has.")
+    seed = _forward("seed", "The fleet's own seed (the scenario's and the VPP's index, as the run has it).")
+    del _forward
 
     def __repr__(self):
         return f"<packetgrid.Fleet: {self.devices} devices, t = {self.t_s} s>"
