@@ -44,7 +44,7 @@
 // clang-format on
 
 #include "packetgrid/core/percentile.hpp"
-#include "packetgrid/net/detail/tls.hpp"
+#include "packetgrid/net/detail/connector.hpp"
 #include "packetgrid/net/protocol.hpp"
 
 // GCC 12 reports Hello::kind "maybe uninitialized" inside std::variant's copy when vectors
@@ -112,24 +112,15 @@ class Session : public std::enable_shared_from_this<Session<Ws>> {
     }
 
     void run() {
-        beast::error_code ec;
-        const auto address = asio::ip::make_address(c_.host, ec);
-        beast::get_lowest_layer(ws_).async_connect(
-            tcp::endpoint(address, c_.port), [self = this->shared_from_this()](auto e) {
-                if (e) return self->fail();
-                beast::get_lowest_layer(self->ws_).socket().set_option(tcp::no_delay(true));
-                if constexpr (std::is_same_v<Ws, TlsWs>) {
-                    if (!packetgrid::net::detail::set_server_name(
-                            self->ws_.next_layer().native_handle(), self->c_.host))
-                        return self->fail();
-                    self->ws_.next_layer().async_handshake(
-                        packetgrid::net::ssl::stream_base::client, [self](auto h) {
-                            if (h) return self->fail();
-                            self->upgrade();
-                        });
-                } else {
-                    self->upgrade();
-                }
+        packetgrid::net::Endpoint server;
+        server.host = c_.host;
+        server.port = c_.port;
+        server.tls = std::is_same_v<Ws, TlsWs>;
+        packetgrid::net::detail::async_connect(
+            ws_.next_layer(), server, 10.0,
+            [self = this->shared_from_this()](const packetgrid::net::detail::ConnectOutcome& o) {
+                if (!o) return self->fail();
+                self->upgrade();
             });
     }
 

@@ -7,7 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
-#include "packetgrid/sim/pacer.hpp"
+#include "packetgrid/core/speed.hpp"
 
 /// `--speed S`: a multiple of real time in (0, 1e4], the one rule of every command (a bad
 /// value is refused, never coerced).
@@ -23,9 +23,9 @@ inline CLI::Option* add_speed_option(CLI::App& app, double& speed, const std::st
                 } catch (const std::exception&) {
                     return "--speed must be a number";
                 }
-                if (packetgrid::sim::is_valid_speed(s)) return "";
+                if (packetgrid::core::is_valid_speed(s)) return "";
                 return fmt::format("--speed {} violates 0 < speed <= {} (a multiple of real time)",
-                                   text, packetgrid::sim::kMaxSpeed);
+                                   text, packetgrid::core::kMaxSpeed);
             },
             "SPEED"));
 }

@@ -8,9 +8,7 @@
 // network figures to its summary.json.
 #include <fcntl.h>
 #include <fmt/format.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -29,9 +27,10 @@
 #include "hil_figures.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/hil/server_layout.hpp"
 #include "packetgrid/net/bridge.hpp"
 #include "packetgrid/net/credentials.hpp"
-#include "packetgrid/net/layout.hpp"
+#include "packetgrid/net/loopback_ports.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "packetgrid/sim/scenario.hpp"
 #include "supervisor.hpp"
@@ -45,31 +44,6 @@ namespace {
 std::atomic<bool> g_stop{false};
 void on_signal(int) {
     g_stop = true;
-}
-
-// A free loopback port (bound and released: a small race, acceptable on loopback).
-std::uint16_t free_port() {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    socklen_t len = sizeof a;
-    if (fd < 0 || bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
-        getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0)
-        throw pg::core::IoError("hil: no free loopback port");
-    close(fd);
-    return ntohs(a.sin_port);
-}
-
-bool port_open(std::uint16_t port) {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    a.sin_port = htons(port);
-    const bool ok = fd >= 0 && connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    if (fd >= 0) close(fd);
-    return ok;
 }
 
 // GET `target` of the server's operator API; null when it cannot be read (yet).
@@ -294,7 +268,7 @@ class HilRun {
 HilRun::HilRun(const HilArgs& a)
     : a_(a),
       sc_(pg::sim::load_scenario(a.scenario, a.overrides)),
-      fleet_(sc_.vpps[pg::net::fleet_vpp_index(sc_, "")]),
+      fleet_(sc_.vpps[pg::hil::fleet_vpp_index(sc_, "")]),
       self_(fs::read_symlink("/proc/self/exe").string()),
       dir_(make_private_dir("packetgrid-hil")),
       sup_(dir_) {
@@ -318,8 +292,8 @@ HilRun::HilRun(const HilArgs& a)
     if (a.transport == "mqtt" && (a.nats_cluster != 1 || !a.nats_url.empty()))
         throw pg::core::ConfigError(
             "hil: --transport mqtt runs its own single NATS node (no --nats, --nats-cluster 1)");
-    server_.port = a.server_port > 0 ? a.server_port : free_port();
-    bridge_port_ = free_port();
+    server_.port = a.server_port > 0 ? a.server_port : pg::net::free_loopback_port();
+    bridge_port_ = pg::net::free_loopback_port();
     periods_ = std::llround(sc_.duration_s / fleet_.vpp.fleet.device_step_s);
     devices_ = fleet_.vpp.fleet.device_count();
     operator_token_file_ =
@@ -339,7 +313,7 @@ HilRun::HilRun(const HilArgs& a)
     }
     for (int i = 0; i < a.shards; ++i) {
         pg::net::Endpoint e = server_;
-        e.port = free_port();
+        e.port = pg::net::free_loopback_port();
         shards_.push_back(e);
     }
 }
@@ -393,12 +367,14 @@ void HilRun::start_broker() {
     const std::string bin = nats_server_binary();
     const int n = a_.nats_cluster;
     std::vector<std::uint16_t> ports, routes;
-    for (int i = 0; i < n; ++i) ports.push_back(free_port()), routes.push_back(free_port());
+    for (int i = 0; i < n; ++i)
+        ports.push_back(pg::net::free_loopback_port()),
+            routes.push_back(pg::net::free_loopback_port());
     for (int i = 0; i < n; ++i) {
         std::vector<std::string> args = {bin, "-a", "127.0.0.1", "-p", std::to_string(ports[i])};
         if (a_.transport == "mqtt") {
             // The MQTT listener needs JetStream and a server name: a config file.
-            mqtt_port_ = free_port();
+            mqtt_port_ = pg::net::free_loopback_port();
             const fs::path conf = dir_ / "nats.conf";
             std::ofstream f(conf);
             f << fmt::format(
@@ -423,7 +399,8 @@ void HilRun::start_broker() {
     }
     for (int i = 0; i < n; ++i)
         wait_ready(sup_, g_stop, "the NATS server", 30.0, [&] {
-            return port_open(ports[i]) && (mqtt_port_ == 0 || port_open(mqtt_port_));
+            return pg::net::loopback_port_accepts(ports[i]) &&
+                   (mqtt_port_ == 0 || pg::net::loopback_port_accepts(mqtt_port_));
         });
     say(fmt::format("nats-server: {} node(s) at {}{}", n, nats_url_,
                     mqtt_port_ ? fmt::format(", MQTT on 127.0.0.1:{}", mqtt_port_) : ""));
@@ -529,7 +506,8 @@ void HilRun::start_bridge() {
                                      "--quantum-mw",  fmt::format("{}", a_.quantum_mw)};
     if (tls_) args.insert(args.end(), {"--tls-ca", tls_->ca_cert.string()});
     sup_.start("bridge", args);
-    wait_ready(sup_, g_stop, "the bridge", 30.0, [&] { return port_open(bridge_port_); });
+    wait_ready(sup_, g_stop, "the bridge", 30.0,
+               [&] { return pg::net::loopback_port_accepts(bridge_port_); });
     say(fmt::format("bridge on 127.0.0.1:{} (latency {} ms, quantum {} MW)", bridge_port_,
                     a_.latency_ms, a_.quantum_mw));
 }

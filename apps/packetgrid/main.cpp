@@ -21,8 +21,8 @@
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 #include "packetgrid/grid/synthetic_case.hpp"
+#include "packetgrid/hil/grid_side.hpp"
 #include "packetgrid/net/credentials.hpp"
-#include "packetgrid/net/layout.hpp"
 #include "packetgrid/report/figures.hpp"
 #include "packetgrid/report/run_figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
@@ -41,7 +41,7 @@ struct RunArgs {
     unsigned threads = 0;
     bool quiet = false;
     bool no_figures = false;
-    packetgrid::net::GridSideOptions grid_side;
+    packetgrid::hil::GridSideOptions grid_side;
 };
 
 // SIGINT or SIGTERM (hil stopping its grid process) ends a run at its next step, so the
@@ -62,9 +62,9 @@ int run_command(const RunArgs& a) {
     std::signal(SIGTERM, on_stop_signal);
     // The HIL grid process: fleet VPPs over the network, optional real-time pacing. Its
     // credential comes from the environment, never the command line (docs/security.md).
-    pg::net::GridSideOptions side = a.grid_side;
+    pg::hil::GridSideOptions side = a.grid_side;
     side.grid_token = pg::net::token_from_environment(pg::net::Role::kGrid);
-    pg::net::GridSide grid_side(side, sc, opts);
+    pg::hil::GridSide grid_side(side, sc, opts);
     const auto result = pg::sim::run_scenario(sc, out, opts);
     if (!a.no_figures) pg::report::write_run_figures(sc, result.summary, result.timeseries, out);
     out.commit();

@@ -17,9 +17,9 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/percentile.hpp"
 #include "packetgrid/core/thread_pool.hpp"
+#include "packetgrid/hil/server_layout.hpp"
 #include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/emulator.hpp"
-#include "packetgrid/net/layout.hpp"
 #include "packetgrid/net/vpp_server.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 #include "packetgrid/sim/engine.hpp"
@@ -202,7 +202,7 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
     std::unique_ptr<WarmCoordinators> warm;
     if (!a.scenario.empty()) {
         const auto sc = pg::sim::load_scenario(a.scenario, a.overrides);
-        o.vpps = pg::net::hub_options(sc, lockstep);
+        o.vpps = pg::hil::hub_options(sc);
         // A shard's coordinator never decides: only the whole server and the aggregator
         // need the burn-in's.
         if (lockstep && role != pg::net::HubRole::kShard)
@@ -213,10 +213,11 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
     for (auto& h : o.vpps) {
         h.max_messages_per_device_s = a.max_device_rate;
         h.report_deadline_s = a.report_deadline_s;
-        h.role = role;
-        h.shard = shard;
-        h.shards = shards;
     }
+    o.role = role;
+    o.lockstep = lockstep;
+    o.shard = shard;
+    o.shards = shards;
     if (a.mqtt_devices && role != pg::net::HubRole::kShard)
         throw pg::core::ConfigError(fmt::format("{}: --mqtt-devices is for a shard", name));
     o.devices_over_broker = a.mqtt_devices;
@@ -273,13 +274,12 @@ int run_aggregator(const NetArgs& a) {
 
 int run_emulate(const NetArgs& a) {
     const auto sc = pg::sim::load_scenario(a.scenario, a.overrides);
-    const std::size_t index = pg::net::fleet_vpp_index(sc, a.vpp);
+    const std::size_t index = pg::hil::fleet_vpp_index(sc, a.vpp);
     const auto& spec = sc.vpps[index];
     pg::core::ThreadPool pool(0);
-    pg::pem::FleetVpp vpp(spec.vpp, pg::sim::vpp_seed(sc.seed, index), &pool);
     if (!a.quiet)
         fmt::print(stderr, "emulate: burn-in of '{}' ({} devices, {:.1f} h)\n", spec.name,
-                   vpp.devices(), spec.vpp.fleet.burn_in_h);
+                   spec.vpp.fleet.device_count(), spec.vpp.fleet.burn_in_h);
     pg::net::EmulatorOptions o;
     o.lockstep = a.lockstep;
     // SIGTERM (packetgrid hil stopping a free-running emulator) ends the run with its report.
@@ -314,13 +314,15 @@ int run_emulate(const NetArgs& a) {
     o.steps = a.steps > 0 ? a.steps
                           : static_cast<std::int64_t>(sc.duration_s / spec.vpp.fleet.device_step_s);
     std::int64_t next_print = 1;
-    const auto report = pg::net::run_emulator(vpp, o, [&](const pg::net::EmulatorReport& r) {
-        if (a.quiet || r.steps < next_print) return;
-        next_print = r.steps + std::max<std::int64_t>(1, o.steps / 10);
-        fmt::print(stderr,
-                   "emulate: step {}/{}: {} requests, {} grants, {} errors, {} reconnects\n",
-                   r.steps, o.steps, r.requests, r.grants, r.errors, r.reconnects);
-    });
+    const auto report = pg::net::run_emulator(
+        spec.vpp, pg::sim::vpp_seed(sc.seed, index), &pool, o,
+        [&](const pg::net::EmulatorReport& r) {
+            if (a.quiet || r.steps < next_print) return;
+            next_print = r.steps + std::max<std::int64_t>(1, o.steps / 10);
+            fmt::print(stderr,
+                       "emulate: step {}/{}: {} requests, {} grants, {} errors, {} reconnects\n",
+                       r.steps, o.steps, r.requests, r.grants, r.errors, r.reconnects);
+        });
     auto pct = [&](double q) { return pg::core::percentile(report.request_to_reply_ms, q); };
     fmt::print(
         "{{\"steps\": {}, \"requests\": {}, \"grants\": {}, \"denies\": {}, \"errors\": {}, "

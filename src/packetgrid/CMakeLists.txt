@@ -1,6 +1,6 @@
 # One static library per module; dependency arrows point one way:
-# core <- pem, grid <- phasor, control <- sim <- net, sim <- report <- apps, python
-# (docs/architecture.md).
+# core <- pem <- net; core <- grid <- phasor, control <- sim; net, sim <- hil <- apps;
+# sim <- report <- apps, python (docs/architecture.md).
 add_subdirectory(core)
 add_subdirectory(pem)
 add_subdirectory(grid)
@@ -9,6 +9,7 @@ add_subdirectory(control)
 add_subdirectory(sim)
 add_subdirectory(report)
 add_subdirectory(net)
+add_subdirectory(hil)
 
 # `cmake --install`: the libraries, the public headers (never a module's detail/) and a
 # CMake package, so that find_package(packetgrid) works from the install tree.

@@ -27,8 +27,9 @@ class FakeServer final : public net::detail::OperatorApi {
         return std::nullopt;
     }
     std::string state_json() override { return "{\"vpp\":{}}\n"; }
-    bool set_reference(const std::string& vpp, double) override {
-        return vpp.empty() || vpp == "pem";
+    net::detail::ReferenceOutcome set_reference(const std::string& vpp, double) override {
+        return vpp.empty() || vpp == "pem" ? net::detail::ReferenceOutcome::kApplied
+                                           : net::detail::ReferenceOutcome::kNoSuchVpp;
     }
     bool check_command(const std::string& command, std::string* why) override {
         sim::OperatorCommand c;
@@ -57,7 +58,7 @@ std::string_view next_part(std::string_view* rest) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     std::string_view rest(reinterpret_cast<const char*>(data), size);
-    net::detail::ApiRequest r;
+    net::detail::HttpRequestView r;
     r.method = next_part(&rest);
     r.target = next_part(&rest);
     // The third line is the Authorization header, or "Cookie: ..." for the dashboard's
@@ -75,7 +76,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FakeServer server;
     // A session to find: the fuzzer's cookie names it only by chance, or as the corpus does.
     server.logins().open(net::Role::kOperator, "op");
-    const net::detail::ApiReply reply = net::detail::handle_api(server, r);
+    const net::detail::HttpReply reply = net::detail::handle_api(server, r);
     // Only a sign-in sets a session, and never with the token in it.
     if (!reply.set_cookie.empty())
         PG_FUZZ_CHECK(

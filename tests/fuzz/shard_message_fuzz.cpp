@@ -1,13 +1,15 @@
 // SPDX-License-Identifier: MIT
 // The sharded VPP's broker messages (docs/scale-out.md, "Subjects and messages"): every
-// parser takes any bytes, a message read is encoded and read again the same, and an
-// aggregator and a shard given the bytes on each of their subjects refuse or take them
-// without a crash.
+// parser takes any bytes, a message read is encoded and read again the same, a subject read
+// back names what it was built from, and an aggregator and a shard given the bytes on each of
+// their subjects refuse or take them without a crash.
 #include <cstdint>
 #include <string>
 
 #include "fuzz_check.hpp"
-#include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/net/aggregator_hub.hpp"
+#include "packetgrid/net/broker_subjects.hpp"
+#include "packetgrid/net/shard_hub.hpp"
 #include "packetgrid/net/shard_protocol.hpp"
 
 using namespace packetgrid::net;
@@ -25,22 +27,52 @@ void round_trip(const std::string& text, Parse parse) {
     PG_FUZZ_CHECK(encode(back) == once, "encoding is a fixed point");
 }
 
-DeviceHubOptions options(HubRole role) {
-    DeviceHubOptions o;
-    o.lockstep = true;
-    o.role = role;
-    o.shards = 4;
-    o.shard = 1;
-    return o;
+// A subject that reads as one of ours is built back the same from what it names.
+void subject_round_trip(const std::string& text) {
+    using Kind = BrokerSubject::Kind;
+    const BrokerSubject s = parse_broker_subject(text);
+    std::string built;
+    switch (s.kind) {
+        case Kind::kOther:
+            return;
+        case Kind::kShardReport:
+            built = shard_report_subject(s.vpp, s.shard);
+            break;
+        case Kind::kShardEntries:
+            built = shard_entries_subject(s.vpp, s.shard);
+            break;
+        case Kind::kQuery:
+            built = query_subject(s.vpp);
+            break;
+        case Kind::kCutoff:
+            built = cutoff_subject(s.vpp);
+            break;
+        case Kind::kDeviceUp:
+            built = device_up_wildcard(s.vpp, s.shard);
+            built.replace(built.find('*'), 1, s.client);
+            break;
+        case Kind::kDeviceDown:
+            built = device_down_subject(device_up_wildcard(s.vpp, s.shard));
+            built.replace(built.find('*'), 1, s.client);
+            break;
+        case Kind::kShardOnline:
+            built = shard_online_subject(s.vpp, s.shard);
+            break;
+    }
+    PG_FUZZ_CHECK(built == text, "a subject is what it names");
+}
+
+HubOptions options() {
+    return HubOptions{};
 }
 
 // One of each, kept across inputs so that a sequence of messages reaches their later states.
-DeviceHub& aggregator() {
-    static DeviceHub h(options(HubRole::kAggregator));
+AggregatorHub& aggregator() {
+    static AggregatorHub h(options(), 4);
     return h;
 }
-DeviceHub& shard() {
-    static DeviceHub h(options(HubRole::kShard));
+ShardHub& shard() {
+    static ShardHub h(options(), ShardPlace{1, 4});
     return h;
 }
 
@@ -52,17 +84,22 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     round_trip<CutoffQuery>(text, parse_cutoff_query);
     round_trip<BucketEntries>(text, parse_bucket_entries);
     round_trip<CutoffDecision>(text, parse_cutoff_decision);
-    AddressedReplies replies;
+    subject_round_trip(text);
+    Replies replies;
     std::string why;
     for (const std::string& subject :
          {shard_report_subject("pem", 1), shard_entries_subject("pem", 2)})
-        (void)aggregator().handle_broker_message({subject, text}, 1.0, replies, &why);
+        (void)aggregator().broker_message(parse_broker_subject(subject), {subject, text}, 1.0,
+                                          replies, &why);
     for (const std::string& subject : {query_subject("pem"), cutoff_subject("pem")})
-        (void)shard().handle_broker_message({subject, text}, 1.0, replies, &why);
-    AddressedReplies none;
-    (void)aggregator().lockstep_reference(0, 0.5, 2.0, none);
-    aggregator().tick(100.0);
-    shard().tick(100.0);
+        (void)shard().broker_message(parse_broker_subject(subject), {subject, text}, 1.0, replies,
+                                     &why);
+    // The input as a subject: whatever it reads as, a hub takes it or refuses it.
+    (void)aggregator().broker_message(parse_broker_subject(text), {text, "{}"}, 1.0, replies, &why);
+    Replies none;
+    (void)aggregator().reference(0, 0.5, 2.0, none);
+    aggregator().tick(100.0, none);
+    shard().tick(100.0, none);
     // What they would send stays bounded across inputs.
     (void)aggregator().take_published();
     (void)aggregator().take_broker_messages();

@@ -1,17 +1,18 @@
 // SPDX-License-Identifier: MIT
-// The server's logic without the network: registration, sequence numbers, decisions
-// against the reference, and the packet ledger.
-#include "packetgrid/net/device_hub.hpp"
-
+// A whole VPP's hubs without the network: registration, sequence numbers, decisions against
+// the reference, and the packet ledger (OnlineHub), and a lockstep step's deadline
+// (LockstepHub).
 #include <gtest/gtest.h>
 
 #include "net_test_support.hpp"
+#include "packetgrid/net/lockstep_hub.hpp"
+#include "packetgrid/net/online_hub.hpp"
 
 namespace packetgrid::net {
 namespace {
 
-DeviceHubOptions options() {
-    DeviceHubOptions o;
+HubOptions options() {
+    HubOptions o;
     o.credentials = testing::shared_test_credentials();
     o.coordinator.rule = pem::CoordinatorRule::kClosestToReference;
     return o;
@@ -28,9 +29,9 @@ Hello battery(std::uint32_t d) {
 }
 
 template <typename T>
-const T& last(const std::vector<ServerMessage>& r) {
+const T& last(const Replies& r) {
     EXPECT_FALSE(r.empty());
-    return std::get<T>(r.back());
+    return std::get<T>(r.back().second);
 }
 
 // A status report in the protocol's units (W, J) from kW and kWh.
@@ -52,13 +53,13 @@ Status status(std::uint32_t device,
     return s;
 }
 
-ErrorCode last_error(const std::vector<ServerMessage>& r) {
+ErrorCode last_error(const Replies& r) {
     return last<ProtocolError>(r).code;
 }
 
-TEST(DeviceHub, RegistersAuthenticatedDevicesOnly) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, RegistersAuthenticatedDevicesOnly) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, tank(5, "wrong"), 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kUnauthorized);
     hub.handle(1, Request{5, 1, PacketMode::kCharge, 0.5}, 0.0, r);
@@ -73,9 +74,9 @@ TEST(DeviceHub, RegistersAuthenticatedDevicesOnly) {
     EXPECT_EQ(hub.counters().errors, 4);
 }
 
-TEST(DeviceHub, RefusesReplayedAndOutOfOrderSequenceNumbers) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, RefusesReplayedAndOutOfOrderSequenceNumbers) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, tank(5), 0.0, r);
     hub.handle(1, status(5, 10, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
     hub.handle(1, Request{5, 10, PacketMode::kCharge, 0.5}, 0.0, r);
@@ -83,7 +84,7 @@ TEST(DeviceHub, RefusesReplayedAndOutOfOrderSequenceNumbers) {
     hub.handle(1, Request{5, 9, PacketMode::kCharge, 0.5}, 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kReplayedSequence);
     // A device that reconnects keeps its history: the replay stays refused.
-    hub.connection_closed(1, 1.0);
+    hub.connection_closed(1, 1.0, r);
     hub.handle(3, tank(5), 1.0, r);
     hub.handle(3, Request{5, 10, PacketMode::kCharge, 0.5}, 1.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kReplayedSequence);
@@ -93,9 +94,9 @@ TEST(DeviceHub, RefusesReplayedAndOutOfOrderSequenceNumbers) {
 }
 
 // Heat pumps and EV chargers register with kinds of their own and, like tanks, only charge.
-TEST(DeviceHub, HeatPumpsAndEvChargersRegisterAndMayNotDischarge) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, HeatPumpsAndEvChargersRegisterAndMayNotDischarge) {
+    OnlineHub hub(options());
+    Replies r;
     std::uint32_t d = 7;
     for (const DeviceKind kind : {DeviceKind::kHeatPump, DeviceKind::kEvCharger}) {
         Hello h = tank(d);
@@ -109,22 +110,22 @@ TEST(DeviceHub, HeatPumpsAndEvChargersRegisterAndMayNotDischarge) {
     EXPECT_EQ(hub.counters().errors_by_code[static_cast<int>(ErrorCode::kWrongMode)], 2);
 }
 
-TEST(DeviceHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
+    OnlineHub hub(options());
+    Replies r;
     // Ten 4.5 kW tanks reporting 0 kW and no baseline; reference 20 kW: the closest rule
     // grants while |estimate + p - target| shrinks, i.e. 4 packets (18 kW; a 5th gives 22.5).
     for (std::uint32_t d = 0; d < 10; ++d) {
         hub.handle(1, tank(d), 0.0, r);
         hub.handle(1, status(d, 1, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
     }
-    hub.set_reference_mw(0.020);
+    hub.reference(-1, 0.020, 0.0, r);
     hub.begin_period(2.0);
     int grants = 0;
     for (std::uint32_t d = 0; d < 10; ++d) {
         r.clear();
         hub.handle(1, Request{d, 2, PacketMode::kCharge, 0.5}, 2.0, r);
-        grants += std::holds_alternative<Grant>(r.back());
+        grants += std::holds_alternative<Grant>(r.back().second);
     }
     EXPECT_EQ(grants, 4);
     EXPECT_EQ(hub.counters().packets_active, 4);
@@ -132,7 +133,7 @@ TEST(DeviceHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
     // every packet still running is lost.
     hub.handle(1, status(0, 3, DeviceMode::kOptedOut, 4.5, -0.01), 3.0, r);
     EXPECT_EQ(hub.counters().packets_opted_out, 1);
-    hub.connection_closed(1, 4.0);
+    hub.connection_closed(1, 4.0, r);
     const auto& c = hub.counters();
     EXPECT_EQ(c.packets_lost, 3);
     EXPECT_EQ(c.packets_active, 0);
@@ -140,15 +141,15 @@ TEST(DeviceHub, GrantsTowardTheReferenceAndAccountsForEveryPacket) {
               c.packets_active + c.packets_completed + c.packets_opted_out + c.packets_lost);
 }
 
-TEST(DeviceHub, PacketsCompleteAtTheirEndAndStatusesMakeTheState) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, PacketsCompleteAtTheirEndAndStatusesMakeTheState) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, battery(1), 0.0, r);
     hub.handle(1, status(1, 1, DeviceMode::kIdle, 0.0, 0.5, 6.5, 13.0), 0.0, r);
-    hub.set_reference_mw(-0.005);
+    hub.reference(-1, -0.005, 0.0, r);
     hub.begin_period(2.0);
     hub.handle(1, Request{1, 2, PacketMode::kDischarge, 0.5}, 2.0, r);
-    ASSERT_TRUE(std::holds_alternative<Grant>(r.back()));
+    ASSERT_TRUE(std::holds_alternative<Grant>(r.back().second));
     hub.handle(1, status(1, 3, DeviceMode::kDischarging, -5.0, 0.49, 6.4, 13.0), 4.0, r);
     const HubState s = hub.state(4.0);
     EXPECT_DOUBLE_EQ(s.p_mw, -0.005);
@@ -159,17 +160,18 @@ TEST(DeviceHub, PacketsCompleteAtTheirEndAndStatusesMakeTheState) {
     EXPECT_EQ(hub.counters().packets_active, 0);
 }
 
-TEST(DeviceHub, RefusesBadOptions) {
-    DeviceHubOptions o;
+TEST(OnlineHub, RefusesBadOptions) {
+    HubOptions o;
     o.packet_s = 1.0;  // shorter than a period
-    EXPECT_THROW(DeviceHub{o}, std::exception);
+    EXPECT_THROW(OnlineHub{o}, core::ConfigError);
+    EXPECT_THROW(LockstepHub{o}, core::ConfigError);
 }
 
 // D4: a device's credential is its own; presenting another's gets the same refusal as a
 // wrong token, and the real device is never locked out by a stranger's sequence numbers.
-TEST(DeviceHub, AnotherDevicesCredentialIsRefused) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, AnotherDevicesCredentialIsRefused) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, tank(6, testing::device_token(5)), 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kUnauthorized);
     hub.handle(1, Request{6, 9007199254740992ull, PacketMode::kCharge, 0.5}, 0.0, r);
@@ -177,16 +179,16 @@ TEST(DeviceHub, AnotherDevicesCredentialIsRefused) {
     hub.handle(2, tank(6), 0.0, r);
     EXPECT_EQ(last<Welcome>(r).device, 6u);
     hub.handle(2, Request{6, 1, PacketMode::kCharge, 0.5}, 0.0, r);
-    EXPECT_FALSE(std::holds_alternative<ProtocolError>(r.back()))
-        << std::get<ProtocolError>(r.back()).message;
+    EXPECT_FALSE(std::holds_alternative<ProtocolError>(r.back().second))
+        << std::get<ProtocolError>(r.back().second).message;
     // Ids outside the credential file are strangers.
     hub.handle(3, tank(100000), 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kUnauthorized);
 }
 
-TEST(DeviceHub, ARevokedDeviceIsRefusedAtItsNextMessage) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, ARevokedDeviceIsRefusedAtItsNextMessage) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, tank(5), 0.0, r);
     hub.handle(1, status(5, 1, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
     Credentials revoked = testing::test_credentials();
@@ -194,15 +196,15 @@ TEST(DeviceHub, ARevokedDeviceIsRefusedAtItsNextMessage) {
     hub.set_credentials(std::make_shared<const Credentials>(revoked));
     hub.handle(1, Request{5, 2, PacketMode::kCharge, 0.5}, 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kRevoked);
-    hub.connection_closed(1, 0.0);
+    hub.connection_closed(1, 0.0, r);
     hub.handle(2, tank(5), 0.0, r);
     EXPECT_EQ(last_error(r), ErrorCode::kRevoked);
 }
 
 // D14: the first hello fixes a device's kind, rating and capacity.
-TEST(DeviceHub, AHelloCannotChangeWhatADeviceRegistered) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, AHelloCannotChangeWhatADeviceRegistered) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, tank(5), 0.0, r);
     Hello bigger = tank(5);
     bigger.rating_kw = 10000.0;
@@ -216,9 +218,9 @@ TEST(DeviceHub, AHelloCannotChangeWhatADeviceRegistered) {
 }
 
 // D2, D11: a report is bounded by the device's registration; a refused one changes nothing.
-TEST(DeviceHub, ReportsOutsideTheRegistrationAreRefused) {
-    DeviceHub hub(options());
-    std::vector<ServerMessage> r;
+TEST(OnlineHub, ReportsOutsideTheRegistrationAreRefused) {
+    OnlineHub hub(options());
+    Replies r;
     hub.handle(1, tank(5), 0.0, r);
     hub.handle(1, status(5, 1, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
     std::uint64_t seq = 2;
@@ -247,11 +249,11 @@ TEST(DeviceHub, ReportsOutsideTheRegistrationAreRefused) {
 
 // D2: one silent device cannot stop the publication; once its last report is older than
 // the deadline it is counted missing (its last report stands in).
-TEST(DeviceHub, ASilentDeviceIsCountedMissingAndTheStateGoesOn) {
-    DeviceHubOptions o = options();
+TEST(OnlineHub, ASilentDeviceIsCountedMissingAndTheStateGoesOn) {
+    HubOptions o = options();
     o.report_deadline_s = 5.0;
-    DeviceHub hub(o);
-    std::vector<ServerMessage> r;
+    OnlineHub hub(o);
+    Replies r;
     hub.handle(1, tank(0), 0.0, r);
     hub.handle(2, tank(1), 0.0, r);
     std::uint64_t seq = 1;
@@ -271,11 +273,11 @@ TEST(DeviceHub, ASilentDeviceIsCountedMissingAndTheStateGoesOn) {
 }
 
 // A device that says hello and never reports holds the state back only until the deadline.
-TEST(DeviceHub, ADeviceThatNeverReportsHoldsTheStateOnlyUntilTheDeadline) {
-    DeviceHubOptions o = options();
+TEST(OnlineHub, ADeviceThatNeverReportsHoldsTheStateOnlyUntilTheDeadline) {
+    HubOptions o = options();
     o.report_deadline_s = 5.0;
-    DeviceHub hub(o);
-    std::vector<ServerMessage> r;
+    OnlineHub hub(o);
+    Replies r;
     hub.handle(1, tank(0), 0.0, r);
     hub.handle(2, tank(1), 0.0, r);  // never reports
     std::uint64_t seq = 1;
@@ -293,12 +295,11 @@ TEST(DeviceHub, ADeviceThatNeverReportsHoldsTheStateOnlyUntilTheDeadline) {
 }
 
 // Lockstep: a step closes at the report deadline with the silent device counted missing.
-TEST(DeviceHub, LockstepClosesAStepAtItsDeadline) {
-    DeviceHubOptions o = options();
-    o.lockstep = true;
+TEST(LockstepHub, ClosesAStepAtItsDeadline) {
+    HubOptions o = options();
     o.report_deadline_s = 5.0;
-    DeviceHub hub(o);
-    std::vector<ServerMessage> r;
+    LockstepHub hub(o);
+    Replies r;
     hub.handle(1, tank(0), 0.0, r);
     hub.handle(2, tank(1), 0.0, r);
     auto report = [&](std::uint32_t d, std::uint64_t seq, std::int64_t step) {
@@ -309,9 +310,9 @@ TEST(DeviceHub, LockstepClosesAStepAtItsDeadline) {
     report(0, 1, 0);
     report(1, 2, 0);
     report(0, 3, 1);  // device 1 says nothing of step 1
-    hub.tick(1.0);
+    hub.tick(1.0, r);
     EXPECT_TRUE(hub.take_published().empty());
-    hub.tick(6.0);
+    hub.tick(6.0, r);
     const auto p = hub.take_published();
     ASSERT_EQ(p.size(), 1u);
     EXPECT_EQ(p[0].step, 1);
@@ -322,11 +323,11 @@ TEST(DeviceHub, LockstepClosesAStepAtItsDeadline) {
 // The durable part of a hub: what a restarted server restores. Packets still running keep
 // counting in the power until they end; those that ended while it was down complete; the
 // sequence marks stay, so a replay is refused; grants = active + completed + opted_out + lost.
-TEST(DeviceHub, RestoresItsLedgerAndSequenceMarks) {
-    DeviceHubOptions o = options();
+TEST(OnlineHub, RestoresItsLedgerAndSequenceMarks) {
+    HubOptions o = options();
     o.coordinator.rule = pem::CoordinatorRule::kGrantAll;
-    DeviceHub first(o);
-    std::vector<ServerMessage> r;
+    OnlineHub first(o);
+    Replies r;
     for (std::uint32_t d = 0; d < 4; ++d) {
         first.handle(1, tank(d), 0.0, r);
         first.handle(1, status(d, 1, DeviceMode::kIdle, 0.0, 0.5), 0.0, r);
@@ -335,11 +336,11 @@ TEST(DeviceHub, RestoresItsLedgerAndSequenceMarks) {
     for (std::uint32_t d = 0; d < 3; ++d)
         first.handle(1, Request{d, 2, PacketMode::kCharge, 0.5}, 2.0, r);
     ASSERT_EQ(first.counters().packets_active, 3);
-    const DurableHub saved = first.take_changes();
+    const DurableHub saved = first.take_changes(true);
     EXPECT_EQ(saved.devices.size(), 4u);
-    EXPECT_TRUE(first.take_changes().devices.empty());  // nothing changed since
+    EXPECT_TRUE(first.take_changes(true).devices.empty());  // nothing changed since
 
-    DeviceHub second(o);
+    OnlineHub second(o);
     second.restore(saved, 100.0);  // "killed" at t = 2 s, back at 100 s: 180 s packets run on
     const auto& c = second.counters();
     EXPECT_EQ(c.recovered_packets, 3);
@@ -352,9 +353,9 @@ TEST(DeviceHub, RestoresItsLedgerAndSequenceMarks) {
     EXPECT_EQ(last_error(r), ErrorCode::kReplayedSequence);
     // Still running: a new request is denied (the device has its packet).
     second.handle(2, Request{0, 3, PacketMode::kCharge, 0.5}, 100.0, r);
-    EXPECT_TRUE(std::holds_alternative<Deny>(r.back()));
+    EXPECT_TRUE(std::holds_alternative<Deny>(r.back().second));
 
-    DeviceHub late(o);
+    OnlineHub late(o);
     late.restore(saved, 400.0);  // back after the packets' end: they completed while down
     EXPECT_EQ(late.counters().packets_active, 0);
     EXPECT_EQ(late.counters().packets_completed, 3);

@@ -282,7 +282,7 @@ namespace {
 // the grid side at once rather than left to its timeout.
 TEST(VppServer, LockstepPublishesCompleteStepsAndTellsTheGridWhenOneCannotComplete) {
     VppServerOptions o = server_options();
-    o.vpps.front().lockstep = true;
+    o.lockstep = true;
     VppServer server(o);
     server.start();
     WsClient grid;

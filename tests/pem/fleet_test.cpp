@@ -178,14 +178,18 @@ TEST(Fleet, DeviceRecordsSumToTheFleetsStatisticsBitForBit) {
     o.fleet = small_fleet(5000, 300);  // two water-heater blocks, one battery block
     o.fleet.burn_in_h = 0.5;
     core::ThreadPool pool(2);
-    FleetVpp plain(o, 5, &pool), recorded(o, 5, &pool);
-    recorded.fleet_for_emulation().record_devices(true);
+    // The emulator's way: its own fleet and a coordinator standing in for the VPP's.
+    FleetVpp plain(o, 5, &pool);
+    Fleet f(o.fleet, 5, &pool);
+    Coordinator coordinator(o.coordinator, 5, f.packet_steps(), f.device_step_s());
+    f.record_devices(true);
     plain.burn_in();
-    recorded.burn_in();
-    const Fleet& f = recorded.fleet();
+    burn_in_fleet(f, coordinator, o, f.burn_in_steps());
+    std::vector<std::uint8_t> granted;
     for (int k = 0; k < 300; ++k) {
         const double p_ref = 0.5 * std::sin(k / 40.0);
-        const auto a = plain.step(p_ref), b = recorded.step(p_ref);
+        const auto a = plain.step(p_ref);
+        const auto b = step_fleet(f, coordinator, p_ref, false, o.offer_mw, granted);
         ASSERT_EQ(a.p_total_mw, b.p_total_mw) << k;
         ASSERT_EQ(a.p_ch_max_mw, b.p_ch_max_mw) << k;
         // The devices' records added in reverse order, split in two halves summed apart

@@ -25,14 +25,24 @@ add_custom_command(OUTPUT ${web_assets}
     DEPENDS ${web_files} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
     COMMENT "Embedding the dashboard (web/)" VERBATIM)
 packetgrid_module(net
-    SOURCES protocol.cpp grid_protocol.cpp device_hub.cpp vpp_server.cpp ws_client.cpp
-            emulator.cpp grid_link.cpp bridge.cpp layout.cpp credentials.cpp endpoint.cpp
-            detail/flat_json.cpp detail/sqlite.cpp detail/tls.cpp detail/state_store.cpp
-            detail/operator_api.cpp detail/server_core.cpp detail/hub_registry.cpp
-            detail/lockstep_policy.cpp detail/aggregator_policy.cpp detail/server_broker.cpp
-            nats_connection.cpp shard_protocol.cpp shard_reports.cpp mqtt_client.cpp
-            detail/ui_feed.cpp detail/ui_logins.cpp
-            detail/web_assets.cpp ${web_assets}
-    PUBLIC packetgrid::pem packetgrid::sim
+    SOURCES protocol.cpp grid_protocol.cpp credentials.cpp endpoint.cpp loopback_ports.cpp
+            # the hubs: one VPP as a server runs it, without the network
+            hub_options.cpp device_hub_base.cpp online_hub.cpp lockstep_hub.cpp shard_hub.cpp
+            aggregator_hub.cpp
+            detail/hub_registry.cpp detail/device_intake.cpp detail/online_policy.cpp
+            detail/lockstep_policy.cpp detail/shard_steps.cpp detail/aggregator_policy.cpp
+            # the server: a listener and its channels
+            vpp_server.cpp detail/server_core.cpp detail/served_hubs.cpp detail/listener.cpp
+            detail/device_channel.cpp detail/grid_channel.cpp detail/api_channel.cpp
+            detail/ui_channel.cpp detail/broker_channel.cpp detail/server_status.cpp
+            detail/durable_ledger.cpp detail/operator_api.cpp detail/state_store.cpp
+            detail/sqlite.cpp detail/ui_feed.cpp detail/ui_logins.cpp detail/web_assets.cpp
+            detail/flat_json.cpp ${web_assets}
+            # clients and transports
+            ws_client.cpp detail/connector.cpp detail/tls.cpp device_transport.cpp
+            mqtt_client.cpp emulator.cpp grid_link.cpp bridge.cpp
+            # the sharded VPP's coordination plane
+            nats_connection.cpp broker_subjects.cpp shard_protocol.cpp shard_reports.cpp
+    PUBLIC packetgrid::pem
     PRIVATE Boost::headers Threads::Threads nlohmann_json::nlohmann_json fmt::fmt
             OpenSSL::SSL OpenSSL::Crypto SQLite::SQLite3 PkgConfig::NATS PkgConfig::MOSQUITTO)

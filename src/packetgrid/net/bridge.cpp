@@ -13,7 +13,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/detail/asio.hpp"
-#include "packetgrid/net/detail/tls.hpp"
+#include "packetgrid/net/detail/connector.hpp"
 
 namespace packetgrid::net {
 
@@ -60,10 +60,7 @@ using DownStream = websocket::stream<beast::tcp_stream>;
 using PlainUp = websocket::stream<beast::tcp_stream>;
 using TlsUp = websocket::stream<beast::ssl_stream<beast::tcp_stream>>;
 
-std::chrono::steady_clock::duration seconds(double s) {
-    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(s));
-}
+using detail::seconds;
 
 // One grid connection and its own connection to the server (`Up`: plain or TLS).
 template <class Up>
@@ -102,29 +99,16 @@ class Relay : public std::enable_shared_from_this<Relay<Up>> {
         up_ = make_up();
         up_ready_ = false;
         ++generation_;
-        beast::error_code ec;
-        const auto address = asio::ip::make_address(o_.server.host, ec);
-        if (ec) return fail(ec);
-        if constexpr (!std::is_same_v<Up, PlainUp>)
-            detail::set_server_name(up_->next_layer().native_handle(), o_.server.host);
-        beast::get_lowest_layer(*up_).expires_after(seconds(o_.timeout_s));
-        beast::get_lowest_layer(*up_).async_connect(
-            tcp::endpoint(address, o_.server.port),
-            [self = this->shared_from_this(), g = generation_](beast::error_code e) {
+        detail::async_connect(
+            up_->next_layer(), o_.server, o_.timeout_s,
+            [self = this->shared_from_this(), g = generation_](const detail::ConnectOutcome& c) {
                 if (g != self->generation_) return;
-                if (e) return self->up_lost();
-                if constexpr (std::is_same_v<Up, PlainUp>) {
-                    self->handshake_up(g);
-                } else {
-                    self->up_->next_layer().async_handshake(ssl::stream_base::client,
-                                                            [self, g](beast::error_code t) {
-                                                                if (t) return self->up_lost();
-                                                                self->handshake_up(g);
-                                                            });
-                }
+                if (!c) return self->up_lost();
+                self->handshake_up(g);
             });
     }
     void handshake_up(std::uint64_t g) {
+        beast::get_lowest_layer(*up_).expires_after(seconds(o_.timeout_s));
         up_->async_handshake(fmt::format("{}:{}", o_.server.host, o_.server.port), "/ws/grid",
                              [self = this->shared_from_this(), g](beast::error_code h) {
                                  if (g != self->generation_) return;

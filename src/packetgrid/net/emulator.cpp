@@ -10,11 +10,10 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
-#include "packetgrid/net/layout.hpp"
+#include "packetgrid/core/speed.hpp"
+#include "packetgrid/net/device_transport.hpp"
 #include "packetgrid/net/protocol.hpp"
 #include "packetgrid/net/shard_protocol.hpp"
-#include "packetgrid/net/ws_client.hpp"
-#include "packetgrid/sim/pacer.hpp"
 
 namespace packetgrid::net {
 
@@ -22,7 +21,7 @@ bool EmulatorOptions::is_valid(core::Refusal* why) const {
     PG_CHECK_OPTION(why, connections, connections >= 0);
     PG_CHECK_OPTION(why, shards, shards >= 1 && shards <= 1024);
     PG_CHECK_OPTION(why, steps, steps >= 0);
-    PG_CHECK_OPTION(why, speed, speed == 0.0 || sim::is_valid_speed(speed));
+    PG_CHECK_OPTION(why, speed, speed == 0.0 || core::is_valid_speed(speed));
     PG_CHECK_OPTION(why, timeout_s, timeout_s > 0.0 && timeout_s <= 600.0);
     PG_CHECK_OPTION(why, backoff_initial_s, backoff_initial_s > 0.0);
     PG_CHECK_OPTION(why, backoff_max_s, backoff_max_s >= backoff_initial_s);
@@ -65,53 +64,10 @@ DeviceMode device_mode(pem::Mode m) {
     return DeviceMode::kIdle;
 }
 
-// A link's way to its shard: a WebSocket, or its two topics through the broker (MQTT).
-class LinkTransport {
-  public:
-    void open_ws(const Endpoint& server, double timeout_s) {
-        mqtt_.reset();
-        ws_ = WsClient();
-        ws_.connect(server, "/ws/device", timeout_s);
-    }
-    void open_mqtt(MqttOptions o, const std::string& vpp, int shard, const std::string& client) {
-        ws_ = WsClient();
-        o.client_id = fmt::format("pg-{}-{}-{}", vpp, shard, client);
-        mqtt_ = std::make_unique<MqttClient>(o);
-        mqtt_->subscribe(device_down_topic(vpp, shard, client));
-        online_ = shard_online_topic(vpp, shard);
-        mqtt_->subscribe(online_);
-        up_ = device_up_topic(vpp, shard, client);
-    }
-    void send(const std::string& frame, double timeout_s) {
-        if (mqtt_)
-            mqtt_->publish(up_, frame);
-        else
-            ws_.send(frame, timeout_s);
-    }
-    // Through the broker the link outlives its shard: the shard's word that it started
-    // again is what a broken WebSocket says directly.
-    std::optional<std::string> receive(double timeout_s) {
-        if (!mqtt_) return ws_.receive(timeout_s);
-        std::string topic;
-        auto frame = mqtt_->receive(timeout_s, &topic);
-        if (frame && topic == online_) throw core::IoError("the shard started again");
-        return frame;
-    }
-    void close() {
-        mqtt_.reset();
-        ws_.close();
-    }
-
-  private:
-    WsClient ws_;
-    std::unique_ptr<MqttClient> mqtt_;
-    std::string up_, online_;
-};
-
 // One connection and the devices it carries (in id order), to one shard (or server).
 struct Link {
-    LinkTransport ws;
-    std::size_t server = 0;  // its shard
+    std::unique_ptr<DeviceTransport> transport;  // null while down
+    std::size_t server = 0;                      // its shard
     std::vector<std::uint32_t> devices;
     bool up = false;
     double backoff_s = 0.0;
@@ -124,8 +80,15 @@ struct Link {
 
 class Emulator {
   public:
-    Emulator(pem::FleetVpp& vpp, const EmulatorOptions& o)
-        : vpp_(vpp), fleet_(vpp.fleet_for_emulation()), o_(o) {
+    Emulator(const pem::FleetVppOptions& vpp,
+             std::uint64_t seed,
+             core::ThreadPool* pool,
+             const EmulatorOptions& o)
+        : vpp_(vpp),
+          fleet_(vpp.fleet, seed, pool),
+          burn_in_coordinator_(
+              vpp.coordinator, seed, fleet_.packet_steps(), fleet_.device_step_s()),
+          o_(o) {
         if (o_.shard_servers.empty()) o_.shard_servers = {o_.server};
         per_device_ = o.connections == 0;
         // Each shard's devices (all of them for a whole server), in K links.
@@ -166,11 +129,12 @@ class Emulator {
         // baseline is the one before), so the devices report the burn-in's last two.
         std::vector<Status> first_statuses;
         if (o_.lockstep) {
-            vpp_.burn_in_until(lockstep_first_step(vpp_.options().fleet));
+            pem::burn_in_fleet(fleet_, burn_in_coordinator_, vpp_,
+                               vpp_.fleet.lockstep_first_step());
             for (std::uint32_t d = 0; d < fleet_.size(); ++d)
                 first_statuses.push_back(status_of(d, 0));
         }
-        vpp_.burn_in();
+        pem::burn_in_fleet(fleet_, burn_in_coordinator_, vpp_, fleet_.burn_in_steps());
         const auto start = clock::now();
         for (auto& s : links_) connect(s, /*first=*/true);
         if (o_.lockstep) {
@@ -187,22 +151,30 @@ class Emulator {
                             static_cast<double>(k + 1) * fleet_.device_step_s() / o_.speed)));
             }
         }
-        for (auto& s : links_) s.ws.close();
+        for (auto& s : links_) close_transport(s);
         report_.wall_s = std::chrono::duration<double>(clock::now() - start).count();
         return report_;
     }
 
   private:
     bool stopped() const { return o_.stop != nullptr && o_.stop->load(); }
+    // Closed politely, and gone (through the broker the client then disconnects).
+    static void close_transport(Link& s) {
+        if (!s.transport) return;
+        s.transport->close();
+        s.transport.reset();
+    }
     void connect(Link& s, bool first) {
         try {
+            close_transport(s);
             if (o_.transport == EmulatorOptions::Transport::kMqtt)
                 // The link's topic is named after its first device: one of its own for a
                 // device alone, unique among links since the links partition the devices.
-                s.ws.open_mqtt(o_.mqtt, o_.vpp, static_cast<int>(s.server),
-                               fmt::format("{}{}", per_device_ ? "d" : "l", s.devices.front()));
+                s.transport = connect_device_mqtt(
+                    o_.mqtt, o_.vpp, static_cast<int>(s.server),
+                    fmt::format("{}{}", per_device_ ? "d" : "l", s.devices.front()));
             else
-                s.ws.open_ws(o_.shard_servers[s.server], o_.timeout_s);
+                s.transport = connect_device_websocket(o_.shard_servers[s.server], o_.timeout_s);
             std::vector<DeviceMessage> hellos;
             for (const std::uint32_t d : s.devices) {
                 const pem::DeviceReading r = fleet_.device(d);
@@ -216,8 +188,8 @@ class Emulator {
                     hellos.begin() + static_cast<std::ptrdiff_t>(i),
                     hellos.begin() +
                         static_cast<std::ptrdiff_t>(std::min(hellos.size(), i + kItemsPerFrame)));
-                s.ws.send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
-                const auto reply = s.ws.receive(o_.timeout_s);
+                s.transport->send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
+                const auto reply = s.transport->receive(o_.timeout_s);
                 if (!reply) throw core::IoError("no reply to hello");
                 count_errors(*reply);
             }
@@ -287,7 +259,7 @@ class Emulator {
         for (auto& s : links_) {
             if (!s.up) continue;
             try {
-                s.ws.send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
+                s.transport->send(encode_device_frame({Heartbeat{}}, false), o_.timeout_s);
             } catch (const core::IoError&) {
                 s.up = false;
             }
@@ -296,7 +268,7 @@ class Emulator {
             while (s.up) {
                 std::optional<std::string> reply;
                 try {
-                    reply = s.ws.receive(o_.timeout_s);
+                    reply = s.transport->receive(o_.timeout_s);
                 } catch (const core::IoError&) {
                     break;  // the shard went with its devices' last step
                 }
@@ -319,7 +291,7 @@ class Emulator {
     void link_lost(Link& s) {
         s.up = false;
         s.next_try = clock::now();
-        s.ws.close();
+        close_transport(s);
     }
     void reopen_links() {
         for (auto& s : links_)
@@ -374,7 +346,7 @@ class Emulator {
                 sent[i] = end;
                 more |= end < total;
                 try {
-                    s.ws.send(encode_device_frame(frame, !per_device_), o_.timeout_s);
+                    s.transport->send(encode_device_frame(frame, !per_device_), o_.timeout_s);
                 } catch (const core::IoError&) {
                     report_.requests_while_down += static_cast<std::int64_t>(n_requests);
                     sent[i] = total;
@@ -396,7 +368,7 @@ class Emulator {
         for (std::size_t i = 0; i < items.size(); i += kItemsPerFrame) {
             const std::span<const DeviceMessage> chunk(items.data() + i,
                                                        std::min(items.size() - i, kItemsPerFrame));
-            s.ws.send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
+            s.transport->send(encode_device_frame(chunk, !per_device_), o_.timeout_s);
         }
     }
 
@@ -405,7 +377,7 @@ class Emulator {
         for (;;) {
             std::optional<std::string> reply;
             try {
-                reply = s.ws.receive(o_.timeout_s);
+                reply = s.transport->receive(o_.timeout_s);
             } catch (const core::IoError&) {
                 return link_lost(s);
             }
@@ -493,7 +465,7 @@ class Emulator {
             }
             try {
                 for (const auto& f : s.frames) {
-                    s.ws.send(f, o_.timeout_s);
+                    s.transport->send(f, o_.timeout_s);
                     s.sent_at.push_back(clock::now());
                 }
             } catch (const core::IoError&) {
@@ -522,7 +494,7 @@ class Emulator {
             if (per_device_ && !s.carries_requests[i]) continue;
             std::optional<std::string> reply;
             try {
-                reply = s.ws.receive(o_.timeout_s);
+                reply = s.transport->receive(o_.timeout_s);
             } catch (const core::IoError&) {
             }
             if (!reply) {
@@ -562,8 +534,10 @@ class Emulator {
         }
     };
 
-    pem::FleetVpp& vpp_;
-    pem::Fleet& fleet_;
+    const pem::FleetVppOptions& vpp_;
+    pem::Fleet fleet_;
+    // Stands in for the VPP's coordinator over the burn-in, as the in-process VPP's own does.
+    pem::Coordinator burn_in_coordinator_;
     EmulatorOptions o_;
     bool per_device_ = false;
     std::vector<Link> links_;
@@ -576,11 +550,13 @@ class Emulator {
 
 }  // namespace
 
-EmulatorReport run_emulator(pem::FleetVpp& vpp,
+EmulatorReport run_emulator(const pem::FleetVppOptions& fleet,
+                            std::uint64_t seed,
+                            core::ThreadPool* pool,
                             const EmulatorOptions& options,
                             const std::function<void(const EmulatorReport&)>& on_step) {
     core::require_valid(options, "emulate");
-    return Emulator(vpp, options).run(on_step);
+    return Emulator(fleet, seed, pool, options).run(on_step);
 }
 
 }  // namespace packetgrid::net

@@ -46,7 +46,7 @@ struct EmulatorOptions {
     int connections = 1;
     /// Device steps to run; the fleet's step length sets the period.
     std::int64_t steps = 0;
-    /// Pace: 1 = real time, 10 = ten times faster (sim::is_valid_speed); 0 = unpaced, as
+    /// Pace: 1 = real time, 10 = ten times faster (core::is_valid_speed); 0 = unpaced, as
     /// fast as the replies come.
     double speed = 1.0;
     /// Lockstep (packetgrid hil --lockstep): the devices report their last two burn-in
@@ -73,11 +73,14 @@ struct EmulatorReport {
     double wall_s = 0.0;
 };
 
-/// Burns the fleet in (its own coordinator standing in for the VPP before t = 0, as
-/// in-process) and runs it against the server. `on_step` (may be empty) is called after
+/// Makes the devices of fleet VPP `fleet` with its `seed` (what the in-process VPP's are),
+/// burns them in (a coordinator of the VPP's rule standing in for the VPP before t = 0, as
+/// in-process) and runs them against the server. `on_step` (may be empty) is called after
 /// each step. Throws core::IoError if the server cannot be reached at the start or, in
 /// lockstep, stops answering.
-EmulatorReport run_emulator(pem::FleetVpp& vpp,
+EmulatorReport run_emulator(const pem::FleetVppOptions& fleet,
+                            std::uint64_t seed,
+                            core::ThreadPool* pool,
                             const EmulatorOptions& options,
                             const std::function<void(const EmulatorReport&)>& on_step = {});
 

@@ -15,7 +15,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/detail/asio.hpp"
-#include "packetgrid/net/detail/tls.hpp"
+#include "packetgrid/net/detail/connector.hpp"
 
 namespace packetgrid::net {
 
@@ -28,6 +28,9 @@ bool GridLinkOptions::is_valid(core::Refusal* why) const {
 
 namespace {
 
+using PlainWs = websocket::stream<beast::tcp_stream>;
+using TlsWs = websocket::stream<detail::TlsTcpStream>;
+
 // The WebSocket to /ws/grid, on its own network thread; `WS` is plain or over TLS.
 template <class WS>
 class WebSocketTransport final : public GridTransport {
@@ -38,8 +41,7 @@ class WebSocketTransport final : public GridTransport {
     }
     ~WebSocketTransport() override {
         asio::post(ioc_, [this] {
-            beast::error_code ec;
-            beast::get_lowest_layer(ws_).close(ec);
+            beast::get_lowest_layer(ws_).close();
             ioc_.stop();
         });
         if (thread_.joinable()) thread_.join();
@@ -60,7 +62,7 @@ class WebSocketTransport final : public GridTransport {
 
   private:
     WS make_stream() {
-        if constexpr (std::is_same_v<WS, websocket::stream<tcp::socket>>)
+        if constexpr (std::is_same_v<WS, PlainWs>)
             return WS(ioc_);
         else
             return WS(ioc_, *tls_);
@@ -68,43 +70,28 @@ class WebSocketTransport final : public GridTransport {
     // Connect, TLS and WebSocket handshakes on the network thread, bounded by the timeout.
     void connect(const GridLinkOptions& options) {
         const Endpoint& server = options.server;
-        beast::error_code ec;
-        const auto address = asio::ip::make_address(server.host, ec);
-        if (ec) throw core::IoError(fmt::format("{}: bad address", where_));
-        if constexpr (!std::is_same_v<WS, websocket::stream<tcp::socket>>)
-            if (!detail::set_server_name(ws_.next_layer().native_handle(), server.host))
-                throw core::IoError(fmt::format("{}: cannot set the server name", where_));
         std::promise<std::string> connected;
         auto ready = connected.get_future();
-        auto handshake = [&] {
-            ws_.async_handshake(
-                fmt::format("{}:{}", server.host, server.port), "/ws/grid",
-                [&](beast::error_code h) {
-                    connected.set_value(h ? "handshake failed: " + h.message() : "");
-                });
-        };
-        beast::get_lowest_layer(ws_).async_connect(
-            tcp::endpoint(address, server.port), [&](beast::error_code e) {
-                if (e) return connected.set_value("cannot connect: " + e.message());
-                beast::get_lowest_layer(ws_).set_option(tcp::no_delay(true));
-                if constexpr (std::is_same_v<WS, websocket::stream<tcp::socket>>) {
-                    handshake();
-                } else {
-                    ws_.next_layer().async_handshake(
-                        ssl::stream_base::client, [&](beast::error_code t) {
-                            if (t)
-                                return connected.set_value("TLS handshake failed: " + t.message());
-                            handshake();
-                        });
-                }
+        detail::async_connect(
+            ws_.next_layer(), server, options.timeout_s, [&](const detail::ConnectOutcome& c) {
+                if (!c) return connected.set_value(c.message());
+                ws_.async_handshake(
+                    fmt::format("{}:{}", server.host, server.port), "/ws/grid",
+                    [&](beast::error_code h) {
+                        connected.set_value(h ? "handshake failed: " + h.message() : "");
+                    });
             });
         thread_ = std::thread([this] { ioc_.run(); });
         std::string failure = "connect timed out";
-        if (ready.wait_for(std::chrono::duration<double>(options.timeout_s)) ==
+        if (ready.wait_for(std::chrono::duration<double>(2.0 * options.timeout_s)) ==
             std::future_status::ready)
             failure = ready.get();
         if (!failure.empty()) {
-            asio::post(ioc_, [this] { ioc_.stop(); });
+            asio::post(ioc_, [this] {
+                beast::error_code ec;
+                beast::get_lowest_layer(ws_).socket().close(ec);
+                ioc_.stop();
+            });
             thread_.join();
             throw core::IoError(fmt::format("{}: {}", where_, failure));
         }
@@ -147,9 +134,8 @@ class WebSocketTransport final : public GridTransport {
 std::unique_ptr<GridTransport> connect_grid_websocket(const GridLinkOptions& options) {
     core::require_valid(options, "grid link");
     if (!options.server.tls)
-        return std::make_unique<WebSocketTransport<websocket::stream<tcp::socket>>>(options,
-                                                                                    std::nullopt);
-    return std::make_unique<WebSocketTransport<websocket::stream<beast::ssl_stream<tcp::socket>>>>(
+        return std::make_unique<WebSocketTransport<PlainWs>>(options, std::nullopt);
+    return std::make_unique<WebSocketTransport<TlsWs>>(
         options, detail::client_tls_context(options.server.ca_file));
 }
 
@@ -301,7 +287,7 @@ std::vector<std::string> GridLink::take_commands() {
 RemoteVpp::RemoteVpp(GridLink& link, std::string name, double period_s, std::int64_t devices)
     : link_(link), name_(std::move(name)), period_s_(period_s), devices_(devices) {}
 
-void RemoteVpp::burn_in() {
+void RemoteVpp::burn_in(const std::atomic<bool>*) {
     const GridServerMessage m = link_.wait_state(name_, 0);
     step_ = m.step;
     report_ = m.report;

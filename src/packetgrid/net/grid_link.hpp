@@ -104,7 +104,7 @@ class RemoteVpp final : public pem::Vpp {
     /// carries no device list).
     RemoteVpp(GridLink& link, std::string name, double period_s, std::int64_t devices);
     /// Waits for the server's first state (the devices' state at t = 0, after their burn-in).
-    void burn_in() override;
+    void burn_in(const std::atomic<bool>* stop = nullptr) override;
     double period_s() const override { return period_s_; }
     const pem::VirtualBatteryReport& step(double p_ref_mw) override;
     const pem::VirtualBatteryReport& report() const override { return report_; }

@@ -15,21 +15,6 @@ std::string mqtt_url(const MqttOptions& o) {
     return fmt::format("mqtt://{}:{}", o.host, o.port);
 }
 
-std::string device_up_topic(const std::string& vpp, int shard, const std::string& client) {
-    return fmt::format("pg/v1/{}/dev/{}/{}/up", vpp, shard, client);
-}
-std::string device_down_topic(const std::string& vpp, int shard, const std::string& client) {
-    return fmt::format("pg/v1/{}/dev/{}/{}/down", vpp, shard, client);
-}
-
-std::string shard_online_topic(const std::string& vpp, int shard) {
-    return fmt::format("pg/v1/{}/shard/{}/online", vpp, shard);
-}
-
-std::string shard_online_subject(const std::string& vpp, int shard) {
-    return fmt::format("pg.v1.{}.shard.{}.online", vpp, shard);
-}
-
 namespace {
 std::once_flag g_lib_init;
 }  // namespace

@@ -28,19 +28,6 @@ struct MqttOptions {
 /// "mqtt://host:port", as errors name the broker.
 std::string mqtt_url(const MqttOptions& o);
 
-/// The topics of one device link through the broker: the shard it is enrolled in reads
-/// `pg/v1/<vpp>/dev/<shard>/<client>/up` (NATS subject `pg.v1.<vpp>.dev.<shard>.<client>.up`)
-/// and answers on `.../down`. `client` is the device's id for a device of its own, or a
-/// name for a link that batches many.
-std::string device_up_topic(const std::string& vpp, int shard, const std::string& client);
-std::string device_down_topic(const std::string& vpp, int shard, const std::string& client);
-/// Where a shard that serves devices through the broker says it has (re)started:
-/// `pg/v1/<vpp>/shard/<shard>/online`, published once its subscriptions are in place. A
-/// device link that hears it knows the shard forgot it (a lockstep device says hello again).
-std::string shard_online_topic(const std::string& vpp, int shard);
-/// The same as a NATS subject (NATS maps an MQTT topic's '/' to '.').
-std::string shard_online_subject(const std::string& vpp, int shard);
-
 class MqttClient {
   public:
     /// Connects; throws core::IoError naming mqtt_url() if the broker does not accept the

@@ -107,22 +107,6 @@ int shard_of_device(std::uint32_t device, int shards) {
     return static_cast<int>(z % static_cast<std::uint64_t>(shards));
 }
 
-std::string shard_report_subject(const std::string& vpp, int shard) {
-    return fmt::format("pg.v1.{}.shard.{}.report", vpp, shard);
-}
-std::string shard_entries_subject(const std::string& vpp, int shard) {
-    return fmt::format("pg.v1.{}.shard.{}.entries", vpp, shard);
-}
-std::string query_subject(const std::string& vpp) {
-    return fmt::format("pg.v1.{}.agg.query", vpp);
-}
-std::string cutoff_subject(const std::string& vpp) {
-    return fmt::format("pg.v1.{}.agg.cutoff", vpp);
-}
-std::string shard_wildcard(const std::string& vpp) {
-    return fmt::format("pg.v1.{}.shard.>", vpp);
-}
-
 std::string encode(const ShardReport& m) {
     json sums = json::object();
     pem::StepSums s = m.sums;

@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "packetgrid/net/broker_subjects.hpp"
 #include "packetgrid/pem/grant_cutoff.hpp"
 #include "packetgrid/pem/step_sums.hpp"
 
@@ -58,13 +59,6 @@ struct CutoffDecision {
 /// The shard a device is enrolled in: a stable hash of its id (the same on every machine
 /// and in every release of protocol v1), spread evenly over `shards`.
 int shard_of_device(std::uint32_t device, int shards);
-
-std::string shard_report_subject(const std::string& vpp, int shard);
-std::string shard_entries_subject(const std::string& vpp, int shard);
-std::string query_subject(const std::string& vpp);
-std::string cutoff_subject(const std::string& vpp);
-/// Everything the aggregator of `vpp` listens to (`pg.v1.<vpp>.shard.>`).
-std::string shard_wildcard(const std::string& vpp);
 
 std::string encode(const ShardReport& m);
 std::string encode(const CutoffQuery& m);

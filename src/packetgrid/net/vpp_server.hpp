@@ -3,7 +3,7 @@
 // `packetgrid vpp-server`: the VPP as a live server (docs/protocol.md, docs/security.md).
 //
 // Devices connect over WebSocket at /ws/device and speak the protocol of protocol.hpp, each
-// with its own credential; each VPP's DeviceHub decides their requests with the same
+// with its own credential; each VPP's hub (hub.hpp) decides their requests with the same
 // pem::Coordinator as in-process. The grid side (the grid process, through the bridge)
 // connects at /ws/grid with the grid credential: it gets each VPP's state every period and
 // sends references. An operator reads the live state at GET /api/state (viewer role), sets a
@@ -23,8 +23,9 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/credentials.hpp"
-#include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/net/hub_options.hpp"
 #include "packetgrid/net/nats_connection.hpp"
+#include "packetgrid/pem/coordinator.hpp"
 
 namespace packetgrid::net {
 
@@ -34,7 +35,15 @@ struct VppServerOptions {
     /// TCP port; 0 picks a free one (see VppServer::port()).
     std::uint16_t port = 8750;
     /// One hub per VPP; a device's hello names its VPP (the first one by default).
-    std::vector<DeviceHubOptions> vpps = {DeviceHubOptions{}};
+    std::vector<HubOptions> vpps = {HubOptions{}};
+    /// The part of its VPPs this server plays (docs/scale-out.md): all of each (whole), one
+    /// shard of them, or the aggregator of the shards.
+    HubRole role = HubRole::kWhole;
+    /// A whole VPP decides in lockstep with the grid (packetgrid hil --lockstep) instead of
+    /// online on the server's clock; a shard and an aggregator always do.
+    bool lockstep = false;
+    /// A shard's place (shard of shards); an aggregator's shard count (shards).
+    int shard = 0, shards = 1;
     /// PEM certificate chain and private key: serve https and wss only. Both or neither.
     std::filesystem::path tls_cert, tls_key;
     /// Serve plaintext on an address that is not loopback. Refused without it: credentials
@@ -72,8 +81,8 @@ struct VppServerOptions {
     /// Checks an operator command (POST /api/control, JSON text) before it is forwarded to
     /// the grid process; false with `why` refuses it (400). Empty: forwarded unchecked.
     std::function<bool(const std::string& command, std::string* why)> check_command;
-    /// The broker of a sharded VPP (docs/scale-out.md): used when a hub is a shard or an
-    /// aggregator, whose start fails with a BrokerError naming the URL if no server answers.
+    /// The broker of a sharded VPP (docs/scale-out.md): used by a shard or an aggregator,
+    /// whose start fails with a BrokerError naming the URL if no server answers.
     NatsOptions nats;
     /// A shard also takes devices through the broker: MQTT devices publish their frames on
     /// `pg/v1/<vpp>/dev/<shard>/<client>/up` and read the replies on `.../down`
@@ -84,35 +93,19 @@ struct VppServerOptions {
     /// not hold (the plotting library) stay the embedded ones.
     std::filesystem::path web_root;
     bool is_valid(core::Refusal* why = nullptr) const;
-    /// Whether a hub is a shard or an aggregator (the server then needs the broker).
-    bool sharded() const;
-};
-
-/// Server-wide counters (the hubs keep their own).
-struct ServerCounters {
-    std::int64_t connections_accepted = 0, connections_refused = 0, connections_open = 0;
-    std::int64_t frames = 0, items = 0;
-    std::int64_t oversize_closes = 0, rate_limited_frames = 0, timeouts = 0;
-    std::int64_t http_requests = 0, http_errors = 0;
-    /// Connections closed for speaking before a hello, for not reading their replies, for a
-    /// revoked credential; TLS handshakes that failed; accept errors (out of descriptors);
-    /// exceptions caught at a session's boundary.
-    std::int64_t unauthenticated_closes = 0, slow_consumer_closes = 0, revoked_closes = 0;
-    std::int64_t tls_failures = 0, accept_errors = 0, handler_exceptions = 0;
-    /// Durable state: transactions written.
-    std::int64_t state_commits = 0;
-    /// Broker messages for no hub of this server (another VPP's subject); device links seen
-    /// through the broker (MQTT clients).
-    std::int64_t broker_unrouted = 0, broker_device_links = 0;
+    /// Whether this server is a shard or an aggregator (it then needs the broker).
+    bool sharded() const { return role != HubRole::kWhole; }
+    /// Whether its hubs decide in lockstep.
+    bool decides_in_lockstep() const { return lockstep || sharded(); }
 };
 
 class VppServer {
   public:
     /// Throws core::ConfigError for invalid options (a plaintext bind off loopback without
     /// allow_plaintext, open devices off loopback), core::IoError for unreadable TLS or
-    /// credential files. `warm` (optional, per VPP, may hold nulls) starts a hub's
-    /// coordinator from a copy (DeviceHub::warm_start). With a state file the hubs are
-    /// restored from it.
+    /// credential files. `warm` (optional, per VPP, may hold nulls) starts a lockstep hub's
+    /// or an aggregator's coordinator from a copy (LockstepHub::warm_start). With a state
+    /// file the hubs are restored from it.
     explicit VppServer(const VppServerOptions& options,
                        const std::vector<const pem::Coordinator*>& warm = {});
     ~VppServer();  ///< stops the server
@@ -128,7 +121,8 @@ class VppServer {
 
     /// The JSON of GET /api/state, taken on the network thread (safe from any thread).
     std::string state_json();
-    /// Sets a VPP's reference from any thread; false if the VPP is unknown.
+    /// Sets a VPP's reference from any thread (an online VPP's; docs/protocol.md,
+    /// "Endpoints"); false if the server runs no such VPP online.
     bool set_reference(const std::string& vpp, double p_ref_mw);
 
   private:

@@ -10,15 +10,13 @@
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/detail/asio.hpp"
-#include "packetgrid/net/detail/tls.hpp"
+#include "packetgrid/net/detail/connector.hpp"
 
 namespace packetgrid::net {
 
 namespace {
-std::chrono::steady_clock::duration seconds(double s) {
-    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(s));
-}
+
+using detail::seconds;
 
 // Runs the context until `done` or the timeout; a pending operation is then cancelled and
 // its handler run, so the stream is left in a known state.
@@ -35,8 +33,8 @@ bool run_until(asio::io_context& ioc, const bool& done, double timeout_s, tcp::s
     return false;
 }
 
-using PlainWs = websocket::stream<tcp::socket>;
-using TlsWs = websocket::stream<beast::ssl_stream<tcp::socket>>;
+using PlainWs = websocket::stream<beast::tcp_stream>;
+using TlsWs = websocket::stream<detail::TlsTcpStream>;
 }  // namespace
 
 struct WsClient::Impl {
@@ -48,8 +46,8 @@ struct WsClient::Impl {
     bool open = false;
     std::vector<std::pair<std::string, std::string>> handshake_headers;
     tcp::socket& socket() {
-        if (auto* p = std::get_if<PlainWs>(&ws)) return p->next_layer();
-        return beast::get_lowest_layer(std::get<TlsWs>(ws));
+        if (auto* p = std::get_if<PlainWs>(&ws)) return beast::get_lowest_layer(*p).socket();
+        return beast::get_lowest_layer(std::get<TlsWs>(ws)).socket();
     }
     // Runs one asynchronous operation on the stream to its end or the timeout.
     template <typename Start>
@@ -97,41 +95,28 @@ void WsClient::set_handshake_headers(std::vector<std::pair<std::string, std::str
 void WsClient::connect(const Endpoint& server, const std::string& target, double timeout_s) {
     auto& im = *impl_;
     im.where = server.url() + target;
-    beast::error_code ec;
-    const auto address = asio::ip::make_address(server.host, ec);
-    if (ec) throw core::IoError(fmt::format("{}: bad address", im.where));
     if (server.tls) {
         im.tls.emplace(detail::client_tls_context(server.ca_file));
         im.ws.emplace<TlsWs>(im.ioc, *im.tls);
-        if (!detail::set_server_name(std::get<TlsWs>(im.ws).next_layer().native_handle(),
-                                     server.host))
-            throw core::IoError(fmt::format("{}: cannot set the server name", im.where));
     } else {
         im.ws.emplace<PlainWs>(im.ioc);
     }
     bool done = false;
-    beast::error_code result;
-    im.socket().async_connect(tcp::endpoint(address, server.port), [&](beast::error_code e) {
-        result = e;
-        done = true;
-    });
-    if (!run_until(im.ioc, done, timeout_s, im.socket()))
+    detail::ConnectOutcome outcome;
+    std::visit(
+        [&](auto& s) {
+            if constexpr (!std::is_same_v<std::decay_t<decltype(s)>, std::monostate>)
+                detail::async_connect(s.next_layer(), server, timeout_s,
+                                      [&](const detail::ConnectOutcome& o) {
+                                          outcome = o;
+                                          done = true;
+                                      });
+        },
+        im.ws);
+    // Each stage has its own timeout; this one bounds a name lookup that hangs.
+    if (!run_until(im.ioc, done, 3.0 * timeout_s, im.socket()))
         throw core::IoError(fmt::format("{}: connect timed out", im.where));
-    if (result)
-        throw core::IoError(fmt::format("{}: cannot connect: {}", im.where, result.message()));
-    im.socket().set_option(tcp::no_delay(true), ec);
-    if (auto* t = std::get_if<TlsWs>(&im.ws)) {
-        done = false;
-        t->next_layer().async_handshake(ssl::stream_base::client, [&](beast::error_code e) {
-            result = e;
-            done = true;
-        });
-        if (!run_until(im.ioc, done, timeout_s, im.socket()))
-            throw core::IoError(fmt::format("{}: TLS handshake timed out", im.where));
-        if (result)
-            throw core::IoError(
-                fmt::format("{}: TLS handshake failed: {}", im.where, result.message()));
-    }
+    if (!outcome) throw core::IoError(fmt::format("{}: {}", im.where, outcome.message()));
     // A client masks what it sends in this buffer and writes it a buffer at a time: Beast's
     // 4 KB default made a batch frame of 2,000 statuses (600 KB) 150 system calls.
     std::visit(
@@ -149,7 +134,7 @@ void WsClient::connect(const Endpoint& server, const std::string& target, double
                     }));
         },
         im.ws);
-    result = im.run("handshake", timeout_s, [&](auto& s, auto h) {
+    const beast::error_code result = im.run("handshake", timeout_s, [&](auto& s, auto h) {
         s.async_handshake(fmt::format("{}:{}", server.host, server.port), target, h);
     });
     if (result)
@@ -222,20 +207,25 @@ int WsClient::close_code() const {
 namespace {
 
 // One request over `stream` (plain or TLS), each step bounded by the timeout.
+// One request over `stream` (plain or TLS) to `server`, each stage bounded by the timeout;
+// `stage` names the one that failed.
 template <class Stream>
 beast::error_code exchange(asio::io_context& ioc,
                            Stream& stream,
-                           const tcp::endpoint& ep,
+                           const Endpoint& server,
                            http::request<http::string_body>& req,
                            http::response<http::string_body>& res,
                            double timeout_s,
-                           const char** stage) {
+                           std::string* stage) {
     beast::error_code ec;
     beast::flat_buffer buffer;
     auto& tcp = beast::get_lowest_layer(stream);
-    *stage = "cannot connect";
-    tcp.expires_after(seconds(timeout_s));
-    auto send = [&] {
+    detail::async_connect(stream, server, timeout_s, [&](const detail::ConnectOutcome& c) {
+        if (!c) {
+            ec = c.ec;
+            *stage = c.stage;
+            return;
+        }
         *stage = "send failed";
         tcp.expires_after(seconds(timeout_s));
         http::async_write(stream, req, [&](beast::error_code we, std::size_t) {
@@ -245,18 +235,6 @@ beast::error_code exchange(asio::io_context& ioc,
             http::async_read(stream, buffer, res,
                              [&](beast::error_code re, std::size_t) { ec = re; });
         });
-    };
-    tcp.async_connect(ep, [&](beast::error_code e) {
-        if ((ec = e)) return;
-        if constexpr (std::is_same_v<Stream, beast::tcp_stream>) {
-            send();
-        } else {
-            *stage = "TLS handshake failed";
-            stream.async_handshake(ssl::stream_base::client, [&](beast::error_code h) {
-                if ((ec = h)) return;
-                send();
-            });
-        }
     });
     ioc.run();
     return ec;
@@ -278,11 +256,8 @@ std::string HttpResponse::header(std::string_view name) const {
 }
 
 HttpResponse http_request(const HttpRequest& r) {
-    const std::string where =
-        fmt::format("http{}://{}:{}{}", r.tls ? "s" : "", r.host, r.port, r.target);
-    beast::error_code ec;
-    const auto address = asio::ip::make_address(r.host, ec);
-    if (ec) throw core::IoError(where + ": bad address");
+    const Endpoint server{r.host, r.port, r.tls, r.ca_file};
+    const std::string where = server.url("http") + r.target;
     http::request<http::string_body> req(http::string_to_verb(r.method), r.target, 11);
     req.set(http::field::host, r.host);
     req.set(http::field::content_type, "application/json");
@@ -293,19 +268,20 @@ HttpResponse http_request(const HttpRequest& r) {
     // Asynchronous operations, because only those honour the stream's timeout.
     asio::io_context ioc;
     http::response<http::string_body> res;
-    const char* stage = "";
-    const tcp::endpoint ep(address, r.port);
+    std::string stage;
+    beast::error_code ec;
     if (r.tls) {
         ssl::context ctx = detail::client_tls_context(r.ca_file);
-        beast::ssl_stream<beast::tcp_stream> stream(ioc, ctx);
-        if (!detail::set_server_name(stream.native_handle(), r.host))
-            throw core::IoError(where + ": cannot set the server name");
-        ec = exchange(ioc, stream, ep, req, res, r.timeout_s, &stage);
+        detail::TlsTcpStream stream(ioc, ctx);
+        ec = exchange(ioc, stream, server, req, res, r.timeout_s, &stage);
     } else {
         beast::tcp_stream stream(ioc);
-        ec = exchange(ioc, stream, ep, req, res, r.timeout_s, &stage);
+        ec = exchange(ioc, stream, server, req, res, r.timeout_s, &stage);
     }
-    if (ec) throw core::IoError(fmt::format("{}: {}: {}", where, stage, ec.message()));
+    if (ec) {
+        const std::string reason = ec == beast::error::timeout ? "timed out" : ec.message();
+        throw core::IoError(fmt::format("{}: {}: {}", where, stage, reason));
+    }
     HttpResponse out{static_cast<int>(res.result_int()), res.body(), {}};
     for (const auto& f : res)
         out.headers.emplace_back(std::string(f.name_string()), std::string(f.value()));

@@ -5,6 +5,7 @@
 // request asks for +p, a battery's discharge request for -p.
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -72,6 +73,10 @@ struct FleetOptions {
     /// Device steps from the start of the clock to t = 0: the burn-in's length. The VPP
     /// server counts its decisions from it, so its random draws line up with the fleet's.
     std::int64_t burn_in_steps() const;
+    /// The step a lockstep server's decisions start from: the devices report the last two
+    /// steps of their burn-in before the run starts (the server's first report needs the
+    /// baseline of the step before it), so its step 0 is the burn-in's next-to-last.
+    std::int64_t lockstep_first_step() const { return burn_in_steps() - 1; }
 
     /// The keys of a fleet VPP's table that belong to the fleet (the device groups and the
     /// PEM options are tables of their own; the step and start hour are the scenario's).
@@ -147,6 +152,17 @@ struct EvSessionTally {
         ended += o.ended;
         on_time += o.on_time;
     }
+};
+
+/// A fleet's figures by kind of device for the step it has just simulated: its devices of
+/// each kind and their step statistics (the fleet's are their sum), and its EV charging
+/// sessions so far.
+struct ClassBreakdown {
+    std::array<std::int64_t, kDeviceClasses> devices{};
+    std::array<FleetStepStats, kDeviceClasses> stats{};
+    EvSessionTally ev_sessions;
+    std::int64_t count(DeviceClass c) const { return devices[static_cast<std::size_t>(c)]; }
+    const FleetStepStats& of(DeviceClass c) const { return stats[static_cast<std::size_t>(c)]; }
 };
 
 /// A fleet of packetized water heaters, batteries, heat pumps and EV chargers: the water

@@ -2,6 +2,7 @@
 #include "packetgrid/pem/fleet_vpp.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "packetgrid/core/options.hpp"
 
@@ -12,27 +13,61 @@ FleetVpp::FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::Thr
       fleet_(options.fleet, seed, pool),
       coordinator_(options.coordinator, seed, fleet_.packet_steps(), fleet_.device_step_s()) {}
 
-void FleetVpp::burn_in_until(std::int64_t steps_done) {
-    while (fleet_.steps_done() < std::min(steps_done, fleet_.burn_in_steps()))
-        decide_and_advance(0.0, options_.burn_in == BurnInMode::kUncoordinated);
+VirtualBatteryReport step_fleet(Fleet& fleet,
+                                Coordinator& coordinator,
+                                double p_ref_mw,
+                                bool grant_all,
+                                double offer_mw,
+                                std::vector<std::uint8_t>& granted) {
+    const FleetStepStats before = fleet.last_stats();
+    const auto requests = fleet.requests();
+    granted.assign(requests.size(), 0);
+    DecisionInput in =
+        period_input(static_cast<std::uint64_t>(fleet.steps_done()), before, p_ref_mw);
+    in.grant_all = grant_all;
+    const DecisionResult d = coordinator.decide(in, requests, granted);
+    fleet.apply_grants(granted);
+    return fleet_report(before, fleet.advance(), p_ref_mw, offer_mw, d.requests, d.grants,
+                        coordinator.peak_expiry_mw_per_s());
+}
+
+void burn_in_fleet(Fleet& fleet,
+                   Coordinator& coordinator,
+                   const FleetVppOptions& options,
+                   std::int64_t steps_done,
+                   VirtualBatteryReport* last) {
+    std::vector<std::uint8_t> granted;
+    const bool grant_all = options.burn_in == BurnInMode::kUncoordinated;
+    while (fleet.steps_done() < std::min(steps_done, fleet.burn_in_steps())) {
+        const VirtualBatteryReport r =
+            step_fleet(fleet, coordinator, 0.0, grant_all, options.offer_mw, granted);
+        if (last) *last = r;
+    }
+}
+
+void FleetVpp::burn_in(const std::atomic<bool>* stop) {
+    // The steps are the same in any chunks; an hour's worth keeps a stop request heard.
+    const auto chunk = std::max<std::int64_t>(1, std::llround(3600.0 / period_s()));
+    for (std::int64_t done = fleet_.steps_done(); done < fleet_.burn_in_steps(); done += chunk) {
+        if (stop != nullptr && stop->load()) throw core::Interrupted("burn-in interrupted");
+        burn_in_fleet(fleet_, coordinator_, options_, done + chunk, &report_);
+    }
 }
 
 const VirtualBatteryReport& FleetVpp::step(double p_ref_mw) {
-    decide_and_advance(p_ref_mw, false);
+    report_ = step_fleet(fleet_, coordinator_, p_ref_mw, false, options_.offer_mw, granted_);
     return report_;
 }
 
-void FleetVpp::decide_and_advance(double p_ref_mw, bool grant_all) {
-    const FleetStepStats before = fleet_.last_stats();
-    const auto requests = fleet_.requests();
-    granted_.assign(requests.size(), 0);
-    DecisionInput in =
-        period_input(static_cast<std::uint64_t>(fleet_.steps_done()), before, p_ref_mw);
-    in.grant_all = grant_all;
-    const DecisionResult d = coordinator_.decide(in, requests, granted_);
-    fleet_.apply_grants(granted_);
-    report_ = fleet_report(before, fleet_.advance(), p_ref_mw, options_.offer_mw, d.requests,
-                           d.grants, coordinator_.peak_expiry_mw_per_s());
+std::optional<ClassBreakdown> FleetVpp::classes() const {
+    ClassBreakdown b;
+    for (int k = 0; k < kDeviceClasses; ++k) {
+        const auto c = static_cast<DeviceClass>(k);
+        b.devices[static_cast<std::size_t>(k)] = fleet_.class_count(c);
+        b.stats[static_cast<std::size_t>(k)] = fleet_.class_stats(c);
+    }
+    b.ev_sessions = fleet_.ev_sessions();
+    return b;
 }
 
 VirtualBatteryReport fleet_report(const FleetStepStats& before,

@@ -64,17 +64,36 @@ VirtualBatteryReport fleet_report(const FleetStepStats& before,
                                   std::int64_t grants,
                                   double peak_expiry_mw_per_s);
 
+/// One device step of a fleet behind a coordinator under reference `p_ref_mw`: the pending
+/// requests decided against P_base + P_ref (every one granted with `grant_all`), the granted
+/// packets started, the step simulated; returns its report. `granted` is scratch space.
+/// FleetVpp's step and burn-in; the emulator burns its devices in with it before a server's
+/// coordinator takes over.
+VirtualBatteryReport step_fleet(Fleet& fleet,
+                                Coordinator& coordinator,
+                                double p_ref_mw,
+                                bool grant_all,
+                                double offer_mw,
+                                std::vector<std::uint8_t>& granted);
+
+/// The burn-in of `fleet` behind `coordinator` up to `steps_done` device steps (at most the
+/// burn-in's length; FleetOptions::burn_in_h, BurnInMode), the last step's report in
+/// `last` when one was run.
+void burn_in_fleet(Fleet& fleet,
+                   Coordinator& coordinator,
+                   const FleetVppOptions& options,
+                   std::int64_t steps_done,
+                   VirtualBatteryReport* last = nullptr);
+
 /// A PEM fleet behind its coordinator, in one process: the VPP tracks
 /// P_target = P_base + P_ref and reports its virtual battery.
 class FleetVpp final : public Vpp {
   public:
     FleetVpp(const FleetVppOptions& options, std::uint64_t seed, core::ThreadPool* pool);
 
-    /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, FleetVppOptions::burn_in).
-    void burn_in() override { burn_in_until(fleet_.burn_in_steps()); }
-    /// The burn-in up to `steps_done` device steps (at most the burn-in's length): the
-    /// emulator stops one step short to record the devices' last two steps.
-    void burn_in_until(std::int64_t steps_done);
+    /// Simulates the fleet up to t = 0 (FleetOptions::burn_in_h, FleetVppOptions::burn_in),
+    /// an hour of device steps at a time so that `stop` is heard within it.
+    void burn_in(const std::atomic<bool>* stop = nullptr) override;
     /// One device step under reference p_ref_mw: decide on pending requests against the
     /// target, start the granted packets, simulate the step. Returns the report of that step.
     const VirtualBatteryReport& step(double p_ref_mw) override;
@@ -82,18 +101,14 @@ class FleetVpp final : public Vpp {
     const VirtualBatteryReport& report() const override { return report_; }
     double period_s() const override { return options_.fleet.device_step_s; }
     std::int64_t devices() const override { return static_cast<std::int64_t>(fleet_.size()); }
+    std::optional<ClassBreakdown> classes() const override;
     const Fleet& fleet() const { return fleet_; }
-    /// The network emulator takes the fleet over after the burn-in (its requests then go to
-    /// a server's coordinator instead of this one).
-    Fleet& fleet_for_emulation() { return fleet_; }
     const FleetVppOptions& options() const { return options_; }
     /// The coordinator, with its memory of past grants (a lockstep server starts from a copy
     /// taken after the same burn-in).
     const Coordinator& coordinator() const { return coordinator_; }
 
   private:
-    void decide_and_advance(double p_ref_mw, bool grant_all);
-
     FleetVppOptions options_;
     Fleet fleet_;
     Coordinator coordinator_;

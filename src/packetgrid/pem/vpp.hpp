@@ -4,8 +4,11 @@
 // Sign convention: consumption-positive MW; p_ref_mw is regulation power (docs/design.md,
 // "Signs").
 
+#include <atomic>
 #include <cstdint>
+#include <optional>
 
+#include "packetgrid/pem/fleet.hpp"
 #include "packetgrid/pem/virtual_battery.hpp"
 
 namespace packetgrid::pem {
@@ -16,8 +19,9 @@ namespace packetgrid::pem {
 class Vpp {
   public:
     virtual ~Vpp() = default;
-    /// Brings the VPP to its state at t = 0.
-    virtual void burn_in() {}
+    /// Brings the VPP to its state at t = 0. Throws core::Interrupted when `stop` (may be
+    /// null) is set before it is done.
+    virtual void burn_in(const std::atomic<bool>* stop = nullptr) { (void)stop; }
     /// Length of one period, seconds.
     virtual double period_s() const = 0;
     /// Follows `p_ref_mw` over the coming period; returns the report of that period.
@@ -25,6 +29,9 @@ class Vpp {
     virtual const VirtualBatteryReport& report() const = 0;
     /// Devices behind it (1 for a battery).
     virtual std::int64_t devices() const = 0;
+    /// Its figures by kind of device for the period just run, when its devices run in this
+    /// process (a PEM fleet); nullopt otherwise (a battery, a fleet over the network).
+    virtual std::optional<ClassBreakdown> classes() const { return std::nullopt; }
 };
 
 }  // namespace packetgrid::pem

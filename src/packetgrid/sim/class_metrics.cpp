@@ -5,25 +5,25 @@
 
 namespace packetgrid::sim {
 
-DeviceClassMetrics::DeviceClassMetrics(const pem::Fleet& fleet)
-    : sessions_start_(fleet.ev_sessions()), sessions_now_(fleet.ev_sessions()) {
+DeviceClassMetrics::DeviceClassMetrics(const pem::ClassBreakdown& fleet)
+    : sessions_start_(fleet.ev_sessions), sessions_now_(fleet.ev_sessions) {
     for (int k = 0; k < pem::kDeviceClasses; ++k) {
         const auto c = static_cast<pem::DeviceClass>(k);
         auto& m = classes_[static_cast<std::size_t>(k)];
-        m.devices = fleet.class_count(c);
-        m.p_base_before_mw = fleet.class_stats(c).p_base_mw;
+        m.devices = fleet.count(c);
+        m.p_base_before_mw = fleet.of(c).p_base_mw;
     }
 }
 
-bool DeviceClassMetrics::wanted(const pem::Fleet& fleet) {
-    return fleet.class_count(pem::DeviceClass::kHeatPump) > 0 ||
-           fleet.class_count(pem::DeviceClass::kEvCharger) > 0;
+bool DeviceClassMetrics::wanted(const pem::ClassBreakdown& fleet) {
+    return fleet.count(pem::DeviceClass::kHeatPump) > 0 ||
+           fleet.count(pem::DeviceClass::kEvCharger) > 0;
 }
 
-void DeviceClassMetrics::add(const pem::Fleet& fleet) {
+void DeviceClassMetrics::add(const pem::ClassBreakdown& fleet) {
     ++periods_;
     for (int k = 0; k < pem::kDeviceClasses; ++k) {
-        const pem::FleetStepStats& s = fleet.class_stats(static_cast<pem::DeviceClass>(k));
+        const pem::FleetStepStats& s = fleet.of(static_cast<pem::DeviceClass>(k));
         auto& m = classes_[static_cast<std::size_t>(k)];
         const double regulation_mw = s.p_mw - m.p_base_before_mw;
         m.p_sum_mw += s.p_mw;
@@ -34,7 +34,7 @@ void DeviceClassMetrics::add(const pem::Fleet& fleet) {
         m.optout_events += s.optout_events;
         m.p_base_before_mw = s.p_base_mw;
     }
-    sessions_now_ = fleet.ev_sessions();
+    sessions_now_ = fleet.ev_sessions;
 }
 
 nlohmann::ordered_json DeviceClassMetrics::to_json() const {

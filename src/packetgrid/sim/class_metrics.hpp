@@ -17,12 +17,12 @@ namespace packetgrid::sim {
 class DeviceClassMetrics {
   public:
     /// Starts from the fleet's state at t = 0 (after its burn-in).
-    explicit DeviceClassMetrics(const pem::Fleet& fleet);
+    explicit DeviceClassMetrics(const pem::ClassBreakdown& fleet);
     /// Whether a fleet is worth reporting by class: it holds heat pumps or EV chargers.
-    static bool wanted(const pem::Fleet& fleet);
+    static bool wanted(const pem::ClassBreakdown& fleet);
 
     /// Adds the period the fleet has just simulated.
-    void add(const pem::Fleet& fleet);
+    void add(const pem::ClassBreakdown& fleet);
     nlohmann::ordered_json to_json() const;
 
   private:

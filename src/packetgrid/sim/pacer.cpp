@@ -11,8 +11,9 @@
 namespace packetgrid::sim {
 
 Pacer::Pacer(double speed, double frame_s) : speed_(speed), frame_s_(frame_s) {
-    if (!is_valid_speed(speed))
-        throw core::ConfigError(fmt::format("speed {} violates 0 < speed <= {}", speed, kMaxSpeed));
+    if (!core::is_valid_speed(speed))
+        throw core::ConfigError(
+            fmt::format("speed {} violates 0 < speed <= {}", speed, core::kMaxSpeed));
 }
 
 void Pacer::before_frame(double t_s) {

@@ -6,14 +6,9 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-namespace packetgrid::sim {
+#include "packetgrid/core/speed.hpp"
 
-/// Speeds are multiples of real time (1 = real time) in (0, kMaxSpeed]: the one rule of
-/// every command's --speed. Unpaced runs are asked for by leaving the speed out, never by 0.
-inline constexpr double kMaxSpeed = 1e4;
-inline bool is_valid_speed(double speed) {
-    return speed > 0.0 && speed <= kMaxSpeed;
-}
+namespace packetgrid::sim {
 
 /// Real-time pacing of a loop of frames: each frame starts at its wall-clock time (at the
 /// speed factor). Lateness is how late a frame starts; an overrun is a frame that starts more

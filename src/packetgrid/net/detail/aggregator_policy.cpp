@@ -16,10 +16,13 @@ std::int64_t count_requests(const pem::BucketTotals& totals) {
 }
 }  // namespace
 
-AggregatorPolicy::AggregatorPolicy(const DeviceHubOptions& o)
-    : shards_(o.shards), reports_(o.shards), last_(static_cast<std::size_t>(o.shards)) {}
+AggregatorPolicy::AggregatorPolicy(int shards, double report_deadline_s)
+    : shards_(shards),
+      reports_(shards),
+      last_(static_cast<std::size_t>(shards)),
+      deadline_(report_deadline_s) {}
 
-ShardReports::Outcome AggregatorPolicy::report(Registry& reg, const ShardReport& r, double t_s) {
+ShardReports::Outcome AggregatorPolicy::report(HubCore& reg, const ShardReport& r, double t_s) {
     if (!started_ && r.shards == shards_) {
         // The step of the first report is the first to collect: 0 at a run's start; for an
         // aggregator started again mid-run, the step the shards hold undecided (they send
@@ -36,12 +39,13 @@ ShardReports::Outcome AggregatorPolicy::report(Registry& reg, const ShardReport&
         close_step(reg, collecting_, t_s);
         if (reports_.received(collecting_) > 0) opened_s_ = t_s;
     }
+    decide_waiting(reg, t_s);
     return out;
 }
 
 // The VPP's statistics of `step` from the shards' sums, a shard absent standing in with its
 // last report (its devices counted missing), published as a whole hub publishes its own.
-void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) {
+void AggregatorPolicy::close_step(HubCore& reg, std::int64_t step, double t_s) {
     CombinedStep c = reports_.close(step);
     for (const ShardReport& r : c.reports) last_[static_cast<std::size_t>(r.shard)] = r;
     HubSums sums{c.sums, c.e_cap, c.devices, c.missing};
@@ -82,7 +86,7 @@ void AggregatorPolicy::close_step(Registry& reg, std::int64_t step, double t_s) 
     if (decided_ >= 0 && step == decided_ + 1) step_ms_.add(1e3 * (t_s - decided_s_));
 }
 
-bool AggregatorPolicy::reference(Registry& reg, std::int64_t step, double p_ref_mw, double t_s) {
+bool AggregatorPolicy::reference(HubCore& reg, std::int64_t step, double p_ref_mw, double t_s) {
     // Sent again by the grid, which heard a state again (see close_step): decided already.
     if (step <= decided_ || (round_ && step == round_->step)) return true;
     if (round_) return false;
@@ -108,20 +112,20 @@ bool AggregatorPolicy::reference(Registry& reg, std::int64_t step, double p_ref_
     return true;
 }
 
-void AggregatorPolicy::search(Registry& reg, Round r, double t_s) {
+void AggregatorPolicy::search(HubCore& reg, Round r, double t_s) {
     r.search = pem::find_cutoff_bucket(r.rule, r.totals);
     if (r.search.done) return decide(reg, r, r.search.cutoff, t_s);
     r.entries = BucketRound(shards_, r.step, r.included);
     r.since_s = t_s;
     last_query_ = {query_subject(reg.options.vpp),
                    encode(CutoffQuery{reg.options.vpp, r.step, r.rule.charge, r.search.bucket})};
-    reg.broker_out.push_back(last_query_);
+    outbox_.push_back(last_query_);
     resent_s_ = t_s;
     ++reg.counters.cutoff_queries;
     round_ = std::move(r);
 }
 
-ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntries& e, double t_s) {
+ShardReports::Outcome AggregatorPolicy::entries(HubCore& reg, const BucketEntries& e, double t_s) {
     // No query open: an answer to one decided already, or to the query of an aggregator
     // that was started again since.
     if (!round_) return ShardReports::Outcome::kLate;
@@ -141,7 +145,7 @@ ShardReports::Outcome AggregatorPolicy::entries(Registry& reg, const BucketEntri
 
 // Records what the cutoff grants, from the totals and the entries alone, in the
 // coordinator's ledger, and sends the cutoff to the shards.
-void AggregatorPolicy::decide(Registry& reg,
+void AggregatorPolicy::decide(HubCore& reg,
                               const Round& r,
                               const pem::GrantCutoff& cutoff,
                               double t_s) {
@@ -158,21 +162,21 @@ void AggregatorPolicy::decide(Registry& reg,
         if (std::find(r.included.begin(), r.included.end(), s) == r.included.end())
             d.absent.push_back(s);
     last_cutoff_ = {cutoff_subject(reg.options.vpp), encode(d)};
-    reg.broker_out.push_back(last_cutoff_);
+    outbox_.push_back(last_cutoff_);
     decided_ = r.step;
     decided_s_ = t_s;
     resent_s_ = t_s;
 }
 
-void AggregatorPolicy::tick(Registry& reg, double t_s) {
+void AggregatorPolicy::tick(HubCore& reg, double t_s) {
     // At most once per message over NATS: the query of a round, or the last cutoff while
     // the next step's reports have not all come, goes again every second (the shards
     // take a copy twice as once).
     if (t_s - resent_s_ >= kResendS) {
         if (round_)
-            reg.broker_out.push_back(last_query_);
+            outbox_.push_back(last_query_);
         else if (decided_ == collecting_ - 1 && !last_cutoff_.subject.empty())
-            reg.broker_out.push_back(last_cutoff_);
+            outbox_.push_back(last_cutoff_);
         resent_s_ = t_s;
     }
     if (round_ && t_s - round_->since_s >= deadline_) {
@@ -192,28 +196,41 @@ void AggregatorPolicy::tick(Registry& reg, double t_s) {
         search(reg, std::move(r), t_s);
         return;
     }
-    if (!round_ && reports_.received(collecting_) > 0 && t_s - opened_s_ >= deadline_)
+    if (!round_ && reports_.received(collecting_) > 0 && t_s - opened_s_ >= deadline_) {
         close_step(reg, collecting_, t_s);
+        decide_waiting(reg, t_s);
+    }
 }
 
-void AggregatorPolicy::flush(Registry& reg, double t_s) {
+void AggregatorPolicy::decide_waiting(HubCore& reg, double t_s) {
     if (!waiting_ || waiting_->first != collecting_ - 1) return;
     const auto [step, p_ref] = *waiting_;
     waiting_.reset();
     reference(reg, step, p_ref, t_s);
 }
 
-void AggregatorPolicy::fill(const Registry& reg, HubState* s) const {
+std::vector<BrokerMessage> AggregatorPolicy::take_outbox() {
+    std::vector<BrokerMessage> out;
+    out.swap(outbox_);
+    return out;
+}
+
+HubState AggregatorPolicy::state(const HubCore& reg, double t_s) const {
+    HubState s;
+    s.t_s = t_s;
+    s.p_ref_mw = period_.p_ref_mw;
+    s.p_target_mw = period_.p_target_mw;
     const pem::FleetStepStats& last = reg.before;  // the step closed last
-    s->p_mw = last.p_mw;
-    s->p_base_mw = last.p_base_mw;
-    s->e_mwh = last.e_mwh;
-    s->e_capacity_mwh = last.e_capacity_mwh;
-    s->devices = closed_devices_;
-    s->devices_online = closed_devices_;
-    s->reporting = closed_devices_ - closed_missing_;
-    s->charging = last.devices_on;  // devices on, either direction
-    s->opted_out = last.opted_out;
+    s.p_mw = last.p_mw;
+    s.p_base_mw = last.p_base_mw;
+    s.e_mwh = last.e_mwh;
+    s.e_capacity_mwh = last.e_capacity_mwh;
+    s.devices = closed_devices_;
+    s.devices_online = closed_devices_;
+    s.reporting = closed_devices_ - closed_missing_;
+    s.charging = last.devices_on;  // devices on, either direction
+    s.opted_out = last.opted_out;
+    return s;
 }
 
 }  // namespace packetgrid::net::detail

@@ -13,30 +13,32 @@
 #include <vector>
 
 #include "packetgrid/net/detail/hub_registry.hpp"
+#include "packetgrid/net/shard_protocol.hpp"
 #include "packetgrid/net/shard_reports.hpp"
 
 namespace packetgrid::net::detail {
 
 class AggregatorPolicy {
   public:
-    explicit AggregatorPolicy(const DeviceHubOptions& o);
+    AggregatorPolicy(int shards, double report_deadline_s);
 
-    ShardReports::Outcome report(Registry& reg, const ShardReport& r, double t_s);
-    ShardReports::Outcome entries(Registry& reg, const BucketEntries& e, double t_s);
+    ShardReports::Outcome report(HubCore& hub, const ShardReport& r, double t_s);
+    ShardReports::Outcome entries(HubCore& hub, const BucketEntries& e, double t_s);
     // Closes a step or a second round whose deadline has passed, without the shards that
     // have not answered.
-    void tick(Registry& reg, double t_s);
-    bool reference(Registry& reg, std::int64_t step, double p_ref_mw, double t_s);
-    void flush(Registry& reg, double t_s);
+    void tick(HubCore& hub, double t_s);
+    // The grid's reference for `step`: its cutoff searched now, or once the step's reports
+    // are in (true); false for a step out of turn.
+    bool reference(HubCore& hub, std::int64_t step, double p_ref_mw, double t_s);
+    std::vector<BrokerMessage> take_outbox();
 
-    void set_deadline(double s) { deadline_ = s; }
     double reference_mw() const { return period_.p_ref_mw; }
     double target_mw() const { return period_.p_target_mw; }
     // From a step's cutoff to the close of the next step (every shard's devices ran it and
     // every shard reported it), ms.
     const std::vector<double>& step_completion_ms() const { return step_ms_.values(); }
     // The VPP as the last combined step shows it.
-    void fill(const Registry& reg, HubState* s) const;
+    HubState state(const HubCore& hub, double t_s) const;
 
   private:
     struct Round {
@@ -48,9 +50,11 @@ class AggregatorPolicy {
         BucketRound entries{1, 0};
         double since_s = 0.0;
     };
-    void close_step(Registry& reg, std::int64_t step, double t_s);
-    void search(Registry& reg, Round round, double t_s);
-    void decide(Registry& reg, const Round& round, const pem::GrantCutoff& cutoff, double t_s);
+    void close_step(HubCore& hub, std::int64_t step, double t_s);
+    // A reference that waited for the step just closed, decided now.
+    void decide_waiting(HubCore& hub, double t_s);
+    void search(HubCore& hub, Round round, double t_s);
+    void decide(HubCore& hub, const Round& round, const pem::GrantCutoff& cutoff, double t_s);
 
     int shards_;
     ShardReports reports_;
@@ -67,6 +71,7 @@ class AggregatorPolicy {
     std::int64_t absent_logged_ = 0;
     // The last query and cutoff, sent again until answered (see tick()).
     BrokerMessage last_query_, last_cutoff_;
+    std::vector<BrokerMessage> outbox_;
     double resent_s_ = 0.0, decided_s_ = 0.0;
     LatencySample step_ms_;
     static constexpr double kResendS = 1.0;

@@ -11,7 +11,7 @@
 
 namespace packetgrid::net::detail {
 
-int packet_steps(const DeviceHubOptions& o) {
+int packet_steps(const HubOptions& o) {
     return static_cast<int>(std::lround(o.packet_s / o.step_s));
 }
 
@@ -53,15 +53,16 @@ bool plausible(const Device& d, const Status& s, double step_s, std::string* why
     return true;
 }
 
-Registry::Registry(const DeviceHubOptions& o)
+HubCore::HubCore(const HubOptions& o)
     : options(core::require_valid(o, "vpp server")),
-      coordinator(o.coordinator, o.seed, packet_steps(o), o.step_s),
-      credentials(o.credentials) {}
+      coordinator(o.coordinator, o.seed, packet_steps(o), o.step_s) {}
 
-void Registry::refuse(const ProtocolError& e, std::vector<ServerMessage>& replies) {
+Registry::Registry(const HubOptions& o) : HubCore(o), credentials(o.credentials) {}
+
+void Registry::refuse(ConnectionId c, const ProtocolError& e, Replies& out) {
     ++counters.errors;
     ++counters.errors_by_code[static_cast<int>(e.code)];
-    replies.emplace_back(e);
+    out.emplace_back(c, e);
 }
 
 void Registry::end_packet(Device& d, std::int64_t HubCounters::*outcome) {
@@ -111,10 +112,10 @@ bool Registry::admit(Device& d, double t_s) {
     return true;
 }
 
-void Registry::publish(std::int64_t step,
-                       const Period& period,
-                       const pem::FleetStepStats& after,
-                       std::int64_t missing) {
+void HubCore::publish(std::int64_t step,
+                      const Period& period,
+                      const pem::FleetStepStats& after,
+                      std::int64_t missing) {
     published.push_back(
         {step,
          pem::fleet_report(before, after, period.p_ref_mw, options.offer_mw, period.requests,

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// Internal to the net module: what the VPP server's hub knows of its devices: each device's
-// registration, sequence mark, rate bucket, last report and running packet; the
-// coordinator; the counters; the reports of finished periods. The online and lockstep
-// policies of device_hub.cpp decide on top of it.
+// Internal to the net module: what a hub knows of its VPP. HubCore is what every hub that
+// publishes keeps (the coordinator, the counters, the reports of finished periods); a
+// Registry adds the devices: each device's registration, sequence mark, rate bucket, last
+// report and running packet. The policies (online, lockstep) decide on top of a Registry,
+// the aggregator on a HubCore.
 
 #include <cstdint>
 #include <memory>
@@ -11,15 +12,14 @@
 #include <unordered_map>
 #include <vector>
 
-#include "packetgrid/net/device_hub.hpp"
-#include "packetgrid/net/nats_connection.hpp"
+#include "packetgrid/net/hub.hpp"
 #include "packetgrid/pem/coordinator.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
 #include "packetgrid/pem/step_sums.hpp"
 
 namespace packetgrid::net::detail {
 
-int packet_steps(const DeviceHubOptions& o);
+int packet_steps(const HubOptions& o);
 
 // A device: what the durable state keeps of it (its registration, e_cap_j 0 if not given;
 // its sequence mark; the packet the server granted, if running, with its direction, start
@@ -148,31 +148,40 @@ struct HubSums {
 };
 pem::FleetStepStats stats_of(const HubSums& s);
 
-// What both policies share: the devices, their packets, the coordinator, the counters and
-// the reports of finished periods.
-struct Registry {
-    DeviceHubOptions options;
+// What every hub that decides and publishes keeps: its options, the VPP's coordinator, the
+// counters, and the reports of finished periods with the statistics the next one builds on.
+struct HubCore {
+    HubOptions options;
     pem::Coordinator coordinator;
+    HubCounters counters;
+    std::vector<PublishedState> published;
+    // The statistics the period in progress was built on (its report's "before").
+    pem::FleetStepStats before;
+    bool has_before = false;
+
+    explicit HubCore(const HubOptions& o);
+    // Publishes the report of `period`, which ended at `step` with the statistics `after`.
+    void publish(std::int64_t step,
+                 const Period& period,
+                 const pem::FleetStepStats& after,
+                 std::int64_t missing);
+};
+
+// A hub's devices, their packets and the rest of the hub they belong to.
+struct Registry : HubCore {
     std::shared_ptr<const Credentials> credentials;
     std::vector<Device> devices;  // in registration order; never removed
     SlotIndex slot_of;
     std::int64_t online = 0;
-    HubCounters counters;
-    std::vector<PublishedState> published;
-    // Scale-out: messages for the broker, in order (the server publishes them).
-    std::vector<BrokerMessage> broker_out;
-    // The statistics the period in progress was built on (its report's "before").
-    pem::FleetStepStats before;
-    bool has_before = false;
     // Slots whose registration or packet changed: written before the replies that follow.
     SlotSet dirty;
     // Slots whose sequence mark alone advanced: written with the next transaction that
     // writes everything (docs/security.md, "Durable state").
     SlotSet seq_dirty;
 
-    explicit Registry(const DeviceHubOptions& o);
+    explicit Registry(const HubOptions& o);
 
-    void refuse(const ProtocolError& e, std::vector<ServerMessage>& replies);
+    void refuse(ConnectionId c, const ProtocolError& e, Replies& out);
     void end_packet(Device& d, std::int64_t HubCounters::*outcome);
     Grant grant(Device& d, std::uint64_t seq, PacketMode mode, double t_s);
     void expire_packets(double t_s);
@@ -190,11 +199,6 @@ struct Registry {
     pem::FleetStepStats aggregate(Fresh fresh, std::int64_t* missing);
     template <typename Fresh>
     HubSums sum(Fresh fresh) const;
-    // Publishes the report of `period`, which ended at `step` with the statistics `after`.
-    void publish(std::int64_t step,
-                 const Period& period,
-                 const pem::FleetStepStats& after,
-                 std::int64_t missing);
 };
 
 template <typename Fresh>

@@ -12,7 +12,7 @@ namespace packetgrid::net::detail {
 
 namespace {
 
-ApiReply error(int status, std::string_view why) {
+HttpReply error(int status, std::string_view why) {
     return {status, fmt::format("{{\"error\":{}}}\n", json_string(why))};
 }
 
@@ -24,7 +24,7 @@ std::string_view bearer(std::string_view authorization) {
 
 // Fail closed: a route that controls the grid needs the operator role; reading the state a
 // viewer's (an operator may read too).
-std::optional<ApiReply> refuse_unless(OperatorApi& api, const ApiRequest& r, Role needed) {
+std::optional<HttpReply> refuse_unless(OperatorApi& api, const HttpRequestView& r, Role needed) {
     const Caller c = caller_of(api, r);
     if (!c.role || *c.role == Role::kGrid)
         return error(401,
@@ -39,7 +39,7 @@ std::optional<ApiReply> refuse_unless(OperatorApi& api, const ApiRequest& r, Rol
 }
 
 // The dashboard's sign-in: {"token": "..."} for a session cookie (docs/dashboard.md).
-ApiReply post_session(OperatorApi& api, const ApiRequest& r) {
+HttpReply post_session(OperatorApi& api, const HttpRequestView& r) {
     if (!r.origin.empty() && !same_origin(api, r))
         return error(403, "sign in from this server's own page");
     const auto j = nlohmann::json::parse(r.body, nullptr, false);
@@ -50,17 +50,17 @@ ApiReply post_session(OperatorApi& api, const ApiRequest& r) {
     const std::string& token = t->get_ref<const std::string&>();
     const std::optional<Role> role = api.role_of(token);
     if (!role || *role == Role::kGrid) return error(401, "the server does not know this token");
-    ApiReply reply{200, fmt::format("{{\"role\":\"{}\",\"idle_timeout_s\":{}}}\n", to_string(*role),
-                                    api.logins().options().idle_timeout_s)};
+    HttpReply reply{200, fmt::format("{{\"role\":\"{}\",\"idle_timeout_s\":{}}}\n",
+                                     to_string(*role), api.logins().options().idle_timeout_s)};
     reply.set_cookie = session_cookie(api.logins().open(*role, token), api.serves_tls());
     return reply;
 }
 
-ApiReply session_route(OperatorApi& api, const ApiRequest& r) {
+HttpReply session_route(OperatorApi& api, const HttpRequestView& r) {
     if (r.method == "POST") return post_session(api, r);
     if (r.method == "DELETE") {
         api.logins().close(cookie_value(r.cookie, kSessionCookie));
-        ApiReply reply{200, "{\"ok\":true}\n"};
+        HttpReply reply{200, "{\"ok\":true}\n"};
         reply.set_cookie = expired_session_cookie(api.serves_tls());
         return reply;
     }
@@ -70,7 +70,7 @@ ApiReply session_route(OperatorApi& api, const ApiRequest& r) {
     return {200, fmt::format("{{\"role\":\"{}\"}}\n", to_string(*c.role))};
 }
 
-ApiReply post_control(OperatorApi& api, const ApiRequest& r) {
+HttpReply post_control(OperatorApi& api, const HttpRequestView& r) {
     // An operator's command for the grid process: checked here, applied there.
     const std::string body(r.body);
     if (nlohmann::json::parse(body, nullptr, false).is_discarded())
@@ -82,15 +82,30 @@ ApiReply post_control(OperatorApi& api, const ApiRequest& r) {
     return {200, fmt::format("{{\"ok\":true,\"forwarded_to\":{}}}\n", n)};
 }
 
-ApiReply post_reference(OperatorApi& api, const ApiRequest& r) {
+HttpReply post_reference(OperatorApi& api, const HttpRequestView& r) {
     std::string vpp, why;
     double p_ref_mw = 0.0;
     if (!parse_reference_body(r.body, &vpp, &p_ref_mw, &why)) return error(400, why);
-    if (!api.set_reference(vpp, p_ref_mw)) return error(404, "no such VPP here");
-    return {200, "{\"ok\":true}\n"};
+    const ReferenceOutcome outcome = api.set_reference(vpp, p_ref_mw);
+    if (outcome == ReferenceOutcome::kApplied) return {200, "{\"ok\":true}\n"};
+    return error(outcome == ReferenceOutcome::kNoSuchVpp ? 404 : 409, why_not(outcome));
 }
 
 }  // namespace
+
+const char* why_not(ReferenceOutcome outcome) {
+    switch (outcome) {
+        case ReferenceOutcome::kApplied:
+            return "";
+        case ReferenceOutcome::kNoSuchVpp:
+            return "no such VPP here";
+        case ReferenceOutcome::kLockstep:
+            return "this VPP runs in lockstep: the grid side's reference decides each step";
+        case ReferenceOutcome::kShard:
+            return "this server is a shard: references go to its aggregator";
+    }
+    return "?";
+}
 
 std::string json_string(std::string_view text) {
     return nlohmann::json(std::string(text))
@@ -122,20 +137,20 @@ bool parse_reference_body(std::string_view body,
     return true;
 }
 
-Caller caller_of(OperatorApi& api, const ApiRequest& r) {
+Caller caller_of(OperatorApi& api, const HttpRequestView& r) {
     if (!r.authorization.empty()) return {api.role_of(bearer(r.authorization)), false};
     const std::string_view id = cookie_value(r.cookie, kSessionCookie);
     if (id.empty()) return {};
     return {api.logins().use(id, [&](const std::string& t) { return api.role_of(t); }), true};
 }
 
-bool same_origin(const OperatorApi& api, const ApiRequest& r) {
+bool same_origin(const OperatorApi& api, const HttpRequestView& r) {
     const std::string_view scheme = api.serves_tls() ? "https://" : "http://";
     return !r.host.empty() && r.origin.size() == scheme.size() + r.host.size() &&
            r.origin.substr(0, scheme.size()) == scheme && r.origin.substr(scheme.size()) == r.host;
 }
 
-ApiReply handle_api(OperatorApi& api, const ApiRequest& r) {
+HttpReply handle_api(OperatorApi& api, const HttpRequestView& r) {
     try {
         const bool get = r.method == "GET", post = r.method == "POST";
         if (get && r.target == "/healthz") return {200, "{\"ok\":true}\n"};

@@ -9,9 +9,20 @@
 #include <string_view>
 
 #include "packetgrid/net/credentials.hpp"
+#include "packetgrid/net/detail/channel.hpp"
 #include "packetgrid/net/detail/ui_logins.hpp"
 
 namespace packetgrid::net::detail {
+
+/// What became of an operator's reference.
+enum class ReferenceOutcome {
+    kApplied,    ///< the VPP follows it from its next period
+    kNoSuchVpp,  ///< the server runs no VPP of that name
+    kLockstep,   ///< in lockstep the grid side's reference decides each step
+    kShard,      ///< the server is a shard: its aggregator takes references
+};
+/// Why a reference was not applied, for an error reply ("" for kApplied).
+const char* why_not(ReferenceOutcome outcome);
 
 /// What the routes need from the server.
 class OperatorApi {
@@ -20,8 +31,7 @@ class OperatorApi {
     /// The role of the principal whose token this is (nullopt: none).
     virtual std::optional<Role> role_of(std::string_view token) = 0;
     virtual std::string state_json() = 0;
-    /// False if there is no such VPP.
-    virtual bool set_reference(const std::string& vpp, double p_ref_mw) = 0;
+    virtual ReferenceOutcome set_reference(const std::string& vpp, double p_ref_mw) = 0;
     /// Checks an operator command; false with `why` to refuse it.
     virtual bool check_command(const std::string& command, std::string* why) = 0;
     /// Forwards a command to the grid processes; how many there were.
@@ -36,23 +46,7 @@ class OperatorApi {
     virtual bool serves_tls() const = 0;
 };
 
-struct ApiRequest {
-    std::string_view method;         ///< "GET", "POST", ...
-    std::string_view target;         ///< the request target, as sent
-    std::string_view authorization;  ///< the Authorization header ("Bearer <token>")
-    std::string_view body;
-    std::string_view cookie{};  ///< the Cookie header (the dashboard's session)
-    std::string_view origin{};  ///< the Origin header (browsers send it with every POST)
-    std::string_view host{};    ///< the Host header
-};
-struct ApiReply {
-    int status = 200;
-    std::string body;  ///< JSON, or the dashboard's file
-    std::string_view content_type = "application/json";
-    std::string set_cookie{};  ///< a Set-Cookie header to send, if not empty
-};
-
-ApiReply handle_api(OperatorApi& api, const ApiRequest& request);
+HttpReply handle_api(OperatorApi& api, const HttpRequestView& request);
 
 /// Who makes a request: the role of its bearer token or, without one, of its session
 /// cookie (renewing the session); `by_session` when it was the cookie.
@@ -60,12 +54,12 @@ struct Caller {
     std::optional<Role> role;
     bool by_session = false;
 };
-Caller caller_of(OperatorApi& api, const ApiRequest& request);
+Caller caller_of(OperatorApi& api, const HttpRequestView& request);
 
 /// Whether a browser's request comes from the server's own page: its Origin is this
 /// server's (scheme and Host). A request that carries a session cookie must, so that another
 /// site's page cannot act with the operator's cookie (SameSite=Strict is the first guard).
-bool same_origin(const OperatorApi& api, const ApiRequest& request);
+bool same_origin(const OperatorApi& api, const HttpRequestView& request);
 
 /// The body of POST /api/reference: {"vpp": "pem", "p_ref_mw": 1.5}; false with `why`.
 bool parse_reference_body(std::string_view body,

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "packetgrid/net/detail/sqlite.hpp"
-#include "packetgrid/net/device_hub.hpp"
+#include "packetgrid/net/durable_hub.hpp"
 
 namespace packetgrid::net::detail {
 

@@ -9,9 +9,9 @@ namespace {
 // by class).
 std::vector<pem::DeviceClass> split_classes(const VppPort& v) {
     std::vector<pem::DeviceClass> out;
-    if (v.class_metrics() == nullptr) return out;
+    if (v.classes() == nullptr) return out;
     for (int k = 0; k < pem::kDeviceClasses; ++k)
-        if (v.fleet()->class_count(static_cast<pem::DeviceClass>(k)) > 0)
+        if (v.classes()->count(static_cast<pem::DeviceClass>(k)) > 0)
             out.push_back(static_cast<pem::DeviceClass>(k));
     return out;
 }
@@ -96,8 +96,7 @@ void TimeseriesRecorder::record(double t_s,
     }
     for (const auto& v : vpps) {
         append_report(row_, v.report());
-        for (const pem::DeviceClass k : split_classes(v))
-            row_.push_back(v.fleet()->class_stats(k).p_mw);
+        for (const pem::DeviceClass k : split_classes(v)) row_.push_back(v.classes()->of(k).p_mw);
     }
     csv_.write_row(row_);
 }

@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "packetgrid/core/errors.hpp"
-#include "packetgrid/pem/fleet_vpp.hpp"
 
 namespace packetgrid::sim::detail {
 
@@ -85,32 +84,26 @@ void VppPort::burn_in(grid::GridModel* g,
     if (progress && vpp_->devices() > 1)
         fmt::print(stderr, "[{}] burn-in of vpp '{}': {} devices, {:.1f} h\n", run_name,
                    spec_->name, vpp_->devices(), spec_->vpp.fleet.burn_in_h);
-    // An in-process fleet burns in an hour of device steps at a time, so that a stop request
-    // (Ctrl-C) is heard within the burn-in too; the steps are the same in any chunks.
-    if (auto* f = dynamic_cast<pem::FleetVpp*>(vpp_.get()); f != nullptr && stop != nullptr) {
-        const auto chunk = std::max<std::int64_t>(1, std::llround(3600.0 / f->period_s()));
-        for (std::int64_t done = 0; done < f->fleet().burn_in_steps(); done += chunk) {
-            if (stop->load())
-                throw core::Interrupted(run_name + ": run interrupted; no outputs written");
-            f->burn_in_until(done + chunk);
-        }
+    try {
+        vpp_->burn_in(stop);
+    } catch (const core::Interrupted&) {
+        throw core::Interrupted(run_name + ": run interrupted; no outputs written");
     }
-    vpp_->burn_in();
-    if (const pem::Fleet* f = fleet(); f != nullptr && DeviceClassMetrics::wanted(*f))
-        class_metrics_.emplace(*f);
+    if (auto c = vpp_->classes(); c && DeviceClassMetrics::wanted(*c)) {
+        class_metrics_.emplace(*c);
+        classes_ = std::move(c);
+    }
     if (g) g->set_injection_mw(injection_, -report().p_total_mw);
-}
-
-const pem::Fleet* VppPort::fleet() const {
-    const auto* v = dynamic_cast<const pem::FleetVpp*>(vpp_.get());
-    return v != nullptr ? &v->fleet() : nullptr;
 }
 
 void VppPort::step(double t_s, grid::GridModel* g) {
     const double ref = g ? p_ref_mw_ : signal_.at(t_s);
     const auto& r = vpp_->step(ref);
     metrics_.add(r, t_s + vpp_->period_s());
-    if (class_metrics_) class_metrics_->add(*fleet());
+    if (class_metrics_) {
+        classes_ = vpp_->classes();
+        class_metrics_->add(*classes_);
+    }
     if (g) g->set_injection_mw(injection_, -r.p_total_mw);
 }
 

@@ -49,14 +49,12 @@ class VppPort {
     /// Base steps per VPP period.
     std::int64_t period_ticks() const { return period_ticks_; }
     const VppMetrics& metrics() const { return metrics_; }
-    /// The fleet behind it when it runs in this process (null for a battery or a VPP over
-    /// the network).
-    const pem::Fleet* fleet() const;
     /// Its figures by kind of device, once burnt in, when its fleet runs here and holds heat
-    /// pumps or EV chargers (else null).
+    /// pumps or EV chargers (else null), and the period's breakdown behind them.
     const DeviceClassMetrics* class_metrics() const {
         return class_metrics_ ? &*class_metrics_ : nullptr;
     }
+    const pem::ClassBreakdown* classes() const { return classes_ ? &*classes_ : nullptr; }
 
     // ---- commands to the VPP ----
     /// A reference in the VPP's own sign (consumption-positive regulation power): the MPC's
@@ -97,6 +95,7 @@ class VppPort {
     ReferenceSignal signal_;
     VppMetrics metrics_;
     std::optional<DeviceClassMetrics> class_metrics_;
+    std::optional<pem::ClassBreakdown> classes_;  // kept only while class_metrics_ is
     std::int64_t period_ticks_ = 1;
     int injection_ = -1;
     double p_ref_mw_ = 0.0;

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "packetgrid/net/layout.hpp"
+#include "packetgrid/hil/grid_side.hpp"
 
 #include <fmt/format.h>
 
@@ -10,39 +10,11 @@
 #include "packetgrid/net/grid_link.hpp"
 #include "packetgrid/sim/pacer.hpp"
 
-namespace packetgrid::net {
+namespace packetgrid::hil {
 
-std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc, bool lockstep) {
-    std::vector<DeviceHubOptions> hubs;
-    for (std::size_t i = 0; i < sc.vpps.size(); ++i) {
-        const auto& v = sc.vpps[i];
-        if (v.kind != sim::VppKind::kFleet) continue;
-        DeviceHubOptions h;
-        h.vpp = v.name;
-        h.step_s = v.vpp.fleet.device_step_s;
-        h.packet_s = v.vpp.fleet.pem.packet_s;
-        h.coordinator = v.vpp.coordinator;
-        h.seed = sim::vpp_seed(sc.seed, i);
-        h.offer_mw = v.vpp.offer_mw;
-        h.lockstep = lockstep;
-        // Decisions count from the devices' first lockstep report, as the in-process fleet
-        // counts them (online, the count only rotates the coordinator's ledger).
-        h.step_offset = static_cast<std::uint64_t>(lockstep_first_step(v.vpp.fleet));
-        hubs.push_back(h);
-    }
-    if (hubs.empty())
-        throw core::ConfigError(fmt::format("{}: no fleet VPP to serve", sc.source.string()));
-    return hubs;
-}
-
-std::size_t fleet_vpp_index(const sim::Scenario& sc, const std::string& name) {
-    for (std::size_t i = 0; i < sc.vpps.size(); ++i)
-        if (sc.vpps[i].kind == sim::VppKind::kFleet && (name.empty() || sc.vpps[i].name == name))
-            return i;
-    throw core::ConfigError(
-        name.empty() ? fmt::format("{}: the scenario has no fleet VPP", sc.source.string())
-                     : fmt::format("{}: no fleet VPP named '{}'", sc.source.string(), name));
-}
+using net::GridLink;
+using net::GridLinkOptions;
+using net::RemoteVpp;
 
 namespace {
 
@@ -50,7 +22,7 @@ GridLinkOptions link_options(const GridSideOptions& o) {
     GridLinkOptions l;
     l.token = o.grid_token;
     try {
-        l.server = parse_endpoint(o.vpp_server);
+        l.server = net::parse_endpoint(o.vpp_server);
     } catch (const core::ConfigError& e) {
         throw core::ConfigError(std::string("--vpp-server: ") + e.what());
     }
@@ -107,9 +79,9 @@ struct GridSide::Impl {
 
 GridSide::GridSide(const GridSideOptions& o, const sim::Scenario& sc, sim::RunOptions& run)
     : impl_(std::make_unique<Impl>()) {
-    if (o.speed != 0.0 && !sim::is_valid_speed(o.speed))
+    if (o.speed != 0.0 && !core::is_valid_speed(o.speed))
         throw core::ConfigError(
-            fmt::format("--speed {} violates 0 < speed <= {}", o.speed, sim::kMaxSpeed));
+            fmt::format("--speed {} violates 0 < speed <= {}", o.speed, core::kMaxSpeed));
     if (!o.vpp_server.empty()) {
         impl_->link = std::make_unique<GridLink>(link_options(o));
         GridLink* link = impl_->link.get();
@@ -143,4 +115,4 @@ GridSide::GridSide(const GridSideOptions& o, const sim::Scenario& sc, sim::RunOp
 
 GridSide::~GridSide() = default;
 
-}  // namespace packetgrid::net
+}  // namespace packetgrid::hil

@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// The networked layout of a scenario (docs/protocol.md, "packetgrid hil"): which of its VPPs
-// the VPP server runs and how, and the grid process's end. The server, the emulator and the
-// grid process build their parts from the same scenario here, so that a lockstep run
-// decides every request as the in-process run does.
+// The grid process's end of the HIL layout (docs/protocol.md, "packetgrid hil"): the
+// engine's fleet VPPs run by a VPP server over the network, operator commands from it, the
+// engine's live samples to it, and real-time pacing.
 
 #include <cstdint>
 #include <filesystem>
@@ -11,28 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "packetgrid/net/device_hub.hpp"
-#include "packetgrid/pem/fleet.hpp"
 #include "packetgrid/sim/engine.hpp"
 #include "packetgrid/sim/scenario.hpp"
 
-namespace packetgrid::net {
-
-/// Lockstep: the devices report the last two steps of their burn-in before the run starts
-/// (the server's first report needs the baseline of the step before it), so the hub's step 0
-/// is the burn-in's next-to-last step.
-inline std::int64_t lockstep_first_step(const pem::FleetOptions& fleet) {
-    return fleet.burn_in_steps() - 1;
-}
-
-/// The scenario's fleet VPPs as server hubs: the in-process VPP's coordinator, period,
-/// packet length, seed and offer, decisions numbered as the in-process fleet numbers them.
-/// Throws core::ConfigError if the scenario has no fleet VPP.
-std::vector<DeviceHubOptions> hub_options(const sim::Scenario& sc, bool lockstep);
-
-/// The index of the scenario's fleet VPP named `name` ("" = the first); throws
-/// core::ConfigError if there is none.
-std::size_t fleet_vpp_index(const sim::Scenario& sc, const std::string& name);
+namespace packetgrid::hil {
 
 /// The grid process of the HIL layout (`packetgrid run --vpp-server`).
 struct GridSideOptions {
@@ -61,4 +42,4 @@ class GridSide {
     std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace packetgrid::net
+}  // namespace packetgrid::hil
