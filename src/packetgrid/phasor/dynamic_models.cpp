@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 
 #include "packetgrid/core/errors.hpp"
 
@@ -12,25 +13,33 @@ namespace packetgrid::phasor {
 
 namespace {
 
-// Reads a record's parameters in DYR order into named fields, checking each rule.
+[[noreturn]] void refuse(const std::string& file, const DyrRecord& r, const std::string& what) {
+    throw core::ConfigError(fmt::format("{}:{}: {} at bus {} machine '{}': {}", file, r.line,
+                                        r.model, r.bus, r.id, what));
+}
+
+// A field-list visitor that counts a model's parameters.
+struct ParamCount {
+    std::size_t n = 0;
+    void operator()(const char*, double&, const core::FieldInfo&, ParamRule = ParamRule::kAny) {
+        ++n;
+    }
+};
+
+// A field-list visitor that reads a record's parameters in DYR order into the model,
+// refusing the first that breaks its rule.
 class ParamReader {
   public:
-    ParamReader(const DyrRecord& r, const std::string& file, std::size_t count)
-        : r_(r), file_(file) {
-        if (r.params.size() != count)
-            fail(fmt::format("has {} parameters; {} takes {}", r.params.size(), r.model, count));
-    }
-    // The next parameter; `rule` is one of ">0", ">=0", "any".
-    double next(const char* field, const char* rule = "any") {
+    ParamReader(const DyrRecord& r, const std::string& file) : r_(r), file_(file) {}
+    void operator()(const char* name,
+                    double& field,
+                    const core::FieldInfo&,
+                    ParamRule rule = ParamRule::kAny) {
         const double v = r_.params[k_++];
-        const std::string_view ru(rule);
-        if ((ru == ">0" && !(v > 0.0)) || (ru == ">=0" && !(v >= 0.0)))
-            fail(fmt::format("{} = {} violates {} {}", field, v, field, rule));
-        return v;
-    }
-    [[noreturn]] void fail(const std::string& what) const {
-        throw core::ConfigError(fmt::format("{}:{}: {} at bus {} machine '{}': {}", file_, r_.line,
-                                            r_.model, r_.bus, r_.id, what));
+        if (!obeys(v, rule))
+            refuse(file_, r_,
+                   fmt::format("{} = {} violates {} {}", name, v, name, rule_text(rule)));
+        field = v;
     }
 
   private:
@@ -39,257 +48,167 @@ class ParamReader {
     std::size_t k_ = 0;
 };
 
-Genrou read_genrou(ParamReader p) {
-    Genrou g;
-    g.td0p_s = p.next("T'do", ">0");
-    g.td0pp_s = p.next("T''do", ">0");
-    g.tq0p_s = p.next("T'qo", ">0");
-    g.tq0pp_s = p.next("T''qo", ">0");
-    g.h_s = p.next("H", ">0");
-    g.d_pu = p.next("D", ">=0");
-    g.xd = p.next("Xd", ">0");
-    g.xq = p.next("Xq", ">0");
-    g.xdp = p.next("X'd", ">0");
-    g.xqp = p.next("X'q", ">0");
-    g.xdpp = p.next("X''d", ">0");
-    g.xl = p.next("Xl", ">=0");
-    g.s10 = p.next("S(1.0)", ">=0");
-    g.s12 = p.next("S(1.2)", ">=0");
-    // The reactances' order that the model's coefficients (x'd - xl in denominators) need.
-    if (!(g.xl < g.xdpp && g.xdpp < g.xdp && g.xdp <= g.xd && g.xdpp < g.xqp && g.xqp <= g.xq))
-        p.fail("the reactances violate Xl < X''d < X'd <= Xd and X''d < X'q <= Xq");
-    if (g.s10 > 0.0 && g.s12 <= g.s10) p.fail("S(1.2) must exceed S(1.0) when S(1.0) > 0");
-    return g;
+template <class Model>
+bool names_model(const std::string& dyr_name) {
+    return std::find(Model::kDyrNames.begin(), Model::kDyrNames.end(), dyr_name) !=
+           Model::kDyrNames.end();
 }
 
-Exdc2 read_exdc2(ParamReader p) {
-    Exdc2 e;
-    e.tr_s = p.next("TR", ">=0");
-    e.ka = p.next("KA", ">0");
-    e.ta_s = p.next("TA", ">=0");
-    e.tb_s = p.next("TB", ">=0");
-    e.tc_s = p.next("TC", ">=0");
-    e.vrmax = p.next("VRMAX");
-    e.vrmin = p.next("VRMIN");
-    e.ke = p.next("KE");
-    e.te_s = p.next("TE", ">0");
-    e.kf = p.next("KF", ">=0");
-    e.tf1_s = p.next("TF1", ">0");
-    e.sw = p.next("SWITCH");
-    e.e1 = p.next("E1", ">=0");
-    e.se1 = p.next("SE(E1)", ">=0");
-    e.e2 = p.next("E2", ">=0");
-    e.se2 = p.next("SE(E2)", ">=0");
-    if (e.vrmax < e.vrmin) p.fail("VRMAX < VRMIN");
-    return e;
+// Whether a model of `Variant` reads the record `dyr_name`.
+template <class Variant>
+bool reads(const std::string& dyr_name) {
+    return [&]<std::size_t... I>(std::index_sequence<I...>) {
+        return (names_model<std::variant_alternative_t<I, Variant>>(dyr_name) || ...);
+    }
+    (std::make_index_sequence<std::variant_size_v<Variant>>{});
 }
 
-Esac1a read_esac1a(ParamReader p) {
-    Esac1a e;
-    e.tr_s = p.next("TR", ">=0");
-    e.tb_s = p.next("TB", ">=0");
-    e.tc_s = p.next("TC", ">=0");
-    e.ka = p.next("KA", ">0");
-    e.ta_s = p.next("TA", ">=0");
-    e.vamax = p.next("VAMAX");
-    e.vamin = p.next("VAMIN");
-    e.te_s = p.next("TE", ">0");
-    e.kf = p.next("KF", ">=0");
-    e.tf_s = p.next("TF", ">0");
-    e.kc = p.next("KC", ">=0");
-    e.kd = p.next("KD", ">=0");
-    e.ke = p.next("KE");
-    e.e1 = p.next("E1", ">=0");
-    e.se1 = p.next("SE(E1)", ">=0");
-    e.e2 = p.next("E2", ">=0");
-    e.se2 = p.next("SE(E2)", ">=0");
-    e.vrmax = p.next("VRMAX");
-    e.vrmin = p.next("VRMIN");
-    if (e.vamax < e.vamin) p.fail("VAMAX < VAMIN");
-    if (e.vrmax < e.vrmin) p.fail("VRMAX < VRMIN");
-    return e;
+// The record read into `Model` through its field list, with its rules checked.
+template <class Model>
+Model read_params(const DyrRecord& r, const std::string& file, const DyrSite& site) {
+    Model m;
+    ParamCount count;
+    m.visit(count);
+    if (r.params.size() != count.n)
+        refuse(file, r,
+               fmt::format("has {} parameters; {} takes {}", r.params.size(), r.model, count.n));
+    ParamReader reader(r, file);
+    m.visit(reader);
+    if (const char* broken = m.broken_rule(site)) refuse(file, r, broken);
+    return m;
 }
 
-Sexs read_sexs(ParamReader p) {
-    Sexs e;
-    e.ta_tb = p.next("TA/TB", ">=0");
-    e.tb_s = p.next("TB", ">=0");
-    e.k = p.next("K", ">0");
-    e.te_s = p.next("TE", ">=0");
-    e.emin = p.next("EMIN");
-    e.emax = p.next("EMAX");
-    if (e.emax < e.emin) p.fail("EMAX < EMIN");
-    return e;
-}
-
-Exst1 read_exst1(ParamReader p) {
-    Exst1 e;
-    e.tr_s = p.next("TR", ">=0");
-    e.vimax = p.next("VIMAX");
-    e.vimin = p.next("VIMIN");
-    e.tc_s = p.next("TC", ">=0");
-    e.tb_s = p.next("TB", ">=0");
-    e.ka = p.next("KA", ">0");
-    e.ta_s = p.next("TA", ">=0");
-    e.vrmax = p.next("VRMAX");
-    e.vrmin = p.next("VRMIN");
-    e.kc = p.next("KC", ">=0");
-    e.kf = p.next("KF", ">=0");
-    e.tf_s = p.next("TF", ">0");
-    if (e.vimax < e.vimin) p.fail("VIMAX < VIMIN");
-    if (e.vrmax < e.vrmin) p.fail("VRMAX < VRMIN");
-    return e;
-}
-
-Tgov1 read_tgov1(ParamReader p) {
-    Tgov1 g;
-    g.r_pu = p.next("R", ">0");
-    g.t1_s = p.next("T1", ">=0");
-    g.vmax = p.next("VMAX");
-    g.vmin = p.next("VMIN");
-    g.t2_s = p.next("T2", ">=0");
-    g.t3_s = p.next("T3", ">=0");
-    g.dt = p.next("Dt", ">=0");
-    if (g.vmax < g.vmin) p.fail("VMAX < VMIN");
-    return g;
-}
-
-Ieeeg1 read_ieeeg1(ParamReader p, const DyrRecord& r) {
-    Ieeeg1 g;
-    const double jbus = p.next("JBUS"), m = p.next("M");
-    g.k = p.next("K", ">=0");
-    g.t1_s = p.next("T1", ">=0");
-    g.t2_s = p.next("T2", ">=0");
-    g.t3_s = p.next("T3", ">0");
-    g.uo = p.next("Uo");
-    g.uc = p.next("Uc");
-    g.pmax = p.next("PMAX");
-    g.pmin = p.next("PMIN");
-    g.t4_s = p.next("T4", ">=0");
-    g.k1 = p.next("K1");
-    g.k2 = p.next("K2");
-    g.t5_s = p.next("T5", ">=0");
-    g.k3 = p.next("K3");
-    g.k4 = p.next("K4");
-    g.t6_s = p.next("T6", ">=0");
-    g.k5 = p.next("K5");
-    g.k6 = p.next("K6");
-    g.t7_s = p.next("T7", ">=0");
-    g.k7 = p.next("K7");
-    g.k8 = p.next("K8");
-    if ((jbus != 0.0 && jbus != r.bus) || m != 0.0)
-        p.fail("a second (low-pressure) machine JBUS, M is not modelled; set both to 0");
-    if (g.pmax < g.pmin) p.fail("PMAX < PMIN");
-    if (g.uo < g.uc) p.fail("Uo < Uc");
-    if (g.k1 + g.k3 + g.k5 + g.k7 <= 0.0) p.fail("K1 + K3 + K5 + K7 must be positive");
-    return g;
-}
-
-}  // namespace
-
-std::vector<std::string> supported_dyr_models() {
-    return {"GENCLS", "GENROU", "EXDC2", "IEEEX1", "ESAC1A", "SEXS", "EXST1", "TGOV1", "IEEEG1"};
-}
-
-DynamicModels bind_dynamic_models(const grid::Case& c,
-                                  const DyrFile& dyr,
-                                  const DynamicModelOptions& options) {
-    const std::string file = dyr.source.string();
-    DynamicModels out;
-    out.static_generators = options.static_generators;
-    std::map<std::pair<int, std::string>, int> gen_of;  // (bus, id) -> generator row
-    for (std::size_t g = 0; g < c.generators.size(); ++g)
-        if (c.generators[g].in_service)
-            gen_of.emplace(std::pair{c.generators[g].bus, c.generators[g].id}, static_cast<int>(g));
-    std::map<int, int> plant_of;  // generator row -> plant
-    auto fail = [&](const DyrRecord& r, const std::string& what) {
-        throw core::ConfigError(fmt::format("{}:{}: {} at bus {} machine '{}': {}", file, r.line,
-                                            r.model, r.bus, r.id, what));
+// The record read into the alternative of `Variant` that names it (reads<Variant> holds).
+template <class Variant>
+Variant read_model(const DyrRecord& r, const std::string& file, const DyrSite& site) {
+    std::optional<Variant> out;
+    auto try_read = [&]<class Model>(std::type_identity<Model>) {
+        if constexpr (!Model::kDyrNames.empty())
+            if (!out && names_model<Model>(r.model)) out = read_params<Model>(r, file, site);
     };
-    auto generator = [&](const DyrRecord& r) {
-        const auto it = gen_of.find({r.bus, r.id});
-        if (it == gen_of.end())
-            fail(r, fmt::format("no in-service generator of {} has bus {} and id '{}'",
-                                c.source.string(), r.bus, r.id));
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+        (try_read(std::type_identity<std::variant_alternative_t<I, Variant>>{}), ...);
+    }
+    (std::make_index_sequence<std::variant_size_v<Variant>>{});
+    return *out;
+}
+
+template <class Variant>
+void append_dyr_names(std::vector<std::string>& names) {
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+        (names.insert(names.end(), std::variant_alternative_t<I, Variant>::kDyrNames.begin(),
+                      std::variant_alternative_t<I, Variant>::kDyrNames.end()),
+         ...);
+    }
+    (std::make_index_sequence<std::variant_size_v<Variant>>{});
+}
+
+// The binding of one DYR file to one case, a step per kind of record.
+class Binder {
+  public:
+    Binder(const grid::Case& c, const DyrFile& dyr, const DynamicModelOptions& options)
+        : c_(c), dyr_(dyr), file_(dyr.source.string()), options_(options) {
+        out_.static_generators = options.static_generators;
+        for (std::size_t g = 0; g < c.generators.size(); ++g)
+            if (c.generators[g].in_service)
+                gen_of_.emplace(std::pair{c.generators[g].bus, c.generators[g].id},
+                                static_cast<int>(g));
+    }
+
+    DynamicModels bind() {
+        // Machines first, so exciter and governor records may come before their machine's.
+        for (const DyrRecord& r : dyr_.records)
+            if (reads<MachineModel>(r.model)) bind_machine(r);
+        for (const DyrRecord& r : dyr_.records)
+            if (!reads<MachineModel>(r.model)) bind_control(r);
+        require_every_machine();
+        for (const DyrToggle& t : dyr_.toggles) bind_toggle(t);
+        return std::move(out_);
+    }
+
+  private:
+    int generator(const DyrRecord& r) const {
+        const auto it = gen_of_.find({r.bus, r.id});
+        if (it == gen_of_.end())
+            refuse(file_, r,
+                   fmt::format("no in-service generator of {} has bus {} and id '{}'",
+                               c_.source.string(), r.bus, r.id));
         return it->second;
-    };
-    // Machines first, so exciter and governor records may come before their machine's.
-    for (const DyrRecord& r : dyr.records) {
-        if (r.model != "GENCLS" && r.model != "GENROU") continue;
+    }
+    DyrSite site(const DyrRecord& r, int g) const {
+        return {r.bus, c_.generators[static_cast<std::size_t>(g)]};
+    }
+
+    void bind_machine(const DyrRecord& r) {
         const int g = generator(r);
-        if (plant_of.count(g)) fail(r, "the generator already has a machine model");
+        if (plant_of_.count(g)) refuse(file_, r, "the generator already has a machine model");
         PlantModel p;
         p.generator = g;
         p.name = fmt::format("{}_{}", r.bus, r.id);
         p.line = r.line;
-        if (r.model == "GENCLS") {
-            ParamReader pr(r, file, 2);
-            Gencls m;
-            m.h_s = pr.next("H", ">=0");
-            m.d_pu = pr.next("D", ">=0");
-            if (!(c.generators[static_cast<std::size_t>(g)].zsource_x_pu > 0.0))
-                pr.fail(
-                    "GENCLS needs the generator's source reactance ZX > 0 (RAW generator "
-                    "record); this case gives none");
-            p.machine = m;
-        } else {
-            p.machine = read_genrou(ParamReader(r, file, 14));
-        }
-        plant_of[g] = static_cast<int>(out.plants.size());
-        out.plants.push_back(std::move(p));
+        p.machine = read_model<MachineModel>(r, file_, site(r, g));
+        plant_of_[g] = static_cast<int>(out_.plants.size());
+        out_.plants.push_back(std::move(p));
     }
-    for (const DyrRecord& r : dyr.records) {
-        if (r.model == "GENCLS" || r.model == "GENROU") continue;
-        const bool exciter = r.model == "EXDC2" || r.model == "IEEEX1" || r.model == "ESAC1A" ||
-                             r.model == "SEXS" || r.model == "EXST1";
-        const bool governor = r.model == "TGOV1" || r.model == "IEEEG1";
+
+    // An exciter or governor record onto its machine's plant; another record is refused or,
+    // with skip_unsupported, dropped with a warning.
+    void bind_control(const DyrRecord& r) {
+        const bool exciter = reads<ExciterModel>(r.model);
+        const bool governor = reads<GovernorModel>(r.model);
         if (!exciter && !governor) {
-            if (!options.skip_unsupported)
-                fail(r, fmt::format("model {} is not supported (supported: {}); --skip-unsupported "
-                                    "runs without it",
-                                    r.model, fmt::join(supported_dyr_models(), ", ")));
-            out.warnings.push_back(
-                fmt::format("{}:{}: {} at bus {} machine '{}' skipped (not "
-                            "supported)",
-                            file, r.line, r.model, r.bus, r.id));
-            continue;
+            skip_unsupported(r);
+            return;
         }
         const int g = generator(r);
-        const auto it = plant_of.find(g);
-        if (it == plant_of.end()) fail(r, "the generator has no machine model (GENROU, GENCLS)");
-        PlantModel& p = out.plants[static_cast<std::size_t>(it->second)];
-        if (exciter && std::holds_alternative<Gencls>(p.machine))
-            fail(r, "a classical machine (GENCLS) has no field winding for an exciter");
+        const auto it = plant_of_.find(g);
+        if (it == plant_of_.end())
+            refuse(file_, r, "the generator has no machine model (GENROU, GENCLS)");
+        PlantModel& p = out_.plants[static_cast<std::size_t>(it->second)];
         if (exciter) {
-            if (!std::holds_alternative<std::monostate>(p.exciter))
-                fail(r, "the machine already has an exciter");
+            const bool field_winding =
+                std::visit([](const auto& m) { return m.kHasFieldWinding; }, p.machine);
+            if (!field_winding)
+                refuse(file_, r,
+                       "a classical machine (GENCLS) has no field winding for an exciter");
+            if (!std::holds_alternative<NoExciter>(p.exciter))
+                refuse(file_, r, "the machine already has an exciter");
             p.exciter_line = r.line;
-            if (r.model == "EXDC2" || r.model == "IEEEX1")
-                p.exciter = read_exdc2(ParamReader(r, file, 16));
-            else if (r.model == "ESAC1A")
-                p.exciter = read_esac1a(ParamReader(r, file, 19));
-            else if (r.model == "SEXS")
-                p.exciter = read_sexs(ParamReader(r, file, 6));
-            else
-                p.exciter = read_exst1(ParamReader(r, file, 12));
+            p.exciter = read_model<ExciterModel>(r, file_, site(r, g));
         } else {
-            if (!std::holds_alternative<std::monostate>(p.governor))
-                fail(r, "the machine already has a governor");
+            if (!std::holds_alternative<NoGovernor>(p.governor))
+                refuse(file_, r, "the machine already has a governor");
             p.governor_line = r.line;
-            if (r.model == "TGOV1")
-                p.governor = read_tgov1(ParamReader(r, file, 7));
-            else
-                p.governor = read_ieeeg1(ParamReader(r, file, 22), r);
+            p.governor = read_model<GovernorModel>(r, file_, site(r, g));
         }
     }
-    for (std::size_t g = 0; g < c.generators.size(); ++g)
-        if (c.generators[g].in_service && !plant_of.count(static_cast<int>(g)) &&
-            std::find(out.static_generators.begin(), out.static_generators.end(),
-                      static_cast<int>(g)) == out.static_generators.end())
-            throw core::ConfigError(fmt::format(
-                "{}: generator at bus {} id '{}' ({}) has no machine model in the DYR file", file,
-                c.generators[g].bus, c.generators[g].id, c.where(c.generators[g].line)));
-    for (const DyrToggle& t : dyr.toggles) {
+
+    void skip_unsupported(const DyrRecord& r) {
+        if (!options_.skip_unsupported)
+            refuse(file_, r,
+                   fmt::format("model {} is not supported (supported: {}); --skip-unsupported "
+                               "runs without it",
+                               r.model, fmt::join(supported_dyr_models(), ", ")));
+        out_.warnings.push_back(
+            fmt::format("{}:{}: {} at bus {} machine '{}' skipped (not "
+                        "supported)",
+                        file_, r.line, r.model, r.bus, r.id));
+    }
+
+    // A transient simulation needs every source's dynamics.
+    void require_every_machine() const {
+        const std::vector<int>& fixed = out_.static_generators;
+        for (std::size_t g = 0; g < c_.generators.size(); ++g)
+            if (c_.generators[g].in_service && !plant_of_.count(static_cast<int>(g)) &&
+                std::find(fixed.begin(), fixed.end(), static_cast<int>(g)) == fixed.end())
+                throw core::ConfigError(fmt::format(
+                    "{}: generator at bus {} id '{}' ({}) has no machine model in the DYR file",
+                    file_, c_.generators[g].bus, c_.generators[g].id,
+                    c_.where(c_.generators[g].line)));
+    }
+
+    // ANDES's Toggle of a line: Line_K, K the branch's row from 0.
+    void bind_toggle(const DyrToggle& t) {
         const std::string prefix = "Line_";
         const bool line_model = t.model == "Line" || t.model == "LINE";
         int k = -1;
@@ -300,17 +219,40 @@ DynamicModels bind_dynamic_models(const grid::Case& c,
                 k = -1;
             }
         }
-        if (k < 0 || k >= static_cast<int>(c.branches.size()))
+        if (k < 0 || k >= static_cast<int>(c_.branches.size()))
             throw core::ConfigError(fmt::format(
                 "{}:{}: Toggle of '{} {}': only lines Line_0 .. Line_{} (case order) can be "
                 "toggled",
-                file, t.line, t.model, t.device, c.branches.size() - 1));
+                file_, t.line, t.model, t.device, c_.branches.size() - 1));
         if (!(t.t_s > 0.0))
             throw core::ConfigError(fmt::format(
-                "{}:{}: Toggle at t = {} s; events must come after t = 0", file, t.line, t.t_s));
-        out.toggles.push_back({t.t_s, k, t.line});
+                "{}:{}: Toggle at t = {} s; events must come after t = 0", file_, t.line, t.t_s));
+        out_.toggles.push_back({t.t_s, k, t.line});
     }
-    return out;
+
+    const grid::Case& c_;
+    const DyrFile& dyr_;
+    const std::string file_;
+    const DynamicModelOptions& options_;
+    DynamicModels out_;
+    std::map<std::pair<int, std::string>, int> gen_of_;  // (bus, id) -> generator row
+    std::map<int, int> plant_of_;                        // generator row -> plant
+};
+
+}  // namespace
+
+std::vector<std::string> supported_dyr_models() {
+    std::vector<std::string> names;
+    append_dyr_names<MachineModel>(names);
+    append_dyr_names<ExciterModel>(names);
+    append_dyr_names<GovernorModel>(names);
+    return names;
+}
+
+DynamicModels bind_dynamic_models(const grid::Case& c,
+                                  const DyrFile& dyr,
+                                  const DynamicModelOptions& options) {
+    return Binder(c, dyr, options).bind();
 }
 
 }  // namespace packetgrid::phasor

@@ -1,9 +1,13 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
-// The dynamic models of a transient-stability run, with their parameters in PSS/E's DYR
-// order and units (per unit on the machine's base mBase, seconds). docs/dynamics.md gives
-// each model's equations and where they come from.
+// The dynamic models of a transient-stability run and their binding to a case. Each model is
+// one header of models/ (its DYR parameters as a field list in PSS/E's order and units, per
+// unit on the machine's base mBase and seconds; its derived constants, initialization,
+// equations and state names); the three variants below list them. Everything that
+// dispatches on a model does so by std::visit over these, so no dispatch can leave a model
+// out, and a model that lacks a part fails to compile. docs/dynamics.md gives each model's
+// equations and where they come from, and "Adding a model" the recipe.
 
 #include <string>
 #include <variant>
@@ -11,67 +15,25 @@
 
 #include "packetgrid/grid/case.hpp"
 #include "packetgrid/phasor/dyr_reader.hpp"
+#include "packetgrid/phasor/models/esac1a.hpp"
+#include "packetgrid/phasor/models/exdc2.hpp"
+#include "packetgrid/phasor/models/exst1.hpp"
+#include "packetgrid/phasor/models/gencls.hpp"
+#include "packetgrid/phasor/models/genrou.hpp"
+#include "packetgrid/phasor/models/ieeeg1.hpp"
+#include "packetgrid/phasor/models/no_exciter.hpp"
+#include "packetgrid/phasor/models/no_governor.hpp"
+#include "packetgrid/phasor/models/sexs.hpp"
+#include "packetgrid/phasor/models/static_source.hpp"
+#include "packetgrid/phasor/models/tgov1.hpp"
 
 namespace packetgrid::phasor {
 
-/// Classical machine: constant voltage behind the source reactance ZX of the RAW record.
-/// H = 0 makes it an infinite bus (fixed angle and speed), as in PSS/E.
-struct Gencls {
-    double h_s = 0.0, d_pu = 0.0;
-};
-
-/// Round-rotor machine with PSS/E's quadratic saturation through S(1.0), S(1.2); x''q = x''d.
-struct Genrou {
-    double td0p_s = 0, td0pp_s = 0, tq0p_s = 0, tq0pp_s = 0;
-    double h_s = 0, d_pu = 0;
-    double xd = 0, xq = 0, xdp = 0, xqp = 0, xdpp = 0, xl = 0;
-    double s10 = 0, s12 = 0;
-};
-
-/// IEEE type DC2 (EXDC2; IEEEX1 has the same structure and is read into it).
-struct Exdc2 {
-    double tr_s = 0, ka = 0, ta_s = 0, tb_s = 0, tc_s = 0, vrmax = 0, vrmin = 0, ke = 0, te_s = 0,
-           kf = 0, tf1_s = 0, sw = 0, e1 = 0, se1 = 0, e2 = 0, se2 = 0;
-};
-
-/// IEEE type AC1A with its rectifier regulation FEX(IN).
-struct Esac1a {
-    double tr_s = 0, tb_s = 0, tc_s = 0, ka = 0, ta_s = 0, vamax = 0, vamin = 0, te_s = 0, kf = 0,
-           tf_s = 0, kc = 0, kd = 0, ke = 0, e1 = 0, se1 = 0, e2 = 0, se2 = 0, vrmax = 0, vrmin = 0;
-};
-
-/// Simplified excitation system.
-struct Sexs {
-    double ta_tb = 0, tb_s = 0, k = 0, te_s = 0, emin = 0, emax = 0;
-};
-
-/// IEEE type ST1 (potential-source static exciter).
-struct Exst1 {
-    double tr_s = 0, vimax = 0, vimin = 0, tc_s = 0, tb_s = 0, ka = 0, ta_s = 0, vrmax = 0,
-           vrmin = 0, kc = 0, kf = 0, tf_s = 0;
-};
-
-/// Steam turbine-governor TGOV1.
-struct Tgov1 {
-    double r_pu = 0, t1_s = 0, vmax = 0, vmin = 0, t2_s = 0, t3_s = 0, dt = 0;
-};
-
-/// IEEE type 1 speed governor (IEEEG1), the high-pressure outputs K1, K3, K5, K7 on this
-/// machine; a second (low-pressure) machine is not modelled (K2, K4, K6, K8 must be 0).
-struct Ieeeg1 {
-    double k = 0, t1_s = 0, t2_s = 0, t3_s = 0, uo = 0, uc = 0, pmax = 0, pmin = 0, t4_s = 0,
-           k1 = 0, k2 = 0, t5_s = 0, k3 = 0, k4 = 0, t6_s = 0, k5 = 0, k6 = 0, t7_s = 0, k7 = 0,
-           k8 = 0;
-};
-
-/// A generator without dynamics (a renewable plant in the engine): it holds its power-flow
-/// active power and, by reactive power within [Qmin, Qmax], its bus voltage, as a PV bus of
-/// the power flow does; at a reactive limit it holds the limit instead.
-struct StaticSource {};
-
+// The models, in the order supported_dyr_models() and docs/dynamics.md list them; the first
+// of each list is what a default-constructed PlantModel has.
 using MachineModel = std::variant<Gencls, Genrou, StaticSource>;
-using ExciterModel = std::variant<std::monostate, Exdc2, Esac1a, Sexs, Exst1>;
-using GovernorModel = std::variant<std::monostate, Tgov1, Ieeeg1>;
+using ExciterModel = std::variant<NoExciter, Exdc2, Esac1a, Sexs, Exst1>;
+using GovernorModel = std::variant<NoGovernor, Tgov1, Ieeeg1>;
 
 /// A generator of the case with its machine, exciter and governor.
 struct PlantModel {
@@ -121,7 +83,11 @@ DynamicModels bind_dynamic_models(const grid::Case& c,
                                   const DyrFile& dyr,
                                   const DynamicModelOptions& options = {});
 
-/// The DYR model names that bind_dynamic_models reads.
+/// The DYR model names that bind_dynamic_models reads, in the variants' order.
 std::vector<std::string> supported_dyr_models();
+
+/// The parameter tables of docs/dynamics.md (Markdown), generated from the models' field
+/// lists: per DYR model its parameters in DYR order with unit, rule and meaning.
+std::string dyr_parameter_tables();
 
 }  // namespace packetgrid::phasor

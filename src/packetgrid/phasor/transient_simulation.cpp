@@ -186,12 +186,7 @@ void TransientSimulation::set_injection_mw(int bus_row, double p_mw) {
 void TransientSimulation::set_power_reference_mw(int m, double p_mw) {
     CompiledPlant& p = impl_->plants[static_cast<std::size_t>(m)];
     const double pu = p_mw / (p.scale * impl_->c.base_mva);
-    if (const auto* tg = std::get_if<Tgov1>(&p.model.governor))
-        p.pref = pu * tg->r_pu;
-    else if (const auto* ie = std::get_if<Ieeeg1>(&p.model.governor))
-        p.pref = pu / (ie->k1 + ie->k3 + ie->k5 + ie->k7);
-    else
-        p.tm_fixed = pu;
+    std::visit([pu](auto& governor) { governor.set_power_reference(pu); }, p.model.governor);
 }
 
 double TransientSimulation::inertia_mws(int m) const {

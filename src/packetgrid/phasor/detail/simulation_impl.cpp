@@ -119,14 +119,15 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
         const Complex s(pf.pg_mw[g] / c.base_mva, pf.qg_mvar[g] / c.base_mva);
         detail::initialize_plant(p, v[p.bus], s, z.data() + first_state[i]);
     }
-    pinned.assign(plants.size(), {0, 0, 0, 0});
+    pinned.assign(plants.size(), {});
     for (std::size_t i = 0; i < plants.size(); ++i) {
         // A static source the power flow put at a reactive limit starts held there, its
         // voltage set-point the generator's (it takes over if the voltage comes back).
         CompiledPlant& p = plants[i];
         const auto g = static_cast<std::size_t>(p.model.generator);
-        if (!std::holds_alternative<StaticSource>(p.model.machine) || !pf.at_q_limit[g]) continue;
-        p.v_set = c.generators[g].vg_pu;
+        auto* source = std::get_if<StaticSource>(&p.model.machine);
+        if (source == nullptr || !pf.at_q_limit[g]) continue;
+        source->v_set_pu = c.generators[g].vg_pu;
         const double mid = 0.5 * (p.windup[0].lo + p.windup[0].hi);
         pinned[i][0] = z[first_state[i]] > mid ? 1 : -1;
     }

@@ -49,8 +49,8 @@ struct TransientSimulation::Impl {
     grid::Case c;
     TransientOptions opt;
     std::vector<detail::CompiledPlant> plants;
-    std::vector<int> first_state;            // per plant, in z
-    std::vector<std::array<int, 4>> pinned;  // per plant windup limit: -1 lo, 0 free, +1 hi
+    std::vector<int> first_state;                                   // per plant, in z
+    std::vector<std::array<int, detail::kMaxWindupLimits>> pinned;  // -1 lo, 0 free, +1 hi
     std::vector<detail::PlantMonitor> monitors;
     int nx = 0, nb = 0, n = 0;
     Eigen::VectorXd z, z_prev, f_prev, residual;
