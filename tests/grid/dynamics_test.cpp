@@ -1,12 +1,19 @@
 // SPDX-License-Identifier: MIT
-// Closed-form frequency checks (docs/grid.md, "Closed-form checks") on the DC-classical model.
+// Closed-form frequency checks (docs/grid.md, "Closed-form checks") on the DC-classical model,
+// and the bookkeeping it shares with the AC model.
 
 #include "packetgrid/grid/dynamics.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <map>
+#include <numeric>
 
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/grid/grid_bookkeeping.hpp"
 #include "packetgrid/grid/matpower_reader.hpp"
 #include "test_support.hpp"
 
@@ -160,3 +167,130 @@ TEST(GridDynamics, GeneratorTripIsPickedUpByTheOthers) {
 }
 
 }  // namespace
+
+namespace {
+
+// synth161 (data/cases/synth161.m): areas 1 and 2 joined by three tie lines; its machines
+// are the generators that are not renewable.
+struct Synth161 {
+    pg::grid::Case c = pg::grid::read_matpower(pg::testing::source_dir() / "data/cases/synth161.m");
+    std::vector<pg::grid::MachineSpec> machines() const {
+        std::vector<pg::grid::MachineSpec> m;
+        for (std::size_t g = 0; g < c.generators.size(); ++g)
+            if (!c.generators[g].is_renewable()) m.push_back({static_cast<int>(g), {}});
+        return m;
+    }
+};
+
+std::string refusal(const std::function<void()>& f) {
+    try {
+        f();
+    } catch (const pg::core::ConfigError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
+TEST(GridBookkeeping, AreasTiesAndMachineAreasFollowTheBuses) {
+    const Synth161 s;
+    const pg::grid::GridBookkeeping book(s.c, s.machines());
+    EXPECT_EQ(book.area_numbers(), (std::vector<int>{1, 2}));
+    EXPECT_EQ(book.area_index(2), 1);
+    EXPECT_EQ(book.area_index(3), -1);
+    // Each tie line is listed by both its areas, leaving the one its from end is in.
+    std::map<int, double> sign_sum;
+    for (int a = 0; a < 2; ++a) {
+        EXPECT_EQ(book.ties(a).size(), 3u);
+        for (const pg::grid::TieLine& t : book.ties(a)) {
+            const pg::grid::Branch& br = s.c.branches[static_cast<std::size_t>(t.branch)];
+            EXPECT_EQ(book.bus_area(s.c.bus_index(t.sign > 0 ? br.f_bus : br.t_bus)), a);
+            EXPECT_NE(book.bus_area(s.c.bus_index(br.f_bus)),
+                      book.bus_area(s.c.bus_index(br.t_bus)));
+            sign_sum[t.branch] += t.sign;
+        }
+    }
+    for (const auto& [branch, sum] : sign_sum) EXPECT_EQ(sum, 0.0) << branch;
+    const auto machines = s.machines();
+    for (int m = 0; m < static_cast<int>(machines.size()); ++m) {
+        const pg::grid::Generator& g = book.machine_generator(s.c, m);
+        EXPECT_EQ(&g, &s.c.generators[static_cast<std::size_t>(
+                          machines[static_cast<std::size_t>(m)].generator)]);
+        EXPECT_EQ(book.machine_area(m), book.bus_area(s.c.bus_index(g.bus)));
+    }
+    double load = 0.0;
+    for (const pg::grid::Bus& b : s.c.buses) load += b.pd_mw;
+    // Two partial sums against one: rounding of a few ulps of the 609 MW total.
+    EXPECT_NEAR(book.area_load_mw(s.c, 0) + book.area_load_mw(s.c, 1), load, 1e-9);
+}
+
+TEST(GridBookkeeping, AnInjectionsTwoViewsAgreeAndItsValueLeavesTheLoads) {
+    Synth161 s;
+    pg::grid::GridBookkeeping book(s.c, s.machines());
+    const int a = book.add_injection(s.c, {124});
+    const int b = book.add_injection(s.c, {10, 20, 20});  // a bus named twice takes two shares
+    EXPECT_TRUE(book.set_injection_mw(a, -60.0));
+    EXPECT_FALSE(book.set_injection_mw(a, -60.0));
+    EXPECT_TRUE(book.set_injection_mw(b, 30.0));
+    const std::vector<double> sparse = book.injection_per_bus_mw();
+    Eigen::VectorXd dense = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(s.c.buses.size()));
+    book.add_injections_pu(dense, s.c.base_mva);
+    // The views add the same shares in another order: equal to a few ulps of 60 MW.
+    for (std::size_t k = 0; k < sparse.size(); ++k)
+        EXPECT_NEAR(sparse[k], dense[static_cast<Eigen::Index>(k)] * s.c.base_mva, 1e-12) << k;
+    EXPECT_DOUBLE_EQ(sparse[static_cast<std::size_t>(s.c.bus_index(124))], -60.0);
+    EXPECT_DOUBLE_EQ(sparse[static_cast<std::size_t>(s.c.bus_index(20))], 20.0);
+    // And leave the loads of a power flow that holds them, to the same few ulps.
+    pg::grid::Case pf = s.c;
+    book.take_injections_from_loads(pf);
+    for (std::size_t k = 0; k < sparse.size(); ++k)
+        EXPECT_NEAR(pf.buses[k].pd_mw, s.c.buses[k].pd_mw - sparse[k], 1e-12) << k;
+    EXPECT_NE(refusal([&] { book.add_injection(s.c, {}); }).find("needs at least one bus"),
+              std::string::npos);
+    EXPECT_NE(
+        refusal([&] { book.add_injection(s.c, {9999}); }).find("grid: bus 9999 does not exist"),
+        std::string::npos);
+}
+
+TEST(GridBookkeeping, ALoadStepIsSharedByTheBusesLoads) {
+    Synth161 s;
+    std::vector<int> rows;  // the first three buses with load
+    for (int k = 0; k < static_cast<int>(s.c.buses.size()) && rows.size() < 3; ++k)
+        if (s.c.buses[static_cast<std::size_t>(k)].pd_mw > 0.0) rows.push_back(k);
+    const double total = s.c.buses[static_cast<std::size_t>(rows[0])].pd_mw +
+                         s.c.buses[static_cast<std::size_t>(rows[1])].pd_mw +
+                         s.c.buses[static_cast<std::size_t>(rows[2])].pd_mw;
+    const pg::grid::Case before = s.c;
+    const std::vector<double> parts = pg::grid::share_load_step(s.c, rows, 30.0);
+    ASSERT_EQ(parts.size(), 3u);
+    for (std::size_t k = 0; k < 3; ++k) {
+        const auto row = static_cast<std::size_t>(rows[k]);
+        EXPECT_DOUBLE_EQ(parts[k], 30.0 * before.buses[row].pd_mw / total);
+        EXPECT_DOUBLE_EQ(s.c.buses[row].pd_mw, before.buses[row].pd_mw + parts[k]);
+    }
+    // Three rounded shares summed: within a few ulps of 30 MW.
+    EXPECT_NEAR(std::accumulate(parts.begin(), parts.end(), 0.0), 30.0, 1e-12);
+    // Buses without load share evenly.
+    pg::grid::Case empty = before;
+    for (int r : rows) empty.buses[static_cast<std::size_t>(r)].pd_mw = 0.0;
+    for (double part : pg::grid::share_load_step(empty, rows, 30.0)) EXPECT_DOUBLE_EQ(part, 10.0);
+}
+
+TEST(GridBookkeeping, RefusesMachinesTheCaseDoesNotHave) {
+    const Synth161 s;
+    auto machines = s.machines();
+    machines.push_back({static_cast<int>(s.c.generators.size()), {}});
+    EXPECT_NE(
+        refusal([&] { pg::grid::GridBookkeeping(s.c, machines); }).find("is not a generator of"),
+        std::string::npos);
+    machines.pop_back();
+    machines[0].params.r_pu = 0.0;
+    EXPECT_NE(refusal([&] { pg::grid::GridBookkeeping(s.c, machines); }).find("r_pu"),
+              std::string::npos);
+    machines.erase(machines.begin());
+    EXPECT_NE(refusal([&] {
+                  pg::grid::GridBookkeeping(s.c, machines);
+              }).find("is neither renewable nor a machine of the grid"),
+              std::string::npos);
+}

@@ -1,8 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/grid/dynamics.hpp"
 
-#include <fmt/format.h>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -13,22 +11,27 @@
 
 namespace packetgrid::grid {
 
+namespace {
+
+// The options, refused first (before the bookkeeping looks at the machines).
+const GridOptions& checked(const GridOptions& options) {
+    core::require_valid(options, "grid");
+    return options;
+}
+
+}  // namespace
+
 GridDynamics::GridDynamics(Case c, std::vector<MachineSpec> machines, const GridOptions& options)
-    : case_(std::move(c)), specs_(std::move(machines)), options_(options) {
-    core::require_valid(options_, "grid");
+    : case_(std::move(c)),
+      specs_(std::move(machines)),
+      options_(checked(options)),
+      book_(case_, specs_) {
     nm_ = static_cast<int>(specs_.size());
     const double base = case_.base_mva;
-    std::vector<bool> covered(case_.generators.size(), false);
     for (const MachineSpec& s : specs_) {
-        if (s.generator < 0 || s.generator >= static_cast<int>(case_.generators.size()))
-            throw core::ConfigError(fmt::format("grid: machine row {} is not a generator of {}",
-                                                s.generator + 1, case_.source.string()));
         const Generator& g = case_.generators[static_cast<std::size_t>(s.generator)];
-        core::require_valid(s.params, fmt::format("grid: machine '{}'", g.name).c_str());
-        covered[static_cast<std::size_t>(s.generator)] = true;
         const double ratio = g.mbase_mva / base;
         machine_bus_.push_back(case_.bus_index(g.bus));
-        machine_area_.push_back(0);
         in_service_.push_back(g.in_service);
         y_.push_back(ratio / s.params.xd_pu);
         m_.push_back(2.0 * s.params.h_s * ratio);
@@ -37,47 +40,14 @@ GridDynamics::GridDynamics(Case c, std::vector<MachineSpec> machines, const Grid
         vmin_.push_back(g.pmin_mw / g.mbase_mva);
         vmax_.push_back(g.pmax_mw / g.mbase_mva);
     }
-    for (std::size_t i = 0; i < case_.generators.size(); ++i) {
-        const Generator& g = case_.generators[i];
-        if (g.in_service && !g.is_renewable() && !covered[i])
-            throw core::ConfigError(fmt::format(
-                "{}: generator '{}' (row {}) is neither renewable nor a machine of the grid",
-                case_.where(g.line), g.name, i + 1));
-    }
-    // Areas, in ascending number, and their tie lines.
-    for (const Bus& b : case_.buses) area_numbers_.push_back(b.area);
-    std::sort(area_numbers_.begin(), area_numbers_.end());
-    area_numbers_.erase(std::unique(area_numbers_.begin(), area_numbers_.end()),
-                        area_numbers_.end());
-    for (const Bus& b : case_.buses) bus_area_.push_back(area_index(b.area));
-    for (int i = 0; i < nm_; ++i)
-        machine_area_[static_cast<std::size_t>(i)] =
-            bus_area_[static_cast<std::size_t>(machine_bus_[static_cast<std::size_t>(i)])];
-    ties_.resize(area_numbers_.size());
-    for (std::size_t l = 0; l < case_.branches.size(); ++l) {
-        const Branch& br = case_.branches[l];
-        const int af = bus_area_[static_cast<std::size_t>(case_.bus_index(br.f_bus))];
-        const int at = bus_area_[static_cast<std::size_t>(case_.bus_index(br.t_bus))];
-        if (af == at) continue;
-        ties_[static_cast<std::size_t>(af)].emplace_back(static_cast<int>(l), 1.0);
-        ties_[static_cast<std::size_t>(at)].emplace_back(static_cast<int>(l), -1.0);
-    }
-    tie_schedule_mw_.assign(area_numbers_.size(), 0.0);
     p_ref_mw_.assign(static_cast<std::size_t>(nm_), 0.0);
     p_initial_mw_.assign(static_cast<std::size_t>(nm_), 0.0);
     x_ = Eigen::VectorXd::Zero(4 * nm_);
     k1_ = k2_ = k3_ = k4_ = tmp_ = x_;
 }
 
-int GridDynamics::area_index(int number) const {
-    const auto it = std::lower_bound(area_numbers_.begin(), area_numbers_.end(), number);
-    return it != area_numbers_.end() && *it == number ? static_cast<int>(it - area_numbers_.begin())
-                                                      : -1;
-}
-
 const Generator& GridDynamics::machine_generator(int machine) const {
-    return case_
-        .generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)];
+    return book_.machine_generator(case_, machine);
 }
 
 const std::string& GridDynamics::machine_name(int machine) const {
@@ -85,26 +55,11 @@ const std::string& GridDynamics::machine_name(int machine) const {
 }
 
 int GridDynamics::add_injection(const std::vector<int>& bus_numbers) {
-    if (bus_numbers.empty()) throw core::ConfigError("grid: an injection needs at least one bus");
-    Eigen::VectorXd shape = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(case_.buses.size()));
-    for (int number : bus_numbers) {
-        const int row = case_.bus_index(number);
-        if (row < 0)
-            throw core::ConfigError(
-                fmt::format("grid: bus {} does not exist in {}", number, case_.source.string()));
-        shape[row] += 1.0 / static_cast<double>(bus_numbers.size());
-    }
-    injection_shape_.push_back(std::move(shape));
-    injection_mw_.push_back(0.0);
-    return static_cast<int>(injection_shape_.size()) - 1;
+    return book_.add_injection(case_, bus_numbers);
 }
 
 void GridDynamics::set_injection_mw(int handle, double p_mw) {
-    auto& v = injection_mw_[static_cast<std::size_t>(handle)];
-    if (v != p_mw) {
-        v = p_mw;
-        inputs_dirty_ = true;
-    }
+    if (book_.set_injection_mw(handle, p_mw)) inputs_dirty_ = true;
 }
 
 void GridDynamics::set_p_ref_mw(int machine, double p_mw) {
@@ -115,10 +70,7 @@ void GridDynamics::initialize() {
     const double base = case_.base_mva;
     // The DC power flow of the dispatch with the injections' initial values as load.
     Case pf = case_;
-    for (std::size_t h = 0; h < injection_shape_.size(); ++h)
-        for (std::size_t b = 0; b < pf.buses.size(); ++b)
-            pf.buses[b].pd_mw -=
-                injection_mw_[h] * injection_shape_[h][static_cast<Eigen::Index>(b)];
+    book_.take_injections_from_loads(pf);
     const DcPowerFlowResult flow = solve_dc_power_flow(pf);
     for (std::size_t g = 0; g < case_.generators.size(); ++g)
         case_.generators[g].pg_mw = flow.pg_mw[g];
@@ -157,8 +109,8 @@ void GridDynamics::initialize() {
     }
     inputs_dirty_ = true;
     refresh_inputs();
-    for (std::size_t a = 0; a < area_numbers_.size(); ++a)
-        tie_schedule_mw_[a] = p_tie_mw(static_cast<int>(a));
+    for (std::size_t a = 0; a < book_.area_numbers().size(); ++a)
+        book_.set_tie_schedule_mw(static_cast<int>(a), p_tie_mw(static_cast<int>(a)));
     t_s_ = 0.0;
     steps_ = 0;
 }
@@ -178,15 +130,16 @@ void GridDynamics::build_network() {
                                 ": the network with machine internal nodes is singular (an "
                                 "island without a machine?)");
     const auto nb = k_.rows();
-    const auto n_obs = static_cast<Eigen::Index>(nm_ + static_cast<int>(area_numbers_.size()));
+    const auto n_obs =
+        static_cast<Eigen::Index>(nm_ + static_cast<int>(book_.area_numbers().size()));
     Eigen::MatrixXd w = Eigen::MatrixXd::Zero(nb, n_obs);  // W^T
     z_const_ = Eigen::VectorXd::Zero(n_obs);
     for (int i = 0; i < nm_; ++i)
         if (in_service_[static_cast<std::size_t>(i)])
             w(machine_bus_[static_cast<std::size_t>(i)], i) = -y_[static_cast<std::size_t>(i)];
-    for (std::size_t a = 0; a < ties_.size(); ++a) {
+    for (std::size_t a = 0; a < book_.area_numbers().size(); ++a) {
         const auto col = static_cast<Eigen::Index>(nm_) + static_cast<Eigen::Index>(a);
-        for (auto [l, sign] : ties_[a]) {
+        for (const auto [l, sign] : book_.ties(static_cast<int>(a))) {
             const Branch& br = case_.branches[static_cast<std::size_t>(l)];
             const double b = dc_.b_pu[static_cast<std::size_t>(l)];
             w(case_.bus_index(br.f_bus), col) += sign * b;
@@ -207,8 +160,7 @@ void GridDynamics::build_network() {
 
 Eigen::VectorXd GridDynamics::bus_injections_pu() const {
     Eigen::VectorXd p = p_fixed_;
-    for (std::size_t h = 0; h < injection_shape_.size(); ++h)
-        p += injection_shape_[h] * (injection_mw_[h] / case_.base_mva);
+    book_.add_injections_pu(p, case_.base_mva);
     return p;
 }
 
@@ -276,16 +228,12 @@ void GridDynamics::step() {
 }
 
 void GridDynamics::step_load(const std::vector<int>& bus_rows, double delta_mw) {
-    double total = 0.0;
-    for (int b : bus_rows) total += case_.buses[static_cast<std::size_t>(b)].pd_mw;
+    const std::vector<double> parts = share_load_step(case_, bus_rows, delta_mw);
     const double base = case_.base_mva;
-    for (int b : bus_rows) {
-        Bus& bus = case_.buses[static_cast<std::size_t>(b)];
-        const double share =
-            total > 0.0 ? bus.pd_mw / total : 1.0 / static_cast<double>(bus_rows.size());
-        bus.pd_mw += share * delta_mw;
-        p_load_[b] += share * delta_mw / base;
-        p_fixed_[b] -= share * delta_mw / base;
+    for (std::size_t k = 0; k < bus_rows.size(); ++k) {
+        const int b = bus_rows[k];
+        p_load_[b] += parts[k] / base;
+        p_fixed_[b] -= parts[k] / base;
     }
     inputs_dirty_ = true;
 }
@@ -307,9 +255,7 @@ double GridDynamics::f_coi_hz() const {
 double GridDynamics::area_f_hz(int area) const {
     double num = 0.0, den = 0.0;
     for (int i = 0; i < nm_; ++i) {
-        if (!in_service_[static_cast<std::size_t>(i)] ||
-            machine_area_[static_cast<std::size_t>(i)] != area)
-            continue;
+        if (!in_service_[static_cast<std::size_t>(i)] || book_.machine_area(i) != area) continue;
         num += m_[static_cast<std::size_t>(i)] * (x_[4 * i + 1] - 1.0);
         den += m_[static_cast<std::size_t>(i)];
     }
@@ -350,14 +296,11 @@ double GridDynamics::natural_bias_mw_per_hz(int area) const {
     double beta = 0.0;
     for (int i = 0; i < nm_; ++i) {
         const auto u = static_cast<std::size_t>(i);
-        if (!in_service_[u] || machine_area_[u] != area) continue;
+        if (!in_service_[u] || book_.machine_area(i) != area) continue;
         beta +=
             (1.0 / specs_[u].params.r_pu + specs_[u].params.d_pu) * s_ratio_[u] * case_.base_mva;
     }
-    double load = 0.0;
-    for (std::size_t b = 0; b < case_.buses.size(); ++b)
-        if (bus_area_[b] == area) load += case_.buses[b].pd_mw;
-    return (beta + options_.load_damping * load) / options_.frequency_hz;
+    return (beta + options_.load_damping * book_.area_load_mw(case_, area)) / options_.frequency_hz;
 }
 
 std::vector<double> GridDynamics::branch_flows_mw() const {

@@ -23,53 +23,12 @@
 #include "packetgrid/core/fields.hpp"
 #include "packetgrid/core/sim_time.hpp"
 #include "packetgrid/grid/case.hpp"
+#include "packetgrid/grid/grid_bookkeeping.hpp"
 #include "packetgrid/grid/grid_model.hpp"
+#include "packetgrid/grid/machine_spec.hpp"
 #include "packetgrid/grid/power_flow.hpp"
 
 namespace packetgrid::grid {
-
-/// One machine's dynamic data, on its own base (mBase of the case).
-struct MachineParams {
-    /// Inertia constant H, s. ANDES' default M = 2H = 6; our internal default is 5.
-    double h_s = 5.0;
-    /// Damping D, pu power per pu speed. Non-zero by default: with D = 0 the DC-classical
-    /// model keeps inter-area swings undamped (docs/grid.md, "Damping").
-    double d_pu = 2.0;
-    /// Transient reactance x'd, pu.
-    double xd_pu = 0.3;
-    /// Droop R, pu speed per pu power.
-    double r_pu = 0.05;
-    /// TGOV1 time constants T1 (valve), T2/T3 (turbine lead-lag), s (Kundur file values).
-    double t1_s = 0.5;
-    double t2_s = 2.1;
-    double t3_s = 7.0;
-    /// TGOV1 turbine damping Dt, pu.
-    double dt_pu = 0.0;
-
-    template <class V>
-    void visit(V& v) {
-        v("h_s", h_s, {"s", "inertia constant H"});
-        v("d_pu", d_pu, {"pu", "damping D"});
-        v("xd_pu", xd_pu, {"pu", "transient reactance x'd"});
-        v("r_pu", r_pu, {"pu", "droop R"});
-        v("t1_s", t1_s, {"s", "TGOV1 valve time constant T1"});
-        v("t2_s", t2_s, {"s", "TGOV1 turbine lead T2"});
-        v("t3_s", t3_s, {"s", "TGOV1 turbine lag T3"});
-        v("dt_pu", dt_pu, {"pu", "TGOV1 turbine damping Dt"});
-        // Physical ranges, wide around real machines (H 2-10 s, R 0.03-0.1 pu): below
-        // H = 0.1 s or R = 1e-3 pu the swing and governor equations are too stiff for the
-        // explicit RK4 step (up to 0.1 s) and the run would diverge.
-        PG_RULE(v, h_s, h_s >= 0.1 && h_s <= 1e4);
-        PG_RULE(v, d_pu, d_pu >= 0.0 && d_pu <= 1e3);
-        PG_RULE(v, xd_pu, xd_pu > 0.0 && xd_pu <= 100.0);
-        PG_RULE(v, r_pu, r_pu >= 1e-3 && r_pu <= 10.0);
-        PG_RULE(v, t1_s, t1_s >= 1e-3 && t1_s <= 1e4);
-        PG_RULE(v, t3_s, t3_s >= 1e-3 && t3_s <= 1e4);
-        PG_RULE(v, t2_s, t2_s >= 0.0 && t2_s <= t3_s);
-        PG_RULE(v, dt_pu, dt_pu >= 0.0 && dt_pu <= 1e3);
-    }
-    bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
-};
 
 struct GridOptions {
     /// Integration step, s (RK4). 5-20 ms give the same nadir here (docs/grid.md, "Parameters").
@@ -89,12 +48,6 @@ struct GridOptions {
         PG_RULE(v, load_damping, load_damping >= 0.0 && load_damping <= 10.0);
     }
     bool is_valid(core::Refusal* why = nullptr) const { return core::check_rules(*this, why); }
-};
-
-/// A named machine: the case generator row it stands for and its parameters.
-struct MachineSpec {
-    int generator = 0;  ///< row in Case::generators
-    MachineParams params;
 };
 
 class GridDynamics final : public GridModel {
@@ -129,7 +82,7 @@ class GridDynamics final : public GridModel {
     double area_f_hz(int area) const override;
     /// Net export of an area over its tie lines, MW.
     double p_tie_mw(int area) const override;
-    double p_tie_scheduled_mw(int area) const override { return tie_schedule_mw_[area]; }
+    double p_tie_scheduled_mw(int area) const override { return book_.tie_schedule_mw(area); }
     double machine_pe_mw(int machine) const override;
     double machine_pm_mw(int machine) const override;
     double machine_p_ref_mw(int machine) const override { return p_ref_mw_[machine]; }
@@ -148,13 +101,13 @@ class GridDynamics final : public GridModel {
     }
 
     int machines() const override { return static_cast<int>(specs_.size()); }
-    int machine_area(int machine) const override { return machine_area_[machine]; }
+    int machine_area(int machine) const override { return book_.machine_area(machine); }
     const std::string& machine_name(int machine) const override;
     /// The case generator a machine stands for (limits, ramp, cost).
     const Generator& machine_generator(int machine) const override;
     /// Areas in ascending number; `area` arguments index this list.
-    const std::vector<int>& area_numbers() const override { return area_numbers_; }
-    int area_index(int number) const override;
+    const std::vector<int>& area_numbers() const override { return book_.area_numbers(); }
+    int area_index(int number) const override { return book_.area_index(number); }
     /// Frequency bias beta = (sum S_i (1/R_i + D_i) + D_L P_L) / f0 of an area, MW/Hz.
     double natural_bias_mw_per_hz(int area) const override;
     const Case& grid_case() const override { return case_; }
@@ -173,27 +126,20 @@ class GridDynamics final : public GridModel {
     Case case_;
     std::vector<MachineSpec> specs_;
     GridOptions options_;
+    GridBookkeeping book_;  ///< areas, ties, machines' areas, injections
     int nm_ = 0;
     double t_s_ = 0.0;
     std::int64_t steps_ = 0;
 
     // Per machine (system per unit unless named otherwise).
-    std::vector<int> machine_bus_, machine_area_;
+    std::vector<int> machine_bus_;
     std::vector<bool> in_service_;
     std::vector<double> y_, m_, d_, s_ratio_, vmin_, vmax_;
     std::vector<double> p_ref_mw_, p_initial_mw_;
 
-    // Areas and their tie lines (branch row, +1 if it leaves the area).
-    std::vector<int> area_numbers_;
-    std::vector<int> bus_area_;
-    std::vector<std::vector<std::pair<int, double>>> ties_;
-    std::vector<double> tie_schedule_mw_;
-
     // Inputs at the buses (per unit).
     Eigen::VectorXd p_fixed_;  ///< renewables - loads - Gs - Pbusinj (no frequency term)
     Eigen::VectorXd p_load_;   ///< frequency-sensitive load
-    std::vector<Eigen::VectorXd> injection_shape_;
-    std::vector<double> injection_mw_;
     double renewables_mw_ = 0.0;
 
     // Network: K factored, observables = [P_e of machines; interchange of areas].

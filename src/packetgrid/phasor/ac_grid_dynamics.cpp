@@ -56,29 +56,26 @@ PlantModel typical_plant(const grid::MachineParams& mp, const grid::Generator& g
     return p;
 }
 
+namespace {
+
+// The options, refused first (before the bookkeeping looks at the machines).
+const grid::GridOptions& checked(const grid::GridOptions& options) {
+    core::require_valid(options, "grid");
+    return options;
+}
+
+}  // namespace
+
 AcGridDynamics::AcGridDynamics(grid::Case c,
                                std::vector<grid::MachineSpec> machines,
                                const grid::GridOptions& options,
                                const std::optional<DyrFile>& dyr,
                                const LoadModel& loads)
-    : case_(std::move(c)), specs_(std::move(machines)), options_(options), loads_(loads) {
-    core::require_valid(options_, "grid");
-    std::vector<bool> covered(case_.generators.size(), false);
-    for (const grid::MachineSpec& s : specs_) {
-        if (s.generator < 0 || s.generator >= static_cast<int>(case_.generators.size()))
-            throw core::ConfigError(fmt::format("grid: machine row {} is not a generator of {}",
-                                                s.generator + 1, case_.source.string()));
-        const grid::Generator& g = case_.generators[static_cast<std::size_t>(s.generator)];
-        core::require_valid(s.params, fmt::format("grid: machine '{}'", g.name).c_str());
-        covered[static_cast<std::size_t>(s.generator)] = true;
-    }
-    for (std::size_t i = 0; i < case_.generators.size(); ++i) {
-        const grid::Generator& g = case_.generators[i];
-        if (g.in_service && !g.is_renewable() && !covered[i])
-            throw core::ConfigError(fmt::format(
-                "{}: generator '{}' (row {}) is neither renewable nor a machine of the grid",
-                case_.where(g.line), g.name, i + 1));
-    }
+    : case_(std::move(c)),
+      specs_(std::move(machines)),
+      options_(checked(options)),
+      book_(case_, specs_),
+      loads_(loads) {
     // Renewables hold their power-flow P and Q in time (their voltage support is in the
     // power flow, as PV buses).
     DynamicModelOptions dmo;
@@ -99,25 +96,6 @@ AcGridDynamics::AcGridDynamics(grid::Case c,
             if (models_.plants[k].generator == s.generator) found = static_cast<int>(k);
         plant_of_machine_.push_back(found);
     }
-    // Areas and tie lines, as the DC model has them.
-    for (const grid::Bus& b : case_.buses) area_numbers_.push_back(b.area);
-    std::sort(area_numbers_.begin(), area_numbers_.end());
-    area_numbers_.erase(std::unique(area_numbers_.begin(), area_numbers_.end()),
-                        area_numbers_.end());
-    for (const grid::Bus& b : case_.buses) bus_area_.push_back(area_index(b.area));
-    for (const grid::MachineSpec& s : specs_)
-        machine_area_.push_back(bus_area_[static_cast<std::size_t>(
-            case_.bus_index(case_.generators[static_cast<std::size_t>(s.generator)].bus))]);
-    ties_.resize(area_numbers_.size());
-    for (std::size_t l = 0; l < case_.branches.size(); ++l) {
-        const grid::Branch& br = case_.branches[l];
-        const int af = bus_area_[static_cast<std::size_t>(case_.bus_index(br.f_bus))];
-        const int at = bus_area_[static_cast<std::size_t>(case_.bus_index(br.t_bus))];
-        if (af == at) continue;
-        ties_[static_cast<std::size_t>(af)].emplace_back(static_cast<int>(l), 1.0);
-        ties_[static_cast<std::size_t>(at)].emplace_back(static_cast<int>(l), -1.0);
-    }
-    tie_schedule_mw_.assign(area_numbers_.size(), 0.0);
     p_ref_mw_.assign(specs_.size(), 0.0);
     p_initial_mw_.assign(specs_.size(), 0.0);
     tripped_.assign(specs_.size(), false);
@@ -125,29 +103,12 @@ AcGridDynamics::AcGridDynamics(grid::Case c,
 
 AcGridDynamics::~AcGridDynamics() = default;
 
-int AcGridDynamics::area_index(int number) const {
-    const auto it = std::lower_bound(area_numbers_.begin(), area_numbers_.end(), number);
-    return it != area_numbers_.end() && *it == number ? static_cast<int>(it - area_numbers_.begin())
-                                                      : -1;
-}
-
 int AcGridDynamics::add_injection(const std::vector<int>& bus_numbers) {
-    if (bus_numbers.empty()) throw core::ConfigError("grid: an injection needs at least one bus");
-    std::vector<std::pair<int, double>> shape;
-    for (int number : bus_numbers) {
-        const int row = case_.bus_index(number);
-        if (row < 0)
-            throw core::ConfigError(
-                fmt::format("grid: bus {} does not exist in {}", number, case_.source.string()));
-        shape.emplace_back(row, 1.0 / static_cast<double>(bus_numbers.size()));
-    }
-    injection_shape_.push_back(std::move(shape));
-    injection_mw_.push_back(0.0);
-    return static_cast<int>(injection_shape_.size()) - 1;
+    return book_.add_injection(case_, bus_numbers);
 }
 
 void AcGridDynamics::set_injection_mw(int handle, double p_mw) {
-    injection_mw_[static_cast<std::size_t>(handle)] = p_mw;
+    book_.set_injection_mw(handle, p_mw);
 }
 
 void AcGridDynamics::initialize() {
@@ -164,29 +125,21 @@ void AcGridDynamics::initialize() {
     o.load_damping = options_.load_damping;
     o.loads = loads_;
     o.enforce_q_limits = true;
-    sim_ = std::make_unique<TransientSimulation>(case_, models_, o, vpp_injection_per_bus());
+    sim_ = std::make_unique<TransientSimulation>(case_, models_, o, book_.injection_per_bus_mw());
     for (std::size_t m = 0; m < specs_.size(); ++m) {
         p_initial_mw_[m] = sim_->pe_mw(plant_of_machine_[m]);
         p_ref_mw_[m] = p_initial_mw_[m];
         sim_->set_power_reference_mw(plant_of_machine_[m], p_ref_mw_[m]);
     }
-    for (std::size_t a = 0; a < area_numbers_.size(); ++a)
-        tie_schedule_mw_[a] = p_tie_mw(static_cast<int>(a));
+    for (std::size_t a = 0; a < book_.area_numbers().size(); ++a)
+        book_.set_tie_schedule_mw(static_cast<int>(a), p_tie_mw(static_cast<int>(a)));
     loss_allowance_mw_ = area_losses_mw();
     t_s_ = 0.0;
     steps_ = 0;
 }
 
-std::vector<double> AcGridDynamics::vpp_injection_per_bus() const {
-    std::vector<double> injection(case_.buses.size(), 0.0);
-    for (std::size_t h = 0; h < injection_shape_.size(); ++h)
-        for (auto [row, share] : injection_shape_[h])
-            injection[static_cast<std::size_t>(row)] += share * injection_mw_[h];
-    return injection;
-}
-
 void AcGridDynamics::apply_bus_injections() {
-    const std::vector<double> injection = vpp_injection_per_bus();
+    const std::vector<double> injection = book_.injection_per_bus_mw();
     for (std::size_t k = 0; k < injection.size(); ++k)
         sim_->set_injection_mw(static_cast<int>(k), injection[k]);
 }
@@ -205,19 +158,15 @@ void AcGridDynamics::set_p_ref_mw(int machine, double p_mw) {
 }
 
 void AcGridDynamics::step_load(const std::vector<int>& bus_rows, double delta_mw) {
-    double total = 0.0;
-    for (int b : bus_rows) total += case_.buses[static_cast<std::size_t>(b)].pd_mw;
+    const std::vector<double> parts = grid::share_load_step(case_, bus_rows, delta_mw);
     std::vector<Event> steps;
-    for (int b : bus_rows) {
-        grid::Bus& bus = case_.buses[static_cast<std::size_t>(b)];
-        const double share =
-            total > 0.0 ? bus.pd_mw / total : 1.0 / static_cast<double>(bus_rows.size());
-        bus.pd_mw += share * delta_mw;
+    for (std::size_t k = 0; k < bus_rows.size(); ++k) {
         Event e;
         e.kind = Event::Kind::kLoadStep;
-        e.bus = b;
-        e.delta_mw = share * delta_mw;
-        e.label = fmt::format("load step at bus {}", bus.number);
+        e.bus = bus_rows[k];
+        e.delta_mw = parts[k];
+        e.label =
+            fmt::format("load step at bus {}", case_.buses[static_cast<std::size_t>(e.bus)].number);
         steps.push_back(e);
     }
     sim_->apply_now(steps);  // one re-solution of the network for the whole step
@@ -261,13 +210,14 @@ double AcGridDynamics::f_coi_hz() const {
 double AcGridDynamics::area_f_hz(int area) const {
     std::vector<int> in_area;
     for (std::size_t m = 0; m < specs_.size(); ++m)
-        if (machine_area_[m] == area && !tripped_[m]) in_area.push_back(static_cast<int>(m));
+        if (book_.machine_area(static_cast<int>(m)) == area && !tripped_[m])
+            in_area.push_back(static_cast<int>(m));
     return in_area.empty() ? f_coi_hz() : frequency_of(in_area);
 }
 
 double AcGridDynamics::p_tie_mw(int area) const {
     double p = 0.0;
-    for (auto [l, sign] : ties_[static_cast<std::size_t>(area)]) {
+    for (const auto [l, sign] : book_.ties(area)) {
         // The from-end flow, signed out of the area: as the DC model's (lossless) tie flow.
         p += sign * sim_->branch_flow_mw(l);
     }
@@ -275,7 +225,7 @@ double AcGridDynamics::p_tie_mw(int area) const {
 }
 
 double AcGridDynamics::p_tie_scheduled_mw(int area) const {
-    return tie_schedule_mw_[static_cast<std::size_t>(area)];
+    return book_.tie_schedule_mw(area);
 }
 
 double AcGridDynamics::machine_pe_mw(int machine) const {
@@ -315,15 +265,15 @@ Eigen::VectorXd AcGridDynamics::metered_injection_mw() const {
     const int nb = sim_->bus_count();
     Eigen::VectorXd p(nb);
     std::vector<double> load(static_cast<std::size_t>(nb));
-    std::vector<double> area_load(area_numbers_.size(), 0.0);
+    std::vector<double> area_load(book_.area_numbers().size(), 0.0);
     for (int k = 0; k < nb; ++k) {
         const auto ku = static_cast<std::size_t>(k);
         load[ku] = sim_->load_mw(k);
         p[k] = renewable_mw_[ku] - load[ku] - sim_->shunt_mw(k);
-        area_load[static_cast<std::size_t>(bus_area_[ku])] += load[ku];
+        area_load[static_cast<std::size_t>(book_.bus_area(k))] += load[ku];
     }
     for (int k = 0; k < nb; ++k) {
-        const auto a = static_cast<std::size_t>(bus_area_[static_cast<std::size_t>(k)]);
+        const auto a = static_cast<std::size_t>(book_.bus_area(k));
         if (area_load[a] > 0.0)
             p[k] -= loss_allowance_mw_[a] * load[static_cast<std::size_t>(k)] / area_load[a];
     }
@@ -333,13 +283,13 @@ Eigen::VectorXd AcGridDynamics::metered_injection_mw() const {
 // Generation minus net interchange minus what the meters see, per area, now.
 std::vector<double> AcGridDynamics::area_losses_mw() const {
     const int nb = sim_->bus_count();
-    const std::vector<double> vpp = vpp_injection_per_bus();
-    std::vector<double> losses(area_numbers_.size(), 0.0);
-    for (std::size_t m = 0; m < specs_.size(); ++m)
-        losses[static_cast<std::size_t>(machine_area_[m])] += machine_pe_mw(static_cast<int>(m));
+    const std::vector<double> vpp = book_.injection_per_bus_mw();
+    std::vector<double> losses(book_.area_numbers().size(), 0.0);
+    for (int m = 0; m < machines(); ++m)
+        losses[static_cast<std::size_t>(book_.machine_area(m))] += machine_pe_mw(m);
     for (int k = 0; k < nb; ++k) {
         const auto ku = static_cast<std::size_t>(k);
-        losses[static_cast<std::size_t>(bus_area_[ku])] +=
+        losses[static_cast<std::size_t>(book_.bus_area(k))] +=
             vpp[ku] + renewable_mw_[ku] - sim_->load_mw(k) - sim_->shunt_mw(k);
     }
     for (std::size_t a = 0; a < losses.size(); ++a) losses[a] -= p_tie_mw(static_cast<int>(a));
@@ -361,13 +311,8 @@ std::optional<std::pair<double, double>> AcGridDynamics::voltage_range_pu() cons
     return std::pair{lo, hi};
 }
 
-int AcGridDynamics::machine_area(int machine) const {
-    return machine_area_[static_cast<std::size_t>(machine)];
-}
-
 const grid::Generator& AcGridDynamics::machine_generator(int machine) const {
-    return case_
-        .generators[static_cast<std::size_t>(specs_[static_cast<std::size_t>(machine)].generator)];
+    return book_.machine_generator(case_, machine);
 }
 
 const std::string& AcGridDynamics::machine_name(int machine) const {
@@ -377,14 +322,11 @@ const std::string& AcGridDynamics::machine_name(int machine) const {
 double AcGridDynamics::natural_bias_mw_per_hz(int area) const {
     double beta = 0.0;
     for (std::size_t m = 0; m < specs_.size(); ++m) {
-        if (tripped_[m] || machine_area_[m] != area) continue;
+        if (tripped_[m] || book_.machine_area(static_cast<int>(m)) != area) continue;
         const auto& g = case_.generators[static_cast<std::size_t>(specs_[m].generator)];
         beta += (1.0 / specs_[m].params.r_pu + specs_[m].params.d_pu) * g.mbase_mva;
     }
-    double load = 0.0;
-    for (std::size_t b = 0; b < case_.buses.size(); ++b)
-        if (bus_area_[b] == area) load += case_.buses[b].pd_mw;
-    return (beta + options_.load_damping * load) / options_.frequency_hz;
+    return (beta + options_.load_damping * book_.area_load_mw(case_, area)) / options_.frequency_hz;
 }
 
 }  // namespace packetgrid::phasor

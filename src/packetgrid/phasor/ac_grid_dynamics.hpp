@@ -65,11 +65,11 @@ class AcGridDynamics final : public grid::GridModel {
     std::optional<std::pair<double, double>> voltage_range_pu() const override;
 
     int machines() const override { return static_cast<int>(specs_.size()); }
-    int machine_area(int machine) const override;
+    int machine_area(int machine) const override { return book_.machine_area(machine); }
     const std::string& machine_name(int machine) const override;
     const grid::Generator& machine_generator(int machine) const override;
-    const std::vector<int>& area_numbers() const override { return area_numbers_; }
-    int area_index(int number) const override;
+    const std::vector<int>& area_numbers() const override { return book_.area_numbers(); }
+    int area_index(int number) const override { return book_.area_index(number); }
     double natural_bias_mw_per_hz(int area) const override;
     const grid::Case& grid_case() const override { return case_; }
     const grid::GridOptions& options() const override { return options_; }
@@ -78,7 +78,6 @@ class AcGridDynamics final : public grid::GridModel {
     const TransientSimulation& simulation() const { return *sim_; }
 
   private:
-    std::vector<double> vpp_injection_per_bus() const;
     std::vector<double> area_losses_mw() const;
     void apply_bus_injections();
     double frequency_of(const std::vector<int>& machines) const;
@@ -86,17 +85,14 @@ class AcGridDynamics final : public grid::GridModel {
     grid::Case case_;  ///< renewables kept, as the DC model's
     std::vector<grid::MachineSpec> specs_;
     grid::GridOptions options_;
+    grid::GridBookkeeping book_;  ///< areas, ties, machines' areas, injections
     LoadModel loads_;
     DynamicModels models_;
     std::vector<int> plant_of_machine_;
     std::unique_ptr<TransientSimulation> sim_;
     std::vector<double> renewable_mw_;  ///< per bus
     double renewables_mw_ = 0.0;
-    std::vector<std::vector<std::pair<int, double>>> injection_shape_;  ///< (bus row, share)
-    std::vector<double> injection_mw_;
-    std::vector<int> machine_area_, bus_area_, area_numbers_;
-    std::vector<std::vector<std::pair<int, double>>> ties_;
-    std::vector<double> tie_schedule_mw_, p_ref_mw_, p_initial_mw_;
+    std::vector<double> p_ref_mw_, p_initial_mw_;
     std::vector<double> loss_allowance_mw_;  ///< per area, at the initial operating point
     std::vector<bool> tripped_;
     double t_s_ = 0.0;
