@@ -141,8 +141,12 @@ void TransientSimulation::Impl::initialize(const DynamicModels& models) {
     z_prev = z;
     f_prev = Eigen::VectorXd::Zero(nx);
     stats.unknowns = n;
-    // Steady state: every derivative and every bus's current balance must vanish. A model
-    // whose initialization is wrong shows here, not as a slow drift in the results.
+    check_steady_state();
+}
+
+// Steady state: every derivative and every bus's current balance must vanish. A model whose
+// initialization is wrong shows here, not as a slow drift in the results.
+void TransientSimulation::Impl::check_steady_state() {
     eval_residual(0.0);
     double worst = 0.0;
     int worst_row = -1;

@@ -81,6 +81,7 @@ struct TransientSimulation::Impl {
          const TransientOptions& o,
          const std::vector<double>& injection_mw);
     void initialize(const DynamicModels& models);
+    void check_steady_state();
     double coi_dw() const;
     void refresh_injections();
     template <class F>
