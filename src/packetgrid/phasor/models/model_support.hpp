@@ -4,7 +4,11 @@
 // What the dynamic models of this folder share: the rule of a DYR parameter in a model's
 // field list, the site a DYR record is bound at, the plant a model is compiled for, the
 // steady state a machine starts from, anti-windup limits, and the refusal of an initial point
-// outside a limit. docs/dynamics.md, "Adding a model", shows a model using each.
+// outside a limit. docs/dynamics.md, "Adding a model", says where a model uses each.
+//
+// A model's field list is core/fields.hpp's idiom with a rule per parameter: its visit(v)
+// calls v(name, field, core::FieldInfo{unit, doc}, rule) for each DYR parameter in PSS/E's
+// order, so the order of the calls is the position in the record.
 
 #include <complex>
 #include <string>
@@ -15,7 +19,7 @@
 namespace packetgrid::phasor {
 
 /// The range a DYR parameter must lie in: what the model's equations need (a time constant
-/// that divides, a gain that must not vanish). PSS/E's own tables state no rules.
+/// that divides, a gain that must not vanish).
 enum class ParamRule { kAny, kPositive, kNonNegative };
 
 /// The text of a rule in refusals and docs: "", ">0", ">=0".
