@@ -8,6 +8,7 @@
 
 #include "packetgrid/control/interior_point.hpp"
 #include "packetgrid/control/ipopt_qp.hpp"
+#include "packetgrid/core/errors.hpp"
 
 namespace packetgrid::control {
 namespace {
@@ -148,13 +149,47 @@ TEST(InteriorPoint, RefusesAnInvalidProblem) {
     qp.a.resize(0, 1);
     qp.x_lower = Eigen::VectorXd::Zero(1);
     qp.x_upper = Eigen::VectorXd::Ones(1);
-    std::string why;
+    core::Refusal why;
     EXPECT_FALSE(qp.is_valid(&why));
-    EXPECT_NE(why.find("q[0]"), std::string::npos) << why;
+    EXPECT_EQ(why.key, "q[0]");
+    EXPECT_EQ(why.value, "nan");
+    EXPECT_EQ(why.message(), "q[0] = nan violates q[0] is finite");
     InteriorPointSolver ipm;
     EXPECT_EQ(ipm.solve(qp).status, QpStatus::kInvalidProblem);
     IpoptQpSolver ipopt;
     EXPECT_EQ(ipopt.solve(qp).status, QpStatus::kInvalidProblem);
+}
+
+// A size mismatch is refused with the matrix or vector as the key and its size as the value.
+TEST(QpProblem, RefusesMismatchedSizesNamingTheMatrixOrVector) {
+    std::mt19937 rng(5);
+    const QpProblem valid = random_qp(rng, 4, 3, 4);
+    ASSERT_TRUE(valid.is_valid());
+    core::Refusal why;
+
+    QpProblem qp = valid;
+    qp.p.resize(3, 4);
+    EXPECT_FALSE(qp.is_valid(&why));
+    EXPECT_EQ(why.key, "p");
+    EXPECT_EQ(why.value, "3x4");
+    EXPECT_EQ(why.rule, "p is n x n, n = q.size() = 4");
+
+    qp = valid;
+    qp.a.resize(3, 5);
+    EXPECT_FALSE(qp.is_valid(&why));
+    EXPECT_EQ(why.key, "a");
+    EXPECT_EQ(why.value, "3x5");
+
+    qp = valid;
+    qp.x_lower.resize(2);
+    EXPECT_FALSE(qp.is_valid(&why));
+    EXPECT_EQ(why.message(), "x_lower = [2 values] violates x_lower.size() == q.size() = 4");
+
+    qp = valid;
+    qp.l[1] = 2.5;
+    qp.u[1] = 1.5;
+    EXPECT_FALSE(qp.is_valid(&why));
+    EXPECT_EQ(why.message(), "l[1] = 2.5 violates l[1] <= u[1] = 1.5");
 }
 
 TEST(InteriorPoint, ReusesItsSymbolicAnalysisForTheSameStructure) {

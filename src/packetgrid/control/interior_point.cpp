@@ -414,8 +414,7 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
         return std::chrono::duration<double, std::milli>(clock::now() - start).count();
     };
     QpResult result;
-    std::string why;
-    if (!qp.is_valid(&why)) {
+    if (!qp.is_valid()) {
         result.status = QpStatus::kInvalidProblem;
         return result;
     }

@@ -196,8 +196,7 @@ IpoptQpSolver::IpoptQpSolver(QpSettings settings, bool mehrotra)
 QpResult IpoptQpSolver::solve(const QpProblem& problem) {
     const auto start = std::chrono::steady_clock::now();
     QpResult result;
-    std::string why;
-    if (!problem.is_valid(&why)) {
+    if (!problem.is_valid()) {
         result.status = QpStatus::kInvalidProblem;
         return result;
     }

@@ -14,7 +14,6 @@
 
 #include <Eigen/Sparse>
 #include <memory>
-#include <string>
 #include <vector>
 
 #include "packetgrid/core/fields.hpp"
@@ -35,8 +34,10 @@ struct QpProblem {
 
     Eigen::Index variables() const { return q.size(); }
     Eigen::Index rows() const { return l.size(); }
-    /// Sizes agree, l <= u, x_lower <= x_upper, no NaN; `why` explains a refusal.
-    bool is_valid(std::string* why) const;
+    /// Sizes agree, l <= u, x_lower <= x_upper, q and the matrices' entries finite. A
+    /// refusal names the matrix, vector or entry ("p", "x_lower", "q[3]", "a(2, 0)"), its
+    /// value and the rule it breaks.
+    bool is_valid(core::Refusal* why = nullptr) const;
     double objective(const Eigen::VectorXd& x) const;
     /// Largest violation of a row or variable bound at x (absolute, the problem's units).
     double max_violation(const Eigen::VectorXd& x) const;
