@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 namespace packetgrid::control {
 
@@ -33,6 +34,11 @@ struct OneSided {
     double sign = 1.0;
     double d = 0.0;
 };
+
+double ms_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+        .count();
+}
 
 double inf_norm(const Eigen::VectorXd& v) {
     return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0;
@@ -79,7 +85,21 @@ struct InteriorPointSolver::Impl {
     Eigen::VectorXd b, w_row, d_row, d_var, rhs, sol, res;
 
     bool same_structure(const QpProblem& qp) const;
+    bool has_stage_hints() const { return !var_stage.empty() && !row_stage.empty(); }
+
+    // setup(): the index maps and the KKT pattern of a new structure, in the order it runs them.
     void setup(const QpProblem& qp);
+    void record_structure(const QpProblem& qp);
+    void classify_rows();
+    void order_unknowns();
+    std::vector<Eigen::Triplet<double>> kkt_pattern(const QpProblem& qp) const;
+    void renumber_by_amd(std::vector<Eigen::Triplet<double>>& pattern);
+    int kkt_slot(int i, int j) const;
+    void locate_matrix_slots(const QpProblem& qp);
+    void locate_product_slots();
+    void list_one_sided_constraints();
+    void analyze_if_new_pattern();
+
     void refresh_values(const QpProblem& qp);
     bool factor(const Eigen::VectorXd& s, const Eigen::VectorXd& z);
     void solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::VectorXd& out);
@@ -92,7 +112,43 @@ struct InteriorPointSolver::Impl {
         scatter_ct(v, out);
         out.noalias() += a_rows.transpose() * w_row;
     }
+
+    // One solve's iterate: x, the equality multipliers y, the slacks s and multipliers z of
+    // the one-sided constraints, their constants d, the residuals at the iterate (rd dual, rp
+    // equality rows, rc one-sided) and the Newton steps' work vectors.
+    struct Iterate {
+        Eigen::VectorXd x, y, s, z, d;
+        Eigen::VectorXd ax, cx, px, rd, rp, rc, rsz, tmp;
+        Eigen::VectorXd dx, dy, ds, dz, dx_a, ds_a, dz_a, top, wz;
+    };
+    // What an iteration's stopping tests read.
+    struct Measures {
+        double objective, primal_residual, dual_residual, gap, mu, dual_scale;
+    };
+
+    // run(): a solve, in the order it runs the steps.
     QpResult run(const QpProblem& qp);
+    Iterate first_iterate() const;
+    void starting_point(const QpProblem& qp, Iterate& it);
+    QpStatus iterate_until_stop(const QpProblem& qp,
+                                Iterate& it,
+                                std::chrono::steady_clock::time_point start,
+                                QpResult& result);
+    double residuals(const QpProblem& qp, Iterate& it);
+    Measures measure(const QpProblem& qp, Iterate& it);
+    std::optional<QpStatus> stop_status(const Measures& at,
+                                        const Iterate& it,
+                                        int iter,
+                                        double primal_scale,
+                                        std::chrono::steady_clock::time_point start) const;
+    bool mehrotra_step(Iterate& it, const Measures& at);
+    void newton(const Eigen::VectorXd& r_sz,
+                Iterate& it,
+                Eigen::VectorXd& ddx,
+                Eigen::VectorXd& ddy,
+                Eigen::VectorXd& dds,
+                Eigen::VectorXd& ddz);
+    void write_multipliers(const Iterate& it, QpResult& result) const;
 };
 
 namespace {
@@ -127,6 +183,23 @@ bool InteriorPointSolver::Impl::same_structure(const QpProblem& qp) const {
 }
 
 void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
+    record_structure(qp);
+    classify_rows();
+    order_unknowns();
+    std::vector<Eigen::Triplet<double>> pattern = kkt_pattern(qp);
+    if (!has_stage_hints()) renumber_by_amd(pattern);
+    const Eigen::Index dim = n + meq;
+    kkt.resize(dim, dim);
+    kkt.setFromTriplets(pattern.begin(), pattern.end());
+    kkt.makeCompressed();
+    locate_matrix_slots(qp);
+    locate_product_slots();
+    list_one_sided_constraints();
+    analyze_if_new_pattern();
+}
+
+// What same_structure() compares the next problem with.
+void InteriorPointSolver::Impl::record_structure(const QpProblem& qp) {
     n = qp.variables();
     m = qp.rows();
     p_outer = to_vector(qp.p.outerIndexPtr(), qp.p.outerSize() + 1);
@@ -138,7 +211,11 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
     row_kind = bound_kinds(qp.l, qp.u);
     var_kind = bound_kinds(qp.x_lower, qp.x_upper);
     a_rows = qp.a;
+}
 
+// Equality rows enter the KKT matrix as rows of their own; rows with a finite bound become
+// one-sided constraints, condensed into the variables' block; free rows drop out.
+void InteriorPointSolver::Impl::classify_rows() {
     eq_rows.clear();
     ineq_rows.clear();
     eq_of_row.assign(static_cast<std::size_t>(m), -1);
@@ -152,13 +229,15 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
         }
     }
     meq = static_cast<Eigen::Index>(eq_rows.size());
+}
 
-    // Ordering of the KKT unknowns: by stage (variables, then that stage's equality rows),
-    // or AMD on the pattern when there are no hints.
+// Positions of the KKT unknowns: by stage (variables, then that stage's equality rows) with
+// hints, which makes the matrix banded; in unknown order otherwise, for AMD to renumber.
+void InteriorPointSolver::Impl::order_unknowns() {
     const Eigen::Index dim = n + meq;
     std::vector<int> order(static_cast<std::size_t>(dim));
     std::iota(order.begin(), order.end(), 0);
-    if (!var_stage.empty() && !row_stage.empty()) {
+    if (has_stage_hints()) {
         auto stage = [&](int u) {
             return u < n ? var_stage[static_cast<std::size_t>(u)]
                          : row_stage[static_cast<std::size_t>(
@@ -170,18 +249,20 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
     }
     pos_var.assign(static_cast<std::size_t>(n), 0);
     pos_eq.assign(static_cast<std::size_t>(meq), 0);
-    auto place = [&](const std::vector<int>& ord) {
-        for (Eigen::Index k = 0; k < dim; ++k) {
-            const int u = ord[static_cast<std::size_t>(k)];
-            if (u < n)
-                pos_var[static_cast<std::size_t>(u)] = static_cast<int>(k);
-            else
-                pos_eq[static_cast<std::size_t>(u - n)] = static_cast<int>(k);
-        }
-    };
-    place(order);
+    for (Eigen::Index k = 0; k < dim; ++k) {
+        const int u = order[static_cast<std::size_t>(k)];
+        if (u < n)
+            pos_var[static_cast<std::size_t>(u)] = static_cast<int>(k);
+        else
+            pos_eq[static_cast<std::size_t>(u - n)] = static_cast<int>(k);
+    }
+}
 
-    // Pattern, in unknown numbering, then permuted.
+// The upper triangle's entries at the current positions: P and the variables' diagonal, the
+// equality rows of A with their diagonal, and the outer product of every inequality row
+// (the condensed C' (Z/S) C).
+std::vector<Eigen::Triplet<double>> InteriorPointSolver::Impl::kkt_pattern(
+    const QpProblem& qp) const {
     std::vector<Eigen::Triplet<double>> pattern;
     auto add = [&](int i, int j) { pattern.emplace_back(std::min(i, j), std::max(i, j), 0.0); };
     for (int j = 0; j < n; ++j) {
@@ -203,61 +284,72 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
             for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
                 add(pos_var[static_cast<std::size_t>(i.col())],
                     pos_var[static_cast<std::size_t>(j.col())]);
+    return pattern;
+}
 
-    if (var_stage.empty() || row_stage.empty()) {
-        // AMD on the symmetric pattern, then renumber.
-        Eigen::SparseMatrix<double> sym(dim, dim);
-        std::vector<Eigen::Triplet<double>> both;
-        for (const auto& t : pattern) {
-            both.emplace_back(t.row(), t.col(), 1.0);
-            both.emplace_back(t.col(), t.row(), 1.0);
-        }
-        sym.setFromTriplets(both.begin(), both.end());
-        Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
-        Eigen::AMDOrdering<int> amd;
-        amd(sym, perm);
-        // perm maps new index -> old index in Eigen's convention (P^-1); invert it.
-        std::vector<int> new_of_old(static_cast<std::size_t>(dim));
-        for (Eigen::Index k = 0; k < dim; ++k)
-            new_of_old[static_cast<std::size_t>(perm.indices()[k])] = static_cast<int>(k);
-        for (auto& t : pattern) {
-            const int i = new_of_old[static_cast<std::size_t>(t.row())];
-            const int j = new_of_old[static_cast<std::size_t>(t.col())];
-            t = Eigen::Triplet<double>(std::min(i, j), std::max(i, j), 0.0);
-        }
-        for (auto& p : pos_var) p = new_of_old[static_cast<std::size_t>(p)];
-        for (auto& p : pos_eq) p = new_of_old[static_cast<std::size_t>(p)];
+// Without stage hints: AMD on the symmetric pattern, then the pattern and the positions
+// renumbered.
+void InteriorPointSolver::Impl::renumber_by_amd(std::vector<Eigen::Triplet<double>>& pattern) {
+    const Eigen::Index dim = n + meq;
+    Eigen::SparseMatrix<double> sym(dim, dim);
+    std::vector<Eigen::Triplet<double>> both;
+    for (const auto& t : pattern) {
+        both.emplace_back(t.row(), t.col(), 1.0);
+        both.emplace_back(t.col(), t.row(), 1.0);
     }
-    kkt.resize(dim, dim);
-    kkt.setFromTriplets(pattern.begin(), pattern.end());
-    kkt.makeCompressed();
+    sym.setFromTriplets(both.begin(), both.end());
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
+    Eigen::AMDOrdering<int> amd;
+    amd(sym, perm);
+    // perm maps new index -> old index in Eigen's convention (P^-1); invert it.
+    std::vector<int> new_of_old(static_cast<std::size_t>(dim));
+    for (Eigen::Index k = 0; k < dim; ++k)
+        new_of_old[static_cast<std::size_t>(perm.indices()[k])] = static_cast<int>(k);
+    for (auto& t : pattern) {
+        const int i = new_of_old[static_cast<std::size_t>(t.row())];
+        const int j = new_of_old[static_cast<std::size_t>(t.col())];
+        t = Eigen::Triplet<double>(std::min(i, j), std::max(i, j), 0.0);
+    }
+    for (auto& p : pos_var) p = new_of_old[static_cast<std::size_t>(p)];
+    for (auto& p : pos_eq) p = new_of_old[static_cast<std::size_t>(p)];
+}
 
-    auto slot = [&](int i, int j) {
-        const int r = std::min(i, j), c = std::max(i, j);
-        const int* begin = kkt.innerIndexPtr() + kkt.outerIndexPtr()[c];
-        const int* end = kkt.innerIndexPtr() + kkt.outerIndexPtr()[c + 1];
-        return static_cast<int>(std::lower_bound(begin, end, r) - kkt.innerIndexPtr());
-    };
+// Index into kkt's values of the upper-triangle entry at (i, j) or (j, i).
+int InteriorPointSolver::Impl::kkt_slot(int i, int j) const {
+    const int r = std::min(i, j), c = std::max(i, j);
+    const int* begin = kkt.innerIndexPtr() + kkt.outerIndexPtr()[c];
+    const int* end = kkt.innerIndexPtr() + kkt.outerIndexPtr()[c + 1];
+    return static_cast<int>(std::lower_bound(begin, end, r) - kkt.innerIndexPtr());
+}
+
+// Where refresh_values() puts P, A_eq and the regularization, and factor() the variable
+// bounds' z/s: found once per structure so that a solve only adds into slots.
+void InteriorPointSolver::Impl::locate_matrix_slots(const QpProblem& qp) {
     p_slot.clear();
     for (int j = 0; j < n; ++j)
         for (Eigen::SparseMatrix<double>::InnerIterator it(qp.p, j); it; ++it)
-            p_slot.push_back(it.row() <= j ? slot(pos_var[static_cast<std::size_t>(it.row())],
-                                                  pos_var[static_cast<std::size_t>(j)])
+            p_slot.push_back(it.row() <= j ? kkt_slot(pos_var[static_cast<std::size_t>(it.row())],
+                                                      pos_var[static_cast<std::size_t>(j)])
                                            : -1);
     aeq_slot.clear();
     for (int e = 0; e < meq; ++e)
         for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
              ++it)
-            aeq_slot.push_back(slot(pos_var[static_cast<std::size_t>(it.col())],
-                                    pos_eq[static_cast<std::size_t>(e)]));
+            aeq_slot.push_back(kkt_slot(pos_var[static_cast<std::size_t>(it.col())],
+                                        pos_eq[static_cast<std::size_t>(e)]));
     var_diag_slot.resize(static_cast<std::size_t>(n));
     for (int j = 0; j < n; ++j)
         var_diag_slot[static_cast<std::size_t>(j)] =
-            slot(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
+            kkt_slot(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
     eq_diag_slot.resize(static_cast<std::size_t>(meq));
     for (int e = 0; e < meq; ++e)
         eq_diag_slot[static_cast<std::size_t>(e)] =
-            slot(pos_eq[static_cast<std::size_t>(e)], pos_eq[static_cast<std::size_t>(e)]);
+            kkt_slot(pos_eq[static_cast<std::size_t>(e)], pos_eq[static_cast<std::size_t>(e)]);
+}
+
+// Where each inequality row's outer product a_r' a_r (scaled by the row's z/s in factor())
+// goes, upper-triangle entries only, row by row.
+void InteriorPointSolver::Impl::locate_product_slots() {
     prod_ptr.assign(1, 0);
     prod_slot.clear();
     for (int r : ineq_rows) {
@@ -265,12 +357,16 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
             for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
                 if (pos_var[static_cast<std::size_t>(i.col())] <=
                     pos_var[static_cast<std::size_t>(j.col())])
-                    prod_slot.push_back(slot(pos_var[static_cast<std::size_t>(i.col())],
-                                             pos_var[static_cast<std::size_t>(j.col())]));
+                    prod_slot.push_back(kkt_slot(pos_var[static_cast<std::size_t>(i.col())],
+                                                 pos_var[static_cast<std::size_t>(j.col())]));
         prod_ptr.push_back(static_cast<int>(prod_slot.size()));
     }
     prod_coef.resize(prod_slot.size());
+}
 
+// Every finite bound of a row or variable as a one-sided constraint (their constants d are
+// refreshed per solve).
+void InteriorPointSolver::Impl::list_one_sided_constraints() {
     cons.clear();
     for (int r = 0; r < m; ++r) {
         const auto kind = row_kind[static_cast<std::size_t>(r)];
@@ -284,8 +380,12 @@ void InteriorPointSolver::Impl::setup(const QpProblem& qp) {
         if (kind & 5) cons.push_back({-1, j, 1.0, 0.0});
         if (kind & 6) cons.push_back({-1, j, -1.0, 0.0});
     }
+}
 
-    // Analyze the pattern only when it differs from the one factored last.
+// The symbolic analysis is the costly part of a new structure; one whose KKT pattern equals
+// the pattern factored last (in the MPC, a lazy line row added to a stage: its variables are
+// those of the stage's other line rows) keeps it.
+void InteriorPointSolver::Impl::analyze_if_new_pattern() {
     const auto outer = to_vector(kkt.outerIndexPtr(), kkt.outerSize() + 1);
     const auto inner = to_vector(kkt.innerIndexPtr(), kkt.nonZeros());
     if (outer != kkt_outer || inner != kkt_inner) {
@@ -408,11 +508,7 @@ void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::
 }
 
 QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
-    using clock = std::chrono::steady_clock;
-    const auto start = clock::now();
-    auto elapsed_ms = [&] {
-        return std::chrono::duration<double, std::milli>(clock::now() - start).count();
-    };
+    const auto start = std::chrono::steady_clock::now();
     QpResult result;
     if (!qp.is_valid()) {
         result.status = QpStatus::kInvalidProblem;
@@ -420,153 +516,203 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
     }
     if (!same_structure(qp)) setup(qp);
     refresh_values(qp);
-
-    const Eigen::Index mc = static_cast<Eigen::Index>(cons.size());
-    const Eigen::Index dim = n + meq;
-    Eigen::VectorXd x = Eigen::VectorXd::Zero(n), y = Eigen::VectorXd::Zero(meq);
-    Eigen::VectorXd s = Eigen::VectorXd::Ones(mc), z = Eigen::VectorXd::Ones(mc);
-    Eigen::VectorXd d(mc);
-    for (Eigen::Index k = 0; k < mc; ++k) d[k] = cons[static_cast<std::size_t>(k)].d;
-    Eigen::VectorXd ax, cx, px, rd(n), rp(meq), rc(mc), rsz(mc), tmp(mc);
-    Eigen::VectorXd dx(n), dy(meq), ds(mc), dz(mc), dx_a, ds_a(mc), dz_a(mc), top(n), wz(n);
-    rhs.resize(dim);
-
-    // Newton step for the right-hand side rsz (complementarity) at the current residuals.
-    auto newton = [&](const Eigen::VectorXd& r_sz, Eigen::VectorXd& ddx, Eigen::VectorXd& ddy,
-                      Eigen::VectorXd& dds, Eigen::VectorXd& ddz) {
-        for (Eigen::Index k = 0; k < mc; ++k) tmp[k] = (r_sz[k] - z[k] * rc[k]) / s[k];
-        top = -rd;
-        ct_times(tmp, top);
-        for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = top[j];
-        for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = -rp[e];
-        solve_kkt(rhs, sol);
-        ddx.resize(n);
-        ddy.resize(meq);
-        for (int j = 0; j < n; ++j) ddx[j] = sol[pos_var[static_cast<std::size_t>(j)]];
-        for (int e = 0; e < meq; ++e) ddy[e] = -sol[pos_eq[static_cast<std::size_t>(e)]];
-        ax = a_rows * ddx;
-        c_times(ax, ddx, dds);
-        dds += rc;
-        for (Eigen::Index k = 0; k < mc; ++k) ddz[k] = (r_sz[k] - z[k] * dds[k]) / s[k];
-    };
-    auto residuals = [&] {
-        ax = a_rows * x;
-        px = qp.p.selfadjointView<Eigen::Upper>() * x;
-        c_times(ax, x, cx);
-        rc = cx - s - d;
-        for (int e = 0; e < meq; ++e) rp[e] = ax[eq_rows[static_cast<std::size_t>(e)]] - b[e];
-        // rd = P x + q - A_eq' y - C' z
-        rd = px + qp.q;
-        wz.setZero();
-        scatter_ct(z, wz);
-        for (int e = 0; e < meq; ++e) w_row[eq_rows[static_cast<std::size_t>(e)]] += y[e];
-        wz.noalias() += a_rows.transpose() * w_row;
-        rd -= wz;
-        return inf_norm(wz);
-    };
-
-    // Starting point (as CVXOPT's coneqp): x minimizes 1/2 x'Px + q'x + 1/2 |C x - d|^2
-    // subject to A_eq x = b; its slack s = C x - d and z = -s satisfy the dual equations;
-    // both are shifted into the interior by as much as the most negative entry needs.
-    if (!factor(s, z)) {
+    Iterate it = first_iterate();
+    rhs.resize(n + meq);
+    // The starting point is solved with the matrix at s = z = 1.
+    if (!factor(it.s, it.z)) {
         result.status = QpStatus::kNumericalError;
         return result;
     }
-    {
-        top = -qp.q;
-        ct_times(d, top);
-        for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = top[j];
-        for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = b[e];
-        solve_kkt(rhs, sol);
-        for (int j = 0; j < n; ++j) x[j] = sol[pos_var[static_cast<std::size_t>(j)]];
-        ax = a_rows * x;
-        c_times(ax, x, cx);
-        s = cx - d;
-        z = -s;
-        if (mc) {
-            const double lift_s = -s.minCoeff(), lift_z = -z.minCoeff();
-            if (lift_s >= 0.0) s.array() += 1.0 + lift_s;
-            if (lift_z >= 0.0) z.array() += 1.0 + lift_z;
-        }
+    starting_point(qp, it);
+    result.status = iterate_until_stop(qp, it, start, result);
+    result.x = it.x;
+    write_multipliers(it, result);
+    result.solve_ms = ms_since(start);
+    return result;
+}
+
+// s = z = 1, x = y = 0, the constants d of the current problem, the work vectors sized.
+InteriorPointSolver::Impl::Iterate InteriorPointSolver::Impl::first_iterate() const {
+    const auto mc = static_cast<Eigen::Index>(cons.size());
+    Iterate it;
+    it.x = Eigen::VectorXd::Zero(n);
+    it.y = Eigen::VectorXd::Zero(meq);
+    it.s = Eigen::VectorXd::Ones(mc);
+    it.z = Eigen::VectorXd::Ones(mc);
+    it.d.resize(mc);
+    for (Eigen::Index k = 0; k < mc; ++k) it.d[k] = cons[static_cast<std::size_t>(k)].d;
+    it.rd.resize(n);
+    it.rp.resize(meq);
+    it.rc.resize(mc);
+    it.rsz.resize(mc);
+    it.tmp.resize(mc);
+    it.dx.resize(n);
+    it.dy.resize(meq);
+    it.ds.resize(mc);
+    it.dz.resize(mc);
+    it.ds_a.resize(mc);
+    it.dz_a.resize(mc);
+    it.top.resize(n);
+    it.wz.resize(n);
+    return it;
+}
+
+// Starting point (as CVXOPT's coneqp): x minimizes 1/2 x'Px + q'x + 1/2 |C x - d|^2
+// subject to A_eq x = b; its slack s = C x - d and z = -s satisfy the dual equations;
+// both are shifted into the interior by as much as the most negative entry needs.
+void InteriorPointSolver::Impl::starting_point(const QpProblem& qp, Iterate& it) {
+    it.top = -qp.q;
+    ct_times(it.d, it.top);
+    for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = it.top[j];
+    for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = b[e];
+    solve_kkt(rhs, sol);
+    for (int j = 0; j < n; ++j) it.x[j] = sol[pos_var[static_cast<std::size_t>(j)]];
+    it.ax = a_rows * it.x;
+    c_times(it.ax, it.x, it.cx);
+    it.s = it.cx - it.d;
+    it.z = -it.s;
+    if (!cons.empty()) {
+        const double lift_s = -it.s.minCoeff(), lift_z = -it.z.minCoeff();
+        if (lift_s >= 0.0) it.s.array() += 1.0 + lift_s;
+        if (lift_z >= 0.0) it.z.array() += 1.0 + lift_z;
     }
-    const double scale_p = 1.0 + std::max(inf_norm(b), inf_norm(d));
-    double scale_d = 1.0 + inf_norm(qp.q);
-    const double tol = settings.tolerance;
+}
+
+// Predictor-corrector steps until a stopping test holds; `result` gets the last iterate's
+// residuals, objective and iteration count.
+QpStatus InteriorPointSolver::Impl::iterate_until_stop(const QpProblem& qp,
+                                                       Iterate& it,
+                                                       std::chrono::steady_clock::time_point start,
+                                                       QpResult& result) {
+    const double primal_scale = 1.0 + std::max(inf_norm(b), inf_norm(it.d));
     for (int iter = 0;; ++iter) {
-        const double wz_norm = residuals();
-        const double obj = 0.5 * x.dot(px) + qp.q.dot(x) + qp.offset;
-        const double pres = std::max(inf_norm(rp), inf_norm(rc));
-        const double dres = inf_norm(rd);
-        const double gap = mc ? s.dot(z) : 0.0;
-        const double mu = mc ? gap / static_cast<double>(mc) : 0.0;
-        scale_d = 1.0 + std::max({inf_norm(qp.q), inf_norm(px), wz_norm});
+        const Measures at = measure(qp, it);
         result.iterations = iter;
-        result.primal_residual = pres;
-        result.dual_residual = dres;
-        result.objective = obj;
-        if (pres <= tol * scale_p && dres <= tol * scale_d && gap <= tol * (1.0 + std::abs(obj))) {
-            result.status = QpStatus::kSolved;
-            break;
-        }
-        if (inf_norm(x) > kUnboundedPrimal) {
-            result.status = QpStatus::kDualInfeasible;
-            break;
-        }
-        if (iter > 10 && pres > 1e3 * tol * scale_p &&
-            std::max(inf_norm(z), inf_norm(y)) > kInfeasibleMultiplier * scale_d) {
-            result.status = QpStatus::kPrimalInfeasible;
-            break;
-        }
-        if (iter >= settings.max_iterations) {
-            result.status = QpStatus::kMaxIterations;
-            break;
-        }
-        if (settings.time_limit_ms > 0.0 && elapsed_ms() > settings.time_limit_ms) {
-            result.status = QpStatus::kTimeLimit;
-            break;
-        }
-        if (!factor(s, z)) {
-            result.status = QpStatus::kNumericalError;
-            break;
-        }
-        // Predictor (affine scaling).
-        rsz = -s.cwiseProduct(z);
-        newton(rsz, dx_a, dy, ds_a, dz_a);
-        double alpha = std::min(max_step(s, ds_a), max_step(z, dz_a));
-        double sigma = 0.0;
-        if (mc) {
-            const double mu_aff =
-                (s + alpha * ds_a).dot(z + alpha * dz_a) / static_cast<double>(mc);
-            sigma = std::pow(std::clamp(mu_aff / mu, 0.0, 1.0), 3);
-        }
-        // Corrector: centering plus the second-order term.
-        rsz = -s.cwiseProduct(z) - ds_a.cwiseProduct(dz_a);
-        // Never aim below a tenth of the stopping gap: complementarity far below it only
-        // spreads z/s over more orders of magnitude and costs the linear solves accuracy
-        // the dual residual needs.
-        const double mu_floor =
-            0.1 * tol * (1.0 + std::abs(obj)) / static_cast<double>(std::max<Eigen::Index>(mc, 1));
-        rsz.array() += std::max(sigma * mu, mu_floor);
-        newton(rsz, dx, dy, ds, dz);
-        alpha = std::min(1.0, kStepToBoundary * std::min(max_step(s, ds), max_step(z, dz)));
-        if (!dx.allFinite() || !dz.allFinite()) {
-            result.status = QpStatus::kNumericalError;
-            break;
-        }
-        x += alpha * dx;
-        y += alpha * dy;
-        s += alpha * ds;
-        z += alpha * dz;
+        result.primal_residual = at.primal_residual;
+        result.dual_residual = at.dual_residual;
+        result.objective = at.objective;
+        if (const auto stop = stop_status(at, it, iter, primal_scale, start)) return *stop;
+        if (!factor(it.s, it.z) || !mehrotra_step(it, at)) return QpStatus::kNumericalError;
     }
-    result.x = x;
-    // Row multipliers in the sign convention of l <= A x <= u.
+}
+
+// The residuals at the iterate: rc = C x - s - d, rp = A_eq x - b, rd = P x + q - A_eq' y
+// - C' z. Returns |A_eq' y + C' z|_inf, a term of the dual residual's scale.
+double InteriorPointSolver::Impl::residuals(const QpProblem& qp, Iterate& it) {
+    it.ax = a_rows * it.x;
+    it.px = qp.p.selfadjointView<Eigen::Upper>() * it.x;
+    c_times(it.ax, it.x, it.cx);
+    it.rc = it.cx - it.s - it.d;
+    for (int e = 0; e < meq; ++e) it.rp[e] = it.ax[eq_rows[static_cast<std::size_t>(e)]] - b[e];
+    it.rd = it.px + qp.q;
+    it.wz.setZero();
+    scatter_ct(it.z, it.wz);
+    for (int e = 0; e < meq; ++e) w_row[eq_rows[static_cast<std::size_t>(e)]] += it.y[e];
+    it.wz.noalias() += a_rows.transpose() * w_row;
+    it.rd -= it.wz;
+    return inf_norm(it.wz);
+}
+
+InteriorPointSolver::Impl::Measures InteriorPointSolver::Impl::measure(const QpProblem& qp,
+                                                                       Iterate& it) {
+    const double wz_norm = residuals(qp, it);
+    const auto mc = static_cast<Eigen::Index>(cons.size());
+    Measures at;
+    at.objective = 0.5 * it.x.dot(it.px) + qp.q.dot(it.x) + qp.offset;
+    at.primal_residual = std::max(inf_norm(it.rp), inf_norm(it.rc));
+    at.dual_residual = inf_norm(it.rd);
+    at.gap = mc ? it.s.dot(it.z) : 0.0;
+    at.mu = mc ? at.gap / static_cast<double>(mc) : 0.0;
+    at.dual_scale = 1.0 + std::max({inf_norm(qp.q), inf_norm(it.px), wz_norm});
+    return at;
+}
+
+// The tests in the order they are tried: converged (relative to the terms' scales), x
+// running off (unbounded below), multipliers growing with the primal residual still open
+// (no feasible point), then the caps.
+std::optional<QpStatus> InteriorPointSolver::Impl::stop_status(
+    const Measures& at,
+    const Iterate& it,
+    int iter,
+    double primal_scale,
+    std::chrono::steady_clock::time_point start) const {
+    const double tol = settings.tolerance;
+    if (at.primal_residual <= tol * primal_scale && at.dual_residual <= tol * at.dual_scale &&
+        at.gap <= tol * (1.0 + std::abs(at.objective)))
+        return QpStatus::kSolved;
+    if (inf_norm(it.x) > kUnboundedPrimal) return QpStatus::kDualInfeasible;
+    if (iter > 10 && at.primal_residual > 1e3 * tol * primal_scale &&
+        std::max(inf_norm(it.z), inf_norm(it.y)) > kInfeasibleMultiplier * at.dual_scale)
+        return QpStatus::kPrimalInfeasible;
+    if (iter >= settings.max_iterations) return QpStatus::kMaxIterations;
+    if (settings.time_limit_ms > 0.0 && ms_since(start) > settings.time_limit_ms)
+        return QpStatus::kTimeLimit;
+    return std::nullopt;
+}
+
+// One Mehrotra predictor-corrector step on the factored matrix (Nocedal & Wright, section
+// 16.6): the affine step sets the centering sigma = (mu_aff / mu)^3, the corrector adds the
+// second-order term. False when the step is not finite.
+bool InteriorPointSolver::Impl::mehrotra_step(Iterate& it, const Measures& at) {
+    const auto mc = static_cast<Eigen::Index>(cons.size());
+    it.rsz = -it.s.cwiseProduct(it.z);
+    newton(it.rsz, it, it.dx_a, it.dy, it.ds_a, it.dz_a);
+    double alpha = std::min(max_step(it.s, it.ds_a), max_step(it.z, it.dz_a));
+    double sigma = 0.0;
+    if (mc) {
+        const double mu_aff =
+            (it.s + alpha * it.ds_a).dot(it.z + alpha * it.dz_a) / static_cast<double>(mc);
+        sigma = std::pow(std::clamp(mu_aff / at.mu, 0.0, 1.0), 3);
+    }
+    it.rsz = -it.s.cwiseProduct(it.z) - it.ds_a.cwiseProduct(it.dz_a);
+    // Never aim below a tenth of the stopping gap: complementarity far below it only
+    // spreads z/s over more orders of magnitude and costs the linear solves accuracy
+    // the dual residual needs.
+    const double mu_floor = 0.1 * settings.tolerance * (1.0 + std::abs(at.objective)) /
+                            static_cast<double>(std::max<Eigen::Index>(mc, 1));
+    it.rsz.array() += std::max(sigma * at.mu, mu_floor);
+    newton(it.rsz, it, it.dx, it.dy, it.ds, it.dz);
+    alpha = std::min(1.0, kStepToBoundary * std::min(max_step(it.s, it.ds), max_step(it.z, it.dz)));
+    if (!it.dx.allFinite() || !it.dz.allFinite()) return false;
+    it.x += alpha * it.dx;
+    it.y += alpha * it.dy;
+    it.s += alpha * it.ds;
+    it.z += alpha * it.dz;
+    return true;
+}
+
+// Newton step for the right-hand side r_sz (complementarity) at the current residuals: the
+// condensed KKT system's solution, then ds and dz from it.
+void InteriorPointSolver::Impl::newton(const Eigen::VectorXd& r_sz,
+                                       Iterate& it,
+                                       Eigen::VectorXd& ddx,
+                                       Eigen::VectorXd& ddy,
+                                       Eigen::VectorXd& dds,
+                                       Eigen::VectorXd& ddz) {
+    const auto mc = static_cast<Eigen::Index>(cons.size());
+    for (Eigen::Index k = 0; k < mc; ++k) it.tmp[k] = (r_sz[k] - it.z[k] * it.rc[k]) / it.s[k];
+    it.top = -it.rd;
+    ct_times(it.tmp, it.top);
+    for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = it.top[j];
+    for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = -it.rp[e];
+    solve_kkt(rhs, sol);
+    ddx.resize(n);
+    ddy.resize(meq);
+    for (int j = 0; j < n; ++j) ddx[j] = sol[pos_var[static_cast<std::size_t>(j)]];
+    for (int e = 0; e < meq; ++e) ddy[e] = -sol[pos_eq[static_cast<std::size_t>(e)]];
+    it.ax = a_rows * ddx;
+    c_times(it.ax, ddx, dds);
+    dds += it.rc;
+    for (Eigen::Index k = 0; k < mc; ++k) ddz[k] = (r_sz[k] - it.z[k] * dds[k]) / it.s[k];
+}
+
+// Row multipliers in the sign convention of l <= A x <= u.
+void InteriorPointSolver::Impl::write_multipliers(const Iterate& it, QpResult& result) const {
     result.y = Eigen::VectorXd::Zero(m);
-    for (int e = 0; e < meq; ++e) result.y[eq_rows[static_cast<std::size_t>(e)]] = y[e];
+    for (int e = 0; e < meq; ++e) result.y[eq_rows[static_cast<std::size_t>(e)]] = it.y[e];
     for (std::size_t k = 0; k < cons.size(); ++k)
         if (cons[k].row >= 0)
-            result.y[cons[k].row] += cons[k].sign * z[static_cast<Eigen::Index>(k)];
-    result.solve_ms = elapsed_ms();
-    return result;
+            result.y[cons[k].row] += cons[k].sign * it.z[static_cast<Eigen::Index>(k)];
 }
 
 InteriorPointSolver::InteriorPointSolver(QpSettings settings) : impl_(std::make_unique<Impl>()) {
