@@ -3,6 +3,8 @@
 #include <cmath>
 #include <complex>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include "packetgrid/grid/power_flow.hpp"
 
@@ -152,109 +154,166 @@ AcPowerFlowResult solve_ac_power_flow(const Case& c, const AcPowerFlowOptions& o
 
 namespace {
 
-AcPowerFlowResult solve_unlimited(const Case& c, const AcPowerFlowOptions& options) {
-    const Islands islands = find_islands(c);
-    const Admittance adm = make_ybus(c);
-    const std::size_t nb = c.buses.size();
+// The specified injections (per unit) and the starting voltages: the case's, with each
+// in-service generator's bus at the machine's set-point magnitude (runpf's V0).
+struct Injections {
+    Eigen::VectorXcd sbus, v0;
+    std::vector<bool> has_gen;  ///< per bus: an in-service generator sits there
+};
 
-    // Bus types as runpf uses them: a PV bus without an in-service generator is PQ.
-    std::vector<bool> has_gen(nb, false);
-    Eigen::VectorXcd sbus = Eigen::VectorXcd::Zero(static_cast<Eigen::Index>(nb));
-    Eigen::VectorXcd v(static_cast<Eigen::Index>(nb));
+Injections injections_and_start(const Case& c) {
+    const std::size_t nb = c.buses.size();
+    Injections in;
+    in.has_gen.assign(nb, false);
+    in.sbus = Eigen::VectorXcd::Zero(static_cast<Eigen::Index>(nb));
+    in.v0.resize(static_cast<Eigen::Index>(nb));
     for (std::size_t i = 0; i < nb; ++i) {
         const Bus& b = c.buses[i];
-        v[static_cast<Eigen::Index>(i)] = std::polar(b.vm_pu, b.va_deg * kDegToRad);
-        sbus[static_cast<Eigen::Index>(i)] -= Complex(b.pd_mw, b.qd_mvar) / c.base_mva;
+        in.v0[static_cast<Eigen::Index>(i)] = std::polar(b.vm_pu, b.va_deg * kDegToRad);
+        in.sbus[static_cast<Eigen::Index>(i)] -= Complex(b.pd_mw, b.qd_mvar) / c.base_mva;
     }
     for (const Generator& g : c.generators) {
         if (!g.in_service) continue;
         const int k = c.bus_index(g.bus);
-        has_gen[static_cast<std::size_t>(k)] = true;
-        sbus[k] += Complex(g.pg_mw, g.qg_mvar) / c.base_mva;
-        v[k] = g.vg_pu * v[k] / std::abs(v[k]);
+        in.has_gen[static_cast<std::size_t>(k)] = true;
+        in.sbus[k] += Complex(g.pg_mw, g.qg_mvar) / c.base_mva;
+        in.v0[k] = g.vg_pu * in.v0[k] / std::abs(in.v0[k]);
     }
+    return in;
+}
+
+// The unknowns of newtonpf.m: the angle of every non-REF bus in an island (pvpq, first n_p
+// entries of the state), then the magnitude of each PQ bus among them (pq). Bus types as
+// runpf uses them: a PV bus without an in-service generator is PQ.
+struct Unknowns {
+    std::vector<int> pvpq, pq;
+    std::vector<int> pos_pvpq, pos_pq;  ///< per bus: its position in pvpq / pq, or -1
+    Eigen::Index n_p = 0, n = 0;
+};
+
+Unknowns newton_unknowns(const Case& c, const Islands& islands, const std::vector<bool>& has_gen) {
+    const std::size_t nb = c.buses.size();
     std::vector<bool> is_ref(nb, false);
     for (int r : islands.ref_bus) is_ref[static_cast<std::size_t>(r)] = true;
-    std::vector<int> pvpq, pq;
-    std::vector<int> pos_pvpq(nb, -1), pos_pq(nb, -1);
+    Unknowns u;
+    u.pos_pvpq.assign(nb, -1);
+    u.pos_pq.assign(nb, -1);
     for (std::size_t i = 0; i < nb; ++i) {
         if (islands.island_of_bus[i] < 0 || is_ref[i]) continue;
         const bool pv = c.buses[i].type == BusType::kPv && has_gen[i];
-        pos_pvpq[i] = static_cast<int>(pvpq.size());
-        pvpq.push_back(static_cast<int>(i));
+        u.pos_pvpq[i] = static_cast<int>(u.pvpq.size());
+        u.pvpq.push_back(static_cast<int>(i));
         if (!pv) {
-            pos_pq[i] = static_cast<int>(pq.size());
-            pq.push_back(static_cast<int>(i));
+            u.pos_pq[i] = static_cast<int>(u.pq.size());
+            u.pq.push_back(static_cast<int>(i));
         }
     }
-    const auto n_p = static_cast<Eigen::Index>(pvpq.size());
-    const auto n = n_p + static_cast<Eigen::Index>(pq.size());
+    u.n_p = static_cast<Eigen::Index>(u.pvpq.size());
+    u.n = u.n_p + static_cast<Eigen::Index>(u.pq.size());
+    return u;
+}
 
-    AcPowerFlowResult res;
-    Eigen::VectorXcd ibus;
-    Eigen::VectorXd f(n);
-    auto mismatch = [&] {
-        ibus = adm.ybus * v;
-        for (Eigen::Index k = 0; k < n_p; ++k) {
-            const int i = pvpq[static_cast<std::size_t>(k)];
-            f[k] = (v[i] * std::conj(ibus[i]) - sbus[i]).real();
-        }
-        for (std::size_t k = 0; k < pq.size(); ++k) {
-            const int i = pq[k];
-            f[n_p + static_cast<Eigen::Index>(k)] = (v[i] * std::conj(ibus[i]) - sbus[i]).imag();
-        }
-        return n > 0 ? f.cwiseAbs().maxCoeff() : 0.0;
+// The mismatch f of newtonpf.m (active at pvpq, reactive at pq) at v, with ibus = Ybus v;
+// returns |f|_inf.
+double mismatch(const SparseC& ybus,
+                const Eigen::VectorXcd& sbus,
+                const Unknowns& u,
+                const Eigen::VectorXcd& v,
+                Eigen::VectorXcd& ibus,
+                Eigen::VectorXd& f) {
+    ibus = ybus * v;
+    for (Eigen::Index k = 0; k < u.n_p; ++k) {
+        const int i = u.pvpq[static_cast<std::size_t>(k)];
+        f[k] = (v[i] * std::conj(ibus[i]) - sbus[i]).real();
+    }
+    for (std::size_t k = 0; k < u.pq.size(); ++k) {
+        const int i = u.pq[k];
+        f[u.n_p + static_cast<Eigen::Index>(k)] = (v[i] * std::conj(ibus[i]) - sbus[i]).imag();
+    }
+    return u.n > 0 ? f.cwiseAbs().maxCoeff() : 0.0;
+}
+
+// Jacobian of S_i = V_i conj(sum_k Y_ik V_k) in polar coordinates (Va, Vm), as
+// dSbus_dV.m's dS/dVa and dS/dVm restricted to the unknowns; `t` is a reused buffer.
+Eigen::SparseMatrix<double> jacobian(const SparseC& ybus,
+                                     const Unknowns& u,
+                                     const Eigen::VectorXcd& v,
+                                     const Eigen::VectorXcd& ibus,
+                                     std::vector<Eigen::Triplet<double>>& t) {
+    t.clear();
+    auto add = [&](int bus_i, int bus_k, Complex ds_dva, Complex ds_dvm) {
+        const int rp = u.pos_pvpq[static_cast<std::size_t>(bus_i)];
+        const int rq = u.pos_pq[static_cast<std::size_t>(bus_i)];
+        const int ca = u.pos_pvpq[static_cast<std::size_t>(bus_k)];
+        const int cm = u.pos_pq[static_cast<std::size_t>(bus_k)];
+        if (rp >= 0 && ca >= 0) t.emplace_back(rp, ca, ds_dva.real());
+        if (rp >= 0 && cm >= 0) t.emplace_back(rp, u.n_p + cm, ds_dvm.real());
+        if (rq >= 0 && ca >= 0) t.emplace_back(u.n_p + rq, ca, ds_dva.imag());
+        if (rq >= 0 && cm >= 0) t.emplace_back(u.n_p + rq, u.n_p + cm, ds_dvm.imag());
     };
+    const Complex j(0.0, 1.0);
+    for (int k = 0; k < ybus.outerSize(); ++k)
+        for (SparseC::InnerIterator it(ybus, k); it; ++it) {
+            const int i = static_cast<int>(it.row());
+            const Complex yv = it.value() * v[k];
+            add(i, k, -j * v[i] * std::conj(yv), v[i] * std::conj(yv / std::abs(v[k])));
+        }
+    for (Eigen::Index k = 0; k < v.size(); ++k)
+        add(static_cast<int>(k), static_cast<int>(k), j * v[k] * std::conj(ibus[k]),
+            v[k] / std::abs(v[k]) * std::conj(ibus[k]));
+    Eigen::SparseMatrix<double> jac(u.n, u.n);
+    jac.setFromTriplets(t.begin(), t.end());
+    return jac;
+}
 
+// v += the Newton step dx: angles of the pvpq buses, then magnitudes of the pq buses.
+void apply_step(const Unknowns& u, const Eigen::VectorXd& dx, Eigen::VectorXcd& v) {
+    for (Eigen::Index k = 0; k < u.n_p; ++k) {
+        const int i = u.pvpq[static_cast<std::size_t>(k)];
+        v[i] = std::polar(std::abs(v[i]), std::arg(v[i]) + dx[k]);
+    }
+    for (std::size_t k = 0; k < u.pq.size(); ++k) {
+        const int i = u.pq[k];
+        v[i] =
+            std::polar(std::abs(v[i]) + dx[u.n_p + static_cast<Eigen::Index>(k)], std::arg(v[i]));
+    }
+}
+
+// Newton-Raphson from v until the mismatch is below tolerance (newtonpf.m); stops early on
+// a singular Jacobian or a mismatch that is not finite. Leaves ibus = Ybus v at the last v
+// and sets the result's iterations, mismatch and convergence.
+void newton_raphson(const SparseC& ybus,
+                    const Eigen::VectorXcd& sbus,
+                    const Unknowns& u,
+                    const AcPowerFlowOptions& options,
+                    Eigen::VectorXcd& v,
+                    Eigen::VectorXcd& ibus,
+                    AcPowerFlowResult& res) {
+    Eigen::VectorXd f(u.n);
     Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
     std::vector<Eigen::Triplet<double>> t;
-    res.max_mismatch_pu = mismatch();
+    res.max_mismatch_pu = mismatch(ybus, sbus, u, v, ibus, f);
     while (res.max_mismatch_pu > options.tolerance_pu && res.iterations < options.max_iterations) {
-        // Jacobian of S_i = V_i conj(sum_k Y_ik V_k) in polar coordinates (Va, Vm).
-        t.clear();
-        auto add = [&](int bus_i, int bus_k, Complex ds_dva, Complex ds_dvm) {
-            const int rp = pos_pvpq[static_cast<std::size_t>(bus_i)];
-            const int rq = pos_pq[static_cast<std::size_t>(bus_i)];
-            const int ca = pos_pvpq[static_cast<std::size_t>(bus_k)];
-            const int cm = pos_pq[static_cast<std::size_t>(bus_k)];
-            if (rp >= 0 && ca >= 0) t.emplace_back(rp, ca, ds_dva.real());
-            if (rp >= 0 && cm >= 0) t.emplace_back(rp, n_p + cm, ds_dvm.real());
-            if (rq >= 0 && ca >= 0) t.emplace_back(n_p + rq, ca, ds_dva.imag());
-            if (rq >= 0 && cm >= 0) t.emplace_back(n_p + rq, n_p + cm, ds_dvm.imag());
-        };
-        const Complex j(0.0, 1.0);
-        for (int k = 0; k < adm.ybus.outerSize(); ++k)
-            for (SparseC::InnerIterator it(adm.ybus, k); it; ++it) {
-                const int i = static_cast<int>(it.row());
-                const Complex yv = it.value() * v[k];
-                add(i, k, -j * v[i] * std::conj(yv), v[i] * std::conj(yv / std::abs(v[k])));
-            }
-        for (std::size_t i = 0; i < nb; ++i) {
-            const auto k = static_cast<Eigen::Index>(i);
-            add(static_cast<int>(i), static_cast<int>(i), j * v[k] * std::conj(ibus[k]),
-                v[k] / std::abs(v[k]) * std::conj(ibus[k]));
-        }
-        Eigen::SparseMatrix<double> jac(n, n);
-        jac.setFromTriplets(t.begin(), t.end());
+        const Eigen::SparseMatrix<double> jac = jacobian(ybus, u, v, ibus, t);
+        // The pattern depends on the network only: analyzed once.
         if (res.iterations == 0) lu.analyzePattern(jac);
         lu.factorize(jac);
         if (lu.info() != Eigen::Success) break;
         const Eigen::VectorXd dx = lu.solve(-f);
-        for (Eigen::Index k = 0; k < n_p; ++k) {
-            const int i = pvpq[static_cast<std::size_t>(k)];
-            v[i] = std::polar(std::abs(v[i]), std::arg(v[i]) + dx[k]);
-        }
-        for (std::size_t k = 0; k < pq.size(); ++k) {
-            const int i = pq[k];
-            v[i] =
-                std::polar(std::abs(v[i]) + dx[n_p + static_cast<Eigen::Index>(k)], std::arg(v[i]));
-        }
+        apply_step(u, dx, v);
         ++res.iterations;
-        res.max_mismatch_pu = mismatch();
+        res.max_mismatch_pu = mismatch(ybus, sbus, u, v, ibus, f);
         if (!std::isfinite(res.max_mismatch_pu)) break;
     }
     res.converged = res.max_mismatch_pu <= options.tolerance_pu;
+}
 
+// The bus voltages in polar form and each in-service branch's from-end active flow.
+void write_voltages_and_flows(const Case& c,
+                              const Admittance& adm,
+                              const Eigen::VectorXcd& v,
+                              AcPowerFlowResult& res) {
+    const std::size_t nb = c.buses.size();
     res.vm_pu.resize(nb);
     res.va_deg.resize(nb);
     for (std::size_t i = 0; i < nb; ++i) {
@@ -268,6 +327,16 @@ AcPowerFlowResult solve_unlimited(const Case& c, const AcPowerFlowOptions& optio
         const Complex vf = v[c.bus_index(br.f_bus)], vt = v[c.bus_index(br.t_bus)];
         res.pf_mw[l] = (vf * std::conj(adm.yff[l] * vf + adm.yft[l] * vt)).real() * c.base_mva;
     }
+}
+
+// Each machine's scheduled output, except that each island's first machine at its REF bus
+// takes the residual: the bus's injection plus its load less the other machines there
+// (pfsoln.m).
+void write_active_outputs(const Case& c,
+                          const Islands& islands,
+                          const Eigen::VectorXcd& v,
+                          const Eigen::VectorXcd& ibus,
+                          AcPowerFlowResult& res) {
     res.pg_mw.resize(c.generators.size());
     for (std::size_t g = 0; g < c.generators.size(); ++g)
         res.pg_mw[g] = c.generators[g].in_service ? c.generators[g].pg_mw : 0.0;
@@ -285,6 +354,18 @@ AcPowerFlowResult solve_unlimited(const Case& c, const AcPowerFlowOptions& optio
         if (first >= 0)
             res.pg_mw[static_cast<std::size_t>(first)] = (s.real() - others) * c.base_mva;
     }
+}
+
+AcPowerFlowResult solve_unlimited(const Case& c, const AcPowerFlowOptions& options) {
+    const Islands islands = find_islands(c);
+    const Admittance adm = make_ybus(c);
+    Injections in = injections_and_start(c);
+    const Unknowns u = newton_unknowns(c, islands, in.has_gen);
+    AcPowerFlowResult res;
+    Eigen::VectorXcd v = std::move(in.v0), ibus;
+    newton_raphson(adm.ybus, in.sbus, u, options, v, ibus, res);
+    write_voltages_and_flows(c, adm, v, res);
+    write_active_outputs(c, islands, v, ibus, res);
     return res;
 }
 
