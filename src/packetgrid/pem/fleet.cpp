@@ -34,6 +34,112 @@ inline double tank_baseline_w(double ua_w_per_k,
                               double inlet_c) {
     return ua_w_per_k * (temp_c - ambient_c) + f_next * mean_draw_w_per_k * (temp_c - inlet_c);
 }
+
+// The helpers of step_water_heaters: each runs within its one pass over the block's tanks
+// (called once per instantiation, so inlined there), writing its terms into the device's
+// sink (its record or the block's sums, detail::term_sink).
+
+// The tank's temperature at the step's end: exact over a draw (advance_tank), else the
+// exponential step; the step's draw and standby energies go into the sink.
+template <class Sink>
+inline double tank_end_temp_c(const TankConstants& c,
+                              const TankGroup& g,
+                              TankState& st,
+                              bool on,
+                              double p_w,
+                              double dt_s,
+                              Sink& s) {
+    const double t0 = st.temp_c;
+    double t1;
+    if (st.draw_steps_left > 0) {
+        const TankParams p{g.capacity_j_per_k, c.ua_w_per_k, g.power_w, g.inlet_c, g.ambient_c};
+        const TankStep r = advance_tank(p, t0, on, st.draw_w_per_k, dt_s);
+        t1 = r.temp_c;
+        --st.draw_steps_left;
+        const double draw_j = st.draw_w_per_k * (r.mean_temp_c - g.inlet_c) * dt_s;
+        s.draw_j += draw_j;
+        s.standby_j += p_w * dt_s - g.capacity_j_per_k * (t1 - t0) - draw_j;
+    } else {
+        // Exact exponential step written as T + (T_inf - T)(1 - e^(-dt/tau)), the gain
+        // held in float: its relative error (6e-8) is that of the tiny change, not of T.
+        const double tinf = on ? c.tinf_on_c : g.tinf_off_c;
+        t1 = t0 + (tinf - t0) * static_cast<double>(c.gain);
+        s.standby_j += p_w * dt_s - g.capacity_j_per_k * (t1 - t0);
+    }
+    return t1;
+}
+
+// Beyond the band by more than one step's largest drift (tol_k): a violation while the
+// element pushes the wrong way (idle below, heating above), a draw excursion below it with
+// the element on, which no controller can prevent (docs/pem.md, "QoS check").
+template <class Sink>
+inline void count_band_violations(
+    const TankConstants& c, const TankGroup& g, double t1, bool on, Sink& s) {
+    const double band = g.band_k;
+    const double below = c.t_min_c - t1;
+    if (below > c.tol_k) {
+        on ? ++s.draw_excursions : ++s.qos_violations;
+    } else if (-below - band > c.tol_k && on) {
+        ++s.qos_violations;
+    }
+}
+
+// The tank's mode after the step, stored in its state: a charge packet expires (then a
+// lockout), leaving the band forces an opt-out, and an opted-out tank re-enters past the
+// margin (with a lockout).
+template <class Sink>
+inline Mode next_tank_mode(
+    TankState& st, double z, std::int32_t lockout_steps, double margin, Sink& s) {
+    Mode m = st.mode;
+    if (m == Mode::kCharge && --st.timer == 0) {
+        m = Mode::kOff;
+        st.lockout = lockout_steps;
+        ++s.expiries;
+    }
+    if (z < 0.0 && m != Mode::kOptOutOn) {
+        m = Mode::kOptOutOn;
+        ++s.optout_events;
+    } else if (z > 1.0 && m != Mode::kOptOutOff) {
+        m = Mode::kOptOutOff;
+        ++s.optout_events;
+    } else if ((m == Mode::kOptOutOn && z >= margin) ||
+               (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
+        m = Mode::kOff;
+        st.lockout = lockout_steps;
+    }
+    if (m != st.mode && st.mode == Mode::kCharge) st.timer = 0;
+    st.mode = m;
+    return m;
+}
+
+// The tank's power terms for its mode after the step: what it could sustain if its requests
+// were granted (idle or charging), what it draws (charging or forced on), how fast it could
+// stop (a packet's end), and whether it is opted out. An idle tank's request terms are the
+// caller's (they draw random numbers).
+template <class Sink>
+inline void add_tank_power_terms(
+    Mode m, double z, double pw, double packet_rate, int packet_steps, double dt_s, Sink& s) {
+    if (m == Mode::kCharge || m == Mode::kOff) {
+        // The renewal fraction delta mu / (1 + delta mu) written as a / (z + a), a = delta
+        // rate (1 - z): its division starts from z as the hazard's does instead of waiting on
+        // it (the chain was the loop's longest, docs/benchmarks.md "Fleet step").
+        const double a = (1.0 - z) * packet_rate;
+        s.p_max_w += pw * (z <= 0.0 ? 1.0 : z >= 1.0 ? 0.0 : a / (z + a));
+    }
+    if (m == Mode::kCharge) {
+        s.p_on_w += pw;
+        ++s.devices_on;
+        s.ramp_down_w_per_s += pw / (packet_steps * dt_s);
+    } else if (m == Mode::kOptOutOn) {
+        s.p_max_w += pw;
+        s.p_min_w += pw;
+        s.p_on_w += pw;
+        ++s.devices_on;
+        ++s.opted_out;
+    } else if (m != Mode::kOff) {
+        ++s.opted_out;
+    }
+}
 }  // namespace
 
 double Fleet::Impl::draw_duration_s(std::int64_t i, core::RandomStream& rng) const {
@@ -94,70 +200,22 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                 st.draw_next += w_draw_gap_s[u] * rng.exponential();
             } while (st.draw_next < f_end);
         }
-        Mode m = st.mode;
-        const bool on = is_on(m);
-        const double t0 = st.temp_c;
+        const bool on = is_on(st.mode);
         const double p_w = on ? g.power_w : 0.0;
-        double t1;
-        if (st.draw_steps_left > 0) {
-            const TankParams p{g.capacity_j_per_k, c.ua_w_per_k, g.power_w, g.inlet_c, g.ambient_c};
-            const TankStep r = advance_tank(p, t0, on, st.draw_w_per_k, dt_s);
-            t1 = r.temp_c;
-            --st.draw_steps_left;
-            const double draw_j = st.draw_w_per_k * (r.mean_temp_c - g.inlet_c) * dt_s;
-            s.draw_j += draw_j;
-            s.standby_j += p_w * dt_s - g.capacity_j_per_k * (t1 - t0) - draw_j;
-        } else {
-            // Exact exponential step written as T + (T_inf - T)(1 - e^(-dt/tau)), the gain
-            // held in float: its relative error (6e-8) is that of the tiny change, not of T.
-            const double tinf = on ? c.tinf_on_c : g.tinf_off_c;
-            t1 = t0 + (tinf - t0) * static_cast<double>(c.gain);
-            s.standby_j += p_w * dt_s - g.capacity_j_per_k * (t1 - t0);
-        }
+        const double t1 = tank_end_temp_c(c, g, st, on, p_w, dt_s, s);
         st.temp_c = t1;
         s.p_w += p_w;
         s.grid_in_j += p_w * dt_s;
+        count_band_violations(c, g, t1, on, s);
 
-        const double band = g.band_k;
-        const double below = c.t_min_c - t1;
-        if (below > c.tol_k) {
-            on ? ++s.draw_excursions : ++s.qos_violations;
-        } else if (-below - band > c.tol_k && on) {
-            ++s.qos_violations;
-        }
-
-        if (m == Mode::kCharge && --st.timer == 0) {
-            m = Mode::kOff;
-            st.lockout = lockout_steps;
-            ++s.expiries;
-        }
         const double z = (t1 - c.t_min_c) * g.inv_band_per_k;
-        if (z < 0.0 && m != Mode::kOptOutOn) {
-            m = Mode::kOptOutOn;
-            ++s.optout_events;
-        } else if (z > 1.0 && m != Mode::kOptOutOff) {
-            m = Mode::kOptOutOff;
-            ++s.optout_events;
-        } else if ((m == Mode::kOptOutOn && z >= margin) ||
-                   (m == Mode::kOptOutOff && z <= 1.0 - margin)) {
-            m = Mode::kOff;
-            st.lockout = lockout_steps;
-        }
-        if (m != st.mode && st.mode == Mode::kCharge) st.timer = 0;
-        st.mode = m;
-
+        const Mode m = next_tank_mode(st, z, lockout_steps, margin, s);
         const double pw = g.power_w;
-        // Charge hazard at this z (set-point z = 1/2) for the request draw, and the renewal
-        // fraction delta mu / (1 + delta mu) written as a / (z + a), a = delta rate (1 - z):
-        // two divisions that both start from z, not one waiting on the other (the chain was
-        // the loop's longest, docs/benchmarks.md "Fleet step").
+        // Charge hazard at this z (set-point z = 1/2) for the request draw.
         const double mu = z <= 0.0   ? std::numeric_limits<double>::infinity()
                           : z >= 1.0 ? 0.0
                                      : (1.0 - z) / z * rate;
-        if (m == Mode::kCharge || m == Mode::kOff) {
-            const double a = (1.0 - z) * packet_rate;
-            s.p_max_w += pw * (z <= 0.0 ? 1.0 : z >= 1.0 ? 0.0 : a / (z + a));
-        }
+        add_tank_power_terms(m, z, pw, packet_rate, packet_steps, dt_s, s);
         if (m == Mode::kOff) {
             if (st.lockout > 0) {
                 --st.lockout;
@@ -175,18 +233,6 @@ void Fleet::Impl::step_water_heaters(std::int64_t lo,
                     st.req_budget = static_cast<float>(rng.exponential());
                 }
             }
-        } else if (m == Mode::kCharge) {
-            s.p_on_w += pw;
-            ++s.devices_on;
-            s.ramp_down_w_per_s += pw / (packet_steps * dt_s);
-        } else if (m == Mode::kOptOutOn) {
-            s.p_max_w += pw;
-            s.p_min_w += pw;
-            s.p_on_w += pw;
-            ++s.devices_on;
-            ++s.opted_out;
-        } else {
-            ++s.opted_out;
         }
         s.e_j += g.capacity_j_per_k * (t1 - c.t_min_c);
         s.p_base_w +=
