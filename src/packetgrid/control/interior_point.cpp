@@ -35,9 +35,10 @@ struct OneSided {
     double d = 0.0;
 };
 
-double ms_since(std::chrono::steady_clock::time_point start) {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-        .count();
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
 double inf_norm(const Eigen::VectorXd& v) {
@@ -52,7 +53,23 @@ double max_step(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
     return alpha;
 }
 
+std::vector<int> to_vector(const int* p, Eigen::Index size) {
+    return std::vector<int>(p, p + size);
+}
+
+std::vector<std::uint8_t> bound_kinds(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
+    std::vector<std::uint8_t> k(static_cast<std::size_t>(lo.size()));
+    for (Eigen::Index i = 0; i < lo.size(); ++i) {
+        const bool eq = lo[i] == hi[i];
+        k[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(
+            eq ? 4 : (std::isfinite(lo[i]) ? 1 : 0) | (std::isfinite(hi[i]) ? 2 : 0));
+    }
+    return k;
+}
+
 }  // namespace
+
+using RowIterator = Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator;
 
 struct InteriorPointSolver::Impl {
     QpSettings settings;
@@ -83,9 +100,16 @@ struct InteriorPointSolver::Impl {
 
     // Work vectors.
     Eigen::VectorXd b, w_row, d_row, d_var, rhs, sol, res;
+    // The current solve's start (for the time cap) and the scale of its primal residual.
+    Clock::time_point start;
+    double primal_scale = 0.0;
 
     bool same_structure(const QpProblem& qp) const;
     bool has_stage_hints() const { return !var_stage.empty() && !row_stage.empty(); }
+    // Positions in the KKT unknowns of variable j and of equality e; equality e's row of A.
+    int var_pos(Eigen::Index j) const { return pos_var[static_cast<std::size_t>(j)]; }
+    int eq_pos(Eigen::Index e) const { return pos_eq[static_cast<std::size_t>(e)]; }
+    int eq_row(Eigen::Index e) const { return eq_rows[static_cast<std::size_t>(e)]; }
 
     // setup(): the index maps and the KKT pattern of a new structure, in the order it runs them.
     void setup(const QpProblem& qp);
@@ -113,13 +137,18 @@ struct InteriorPointSolver::Impl {
         out.noalias() += a_rows.transpose() * w_row;
     }
 
+    // A Newton step in (x, y, s, z).
+    struct Step {
+        Eigen::VectorXd dx, dy, ds, dz;
+    };
     // One solve's iterate: x, the equality multipliers y, the slacks s and multipliers z of
     // the one-sided constraints, their constants d, the residuals at the iterate (rd dual, rp
-    // equality rows, rc one-sided) and the Newton steps' work vectors.
+    // equality rows, rc one-sided), the predictor's and the corrector's steps and the work
+    // vectors.
     struct Iterate {
         Eigen::VectorXd x, y, s, z, d;
-        Eigen::VectorXd ax, cx, px, rd, rp, rc, rsz, tmp;
-        Eigen::VectorXd dx, dy, ds, dz, dx_a, ds_a, dz_a, top, wz;
+        Eigen::VectorXd ax, cx, px, rd, rp, rc, rsz, tmp, top, wz;
+        Step affine, step;
     };
     // What an iteration's stopping tests read.
     struct Measures {
@@ -130,44 +159,14 @@ struct InteriorPointSolver::Impl {
     QpResult run(const QpProblem& qp);
     Iterate first_iterate() const;
     void starting_point(const QpProblem& qp, Iterate& it);
-    QpStatus iterate_until_stop(const QpProblem& qp,
-                                Iterate& it,
-                                std::chrono::steady_clock::time_point start,
-                                QpResult& result);
+    QpStatus iterate_until_stop(const QpProblem& qp, Iterate& it, QpResult& result);
     double residuals(const QpProblem& qp, Iterate& it);
     Measures measure(const QpProblem& qp, Iterate& it);
-    std::optional<QpStatus> stop_status(const Measures& at,
-                                        const Iterate& it,
-                                        int iter,
-                                        double primal_scale,
-                                        std::chrono::steady_clock::time_point start) const;
+    std::optional<QpStatus> stop_status(const Measures& at, const Iterate& it, int iter) const;
     bool mehrotra_step(Iterate& it, const Measures& at);
-    void newton(const Eigen::VectorXd& r_sz,
-                Iterate& it,
-                Eigen::VectorXd& ddx,
-                Eigen::VectorXd& ddy,
-                Eigen::VectorXd& dds,
-                Eigen::VectorXd& ddz);
+    void newton(const Eigen::VectorXd& r_sz, Iterate& it, Step& out);
     void write_multipliers(const Iterate& it, QpResult& result) const;
 };
-
-namespace {
-
-std::vector<int> to_vector(const int* p, Eigen::Index size) {
-    return std::vector<int>(p, p + size);
-}
-
-std::vector<std::uint8_t> bound_kinds(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
-    std::vector<std::uint8_t> k(static_cast<std::size_t>(lo.size()));
-    for (Eigen::Index i = 0; i < lo.size(); ++i) {
-        const bool eq = lo[i] == hi[i];
-        k[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(
-            eq ? 4 : (std::isfinite(lo[i]) ? 1 : 0) | (std::isfinite(hi[i]) ? 2 : 0));
-    }
-    return k;
-}
-
-}  // namespace
 
 bool InteriorPointSolver::Impl::same_structure(const QpProblem& qp) const {
     auto same = [](const std::vector<int>& v, const int* p, Eigen::Index size) {
@@ -240,8 +239,7 @@ void InteriorPointSolver::Impl::order_unknowns() {
     if (has_stage_hints()) {
         auto stage = [&](int u) {
             return u < n ? var_stage[static_cast<std::size_t>(u)]
-                         : row_stage[static_cast<std::size_t>(
-                               eq_rows[static_cast<std::size_t>(u - n)])];
+                         : row_stage[static_cast<std::size_t>(eq_row(u - n))];
         };
         std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
             return std::pair(stage(x), x >= n) < std::pair(stage(y), y >= n);
@@ -266,24 +264,18 @@ std::vector<Eigen::Triplet<double>> InteriorPointSolver::Impl::kkt_pattern(
     std::vector<Eigen::Triplet<double>> pattern;
     auto add = [&](int i, int j) { pattern.emplace_back(std::min(i, j), std::max(i, j), 0.0); };
     for (int j = 0; j < n; ++j) {
-        add(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
+        add(var_pos(j), var_pos(j));
         for (Eigen::SparseMatrix<double>::InnerIterator it(qp.p, j); it; ++it)
-            if (it.row() <= j)
-                add(pos_var[static_cast<std::size_t>(it.row())],
-                    pos_var[static_cast<std::size_t>(j)]);
+            if (it.row() <= j) add(var_pos(it.row()), var_pos(j));
     }
     for (int e = 0; e < meq; ++e) {
-        const int pe = pos_eq[static_cast<std::size_t>(e)];
+        const int pe = eq_pos(e);
         add(pe, pe);
-        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
-             ++it)
-            add(pos_var[static_cast<std::size_t>(it.col())], pe);
+        for (RowIterator it(a_rows, eq_row(e)); it; ++it) add(var_pos(it.col()), pe);
     }
     for (int r : ineq_rows)
-        for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
-            for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
-                add(pos_var[static_cast<std::size_t>(i.col())],
-                    pos_var[static_cast<std::size_t>(j.col())]);
+        for (RowIterator i(a_rows, r); i; ++i)
+            for (RowIterator j(a_rows, r); j; ++j) add(var_pos(i.col()), var_pos(j.col()));
     return pattern;
 }
 
@@ -328,23 +320,17 @@ void InteriorPointSolver::Impl::locate_matrix_slots(const QpProblem& qp) {
     p_slot.clear();
     for (int j = 0; j < n; ++j)
         for (Eigen::SparseMatrix<double>::InnerIterator it(qp.p, j); it; ++it)
-            p_slot.push_back(it.row() <= j ? kkt_slot(pos_var[static_cast<std::size_t>(it.row())],
-                                                      pos_var[static_cast<std::size_t>(j)])
-                                           : -1);
+            p_slot.push_back(it.row() <= j ? kkt_slot(var_pos(it.row()), var_pos(j)) : -1);
     aeq_slot.clear();
     for (int e = 0; e < meq; ++e)
-        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
-             ++it)
-            aeq_slot.push_back(kkt_slot(pos_var[static_cast<std::size_t>(it.col())],
-                                        pos_eq[static_cast<std::size_t>(e)]));
+        for (RowIterator it(a_rows, eq_row(e)); it; ++it)
+            aeq_slot.push_back(kkt_slot(var_pos(it.col()), eq_pos(e)));
     var_diag_slot.resize(static_cast<std::size_t>(n));
     for (int j = 0; j < n; ++j)
-        var_diag_slot[static_cast<std::size_t>(j)] =
-            kkt_slot(pos_var[static_cast<std::size_t>(j)], pos_var[static_cast<std::size_t>(j)]);
+        var_diag_slot[static_cast<std::size_t>(j)] = kkt_slot(var_pos(j), var_pos(j));
     eq_diag_slot.resize(static_cast<std::size_t>(meq));
     for (int e = 0; e < meq; ++e)
-        eq_diag_slot[static_cast<std::size_t>(e)] =
-            kkt_slot(pos_eq[static_cast<std::size_t>(e)], pos_eq[static_cast<std::size_t>(e)]);
+        eq_diag_slot[static_cast<std::size_t>(e)] = kkt_slot(eq_pos(e), eq_pos(e));
 }
 
 // Where each inequality row's outer product a_r' a_r (scaled by the row's z/s in factor())
@@ -353,12 +339,10 @@ void InteriorPointSolver::Impl::locate_product_slots() {
     prod_ptr.assign(1, 0);
     prod_slot.clear();
     for (int r : ineq_rows) {
-        for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
-            for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
-                if (pos_var[static_cast<std::size_t>(i.col())] <=
-                    pos_var[static_cast<std::size_t>(j.col())])
-                    prod_slot.push_back(kkt_slot(pos_var[static_cast<std::size_t>(i.col())],
-                                                 pos_var[static_cast<std::size_t>(j.col())]));
+        for (RowIterator i(a_rows, r); i; ++i)
+            for (RowIterator j(a_rows, r); j; ++j)
+                if (var_pos(i.col()) <= var_pos(j.col()))
+                    prod_slot.push_back(kkt_slot(var_pos(i.col()), var_pos(j.col())));
         prod_ptr.push_back(static_cast<int>(prod_slot.size()));
     }
     prod_coef.resize(prod_slot.size());
@@ -405,8 +389,7 @@ void InteriorPointSolver::Impl::refresh_values(const QpProblem& qp) {
                 qp.p.valuePtr()[k];
     std::size_t k = 0;
     for (int e = 0; e < meq; ++e)
-        for (decltype(a_rows)::InnerIterator it(a_rows, eq_rows[static_cast<std::size_t>(e)]); it;
-             ++it)
+        for (RowIterator it(a_rows, eq_row(e)); it; ++it)
             kkt_base[static_cast<std::size_t>(aeq_slot[k++])] += it.value();
     for (int j = 0; j < n; ++j)
         kkt_base[static_cast<std::size_t>(var_diag_slot[static_cast<std::size_t>(j)])] +=
@@ -416,13 +399,11 @@ void InteriorPointSolver::Impl::refresh_values(const QpProblem& qp) {
             kDualRegularization;
     std::size_t c = 0;
     for (int r : ineq_rows)
-        for (decltype(a_rows)::InnerIterator i(a_rows, r); i; ++i)
-            for (decltype(a_rows)::InnerIterator j(a_rows, r); j; ++j)
-                if (pos_var[static_cast<std::size_t>(i.col())] <=
-                    pos_var[static_cast<std::size_t>(j.col())])
-                    prod_coef[c++] = i.value() * j.value();
+        for (RowIterator i(a_rows, r); i; ++i)
+            for (RowIterator j(a_rows, r); j; ++j)
+                if (var_pos(i.col()) <= var_pos(j.col())) prod_coef[c++] = i.value() * j.value();
     b.resize(meq);
-    for (int e = 0; e < meq; ++e) b[e] = qp.l[eq_rows[static_cast<std::size_t>(e)]];
+    for (int e = 0; e < meq; ++e) b[e] = qp.l[eq_row(e)];
     for (auto& o : cons) {
         if (o.row >= 0)
             o.d = o.sign > 0 ? qp.l[o.row] : -qp.u[o.row];
@@ -494,11 +475,11 @@ void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::
     for (int it = 0; it <= kRefinementSteps; ++it) {
         res = kkt.selfadjointView<Eigen::Upper>() * out;
         for (int j = 0; j < n; ++j) {
-            const int pj = pos_var[static_cast<std::size_t>(j)];
+            const int pj = var_pos(j);
             res[pj] -= kPrimalRegularization * out[pj];
         }
         for (int e = 0; e < meq; ++e) {
-            const int pe = pos_eq[static_cast<std::size_t>(e)];
+            const int pe = eq_pos(e);
             res[pe] += kDualRegularization * out[pe];
         }
         res = rhs_in - res;
@@ -508,7 +489,7 @@ void InteriorPointSolver::Impl::solve_kkt(const Eigen::VectorXd& rhs_in, Eigen::
 }
 
 QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
-    const auto start = std::chrono::steady_clock::now();
+    start = Clock::now();
     QpResult result;
     if (!qp.is_valid()) {
         result.status = QpStatus::kInvalidProblem;
@@ -524,7 +505,7 @@ QpResult InteriorPointSolver::Impl::run(const QpProblem& qp) {
         return result;
     }
     starting_point(qp, it);
-    result.status = iterate_until_stop(qp, it, start, result);
+    result.status = iterate_until_stop(qp, it, result);
     result.x = it.x;
     write_multipliers(it, result);
     result.solve_ms = ms_since(start);
@@ -541,19 +522,11 @@ InteriorPointSolver::Impl::Iterate InteriorPointSolver::Impl::first_iterate() co
     it.z = Eigen::VectorXd::Ones(mc);
     it.d.resize(mc);
     for (Eigen::Index k = 0; k < mc; ++k) it.d[k] = cons[static_cast<std::size_t>(k)].d;
-    it.rd.resize(n);
-    it.rp.resize(meq);
-    it.rc.resize(mc);
-    it.rsz.resize(mc);
-    it.tmp.resize(mc);
-    it.dx.resize(n);
-    it.dy.resize(meq);
-    it.ds.resize(mc);
-    it.dz.resize(mc);
-    it.ds_a.resize(mc);
-    it.dz_a.resize(mc);
-    it.top.resize(n);
-    it.wz.resize(n);
+    for (Eigen::VectorXd* v : {&it.rd, &it.step.dx, &it.top, &it.wz}) v->resize(n);
+    for (Eigen::VectorXd* v : {&it.rp, &it.step.dy}) v->resize(meq);
+    for (Eigen::VectorXd* v :
+         {&it.rc, &it.rsz, &it.tmp, &it.step.ds, &it.step.dz, &it.affine.ds, &it.affine.dz})
+        v->resize(mc);
     return it;
 }
 
@@ -563,10 +536,10 @@ InteriorPointSolver::Impl::Iterate InteriorPointSolver::Impl::first_iterate() co
 void InteriorPointSolver::Impl::starting_point(const QpProblem& qp, Iterate& it) {
     it.top = -qp.q;
     ct_times(it.d, it.top);
-    for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = it.top[j];
-    for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = b[e];
+    for (int j = 0; j < n; ++j) rhs[var_pos(j)] = it.top[j];
+    for (int e = 0; e < meq; ++e) rhs[eq_pos(e)] = b[e];
     solve_kkt(rhs, sol);
-    for (int j = 0; j < n; ++j) it.x[j] = sol[pos_var[static_cast<std::size_t>(j)]];
+    for (int j = 0; j < n; ++j) it.x[j] = sol[var_pos(j)];
     it.ax = a_rows * it.x;
     c_times(it.ax, it.x, it.cx);
     it.s = it.cx - it.d;
@@ -582,16 +555,15 @@ void InteriorPointSolver::Impl::starting_point(const QpProblem& qp, Iterate& it)
 // residuals, objective and iteration count.
 QpStatus InteriorPointSolver::Impl::iterate_until_stop(const QpProblem& qp,
                                                        Iterate& it,
-                                                       std::chrono::steady_clock::time_point start,
                                                        QpResult& result) {
-    const double primal_scale = 1.0 + std::max(inf_norm(b), inf_norm(it.d));
+    primal_scale = 1.0 + std::max(inf_norm(b), inf_norm(it.d));
     for (int iter = 0;; ++iter) {
         const Measures at = measure(qp, it);
         result.iterations = iter;
         result.primal_residual = at.primal_residual;
         result.dual_residual = at.dual_residual;
         result.objective = at.objective;
-        if (const auto stop = stop_status(at, it, iter, primal_scale, start)) return *stop;
+        if (const auto stop = stop_status(at, it, iter)) return *stop;
         if (!factor(it.s, it.z) || !mehrotra_step(it, at)) return QpStatus::kNumericalError;
     }
 }
@@ -603,11 +575,11 @@ double InteriorPointSolver::Impl::residuals(const QpProblem& qp, Iterate& it) {
     it.px = qp.p.selfadjointView<Eigen::Upper>() * it.x;
     c_times(it.ax, it.x, it.cx);
     it.rc = it.cx - it.s - it.d;
-    for (int e = 0; e < meq; ++e) it.rp[e] = it.ax[eq_rows[static_cast<std::size_t>(e)]] - b[e];
+    for (int e = 0; e < meq; ++e) it.rp[e] = it.ax[eq_row(e)] - b[e];
     it.rd = it.px + qp.q;
     it.wz.setZero();
     scatter_ct(it.z, it.wz);
-    for (int e = 0; e < meq; ++e) w_row[eq_rows[static_cast<std::size_t>(e)]] += it.y[e];
+    for (int e = 0; e < meq; ++e) w_row[eq_row(e)] += it.y[e];
     it.wz.noalias() += a_rows.transpose() * w_row;
     it.rd -= it.wz;
     return inf_norm(it.wz);
@@ -630,12 +602,9 @@ InteriorPointSolver::Impl::Measures InteriorPointSolver::Impl::measure(const QpP
 // The tests in the order they are tried: converged (relative to the terms' scales), x
 // running off (unbounded below), multipliers growing with the primal residual still open
 // (no feasible point), then the caps.
-std::optional<QpStatus> InteriorPointSolver::Impl::stop_status(
-    const Measures& at,
-    const Iterate& it,
-    int iter,
-    double primal_scale,
-    std::chrono::steady_clock::time_point start) const {
+std::optional<QpStatus> InteriorPointSolver::Impl::stop_status(const Measures& at,
+                                                               const Iterate& it,
+                                                               int iter) const {
     const double tol = settings.tolerance;
     if (at.primal_residual <= tol * primal_scale && at.dual_residual <= tol * at.dual_scale &&
         at.gap <= tol * (1.0 + std::abs(at.objective)))
@@ -656,60 +625,58 @@ std::optional<QpStatus> InteriorPointSolver::Impl::stop_status(
 bool InteriorPointSolver::Impl::mehrotra_step(Iterate& it, const Measures& at) {
     const auto mc = static_cast<Eigen::Index>(cons.size());
     it.rsz = -it.s.cwiseProduct(it.z);
-    newton(it.rsz, it, it.dx_a, it.dy, it.ds_a, it.dz_a);
-    double alpha = std::min(max_step(it.s, it.ds_a), max_step(it.z, it.dz_a));
+    const Step& affine = it.affine;
+    newton(it.rsz, it, it.affine);
+    double alpha = std::min(max_step(it.s, affine.ds), max_step(it.z, affine.dz));
     double sigma = 0.0;
     if (mc) {
         const double mu_aff =
-            (it.s + alpha * it.ds_a).dot(it.z + alpha * it.dz_a) / static_cast<double>(mc);
+            (it.s + alpha * affine.ds).dot(it.z + alpha * affine.dz) / static_cast<double>(mc);
         sigma = std::pow(std::clamp(mu_aff / at.mu, 0.0, 1.0), 3);
     }
-    it.rsz = -it.s.cwiseProduct(it.z) - it.ds_a.cwiseProduct(it.dz_a);
+    it.rsz = -it.s.cwiseProduct(it.z) - affine.ds.cwiseProduct(affine.dz);
     // Never aim below a tenth of the stopping gap: complementarity far below it only
     // spreads z/s over more orders of magnitude and costs the linear solves accuracy
     // the dual residual needs.
     const double mu_floor = 0.1 * settings.tolerance * (1.0 + std::abs(at.objective)) /
                             static_cast<double>(std::max<Eigen::Index>(mc, 1));
     it.rsz.array() += std::max(sigma * at.mu, mu_floor);
-    newton(it.rsz, it, it.dx, it.dy, it.ds, it.dz);
-    alpha = std::min(1.0, kStepToBoundary * std::min(max_step(it.s, it.ds), max_step(it.z, it.dz)));
-    if (!it.dx.allFinite() || !it.dz.allFinite()) return false;
-    it.x += alpha * it.dx;
-    it.y += alpha * it.dy;
-    it.s += alpha * it.ds;
-    it.z += alpha * it.dz;
+    const Step& step = it.step;
+    newton(it.rsz, it, it.step);
+    alpha =
+        std::min(1.0, kStepToBoundary * std::min(max_step(it.s, step.ds), max_step(it.z, step.dz)));
+    if (!step.dx.allFinite() || !step.dz.allFinite()) return false;
+    it.x += alpha * step.dx;
+    it.y += alpha * step.dy;
+    it.s += alpha * step.ds;
+    it.z += alpha * step.dz;
     return true;
 }
 
 // Newton step for the right-hand side r_sz (complementarity) at the current residuals: the
 // condensed KKT system's solution, then ds and dz from it.
-void InteriorPointSolver::Impl::newton(const Eigen::VectorXd& r_sz,
-                                       Iterate& it,
-                                       Eigen::VectorXd& ddx,
-                                       Eigen::VectorXd& ddy,
-                                       Eigen::VectorXd& dds,
-                                       Eigen::VectorXd& ddz) {
+void InteriorPointSolver::Impl::newton(const Eigen::VectorXd& r_sz, Iterate& it, Step& out) {
     const auto mc = static_cast<Eigen::Index>(cons.size());
     for (Eigen::Index k = 0; k < mc; ++k) it.tmp[k] = (r_sz[k] - it.z[k] * it.rc[k]) / it.s[k];
     it.top = -it.rd;
     ct_times(it.tmp, it.top);
-    for (int j = 0; j < n; ++j) rhs[pos_var[static_cast<std::size_t>(j)]] = it.top[j];
-    for (int e = 0; e < meq; ++e) rhs[pos_eq[static_cast<std::size_t>(e)]] = -it.rp[e];
+    for (int j = 0; j < n; ++j) rhs[var_pos(j)] = it.top[j];
+    for (int e = 0; e < meq; ++e) rhs[eq_pos(e)] = -it.rp[e];
     solve_kkt(rhs, sol);
-    ddx.resize(n);
-    ddy.resize(meq);
-    for (int j = 0; j < n; ++j) ddx[j] = sol[pos_var[static_cast<std::size_t>(j)]];
-    for (int e = 0; e < meq; ++e) ddy[e] = -sol[pos_eq[static_cast<std::size_t>(e)]];
-    it.ax = a_rows * ddx;
-    c_times(it.ax, ddx, dds);
-    dds += it.rc;
-    for (Eigen::Index k = 0; k < mc; ++k) ddz[k] = (r_sz[k] - it.z[k] * dds[k]) / it.s[k];
+    out.dx.resize(n);
+    out.dy.resize(meq);
+    for (int j = 0; j < n; ++j) out.dx[j] = sol[var_pos(j)];
+    for (int e = 0; e < meq; ++e) out.dy[e] = -sol[eq_pos(e)];
+    it.ax = a_rows * out.dx;
+    c_times(it.ax, out.dx, out.ds);
+    out.ds += it.rc;
+    for (Eigen::Index k = 0; k < mc; ++k) out.dz[k] = (r_sz[k] - it.z[k] * out.ds[k]) / it.s[k];
 }
 
 // Row multipliers in the sign convention of l <= A x <= u.
 void InteriorPointSolver::Impl::write_multipliers(const Iterate& it, QpResult& result) const {
     result.y = Eigen::VectorXd::Zero(m);
-    for (int e = 0; e < meq; ++e) result.y[eq_rows[static_cast<std::size_t>(e)]] = it.y[e];
+    for (int e = 0; e < meq; ++e) result.y[eq_row(e)] = it.y[e];
     for (std::size_t k = 0; k < cons.size(); ++k)
         if (cons[k].row >= 0)
             result.y[cons[k].row] += cons[k].sign * it.z[static_cast<Eigen::Index>(k)];
