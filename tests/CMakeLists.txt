@@ -54,6 +54,7 @@ packetgrid_test(sim_tests LABEL unit
     LIBS packetgrid::sim)
 packetgrid_test(sim_integration_tests LABEL integration
     SOURCES sim/run_cli_test.cpp sim/paper_agc_test.cpp sim/operator_run_test.cpp
+            sim/vpp_drivers_test.cpp
     LIBS packetgrid::sim packetgrid::report)
 # The demo's suite as one CTest test: its fixture runs `packetgrid demo` (four runs, DC and
 # AC, about 50 s) once for all its checks instead of once per discovered test.
@@ -64,18 +65,19 @@ target_compile_definitions(paper_demo_tests PRIVATE PACKETGRID_SOURCE_DIR="${PRO
 add_dependencies(paper_demo_tests packetgrid)
 add_test(NAME PaperDemo.AllChecks COMMAND paper_demo_tests)
 set_tests_properties(PaperDemo.AllChecks PROPERTIES LABELS integration)
-packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp LIBS packetgrid::core)
+packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp docs/layers_test.cpp
+    LIBS packetgrid::core)
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
             net/shard_protocol_test.cpp net/shard_reports_test.cpp net/sharded_hub_test.cpp
-            net/ui_logins_test.cpp
+            net/ui_logins_test.cpp net/report_fields_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 packetgrid_test(net_integration_tests LABEL integration
     SOURCES net/vpp_server_test.cpp net/vpp_server_tls_test.cpp
             net/vpp_server_security_test.cpp net/vpp_server_state_test.cpp
             net/emulate_cli_test.cpp
             net/hil_cli_test.cpp net/nats_connection_test.cpp net/shard_cutoff_nats_test.cpp
-            net/scale_out_cli_test.cpp net/dashboard_test.cpp
+            net/scale_out_cli_test.cpp net/dashboard_test.cpp net/host_names_test.cpp
     LIBS packetgrid::net packetgrid::sim nlohmann_json::nlohmann_json)
 
 # The install tree: `cmake --install` into a scratch prefix, then a tiny project outside the

@@ -31,6 +31,10 @@ const knownVpps = new Set();
 const saturated = new Set();
 const rates = new Map();   // vpp -> {t, requests, grants, requestRate, grantRate}
 const capacities = new Map();  // vpp -> its energy capacity (MWh), from the grid's samples
+// The server's field description (/assets/fields.json), made from the code's field lists: the
+// VPP report's fields, a VPP's as the server shows it, and the hub's counters. The columns
+// and the VPP table are built from it, so a field the code adds shows without a change here.
+let fields = {report: [], hub: [], counters: []};
 
 const $ = (id) => document.getElementById(id);
 
@@ -56,18 +60,17 @@ function flattenGrid(s) {
     v["p_tie_" + a + "_mw"] = x.p_tie_mw;
   }
   for (const [g, p] of Object.entries(s.gen_p_mw || {})) v["gen_" + g + "_p_mw"] = p;
-  for (const [name, x] of Object.entries(s.vpp || {})) addVppColumns(v, name, x);
+  for (const [name, x] of Object.entries(s.vpp || {})) addVppColumns(v, name, x, fields.report);
   return v;
 }
 
-function addVppColumns(v, name, x) {
+// A VPP's values as columns vpp_<name>_<key>: `list` is the description's report fields (a
+// grid sample's VPP) or its hub fields (the server's view of it).
+function addVppColumns(v, name, x, list) {
   const p = "vpp_" + name + "_";
-  v[p + "p_mw"] = x.p_mw;
-  v[p + "p_ref_mw"] = x.p_ref_mw;
-  v[p + "p_base_mw"] = x.p_base_mw;
-  v[p + "soc"] = x.soc;
-  v[p + "p_ch_max_mw"] = x.p_ch_max_mw;
-  v[p + "p_dis_limit_mw"] = typeof x.p_dis_max_mw === "number" ? -x.p_dis_max_mw : null;
+  for (const f of list) if (f.live !== false && f.key in x) v[p + f.key] = x[f.key];
+  // The discharge limit plotted below zero, beside the charge limit above.
+  if (typeof x.p_dis_max_mw === "number") v[p + "p_dis_limit_mw"] = -x.p_dis_max_mw;
 }
 
 function onGridSample(s) {
@@ -88,9 +91,7 @@ function onServerView(f) {
   const t = grid.length ? grid.last : f.t_s;
   const v = {};
   for (const [name, h] of Object.entries(f.vpp || {})) {
-    addVppColumns(v, name, h);
-    const p = "vpp_" + name + "_";
-    for (const k of ["devices_online", "charging", "discharging", "opted_out"]) v[p + k] = h[k];
+    addVppColumns(v, name, h, fields.hub);
     const r = updateRates(name, f.t_s, h.counters || {});
     v[p + "request_rate_per_s"] = r.requestRate;
     v[p + "grant_rate_per_s"] = r.grantRate;
@@ -176,8 +177,15 @@ function signedOut(why) {
   setStatus("signed out", why ? "error" : "");
 }
 
+async function loadFields() {
+  const r = await fetch("/assets/fields.json", {cache: "no-store"});
+  if (!r.ok) throw new Error("HTTP " + r.status + " for the field description");
+  fields = await r.json();
+}
+
 async function checkSession() {
   try {
+    if (!fields.report.length) await loadFields();
     const r = await fetch("/api/session", {cache: "no-store"});
     if (r.status === 401) return signedOut(role ? "the session expired: sign in again" : "");
     if (!r.ok) throw new Error("HTTP " + r.status);
@@ -291,17 +299,11 @@ function showVppTable(vpps) {
   const head = t.insertRow();
   cell(head, "");
   for (const n of names) cell(head, n);
-  const rows = [["power (MW)", "p_mw", (h) => fixed(h.p_mw, 3)],
-                ["reference (MW)", "p_ref_mw", (h) => fixed(h.p_ref_mw, 3)],
-                ["baseline (MW)", "p_base_mw", (h) => fixed(h.p_base_mw, 3)],
-                ["state of charge", "soc", (h) => fixed(h.soc, 3)],
-                ["devices", "devices", (h) => String(h.devices)],
-                ["online", "devices_online", (h) => String(h.devices_online)],
-                ["charging", "charging", (h) => String(h.charging)],
-                ["discharging", "discharging", (h) => String(h.discharging)],
-                ["opted out", "opted_out", (h) => String(h.opted_out)],
-                ["requests (1/s)", "request_rate", (h, n) => fixed(rates.get(n).requestRate, 1)],
-                ["grants (1/s)", "grant_rate", (h, n) => fixed(rates.get(n).grantRate, 1)]];
+  const value = (x) => typeof x === "number" && !Number.isInteger(x) ? fixed(x, 3) : String(x);
+  const rows = fields.hub.map((f) => [f.unit ? `${f.doc} (${f.unit})` : f.doc, f.key,
+                                      (h) => value(h[f.key])]);
+  rows.push(["requests (1/s)", "request_rate", (h, n) => fixed(rates.get(n).requestRate, 1)],
+            ["grants (1/s)", "grant_rate", (h, n) => fixed(rates.get(n).grantRate, 1)]);
   for (const [label, key, f] of rows) {
     const tr = t.insertRow();
     cell(tr, label);

@@ -3,7 +3,9 @@
 
 #include <pybind11/stl.h>
 
+#include <deque>
 #include <optional>
+#include <string>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/thread_pool.hpp"
@@ -62,32 +64,22 @@ class SteppableFleet {
 
 void register_report(py::module_& m) {
     using R = pem::VirtualBatteryReport;
-    py::class_<R>(m, "Report",
-                  "What a VPP reports for one period: the virtual battery of the paper's "
-                  "Eq. (1). MW consumption-positive; p_mw is regulation power P - P_base.")
-        .def_readonly("p_mw", &R::p_mw, "regulation power over the period, MW")
-        .def_readonly("p_ref_mw", &R::p_ref_mw, "the reference it followed, MW")
-        .def_readonly("p_total_mw", &R::p_total_mw, "metered power P, MW")
-        .def_readonly("p_base_mw", &R::p_base_mw, "baseline P_base, MW")
-        .def_readonly("e_mwh", &R::e_mwh, "energy state S above the band floors, MWh")
-        .def_readonly("e_capacity_mwh", &R::e_capacity_mwh, "S at the band ceilings, MWh")
-        .def_readonly("soc", &R::soc, "S / capacity")
-        .def_readonly("p_ch_max_mw", &R::p_ch_max_mw, "sustainable regulation power up, MW")
-        .def_readonly("p_dis_max_mw", &R::p_dis_max_mw, "sustainable regulation power down, MW")
-        .def_readonly("ramp_ch_mw_per_s", &R::ramp_ch_mw_per_s, "how fast P can rise, MW/s")
-        .def_readonly("ramp_dis_mw_per_s", &R::ramp_dis_mw_per_s, "how fast P can fall, MW/s")
-        .def_readonly("requests", &R::requests, "requests decided in the period")
-        .def_readonly("grants", &R::grants, "requests granted")
-        .def_readonly("devices_on", &R::devices_on, "devices drawing (charging) power")
-        .def_readonly("opted_out", &R::opted_out, "devices opted out")
-        .def_readonly("optout_events", &R::optout_events, "opt-outs that began")
-        .def_readonly("qos_violations", &R::qos_violations, "quality-of-service violations")
-        .def_readonly("draw_excursions", &R::draw_excursions, "water draws past a band")
-        .def("__repr__", [](const R& r) {
-            return "Report(p_mw=" + std::to_string(r.p_mw) +
-                   ", p_ref_mw=" + std::to_string(r.p_ref_mw) + ", soc=" + std::to_string(r.soc) +
-                   ")";
-        });
+    auto cls = py::class_<R>(m, "Report",
+                             "What a VPP reports for one period: the virtual battery of the "
+                             "paper's Eq. (1). MW consumption-positive; p_mw is regulation power "
+                             "P - P_base.");
+    // Docstrings outlive the call (pybind11 keeps the pointer it is given): a deque's
+    // elements stay where they are as it grows.
+    static std::deque<std::string> docs;
+    R::fields([&](const char* key, auto member, const pem::ReportFieldInfo& info) {
+        const std::string unit = info.unit;
+        docs.push_back(std::string(info.doc) + (unit.empty() ? "" : ", " + unit));
+        cls.def_readonly(key, member, docs.back().c_str());
+    });
+    cls.def("__repr__", [](const R& r) {
+        return "Report(p_mw=" + std::to_string(r.p_mw) +
+               ", p_ref_mw=" + std::to_string(r.p_ref_mw) + ", soc=" + std::to_string(r.soc) + ")";
+    });
 }
 
 }  // namespace

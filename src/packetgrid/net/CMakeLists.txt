@@ -37,7 +37,7 @@ packetgrid_module(net
             detail/ui_channel.cpp detail/broker_channel.cpp detail/server_status.cpp
             detail/durable_ledger.cpp detail/operator_api.cpp detail/state_store.cpp
             detail/sqlite.cpp detail/ui_feed.cpp detail/ui_logins.cpp detail/web_assets.cpp
-            detail/flat_json.cpp ${web_assets}
+            detail/flat_json.cpp detail/field_description.cpp ${web_assets}
             # clients and transports
             ws_client.cpp detail/connector.cpp detail/tls.cpp device_transport.cpp
             mqtt_client.cpp emulator.cpp grid_link.cpp bridge.cpp

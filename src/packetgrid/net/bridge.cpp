@@ -14,6 +14,7 @@
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/net/detail/asio.hpp"
 #include "packetgrid/net/detail/connector.hpp"
+#include "packetgrid/pem/virtual_battery.hpp"
 
 namespace packetgrid::net {
 
@@ -45,9 +46,13 @@ std::string quantize_grid_message(const std::string& text, double quantum_mw) {
     if (type == "reference" && j.contains("p_ref_mw")) {
         round(j["p_ref_mw"]);
     } else if (type == "vpp_state" && j.contains("report") && j["report"].is_object()) {
-        for (const char* key : {"p_mw", "p_ref_mw", "p_total_mw", "p_base_mw", "e_mwh",
-                                "e_capacity_mwh", "p_ch_max_mw", "p_dis_max_mw"})
-            if (j["report"].contains(key)) round(j["report"][key]);
+        // The report's powers and energies: its fields in MW and MWh.
+        pem::VirtualBatteryReport::fields(
+            [&](const char* key, auto, const pem::ReportFieldInfo& info) {
+                const std::string_view unit = info.unit;
+                if ((unit == "MW" || unit == "MWh") && j["report"].contains(key))
+                    round(j["report"][key]);
+            });
     } else {
         return text;
     }

@@ -15,27 +15,11 @@ using nlohmann::json;
 
 namespace {
 
-// The report's fields by name, once, for both directions.
+// The report's fields by name, for both directions (pem::VirtualBatteryReport::fields).
 template <typename Report, typename F>
 void for_each_field(Report& r, F f) {
-    f("p_mw", r.p_mw);
-    f("p_ref_mw", r.p_ref_mw);
-    f("p_total_mw", r.p_total_mw);
-    f("p_base_mw", r.p_base_mw);
-    f("e_mwh", r.e_mwh);
-    f("e_capacity_mwh", r.e_capacity_mwh);
-    f("soc", r.soc);
-    f("p_ch_max_mw", r.p_ch_max_mw);
-    f("p_dis_max_mw", r.p_dis_max_mw);
-    f("ramp_ch_mw_per_s", r.ramp_ch_mw_per_s);
-    f("ramp_dis_mw_per_s", r.ramp_dis_mw_per_s);
-    f("requests", r.requests);
-    f("grants", r.grants);
-    f("devices_on", r.devices_on);
-    f("opted_out", r.opted_out);
-    f("optout_events", r.optout_events);
-    f("qos_violations", r.qos_violations);
-    f("draw_excursions", r.draw_excursions);
+    pem::VirtualBatteryReport::fields(
+        [&](const char* key, auto member, const pem::ReportFieldInfo&) { f(key, r.*member); });
 }
 
 // A field read as exactly what it is: an integer field from a JSON integer that fits, a

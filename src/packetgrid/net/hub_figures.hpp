@@ -25,23 +25,23 @@ struct HubState {
     std::int64_t devices = 0, devices_online = 0, reporting = 0;
     std::int64_t charging = 0, discharging = 0, opted_out = 0;
 
-    /// Its fields by name, with unit and a line of documentation (the operator API's JSON,
-    /// the dashboard's field description), in the order /api/state shows them.
+    /// Its fields by name, with unit and a label (the operator API's JSON, the dashboard's
+    /// table through its field description), in the order /api/state shows them.
     template <class F>
     static void fields(F&& f) {
-        f("p_mw", &HubState::p_mw, "MW", "power: the devices' latest reports");
-        f("ledger_p_mw", &HubState::ledger_p_mw, "MW", "power of the packets the ledger runs");
-        f("p_base_mw", &HubState::p_base_mw, "MW", "baseline: the devices' forecasts");
-        f("p_ref_mw", &HubState::p_ref_mw, "MW", "reference being followed");
-        f("p_target_mw", &HubState::p_target_mw, "MW", "what the coordinator aims at");
-        f("e_mwh", &HubState::e_mwh, "MWh", "energy above the band floors");
-        f("e_capacity_mwh", &HubState::e_capacity_mwh, "MWh", "energy at the band ceilings");
-        f("devices", &HubState::devices, "", "devices registered");
-        f("devices_online", &HubState::devices_online, "", "devices connected");
-        f("reporting", &HubState::reporting, "", "devices online that have reported");
-        f("charging", &HubState::charging, "", "devices charging");
-        f("discharging", &HubState::discharging, "", "devices discharging");
-        f("opted_out", &HubState::opted_out, "", "devices opted out");
+        f("p_mw", &HubState::p_mw, "MW", "power");
+        f("ledger_p_mw", &HubState::ledger_p_mw, "MW", "power of the packets running");
+        f("p_base_mw", &HubState::p_base_mw, "MW", "baseline");
+        f("p_ref_mw", &HubState::p_ref_mw, "MW", "reference");
+        f("p_target_mw", &HubState::p_target_mw, "MW", "target");
+        f("e_mwh", &HubState::e_mwh, "MWh", "energy");
+        f("e_capacity_mwh", &HubState::e_capacity_mwh, "MWh", "energy capacity");
+        f("devices", &HubState::devices, "", "devices");
+        f("devices_online", &HubState::devices_online, "", "online");
+        f("reporting", &HubState::reporting, "", "reporting");
+        f("charging", &HubState::charging, "", "charging");
+        f("discharging", &HubState::discharging, "", "discharging");
+        f("opted_out", &HubState::opted_out, "", "opted out");
     }
 };
 

@@ -37,6 +37,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Who sets a VPP's reference, one writer at a time (docs/architecture.md, "Who drives a
+// VPP"): with no grid its own signal; on a grid the MPC while it controls the VPP's area,
+// else the AGC if the VPP takes part in it, else nothing (the reference stays 0).
+enum class VppDriver { kSignal, kNone, kAgc, kMpc };
+
 // The case's machines with the scenario's parameters; every [[grid.machine]] must name one.
 std::unique_ptr<grid::GridModel> make_grid(const Scenario& sc) {
     const auto file = std::filesystem::path(sc.grid.case_file).is_absolute()
@@ -62,7 +67,7 @@ std::unique_ptr<grid::GridModel> make_grid(const Scenario& sc) {
             sc.refuse(fmt::format("grid.machine[{}]", k), "name",
                       core::value_text(sc.grid.machines[k].name),
                       "a machine of the case (in service, not renewable)");
-    if (sc.grid.model == "ac") {
+    if (sc.grid.model == GridModelKind::kAc) {
         std::optional<phasor::DyrFile> dyr;
         if (!sc.grid.dyr.empty()) {
             const auto path = std::filesystem::path(sc.grid.dyr).is_absolute()
@@ -87,6 +92,8 @@ struct Engine::Impl {
     std::unique_ptr<grid::GridModel> grid;
     core::SimTime tick;
     std::vector<VppPort> vpps;
+    std::vector<VppDriver> drivers;                    // per VPP
+    std::vector<std::optional<double>> agc_shares_mw;  // per VPP, this AGC cycle's
     detail::MachineSetpoints setpoints;
     std::unique_ptr<detail::AgcLoop> agc;
     std::unique_ptr<detail::MpcLoop> mpc;
@@ -115,10 +122,10 @@ struct Engine::Impl {
                area_bias_mw_per_hz[static_cast<std::size_t>(area)] *
                    (grid->area_f_hz(area) - grid->options().frequency_hz);
     }
-    detail::PlanTargets plan_targets() { return {vpps, setpoints, *agc}; }
-
     void build();
     void build_vpps();
+    void build_controllers();
+    void assign_drivers();
     // The phases of a step, in order.
     void apply_operator_commands(double t_s);
     void mpc_sample(double t_s);
@@ -130,6 +137,8 @@ struct Engine::Impl {
     nlohmann::ordered_json live_sample(double t_s);
 
     std::string apply_command(const OperatorCommand& c);
+    void apply_plan(const detail::PlanStep& step);
+    std::string switch_controller(Controller c);
     void write_summary(nlohmann::ordered_json& s) const;
 };
 
@@ -158,14 +167,33 @@ void Engine::Impl::build() {
     if (sc.grid.enabled) grid = make_grid(sc);
     tick = core::SimTime::from_seconds(grid ? sc.grid.options.step_s : sc.device_step_s);
     build_vpps();
-    if (!grid) return;
-    setpoints = detail::MachineSetpoints(grid->machines());
-    events = detail::schedule_events(sc, *grid);
+    if (grid) {
+        setpoints = detail::MachineSetpoints(grid->machines());
+        events = detail::schedule_events(sc, *grid);
+        build_controllers();
+    }
+    assign_drivers();
+}
+
+void Engine::Impl::build_controllers() {
     if (sc.controller == Controller::kAgc || sc.controller == Controller::kMpc)
         agc = std::make_unique<detail::AgcLoop>(sc, *grid, vpps);
-    if (sc.controller == Controller::kMpc)
-        mpc = std::make_unique<detail::MpcLoop>(sc, *grid, vpps, tick, options.mpc_off_thread,
-                                                setpoints, *agc);
+    if (sc.controller != Controller::kMpc) return;
+    mpc = std::make_unique<detail::MpcLoop>(sc, *grid, vpps, tick, options.mpc_off_thread);
+    const std::vector<int>& machines = mpc->machines();
+    for (std::size_t slot = 0; slot < machines.size(); ++slot)
+        setpoints.dispatch_by_mpc(machines[slot], static_cast<int>(slot));
+    // Between solves the area's AGC acts on its machines only (its VPPs follow the plan).
+    agc->set_residual(mpc->area(), true);
+}
+
+void Engine::Impl::assign_drivers() {
+    drivers.assign(vpps.size(), grid ? VppDriver::kNone : VppDriver::kSignal);
+    if (!grid) return;
+    for (std::size_t v = 0; v < vpps.size(); ++v)
+        if (agc && agc->has_vpp_participant(static_cast<int>(v))) drivers[v] = VppDriver::kAgc;
+    if (mpc && mpc->active())
+        for (const int v : mpc->vpps()) drivers[static_cast<std::size_t>(v)] = VppDriver::kMpc;
 }
 
 Engine::Engine(const Scenario& scenario, const RunOptions& options)
@@ -186,7 +214,7 @@ void Engine::start(OutputDir& out) {
                                                            : e.grid->natural_bias_mw_per_hz(a));
         }
         e.grid_metrics = GridMetrics(*e.grid);
-        if (e.mpc) e.mpc->start(*e.grid, e.setpoints);
+        if (e.mpc) e.setpoints.targets_mw() = e.mpc->start(*e.grid);
     }
     e.result.timeseries = out.stage("timeseries.csv");
     e.timeseries = std::make_unique<detail::TimeseriesRecorder>(e.result.timeseries, e.sc,
@@ -251,13 +279,40 @@ std::string Engine::Impl::apply_command(const OperatorCommand& c) {
                                                         : fmt::format("no AGC area '{}'", c.area);
     if (!mpc) return "the scenario has no MPC ([mpc] with controller = \"mpc\")";
     if (c.kind == Kind::kMpcTuning) return mpc->tune(c, *grid);
-    return mpc->switch_to(c.controller, plan_targets());
+    return switch_controller(c.controller);
+}
+
+// The MPC hands its area to the AGC or takes it back: under AGC the dispatched machines return
+// to the schedule plus their AGC share and the VPPs follow the AGC (or nothing); under the MPC
+// a plan is made at once.
+std::string Engine::Impl::switch_controller(Controller c) {
+    const bool to_mpc = c == Controller::kMpc;
+    if (!mpc->set_active(to_mpc)) return "";
+    agc->set_residual(mpc->area(), to_mpc);
+    setpoints.clear_agc_shares();
+    if (!to_mpc) {
+        setpoints.targets_mw() = mpc->schedule_mw();
+        for (const int v : mpc->vpps()) vpps[static_cast<std::size_t>(v)].set_reference_mw(0.0);
+    }
+    assign_drivers();
+    return "";
+}
+
+// A plan's step: its machines' targets, the references of the VPPs it drives, and the
+// residual AGC from zero under it.
+void Engine::Impl::apply_plan(const detail::PlanStep& step) {
+    if (step.gen_target_mw) setpoints.targets_mw() = *step.gen_target_mw;
+    for (const auto& [v, ref] : step.vpp_ref_mw)
+        if (drivers[v] == VppDriver::kMpc) vpps[v].set_reference_mw(ref);
+    agc->restart(mpc->area());
+    setpoints.clear_agc_shares();
 }
 
 // The MPC, on what is measured at this instant (before its events): it learns of a
 // disturbance from the meters, never from the event list.
 void Engine::Impl::mpc_sample(double t_s) {
-    if (mpc) mpc->sample(k, t_s, *grid, plan_targets(), log);
+    if (!mpc) return;
+    if (const auto step = mpc->sample(k, t_s, *grid, vpps, log)) apply_plan(*step);
 }
 
 void Engine::Impl::apply_events(core::SimTime t) {
@@ -271,8 +326,12 @@ void Engine::Impl::apply_events(core::SimTime t) {
 
 void Engine::Impl::agc_cycle(double t_s) {
     if (!agc || k % agc_every != 0) return;
+    agc_shares_mw.assign(vpps.size(), std::nullopt);
     agc->cycle(
-        t_s, *grid, vpps, setpoints, [this](int area) { return ace_mw(area); }, log);
+        t_s, *grid, vpps, setpoints, [this](int area) { return ace_mw(area); }, agc_shares_mw, log);
+    for (std::size_t v = 0; v < vpps.size(); ++v)
+        if (agc_shares_mw[v] && drivers[v] == VppDriver::kAgc)
+            vpps[v].follow_agc_share(*agc_shares_mw[v]);
 }
 
 void Engine::Impl::step_vpps(double t_s) {
@@ -321,15 +380,11 @@ nlohmann::ordered_json Engine::Impl::live_sample(double t_s) {
     auto& vs = j["vpp"] = json::object();
     for (const auto& v : vpps) {
         const pem::VirtualBatteryReport& r = v.report();
-        vs[v.name()] = {{"kind", to_string(v.spec().kind)},
-                        {"p_mw", r.p_mw},
-                        {"p_ref_mw", r.p_ref_mw},
-                        {"p_base_mw", r.p_base_mw},
-                        {"soc", r.soc},
-                        {"e_mwh", r.e_mwh},
-                        {"e_capacity_mwh", r.e_capacity_mwh},
-                        {"p_ch_max_mw", r.p_ch_max_mw},
-                        {"p_dis_max_mw", r.p_dis_max_mw}};
+        json& x = vs[v.name()] = {{"kind", to_string(v.spec().kind)}};
+        pem::VirtualBatteryReport::fields(
+            [&](const char* key, auto member, const pem::ReportFieldInfo& info) {
+                if (info.live) x[key] = r.*member;
+            });
         if (const auto sat = v.metrics().first_saturation_s())
             vs[v.name()]["first_saturation_s"] = *sat;
     }
@@ -348,7 +403,7 @@ void Engine::Impl::write_summary(nlohmann::ordered_json& s) const {
     s["device_step_s"] = sc.device_step_s;
     if (grid) {
         s["grid_step_s"] = sc.grid.options.step_s;
-        s["grid_model"] = sc.grid.model;
+        s["grid_model"] = to_string(sc.grid.model);
         grid_metrics.to_json(
             *grid, [&](int number) { return sc.area_name(number); }, s);
         s["events"] = log.entries();

@@ -87,14 +87,27 @@ struct AreaSpec {
     }
 };
 
+/// How the grid's network and machines run in time.
+enum class GridModelKind {
+    kDc,  ///< the DC network with classical machines (docs/grid.md)
+    kAc,  ///< the phasor-domain AC network with GENROU machines, exciters, governors
+};
+inline constexpr std::pair<GridModelKind, const char*> kGridModelNames[] = {
+    {GridModelKind::kDc, "dc"},
+    {GridModelKind::kAc, "ac"},
+};
+inline const char* to_string(GridModelKind m) {
+    return core::enum_name<GridModelKind>(kGridModelNames, m);
+}
+
 /// The transmission grid of a scenario ([grid]); absent for a stand-alone fleet run.
 struct GridSpec {
     bool enabled = false;
     /// MATPOWER case, relative to the scenario file's folder.
     std::string case_file;
-    /// "dc": the DC network with classical machines (docs/grid.md); "ac": the phasor-domain
-    /// AC network with GENROU machines, exciters and governors (docs/dynamics.md).
-    std::string model = "dc";
+    /// The DC network with classical machines (docs/grid.md), or the phasor-domain AC
+    /// network with GENROU machines, exciters and governors (docs/dynamics.md).
+    GridModelKind model = GridModelKind::kDc;
     /// With model = "ac": a PSS/E DYR file of the machines' models, relative to the scenario
     /// file; empty: typical models built from the [[grid.machine]] parameters.
     std::string dyr;
@@ -110,13 +123,14 @@ struct GridSpec {
     template <class V>
     void visit(V& v) {
         v("case", case_file, {"", "MATPOWER case, relative to the scenario file"});
-        v("model", model, {"", "dc (DC network, classical machines) or ac (phasor dynamics)"});
+        v("model", model, {"", "dc (DC network, classical machines) or ac (phasor dynamics)"},
+          core::EnumNames<GridModelKind>(kGridModelNames));
         v("dyr", dyr, {"", "ac only: PSS/E DYR file of the machines (default: typical models)"});
         v("loads", loads, {"", "ac only: z or zip:PZ,PI,PP[,QZ,QI,QP] (fractions)"});
         options.visit(v);
         v.rule("case", case_file, !case_file.empty(), "[grid] names a MATPOWER case file");
-        v.rule("model", model, model == "dc" || model == "ac", "model is \"dc\" or \"ac\"");
-        v.rule("dyr", dyr, dyr.empty() || model == "ac", "dyr only with model = \"ac\"");
+        v.rule("dyr", dyr, dyr.empty() || model == GridModelKind::kAc,
+               "dyr only with model = \"ac\"");
         v.rule("loads", loads, is_load_model(loads),
                "z or zip:PZ,PI,PP[,QZ,QI,QP], fractions in [0, 1] summing to 1");
     }

@@ -44,6 +44,7 @@ void VppMetrics::add(const pem::VirtualBatteryReport& r, double t_end_s) {
     optout_device_periods_ += static_cast<double>(r.opted_out);
     requests_ += r.requests;
     grants_ += r.grants;
+    field_sums_.add(r, periods_);
 
     // A shortfall delivers less than asked, in the reference's direction (an overshoot is
     // not one), by more than 10 % of |P_ref| and more than the tracking noise of a small
@@ -77,37 +78,37 @@ double VppMetrics::tracking_rmse_mw() const {
 
 nlohmann::ordered_json VppMetrics::to_json() const {
     nlohmann::ordered_json j;
-    const double n = static_cast<double>(std::max<std::int64_t>(periods_, 1));
-    j["saturated"] = first_saturation_s_.has_value();
-    j["first_saturation_s"] = first_saturation_s_ ? nlohmann::ordered_json(*first_saturation_s_)
-                                                  : nlohmann::ordered_json(nullptr);
-    j["soc_min"] = soc_min_;
-    j["soc_max"] = soc_max_;
-    j["soc_start"] = soc_start_;
-    j["soc_end"] = soc_end_;
-    j["energy_mwh"] = e_capacity_mwh_;
-    j["energy_start_mwh"] = e_start_mwh_;
-    j["energy_end_mwh"] = e_end_mwh_;
-    j["tracking_rmse_mw"] = tracking_rmse_mw();
-    j["tracking_mae_mw"] = abs_error_ / n;
-    j["tracking_max_abs_error_mw"] = max_abs_error_;
-    j["p_ref_max_mw"] = ref_max_mw_;
-    j["p_ref_min_mw"] = ref_min_mw_;
-    j["p_ch_max_min_mw"] = p_ch_max_min_mw_;
-    j["p_dis_max_min_mw"] = p_dis_max_min_mw_;
-    j["p_ref_peak_fraction_of_ch_limit"] = ref_peak_ch_fraction_;
-    j["p_ref_peak_fraction_of_dis_limit"] = ref_peak_dis_fraction_;
-    j["p_ref_outside_limits_periods"] = ref_outside_limits_;
-    j["qos_violations"] = qos_violations_;
-    j["draw_excursions"] = draw_excursions_;
-    j["optout_events"] = optout_events_;
-    j["optout_fraction"] =
-        devices_ > 0 ? optout_device_periods_ / (n * static_cast<double>(devices_)) : 0.0;
-    j["requests"] = requests_;
-    j["grants"] = grants_;
-    j["grant_fraction"] =
-        requests_ > 0 ? static_cast<double>(grants_) / static_cast<double>(requests_) : 0.0;
+    figures([&](const char* key, const char*, const char*, nlohmann::ordered_json value) {
+        j[key] = std::move(value);
+    });
     return j;
+}
+
+VppMetrics::FieldSums::FieldSums() {
+    using Summary = pem::ReportFieldInfo::Summary;
+    pem::VirtualBatteryReport::fields([&](const char* key, auto, const pem::ReportFieldInfo& info) {
+        if (info.summary == Summary::kNone) return;
+        const char* how = info.summary == Summary::kMean  ? "mean"
+                          : info.summary == Summary::kMin ? "min"
+                          : info.summary == Summary::kMax ? "max"
+                                                          : "sum";
+        sums.push_back({std::string(key) + "_" + how, info.unit,
+                        std::string(how) + " over the run of: " + info.doc, info.summary, 0.0});
+    });
+}
+
+void VppMetrics::FieldSums::add(const pem::VirtualBatteryReport& r, std::int64_t periods) {
+    using Summary = pem::ReportFieldInfo::Summary;
+    std::size_t i = 0;
+    pem::VirtualBatteryReport::fields(
+        [&](const char*, auto member, const pem::ReportFieldInfo& info) {
+            if (info.summary == Summary::kNone) return;
+            Sum& s = sums[i++];
+            const double x = static_cast<double>(r.*member);
+            if (info.summary == Summary::kMin) s.value = periods == 1 ? x : std::min(s.value, x);
+            if (info.summary == Summary::kMax) s.value = periods == 1 ? x : std::max(s.value, x);
+            if (info.summary == Summary::kSum || info.summary == Summary::kMean) s.value += x;
+        });
 }
 
 }  // namespace packetgrid::sim

@@ -24,8 +24,9 @@ std::span<const EmbeddedFile> embedded_web_files();
 std::string_view web_content_type(std::string_view name);
 
 /// The file a request path names: "/" (with or without a query) is index.html,
-/// "/assets/NAME" one of the embedded names; nothing else (no path reaches the file system
-/// but those names).
+/// "/assets/NAME" one of the embedded names or fields.json (the field description, made
+/// when asked for: field_description.hpp); nothing else (no path reaches the file system but
+/// those names).
 std::optional<std::string_view> web_file_name(std::string_view path);
 
 /// The file `name` (an embedded name): from `web_root` when it is set and holds the file,

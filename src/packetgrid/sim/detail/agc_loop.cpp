@@ -73,9 +73,10 @@ control::ParticipantState AgcLoop::state_of(const Unit& u,
 
 void AgcLoop::cycle(double t_s,
                     grid::GridModel& g,
-                    std::vector<VppPort>& vpps,
+                    const std::vector<VppPort>& vpps,
                     MachineSetpoints& setpoints,
                     const std::function<double(int)>& ace_mw,
+                    std::vector<std::optional<double>>& vpp_share_mw,
                     EventLog& log) {
     for (auto& a : areas_) {
         const auto& parts = a.agc->options().participants;
@@ -91,7 +92,7 @@ void AgcLoop::cycle(double t_s,
             if (u.machine >= 0)
                 setpoints.apply_agc_share(u.machine, u.share_mw, g);
             else
-                vpps[static_cast<std::size_t>(u.vpp)].follow_agc_share(u.share_mw);
+                vpp_share_mw[static_cast<std::size_t>(u.vpp)] = u.share_mw;
         }
         for (const auto& le : limit_events_) {
             const auto& unit = parts[static_cast<std::size_t>(le.participant)].unit;
@@ -104,6 +105,13 @@ void AgcLoop::cycle(double t_s,
                                 le.share_mw));
         }
     }
+}
+
+bool AgcLoop::has_vpp_participant(int vpp) const {
+    for (const auto& a : areas_)
+        for (const auto& u : a.units)
+            if (u.machine < 0 && u.vpp == vpp) return true;
+    return false;
 }
 
 void AgcLoop::set_residual(int area, bool residual) {

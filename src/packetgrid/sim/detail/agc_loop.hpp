@@ -3,6 +3,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,10 +19,11 @@ namespace packetgrid::sim::detail {
 /// The AGC of every area (docs/grid.md, "AGC"): each cycle, an area's ACE through its
 /// integrator, split over its participants by tier and participation factor, each within
 /// what it can reach this cycle (control::AreaAgc). A machine's share moves its governor
-/// reference (MachineSetpoints), a VPP's its reference (VppPort).
+/// reference (MachineSetpoints); a VPP's share is the engine's to route, to a VPP the AGC
+/// drives (docs/architecture.md, "Who drives a VPP").
 ///
 /// The area the MPC controls runs, while the MPC is active, as the residual AGC: on its
-/// machines only, restarted from zero under each new plan.
+/// machines only (the engine sets it so), restarted from zero under each new plan.
 class AgcLoop {
   public:
     /// Resolves every [[agc.area]] and participant against the grid and the VPPs; throws
@@ -32,13 +34,17 @@ class AgcLoop {
     /// The frequency bias an area's AGC sets (0: none, the natural beta applies).
     double bias_mw_per_hz(int area) const;
 
-    /// One AGC cycle at t_s; `ace_mw(area)` measures an area's ACE.
+    /// One AGC cycle at t_s; `ace_mw(area)` measures an area's ACE. Each VPP participant's
+    /// share (generation-positive MW) goes to `vpp_share_mw[v]`, v its index in `vpps`.
     void cycle(double t_s,
                grid::GridModel& g,
-               std::vector<VppPort>& vpps,
+               const std::vector<VppPort>& vpps,
                MachineSetpoints& setpoints,
                const std::function<double(int)>& ace_mw,
+               std::vector<std::optional<double>>& vpp_share_mw,
                EventLog& log);
+    /// Whether VPP number `vpp` takes part in an area's AGC.
+    bool has_vpp_participant(int vpp) const;
 
     /// Runs `area` as the residual AGC (machines only) or as the scenario gives it, from a
     /// fresh integrator.

@@ -68,9 +68,7 @@ MpcLoop::MpcLoop(const Scenario& sc,
                  const grid::GridModel& g,
                  const std::vector<VppPort>& vpps,
                  core::SimTime tick,
-                 bool off_thread,
-                 MachineSetpoints& setpoints,
-                 AgcLoop& agc)
+                 bool off_thread)
     : s_(std::make_unique<State>()) {
     auto& s = *s_;
     s.sc = &sc;
@@ -93,14 +91,13 @@ MpcLoop::MpcLoop(const Scenario& sc,
         const auto& gen = g.machine_generator(m);
         const auto gi = static_cast<std::size_t>(&gen - gc.generators.data());
         const double cost = deviation_cost(sc, g, m, gi);
+        // The case's quadratic coefficient, or the scenario's: one of them must be positive.
         if (!(cost > 0.0))
-            throw core::ConfigError(
-                fmt::format("{}: machine '{}' has no quadratic cost in the case; give it "
-                            "mpc.deviation_cost.{} = c ($/h per MW^2)",
-                            sc.source.string(), g.machine_name(m), g.machine_name(m)));
+            sc.refuse("mpc.deviation_cost", g.machine_name(m), core::value_text(cost),
+                      "c > 0 ($/h per MW^2) for a machine the MPC dispatches, from the case's "
+                      "gencost or given here");
         gens.push_back({g.machine_name(m), gc.bus_index(gen.bus), gen.pmin_mw, gen.pmax_mw,
                         gen.ramp_agc_mw_per_min, cost});
-        setpoints.dispatch_by_mpc(m, static_cast<int>(s.machines.size()));
         s.machines.push_back(m);
         opf_generator.push_back(gi);
     }
@@ -116,9 +113,9 @@ MpcLoop::MpcLoop(const Scenario& sc,
     } else {
         const control::DcOpfResult opf = control::solve_dc_opf(gc);
         if (opf.status != control::QpStatus::kSolved)
-            throw core::ConfigError(
-                fmt::format("{}: the DC OPF of case '{}' that gives the MPC's schedule failed ({})",
-                            sc.source.string(), gc.name, control::to_string(opf.status)));
+            sc.refuse("grid", "case", core::value_text(sc.grid.case_file),
+                      fmt::format("a case whose DC OPF, the MPC's schedule, solves (it ended {})",
+                                  control::to_string(opf.status)));
         s.schedule_objective = opf.objective;
         for (std::size_t gi : opf_generator) s.schedule_mw.push_back(opf.pg_mw[gi]);
     }
@@ -136,19 +133,33 @@ MpcLoop::MpcLoop(const Scenario& sc,
     s.mpc =
         std::make_unique<control::MpcController>(control::make_mpc_network(gc, s.area_number),
                                                  std::move(gens), std::move(mv), sc.mpc.options);
-    // Between solves the area's AGC acts on its machines only (its VPPs follow the plan).
-    agc.set_residual(s.area, true);
 }
 
 MpcLoop::~MpcLoop() {
     if (s_ && s_->solving.valid()) s_->solving.wait();
 }
 
-void MpcLoop::start(const grid::GridModel& g, MachineSetpoints& setpoints) {
+int MpcLoop::area() const {
+    return s_->area;
+}
+
+const std::vector<int>& MpcLoop::machines() const {
+    return s_->machines;
+}
+
+const std::vector<int>& MpcLoop::vpps() const {
+    return s_->vpps;
+}
+
+const std::vector<double>& MpcLoop::start(const grid::GridModel& g) {
     auto& s = *s_;
     if (s.schedule_source == ScheduleSource::kInitialDispatch)
         for (int m : s.machines) s.schedule_mw.push_back(g.machine_p_initial_mw(m));
-    setpoints.targets_mw() = s.schedule_mw;
+    return s.schedule_mw;
+}
+
+const std::vector<double>& MpcLoop::schedule_mw() const {
+    return s_->schedule_mw;
 }
 
 control::MpcInput MpcLoop::input(const grid::GridModel& g, const std::vector<VppPort>& vpps) const {
@@ -168,14 +179,18 @@ control::MpcInput MpcLoop::input(const grid::GridModel& g, const std::vector<Vpp
     return in;
 }
 
-void MpcLoop::sample(
-    std::int64_t k, double t_s, const grid::GridModel& g, PlanTargets targets, EventLog& log) {
+std::optional<PlanStep> MpcLoop::sample(std::int64_t k,
+                                        double t_s,
+                                        const grid::GridModel& g,
+                                        const std::vector<VppPort>& vpps,
+                                        EventLog& log) {
     auto& s = *s_;
+    std::optional<PlanStep> applied;
     if (s.active && (k % s.every == 0 || s.solve_now)) {
         s.solve_now = false;
-        control::MpcInput in = input(g, targets.vpps);
+        control::MpcInput in = input(g, vpps);
         if (!s.off_thread) {
-            apply(s.mpc->solve(in), t_s, targets, log);
+            applied = apply(s.mpc->solve(in), t_s, log);
         } else if (s.solving.valid()) {
             ++s.samples_skipped;
         } else {
@@ -186,13 +201,14 @@ void MpcLoop::sample(
     }
     if (s.solving.valid() &&
         s.solving.wait_for(std::chrono::seconds(0)) == std::future_status::ready)
-        apply(s.solving.get(), t_s, targets, log);
+        applied = apply(s.solving.get(), t_s, log);
+    return applied;
 }
 
-void MpcLoop::apply(control::MpcPlan plan, double t_s, PlanTargets targets, EventLog& log) {
+std::optional<PlanStep> MpcLoop::apply(control::MpcPlan plan, double t_s, EventLog& log) {
     auto& s = *s_;
     s.solve_ms.push_back(plan.solve_ms);
-    if (!s.active) return;  // the operator handed the area to AGC meanwhile
+    if (!s.active) return std::nullopt;  // the operator handed the area to AGC meanwhile
     s.retried += plan.retried;
     s.max_rounds = std::max(s.max_rounds, plan.lazy_rounds);
     s.max_line_rows = std::max(s.max_line_rows, plan.line_rows);
@@ -213,17 +229,16 @@ void MpcLoop::apply(control::MpcPlan plan, double t_s, PlanTargets targets, Even
             {{"t_s", t_s}, {"kind", "mpc_fallback"}, {"status", control::to_string(plan.status)}},
             "");
     }
+    PlanStep out;
     if (s.has_plan) {
         const auto step = static_cast<std::size_t>(
             std::min<int>(s.plan_age, static_cast<int>(s.plan.gen_p_mw.size()) - 1));
-        targets.setpoints.targets_mw() = s.plan.gen_p_mw[step];
+        out.gen_target_mw = s.plan.gen_p_mw[step];
         for (std::size_t j = 0; j < s.vpps.size(); ++j)
-            targets.vpps[static_cast<std::size_t>(s.vpps[j])].set_reference_mw(
-                s.plan.vpp_active[j] ? s.plan.vpp_p_mw[step][j] : 0.0);
+            out.vpp_ref_mw.emplace_back(static_cast<std::size_t>(s.vpps[j]),
+                                        s.plan.vpp_active[j] ? s.plan.vpp_p_mw[step][j] : 0.0);
     }
-    // The residual AGC starts from zero under each new plan.
-    targets.agc.restart(s.area);
-    targets.setpoints.clear_agc_shares();
+    return out;
 }
 
 std::string MpcLoop::tune(const OperatorCommand& c, const grid::GridModel& g) {
@@ -244,21 +259,12 @@ std::string MpcLoop::tune(const OperatorCommand& c, const grid::GridModel& g) {
     return "";
 }
 
-std::string MpcLoop::switch_to(Controller c, PlanTargets targets) {
+bool MpcLoop::set_active(bool active) {
     auto& s = *s_;
-    const bool want_mpc = c == Controller::kMpc;
-    if (want_mpc == s.active) return "";
-    s.active = want_mpc;
-    targets.agc.set_residual(s.area, want_mpc);
-    // Under AGC the dispatched machines return to the schedule plus their AGC share and
-    // the VPPs follow the AGC (or nothing); under MPC a plan is made at once.
-    targets.setpoints.clear_agc_shares();
-    if (!want_mpc) {
-        targets.setpoints.targets_mw() = s.schedule_mw;
-        for (int v : s.vpps) targets.vpps[static_cast<std::size_t>(v)].set_reference_mw(0.0);
-    }
-    s.solve_now = want_mpc;
-    return "";
+    if (active == s.active) return false;
+    s.active = active;
+    s.solve_now = active;
+    return true;
 }
 
 bool MpcLoop::active() const {

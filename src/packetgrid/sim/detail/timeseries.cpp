@@ -42,13 +42,11 @@ std::vector<CsvColumn> columns_for(const Scenario& sc,
     for (const auto& port : vpps) {
         const VppSpec& v = port.spec();
         const std::string p = "vpp_" + v.name + "_";
-        for (const char* name :
-             {"p_mw", "p_ref_mw", "p_base_mw", "p_total_mw", "soc", "e_mwh", "p_ch_max_mw",
-              "p_dis_max_mw", "ramp_ch_mw_per_s", "ramp_dis_mw_per_s"})
-            c.push_back({p + name, 6});
-        for (const char* name :
-             {"requests", "grants", "devices_on", "opted_out", "optout_events", "qos_violations"})
-            c.push_back({p + name, -1});
+        pem::VirtualBatteryReport::fields(
+            [&](const char* key, auto, const pem::ReportFieldInfo& info) {
+                if (info.timeseries_decimals != pem::ReportFieldInfo::kNotRecorded)
+                    c.push_back({p + key, info.timeseries_decimals});
+            });
         for (const pem::DeviceClass k : split_classes(port))
             c.push_back({p + pem::to_string(k) + "_p_mw", 6});
     }
@@ -56,10 +54,11 @@ std::vector<CsvColumn> columns_for(const Scenario& sc,
 }
 
 void append_report(std::vector<double>& row, const pem::VirtualBatteryReport& r) {
-    row.insert(row.end(), {r.p_mw, r.p_ref_mw, r.p_base_mw, r.p_total_mw, r.soc, r.e_mwh,
-                           r.p_ch_max_mw, r.p_dis_max_mw, r.ramp_ch_mw_per_s, r.ramp_dis_mw_per_s,
-                           double(r.requests), double(r.grants), double(r.devices_on),
-                           double(r.opted_out), double(r.optout_events), double(r.qos_violations)});
+    pem::VirtualBatteryReport::fields(
+        [&](const char*, auto member, const pem::ReportFieldInfo& info) {
+            if (info.timeseries_decimals != pem::ReportFieldInfo::kNotRecorded)
+                row.push_back(static_cast<double>(r.*member));
+        });
 }
 
 }  // namespace
