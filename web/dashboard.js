@@ -92,6 +92,7 @@ function onServerView(f) {
   const v = {};
   for (const [name, h] of Object.entries(f.vpp || {})) {
     addVppColumns(v, name, h, fields.hub);
+    const p = "vpp_" + name + "_";
     const r = updateRates(name, f.t_s, h.counters || {});
     v[p + "request_rate_per_s"] = r.requestRate;
     v[p + "grant_rate_per_s"] = r.grantRate;

@@ -380,6 +380,9 @@ int main(int argc, char** argv) {
 
     auto* keys_cmd = app.add_subcommand(
         "scenario-keys", "Print the key tables of docs/scenario.md (from the field lists)");
+    bool output_tables = false;
+    keys_cmd->add_flag("--outputs", output_tables,
+                       "Print its output tables instead (the VPP report, summary.json per VPP)");
 
     TdsArgs tds;
     add_tds_command(app, tds);
@@ -410,7 +413,8 @@ int main(int argc, char** argv) {
         if (*tds.cmd) return run_tds(tds);
         if (credential_command_chosen(creds)) return run_credential_command(creds);
         if (*keys_cmd) {
-            fmt::print("{}", pg::sim::scenario_key_tables());
+            fmt::print("{}", output_tables ? pg::sim::output_field_tables()
+                                           : pg::sim::scenario_key_tables());
             return 0;
         }
     } catch (const pg::core::ConfigError& e) {

@@ -1,5 +1,5 @@
 packetgrid_module(sim
-    SOURCES scenario.cpp scenario_keys.cpp reference_signal.cpp output_dir.cpp csv_writer.cpp
+    SOURCES scenario.cpp scenario_keys.cpp output_tables.cpp reference_signal.cpp output_dir.cpp csv_writer.cpp
             csv_reader.cpp vpp_metrics.cpp class_metrics.cpp grid_metrics.cpp engine.cpp
             operator_command.cpp
             pacer.cpp

@@ -327,5 +327,8 @@ std::string resolved_toml(const Scenario& scenario);
 /// key of every table with its unit, default, rule and meaning. A test keeps the document
 /// equal to it; `packetgrid scenario-keys` prints it.
 std::string scenario_key_tables();
+/// docs/scenario.md's output tables (the VPP report's fields, summary.json's figures per VPP),
+/// generated from their field lists (`packetgrid scenario-keys --outputs`).
+std::string output_field_tables();
 
 }  // namespace packetgrid::sim

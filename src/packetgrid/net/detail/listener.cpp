@@ -44,7 +44,7 @@ Listener::Listener(asio::io_context& ioc,
                    const ListenerOptions& o,
                    ssl::context* tls,
                    Router& router)
-    : ioc_(ioc), options_(o), tls_(tls), router_(router), acceptor_(ioc), accept_retry_(ioc) {}
+    : options_(o), tls_(tls), router_(router), acceptor_(ioc), accept_retry_(ioc) {}
 
 Listener::~Listener() = default;
 

@@ -83,7 +83,6 @@ class Listener {
   private:
     void accept();
 
-    asio::io_context& ioc_;
     ListenerOptions options_;
     ssl::context* tls_;
     Router& router_;
