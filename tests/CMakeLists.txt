@@ -4,7 +4,8 @@
 include(GoogleTest)
 
 # Shared helpers: the source tree, the CLI, scratch folders, the shared test cases.
-add_library(packetgrid_test_support STATIC support/test_support.cpp)
+add_library(packetgrid_test_support STATIC support/test_support.cpp support/polling.cpp
+            support/child_process.cpp support/closed_port.cpp)
 target_include_directories(packetgrid_test_support PUBLIC support)
 target_link_libraries(packetgrid_test_support PUBLIC GTest::gtest PRIVATE packetgrid_warnings)
 target_compile_definitions(packetgrid_test_support PRIVATE

@@ -5,11 +5,11 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <string>
-#include <thread>
 
+#include "closed_port.hpp"
 #include "nats_test_server.hpp"
+#include "polling.hpp"
 
 namespace packetgrid::net {
 namespace {
@@ -23,8 +23,8 @@ NatsOptions options_for(int port) {
 }
 
 TEST(NatsConnection, DeliversPublishedMessagesToSubscribersInOrder) {
-    testing::NatsServer server(24301);
-    NatsConnection a(options_for(24301)), b(options_for(24301));
+    testing::NatsServer server;
+    NatsConnection a(options_for(server.port())), b(options_for(server.port()));
     b.subscribe("pg.v1.test.>");
     b.flush(2.0);  // the subscription reaches the server before a publishes
     for (int i = 0; i < 100; ++i)
@@ -42,34 +42,33 @@ TEST(NatsConnection, DeliversPublishedMessagesToSubscribersInOrder) {
 }
 
 TEST(NatsConnection, ABrokerThatIsDownIsAnErrorNamingItsUrl) {
-    NatsOptions o = options_for(24302);  // nothing listens there
+    const packetgrid::testing::ClosedPort down;  // bound, never listening: refused
+    NatsOptions o = options_for(down.port());
     o.connect_timeout_s = 0.2;
     try {
         NatsConnection c(o);
         FAIL() << "connected to nothing";
     } catch (const BrokerError& e) {
-        EXPECT_NE(std::string(e.what()).find("nats://127.0.0.1:24302"), std::string::npos)
+        EXPECT_NE(std::string(e.what()).find("nats://" + down.address()), std::string::npos)
             << e.what();
     }
 }
 
 TEST(NatsConnection, ReconnectsWhenItsServerComesBack) {
-    testing::NatsServer server(24303);
-    NatsConnection a(options_for(24303)), b(options_for(24303));
+    testing::NatsServer server;
+    NatsConnection a(options_for(server.port())), b(options_for(server.port()));
     b.subscribe("pg.v1.again");
     b.flush(2.0);
     server.stop();
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    EXPECT_FALSE(a.connected());
-    server.start();
+    // The client sees its server go when the socket closes: poll for it.
+    EXPECT_TRUE(packetgrid::testing::eventually([&] { return !a.connected(); }));
+    server.start();  // on the port it had
     BrokerMessage m;
     // Both clients resubscribe and resend on their own; publish until one gets through.
-    bool got = false;
-    for (int i = 0; i < 100 && !got; ++i) {
+    ASSERT_TRUE(packetgrid::testing::eventually([&] {
         a.publish("pg.v1.again", "hello");
-        got = b.wait(&m, 0.05);
-    }
-    ASSERT_TRUE(got);
+        return b.wait(&m, 0.05);
+    }));
     EXPECT_EQ(m.payload, "hello");
     EXPECT_GE(a.counters().reconnects, 1u);
 }
@@ -77,30 +76,26 @@ TEST(NatsConnection, ReconnectsWhenItsServerComesBack) {
 // One node of a three-node cluster killed: clients given the node list fail over to the
 // others, and subscribers elsewhere in the cluster keep receiving.
 TEST(NatsConnection, FailsOverWhenOneNodeOfAThreeNodeClusterDies) {
-    testing::NatsServer n1(24321, 24331, {24332, 24333}), n2(24322, 24332, {24331, 24333}),
-        n3(24323, 24333, {24331, 24332});
-    NatsOptions o = options_for(24321);
-    o.url =
-        testing::nats_url(24321) + "," + testing::nats_url(24322) + "," + testing::nats_url(24323);
-    NatsOptions on3 = options_for(24323);
+    // Each node routes to those started before it; the cluster gossips the rest of the mesh.
+    testing::NatsServer n1(true), n2(true, {n1.cluster_port()}),
+        n3(true, {n1.cluster_port(), n2.cluster_port()});
+    NatsOptions o = options_for(n1.port());
+    o.url = n1.url() + "," + n2.url() + "," + n3.url();
+    NatsOptions on3 = options_for(n3.port());
     NatsConnection publisher(o), subscriber(on3);
     subscriber.subscribe("pg.v1.cluster");
     subscriber.flush(2.0);
     // Routes form asynchronously: publish until the first message crosses the cluster.
     BrokerMessage m;
-    bool crossed = false;
-    for (int i = 0; i < 200 && !crossed; ++i) {
+    ASSERT_TRUE(packetgrid::testing::eventually([&] {
         publisher.publish("pg.v1.cluster", "before");
-        crossed = subscriber.wait(&m, 0.025);
-    }
-    ASSERT_TRUE(crossed) << "the cluster did not form";
+        return subscriber.wait(&m, 0.025);
+    })) << "the cluster did not form";
     n1.stop();  // the publisher's node
-    bool after = false;
-    for (int i = 0; i < 200 && !after; ++i) {
+    ASSERT_TRUE(packetgrid::testing::eventually([&] {
         publisher.publish("pg.v1.cluster", "after");
-        after = subscriber.wait(&m, 0.025) && m.payload == "after";
-    }
-    ASSERT_TRUE(after) << "no message after the node died";
+        return subscriber.wait(&m, 0.025) && m.payload == "after";
+    })) << "no message after the node died";
     EXPECT_TRUE(publisher.connected());
     EXPECT_GE(publisher.counters().reconnects, 1u);
 }

@@ -1,18 +1,19 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// A real nats-server (Debian's, installed by tools/install-deps.sh) on a loopback port,
-// started and killed by a test.
+// A real nats-server (Debian's, installed by tools/install-deps.sh) on a loopback port the
+// system picks, started and killed by a test: the ports are read back from its log, so
+// tests running side by side never meet on one.
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
+#include <atomic>
 #include <filesystem>
+#include <memory>
+#include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "child_process.hpp"
 #include "packetgrid/net/nats_connection.hpp"
 
 namespace packetgrid::net::testing {
@@ -27,63 +28,64 @@ inline std::string nats_url(int port) {
     return "nats://127.0.0.1:" + std::to_string(port);
 }
 
-// One nats-server process on a loopback port.
+// One nats-server process on loopback.
 class NatsServer {
   public:
-    /// `cluster_port` > 0: also a cluster listener there, with routes to `routes` (other
-    /// nodes' cluster ports), one node of a loopback cluster.
-    explicit NatsServer(int port, int cluster_port = 0, std::vector<int> routes = {})
-        : port_(port), cluster_port_(cluster_port), routes_(std::move(routes)) {
+    /// `cluster`: also a cluster listener, with routes to `routes` (the cluster_port() of
+    /// nodes started before), one node of a loopback cluster.
+    explicit NatsServer(bool cluster = false, std::vector<int> routes = {})
+        : cluster_(cluster), routes_(std::move(routes)) {
         start();
     }
     ~NatsServer() { stop(); }
+    NatsServer(const NatsServer&) = delete;
+    NatsServer& operator=(const NatsServer&) = delete;
+
+    int port() const { return port_; }
+    int cluster_port() const { return cluster_port_; }
+    std::string url() const { return nats_url(port_); }
+
+    /// Starts the server: on ports the system picks the first time, on the same ones again
+    /// after stop() (its clients reconnect to where it was).
     void start() {
-        const std::string bin = nats_server_binary();
-        std::vector<std::string> args = {bin, "-a", "127.0.0.1", "-p", std::to_string(port_)};
-        if (cluster_port_ > 0) {
+        std::vector<std::string> args = {nats_server_binary(), "-a", "127.0.0.1", "-p",
+                                         port_ ? std::to_string(port_) : "-1"};
+        if (cluster_) {
+            args.insert(args.end(), {"--cluster_name", "pg", "--cluster",
+                                     nats_url(cluster_port_ ? cluster_port_ : -1)});
             std::string routes;
             for (int r : routes_) {
                 if (!routes.empty()) routes.push_back(',');
-                routes.append("nats://127.0.0.1:").append(std::to_string(r));
+                routes += nats_url(r);
             }
-            args.insert(args.end(),
-                        {"--cluster_name", "pg", "--cluster",
-                         "nats://127.0.0.1:" + std::to_string(cluster_port_), "--routes", routes});
+            if (!routes.empty()) args.insert(args.end(), {"--routes", routes});
         }
-        pid_ = fork();
-        if (pid_ == 0) {
-            freopen("/dev/null", "w", stderr);
-            std::vector<char*> argv;
-            for (auto& a : args) argv.push_back(a.data());
-            argv.push_back(nullptr);
-            execv(bin.c_str(), argv.data());
-            _exit(127);
+        process_ = std::make_unique<packetgrid::testing::ChildProcess>(args, log_path());
+        const auto client =
+            process_->await_match(R"(Listening for client connections on [^ ]*:(\d+))");
+        const auto route =
+            cluster_ ? process_->await_match(R"(Listening for route connections on [^ ]*:(\d+))")
+                     : std::optional<std::vector<std::string>>(std::vector<std::string>{"", "0"});
+        if (!client || !route || !process_->await_match("Server is ready")) {
+            ADD_FAILURE() << "nats-server did not start:\n" << process_->log();
+            return;
         }
-        // Ready once a client connects (the server needs some 10-100 ms).
-        for (int i = 0; i < 200; ++i) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(20));
-            try {
-                NatsOptions o;
-                o.url = nats_url(port_);
-                o.connect_timeout_s = 0.2;
-                NatsConnection probe(o);
-                return;
-            } catch (const BrokerError&) {
-            }
-        }
-        FAIL() << "nats-server did not start on port " << port_ << " (" << bin << ")";
+        port_ = std::stoi((*client)[1]);
+        cluster_port_ = std::stoi((*route)[1]);
     }
-    void stop() {
-        if (pid_ <= 0) return;
-        kill(pid_, SIGKILL);
-        waitpid(pid_, nullptr, 0);
-        pid_ = -1;
-    }
+    void stop() { process_.reset(); }
 
   private:
-    int port_, cluster_port_;
+    static std::filesystem::path log_path() {
+        static std::atomic<int> count{0};
+        return std::filesystem::temp_directory_path() /
+               ("pg-nats-" + std::to_string(getpid()) + "-" + std::to_string(count++) + ".log");
+    }
+
+    bool cluster_;
     std::vector<int> routes_;
-    pid_t pid_ = -1;
+    int port_ = 0, cluster_port_ = 0;
+    std::unique_ptr<packetgrid::testing::ChildProcess> process_;
 };
 
 }  // namespace packetgrid::net::testing

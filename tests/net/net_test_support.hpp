@@ -15,7 +15,9 @@
 
 namespace packetgrid::net::testing {
 
-constexpr double kTimeout = 5.0;  // generous for a loaded CI machine; a pass takes ms
+// Every socket operation's deadline: it only bounds a hang (a pass takes milliseconds), so
+// it is generous enough for a machine busy with other work.
+constexpr double kTimeout = 30.0;
 
 /// Device d's test credential.
 inline std::string device_token(std::uint32_t d) {

@@ -13,11 +13,12 @@
 namespace packetgrid::net {
 namespace {
 
-constexpr int kPort = 24311;
+// The test's server, on a port it picked.
+int g_port = 0;
 
 NatsOptions options() {
     NatsOptions o;
-    o.url = testing::nats_url(kPort);
+    o.url = testing::nats_url(g_port);
     return o;
 }
 
@@ -103,7 +104,8 @@ std::vector<bool> decide_over_nats(const pem::CutoffRule& rule,
 }
 
 TEST(ShardCutoffOverNats, GrantsWhatOneCoordinatorGrantsForOneTwoAndFourShards) {
-    testing::NatsServer server(kPort);
+    testing::NatsServer server;
+    g_port = server.port();
     std::vector<pem::PacketRequest> requests;
     for (std::uint32_t d = 0; d < 4000; ++d)
         requests.push_back({d * 3 + 1, d % 4 == 0 ? -5.0f : 4.5f});
