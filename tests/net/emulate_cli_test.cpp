@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <thread>
 
+#include "child_process.hpp"
 #include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/vpp_server.hpp"
 #include "test_support.hpp"
@@ -109,24 +109,31 @@ TEST(EmulateCli, AKilledEmulatorIsTakenBackWhenItRestarts) {
     VppServer server(server_options());
     server.start();
     const std::string fleet = " --set vpp[0].devices[0].count=500 --set vpp[0].devices[1].count=50";
-    // Killed by timeout mid-run: its sockets vanish without a close frame.
-    const std::string cmd = "timeout -s KILL 2 " + kCli + " emulate " + kScenario +
-                            " --server ws://127.0.0.1:" + std::to_string(server.port()) +
-                            " --tokens " + credentials().tokens.string() +
-                            " --speed 20 -q --connections 2"
-                            " --set vpp[0].burn_in_h=0.5" +
-                            fleet + " >/dev/null 2>&1";
-    std::system(cmd.c_str());
-    // The server sees the dead sockets close; wait for it (bounded) before the restart.
+    const auto dir = testing::temp_dir("pg-emulate-kill");
+    std::filesystem::create_directories(dir);
+    {
+        testing::ChildProcess emulator(
+            {"/bin/sh", "-c",
+             "exec " + kCli + " emulate " + kScenario + " --server ws://127.0.0.1:" +
+                 std::to_string(server.port()) + " --tokens " + credentials().tokens.string() +
+                 " --speed 20 -q --connections 2 --set vpp[0].burn_in_h=0.5" + fleet},
+            dir / "emulate.log");
+        // Mid-run: every device has said hello and the fleet has made requests.
+        ASSERT_TRUE(testing::eventually([&] {
+            const auto s = nlohmann::json::parse(server.state_json())["vpp"]["pem"];
+            return s["devices_online"] == 550 && s["counters"]["requests"] > 0;
+        })) << emulator.log();
+    }  // SIGKILL: its sockets vanish without a close frame
+    // The server sees the dead sockets close: poll for it before the restart.
     nlohmann::json s;
-    for (int i = 0; i < 250; ++i) {
+    EXPECT_TRUE(testing::eventually([&] {
         s = nlohmann::json::parse(server.state_json())["vpp"]["pem"];
-        if (s["devices_online"] == 0) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+        return s["devices_online"] == 0;
+    }));
     EXPECT_EQ(s["devices_online"], 0);
     EXPECT_EQ(s["devices"], 550);
     expect_every_packet_accounted(s["counters"]);
+    std::filesystem::remove_all(dir);
     // The restarted emulator's sequence numbers start above the old ones (wall-clock
     // microseconds), and its devices' ids are free again once the old sockets closed.
     std::string out;

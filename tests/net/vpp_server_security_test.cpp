@@ -10,11 +10,9 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
-#include <thread>
 
+#include "child_process.hpp"
 #include "net_test_support.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
@@ -46,7 +44,7 @@ class RawSocket {
         a.sin_port = htons(port);
         a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
         EXPECT_EQ(connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-        timeval tv{5, 0};
+        timeval tv{static_cast<time_t>(kTimeout), 0};
         setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     }
     ~RawSocket() { close(fd_); }
@@ -54,7 +52,7 @@ class RawSocket {
         EXPECT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL),
                   static_cast<ssize_t>(bytes.size()));
     }
-    // Everything until the server closes or `until` appears (or 5 s pass).
+    // Everything until the server closes or `until` appears (or kTimeout passes).
     std::string read_until(const std::string& until = "") {
         std::string got;
         char buf[65536];
@@ -229,8 +227,21 @@ TEST(VppServerSecurity, ARevokedDeviceIsCutOff) {
     // Device 0's token is not device 1's.
     EXPECT_EQ(error_of(other.ask({Hello{1, DeviceKind::kBattery, 5.0, 0.0, "", tokens[0].second}})),
               ErrorCode::kUnauthorized);
-    EXPECT_EQ(store.revoke_devices("pem", 0, 0), 1);
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    // Both devices revoked in one statement. The server counts no rereads of the file, so
+    // device 1 tells when it has this one: its hello, with its own credential, is refused as
+    // revoked from then on (and welcomed before).
+    EXPECT_EQ(store.revoke_devices("pem", 0, 1), 2);
+    ASSERT_TRUE(packetgrid::testing::eventually([&] {
+        DeviceClient probe(server.port());
+        const auto r = probe.ask_raw(encode_device_frame(
+            {Hello{1, DeviceKind::kBattery, 5.0, 0.0, "", tokens[1].second}}, false));
+        const auto* e = r.empty() ? nullptr : std::get_if<ProtocolError>(&r.front());
+        return e != nullptr && e->code == ErrorCode::kRevoked;
+    }));
+    const auto revoked_closes = [&] {
+        return nlohmann::json::parse(server.state_json())["server"]["revoked_closes"].get<int>();
+    };
+    const int closes_before = revoked_closes();  // the probe's
     EXPECT_EQ(error_of(dev.ask({Request{0, 1, PacketMode::kCharge, 0.5}})), ErrorCode::kRevoked);
     bool closed = false;
     try {
@@ -239,58 +250,74 @@ TEST(VppServerSecurity, ARevokedDeviceIsCutOff) {
         closed = true;
     }
     EXPECT_TRUE(closed);
-    EXPECT_EQ(nlohmann::json::parse(server.state_json())["server"]["revoked_closes"], 1);
+    EXPECT_EQ(revoked_closes(), closes_before + 1);
     std::filesystem::remove_all(dir);
 }
 
-// D10: out of file descriptors, the accept loop once spun at 100 % CPU. A server limited to
-// 64 descriptors is held at its limit for 3 s: it backs off (well under a second of CPU)
-// and serves again once the connections go.
-TEST(VppServerSecurity, OutOfDescriptorsTheServerBacksOffAndRecovers) {
-    const std::uint16_t port = static_cast<std::uint16_t>(30000 + getpid() % 20000);
-    const pid_t server = fork();
-    if (server == 0) {
-        const std::string cmd = "ulimit -n 64 && exec " + packetgrid::testing::cli() +
-                                " vpp-server --open-devices --port " + std::to_string(port) +
-                                " >/dev/null 2>&1";
-        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
+// The server's counters as its live stream carries them, frame by frame: while it is out of
+// descriptors it accepts no new connection, so an /api/state request would wait.
+class ServerCounters {
+  public:
+    explicit ServerCounters(std::uint16_t port) {
+        ui_.set_handshake_headers({{"Authorization", "Bearer view"}});
+        ui_.connect("127.0.0.1", port, "/ws/ui", kTimeout);
     }
-    auto cpu_s = [&] {
-        std::ifstream stat("/proc/" + std::to_string(server) + "/stat");
-        std::string text((std::istreambuf_iterator<char>(stat)), {});
-        std::istringstream fields(text.substr(text.rfind(')') + 2));
-        std::string f;
-        long ticks = 0;
-        for (int i = 3; i <= 15 && fields >> f; ++i)
-            if (i == 14 || i == 15) ticks += std::stol(f);
-        return static_cast<double>(ticks) / static_cast<double>(sysconf(_SC_CLK_TCK));
-    };
-    bool up = false;
-    for (int i = 0; i < 100 && !up; ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        HttpRequest r;
-        r.port = port;
-        r.target = "/healthz";
-        try {
-            up = http_request(r).status == 200;
-        } catch (const core::IoError&) {
+    /// `name` of the next frame's server counters; -1 if the stream ends.
+    std::int64_t next(const std::string& name) {
+        while (const auto text = ui_.receive(kTimeout)) {
+            const auto j = nlohmann::json::parse(*text, nullptr, false);
+            if (j.is_object() && j["type"] == "ui") return j["server"][name].get<std::int64_t>();
         }
+        return -1;
     }
-    ASSERT_TRUE(up);
+
+  private:
+    WsClient ui_;
+};
+
+// D10: out of file descriptors, the accept loop once spun at 100 % CPU. A server limited to
+// 64 descriptors is flooded past its limit: it backs off (an accept retried every 100 ms,
+// each failure counted in accept_errors) and serves again once the connections go. What the
+// back-off costs in CPU is measured by bench/accept_backoff.sh, not by a test.
+TEST(VppServerSecurity, OutOfDescriptorsTheServerBacksOffAndRecovers) {
+    namespace pt = packetgrid::testing;
+    const auto dir = pt::temp_dir("pg-fd-limit");
+    std::filesystem::create_directories(dir);
+    pt::ChildProcess server(
+        {"/bin/sh", "-c",
+         "ulimit -n 64 && exec " + pt::cli() + " vpp-server --open-devices --port 0"},
+        dir / "server.log", {"PACKETGRID_VIEWER_TOKEN=view"});
+    const std::uint16_t port = server.await_listening_port();
+    ASSERT_GT(port, 0) << server.log();
+    ServerCounters counters(port);
+    const auto flood_start = std::chrono::steady_clock::now();
     {
         std::vector<std::unique_ptr<RawSocket>> flood;
         for (int i = 0; i < 100; ++i) flood.push_back(std::make_unique<RawSocket>(port));
-        const double before = cpu_s();
-        std::this_thread::sleep_for(std::chrono::seconds(3));
-        EXPECT_LT(cpu_s() - before, 1.0) << "the accept loop spins";
+        // Held until the server has met its limit and backed off a few times.
+        ASSERT_TRUE(pt::eventually([&] { return counters.next("accept_errors") >= 5; }));
     }
-    std::this_thread::sleep_for(std::chrono::seconds(1));
-    EXPECT_TRUE(served(port, 5));
-    kill(server, SIGTERM);
-    int status = 0;
-    waitpid(server, &status, 0);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    // The flood's sockets close; the server reads their ends, and has descriptors again.
+    ASSERT_TRUE(pt::eventually([&] {
+        try {
+            return served(port, 5);
+        } catch (const core::IoError&) {  // not accepted before the handshake's deadline
+            return false;
+        }
+    }));
+    HttpRequest r;
+    r.port = port;
+    r.bearer_token = "view";
+    const auto errors =
+        nlohmann::json::parse(http_request(r).body)["server"]["accept_errors"].get<double>();
+    const double since_flood_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - flood_start).count();
+    // At most one retry per 100 ms since the flood began, however busy the machine (a busy
+    // one retries less often, never more); a loop spinning on the error counts thousands.
+    EXPECT_LE(errors, since_flood_s / 0.1 + 1.0);
+    server.signal(SIGTERM);
+    EXPECT_EQ(server.await_exit(), 0) << server.log();
+    std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -2,14 +2,11 @@
 // The durable state: `packetgrid vpp-server --state` killed with SIGKILL and started again
 // with the same file restores the packet ledger, the sequence marks and the counters.
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <chrono>
+#include <memory>
 #include <nlohmann/json.hpp>
-#include <thread>
 
+#include "child_process.hpp"
 #include "net_test_support.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/credentials.hpp"
@@ -22,35 +19,24 @@ namespace fs = std::filesystem;
 using testing::DeviceClient;
 using testing::error_of;
 
+// `packetgrid vpp-server --state` as a child process, on a port it picks (read back from its
+// log), started again on another after a kill.
 class ServerProcess {
   public:
-    ServerProcess(const fs::path& dir, std::uint16_t port) : dir_(dir), port_(port) {}
-    ~ServerProcess() { kill_now(); }
+    explicit ServerProcess(const fs::path& dir) : dir_(dir) {}
     void start() {
-        pid_ = fork();
-        if (pid_ == 0) {
-            setenv("PACKETGRID_OPERATOR_TOKEN", "op", 1);
-            const std::string cli = packetgrid::testing::cli(), p = std::to_string(port_),
-                              db = (dir_ / "credentials.db").string(),
-                              st = (dir_ / "state.db").string(),
-                              log = (dir_ / "server.log").string();
-            freopen(log.c_str(), "a", stderr);
-            execl(cli.c_str(), cli.c_str(), "vpp-server", "--port", p.c_str(), "--db", db.c_str(),
-                  "--state", st.c_str(), "--speed", "10", static_cast<char*>(nullptr));
-            _exit(127);
-        }
-        for (int i = 0; i < 200; ++i) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(25));
-            if (state().is_object()) return;
-        }
-        FAIL() << "the server did not start";
+        const std::string db = (dir_ / "credentials.db").string(),
+                          st = (dir_ / "state.db").string();
+        process_ = std::make_unique<packetgrid::testing::ChildProcess>(
+            std::vector<std::string>{packetgrid::testing::cli(), "vpp-server", "--port", "0",
+                                     "--db", db, "--state", st, "--speed", "10"},
+            dir_ / ("server-" + std::to_string(starts_++) + ".log"),
+            std::vector<std::string>{"PACKETGRID_OPERATOR_TOKEN=op"});
+        port_ = process_->await_listening_port();
+        ASSERT_GT(port_, 0) << process_->log();
     }
-    void kill_now() {
-        if (pid_ <= 0) return;
-        kill(pid_, SIGKILL);
-        waitpid(pid_, nullptr, 0);
-        pid_ = -1;
-    }
+    void kill_now() { process_.reset(); }  // SIGKILL
+    std::uint16_t port() const { return port_; }
     nlohmann::json state() const {
         HttpRequest r;
         r.port = port_;
@@ -74,8 +60,9 @@ class ServerProcess {
 
   private:
     fs::path dir_;
-    std::uint16_t port_;
-    pid_t pid_ = -1;
+    int starts_ = 0;
+    std::uint16_t port_ = 0;
+    std::unique_ptr<packetgrid::testing::ChildProcess> process_;
 };
 
 Status idle(std::uint32_t d, std::uint64_t seq) {
@@ -96,13 +83,16 @@ TEST(VppServerState, AServerKilledAndStartedAgainRestoresItsLedger) {
         CredentialStore store(dir / "credentials.db");
         for (const auto& [id, t] : store.add_devices("pem", 0, 3)) token[id] = t;
     }
-    const std::uint16_t port = static_cast<std::uint16_t>(21000 + getpid() % 20000);
-    ServerProcess server(dir, port);
+    ServerProcess server(dir);
     server.start();
     ASSERT_EQ(server.post_reference(1.0), 200);  // 1 MW up: every charge request is granted
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the next period takes it
+    // The next period to begin takes the reference up: wait for one.
+    const auto periods = [&] { return server.state()["vpp"]["pem"]["counters"]["periods"]; };
+    const auto posted_at = periods();
+    ASSERT_TRUE(posted_at.is_number());
+    ASSERT_TRUE(packetgrid::testing::eventually([&] { return periods() > posted_at; }));
     {
-        DeviceClient dev(port);
+        DeviceClient dev(server.port());
         std::vector<DeviceMessage> hellos, reports, requests;
         for (std::uint32_t d = 0; d < 4; ++d) {
             hellos.push_back(Hello{d, DeviceKind::kBattery, 5.0, 13.0 * 3.6e6, "", token[d]});
@@ -136,7 +126,7 @@ TEST(VppServerState, AServerKilledAndStartedAgainRestoresItsLedger) {
     EXPECT_NEAR(v["p_mw"].get<double>(), 0.015, 1e-12);
     EXPECT_NEAR(v["ledger_p_mw"].get<double>(), 0.015, 1e-12);
     // A device back: what it sent before the crash is a replay; its packet runs on.
-    DeviceClient dev(port);
+    DeviceClient dev(server.port());
     ASSERT_TRUE(std::holds_alternative<Welcome>(
         dev.ask({Hello{0, DeviceKind::kBattery, 5.0, 13.0 * 3.6e6, "", token[0]}}).front()));
     EXPECT_EQ(error_of(dev.ask({Request{0, 2, PacketMode::kCharge, 0.5}})),
@@ -144,7 +134,7 @@ TEST(VppServerState, AServerKilledAndStartedAgainRestoresItsLedger) {
     EXPECT_TRUE(
         std::holds_alternative<Deny>(dev.ask({Request{0, 3, PacketMode::kCharge, 0.5}}).front()));
     // A registration survives too: device 0 cannot come back as something else.
-    DeviceClient other(port);
+    DeviceClient other(server.port());
     EXPECT_EQ(error_of(other.ask({Hello{3, DeviceKind::kWaterHeater, 4.5, 0.0, "", token[3]}})),
               ErrorCode::kBadMessage);
     server.kill_now();

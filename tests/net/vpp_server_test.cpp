@@ -6,12 +6,13 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <nlohmann/json.hpp>
-#include <thread>
 
 #include "net_test_support.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/ws_client.hpp"
+#include "polling.hpp"
 
 namespace packetgrid::net {
 namespace {
@@ -142,6 +143,10 @@ TEST(VppServer, AFloodIsRateLimitedAndOthersAreStillServed) {
     o.max_messages_per_s = 20.0;
     VppServer server(o);
     server.start();
+    // The connection's bucket holds a burst of one second's worth (20) from its start and
+    // refills at 20/s: from before the connection to the last reply, at most 20 + 20 * t of
+    // the 201 messages (the hello and 200 heartbeats) can pass, whatever the machine's load.
+    const auto start = std::chrono::steady_clock::now();
     Client flood(server.port());
     ASSERT_TRUE(std::holds_alternative<Welcome>(flood.ask({hello(104)}).front()));
     int limited = 0;
@@ -149,10 +154,11 @@ TEST(VppServer, AFloodIsRateLimitedAndOthersAreStillServed) {
         const auto r = flood.ask({Heartbeat{}});
         if (!r.empty() && std::holds_alternative<ProtocolError>(r.front())) ++limited;
     }
-    // A burst of one second's worth (20, the hello one of them) passes and the bucket
-    // refills at 20/s: the 200 round trips take milliseconds here, and even at 3 s (a loaded
-    // CI machine) at most 80 pass, so more than 100 are refused.
-    EXPECT_GT(limited, 100);
+    const double took_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    // A loaded machine only loosens the bound (here the round trips take milliseconds, and
+    // about 180 are refused).
+    EXPECT_GE(limited, 201 - (20.0 + 20.0 * took_s) - 1.0) << "in " << took_s << " s";
     expect_served(server.port(), 103);
     EXPECT_EQ(state(server)["server"]["rate_limited_frames"], limited);
 }
@@ -167,13 +173,12 @@ TEST(VppServer, ADeviceThatVanishesMidPacketIsAccountedAsLost) {
               true);
         // No close frame: the socket just goes away with the client.
     }
-    // The server notices the closed socket; give its thread a moment.
+    // The server notices the closed socket on its own thread: poll its state for it.
     nlohmann::json s;
-    for (int i = 0; i < 100; ++i) {
+    EXPECT_TRUE(packetgrid::testing::eventually([&] {
         s = state(server)["vpp"]["pem"];
-        if (s["counters"]["packets_lost"] == 2) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+        return s["counters"]["packets_lost"] == 2;
+    }));
     const auto& c = s["counters"];
     EXPECT_EQ(c["grants"], 2);
     EXPECT_EQ(c["packets_lost"], 2);

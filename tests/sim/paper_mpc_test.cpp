@@ -83,10 +83,13 @@ TEST_F(PaperMpc, BatteryChargesAtFullPowerThenStepsDownBeforeItFills) {
 }
 
 // The PEM VPP follows the MPC's references without the dips a packet cohort makes every
-// packet length (docs/pem.md, "Packet cohorts"): RMSE over minutes 5-55 at most 0.05 MW.
-// Measured 0.0500 on this seed (0.11 before the cohort cap; 0.054-0.063 on seeds 1-3): most of
-// what remains is the tail of the 4.5 MW step at minute 4 and the last cohort's dips after
-// minute 40, as the filling fleet's requests slow.
+// packet length (docs/pem.md, "Packet cohorts"): RMSE over minutes 5-55 at most 0.08 MW.
+// With the cohort cap, 12 seeds (the scenario's and 1-11) gave 0.045-0.064 MW, mean 0.054,
+// standard deviation 0.007 (0.0500 on the scenario's seed); without it the dips gave 0.11.
+// The bound sits 3.7 deviations above that mean (1.25 times the worst seed) and 0.03 MW
+// below the dips: another seed's draws do not fail it, the dips coming back do. Most of what
+// remains is the tail of the 4.5 MW step at minute 4 and the last cohort's dips after minute
+// 40, as the filling fleet's requests slow.
 TEST_F(PaperMpc, PemVppTracksItsReferenceWithoutCohortDips) {
     const auto& t = ts_["t_s"];
     double sq = 0.0;
@@ -98,7 +101,7 @@ TEST_F(PaperMpc, PemVppTracksItsReferenceWithoutCohortDips) {
         ++n;
     }
     ASSERT_GT(n, 1000);
-    EXPECT_LE(std::sqrt(sq / n), 0.05);
+    EXPECT_LE(std::sqrt(sq / n), 0.08);
 }
 
 TEST_F(PaperMpc, UsesItsHeadroomYetNeitherVppSaturatesBeforeMinute65) {
