@@ -93,19 +93,15 @@ set_tests_properties(Install.FindPackageFromTheInstallTree PROPERTIES LABELS int
     TIMEOUT 600)
 
 # The Python front (python/, docs/python.md) with Debian's python3-pytest, against the CLI it
-# must agree with. The parallel-runs test compares wall times, so it runs alone.
+# must agree with. No test in it times anything (what parallel runs gain is measured by
+# bench/python_bench.py), so it shares the machine with the other tests.
 if(PACKETGRID_BUILD_PYTHON)
     set(packetgrid_pytest ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider)
     set(packetgrid_python_env "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
         "PACKETGRID_CLI=$<TARGET_FILE:packetgrid>")
-    add_test(NAME Python.Front
-        COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python
-                --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_parallel.py)
-    add_test(NAME Python.ParallelRuns
-        COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_parallel.py)
-    set_tests_properties(Python.Front Python.ParallelRuns PROPERTIES LABELS integration
+    add_test(NAME Python.Front COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(Python.Front PROPERTIES LABELS integration
         TIMEOUT 900 ENVIRONMENT "${packetgrid_python_env}")
-    set_tests_properties(Python.ParallelRuns PROPERTIES RUN_SERIAL TRUE)
 endif()
 
 # The operator's dashboard in Debian's Chromium, driven by playwright-core from web/ (npm ci):

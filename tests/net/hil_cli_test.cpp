@@ -8,17 +8,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <nlohmann/json.hpp>
-#include <sstream>
+#include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "child_process.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "test_support.hpp"
 
@@ -33,6 +32,7 @@ const std::string kScenarios = (testing::source_dir() / "scenarios").string() + 
 const std::string kSmall =
     " --set duration_s=300 --set vpp[1].devices[0].count=1500 --set vpp[1].devices[1].count=100";
 
+using testing::ChildProcess;
 using testing::shell;
 using testing::slurp;
 using testing::temp_dir;
@@ -98,70 +98,76 @@ TEST(HilCli, LockstepOverTheAcGridGivesTheInProcessRunsOutputs) {
     fs::remove_all(dir);
 }
 
-// Starts hil in the background; returns its pid.
-pid_t start_hil(const fs::path& out) {
-    const pid_t pid = fork();
-    if (pid == 0) {
-        const std::string scenario = kScenarios + "paper-agc.toml";
-        execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "20", "--out",
-              out.c_str(), "-q", "--set", "vpp[1].devices[0].count=500", "--set",
-              "vpp[1].devices[1].count=50", static_cast<char*>(nullptr));
-        _exit(127);
+// A paced hil run of paper-agc in the background, its log beside `out`.
+std::unique_ptr<ChildProcess> start_hil(const fs::path& out) {
+    return std::make_unique<ChildProcess>(
+        std::vector<std::string>{kCli, "hil", kScenarios + "paper-agc.toml", "--speed", "20",
+                                 "--out", out.string(), "--set", "vpp[1].devices[0].count=500",
+                                 "--set", "vpp[1].devices[1].count=50"},
+        out.string() + ".log");
+}
+
+// hil's four children once the last of them, the grid process, runs (hil says so once each
+// child before it is ready).
+std::vector<pid_t> await_children(ChildProcess& hil) {
+    if (!hil.await_match("grid process running")) return {};
+    return testing::children_of(hil.pid());
+}
+
+// The child whose subcommand (argv[1]) is `subcommand`: vpp-server, emulate, bridge, run.
+pid_t child_running(const std::vector<pid_t>& kids, const std::string& subcommand) {
+    for (pid_t k : kids) {
+        const auto args = testing::command_line_of(k);
+        if (args.size() > 1 && args[1] == subcommand) return k;
     }
-    return pid;
+    return 0;
 }
 
-std::vector<pid_t> children_of(pid_t pid) {
-    std::vector<pid_t> kids;
-    FILE* p = popen(("pgrep -P " + std::to_string(pid)).c_str(), "r");
-    int k = 0;
-    while (p && fscanf(p, "%d", &k) == 1) kids.push_back(k);
-    if (p) pclose(p);
-    return kids;
+bool all_gone(const std::vector<pid_t>& pids) {
+    return testing::eventually([&] {
+        bool any = false;
+        for (pid_t p : pids) any |= kill(p, 0) == 0;
+        return !any;
+    });
 }
 
-// Waits for hil to have its four children (server, emulator, bridge, grid) up to 60 s.
-std::vector<pid_t> await_children(pid_t hil) {
-    for (int i = 0; i < 600; ++i) {
-        auto kids = children_of(hil);
-        if (kids.size() == 4) return kids;
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+// The VPP server as hil's log names it: its pid and the port it was given.
+struct ServerSeen {
+    pid_t pid = 0;
+    std::uint16_t port = 0;
+};
+std::optional<ServerSeen> await_server(ChildProcess& hil) {
+    const auto m = hil.await_match(R"(vpp-server \(pid (\d+)\) on https?://[^ ]*:(\d+))");
+    if (!m) return std::nullopt;
+    return ServerSeen{std::stoi((*m)[1]), static_cast<std::uint16_t>(std::stoi((*m)[2]))};
+}
+
+// GET /api/state of the server on `port`; null if it cannot be read (yet, or any more).
+nlohmann::json api_state(std::uint16_t port, const std::string& token) {
+    HttpRequest r;
+    r.port = port;
+    r.bearer_token = token;
+    try {
+        const auto res = http_request(r);
+        if (res.status == 200) return nlohmann::json::parse(res.body, nullptr, false);
+    } catch (const std::exception&) {
     }
     return {};
 }
 
-int wait_exit(pid_t pid) {
-    int status = 0;
-    for (int i = 0; i < 300; ++i) {
-        if (waitpid(pid, &status, WNOHANG) == pid)
-            return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    return -1;
-}
-
-bool all_gone(const std::vector<pid_t>& pids) {
-    for (int i = 0; i < 50; ++i) {
-        bool any = false;
-        for (pid_t p : pids) any |= kill(p, 0) == 0;
-        if (!any) return true;
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    return false;
-}
-
 TEST(HilCli, AChildsCrashStopsEveryChild) {
     const fs::path out = temp_dir("pg-hil-crash");
-    const pid_t hil = start_hil(out);
-    const auto kids = await_children(hil);
-    ASSERT_EQ(kids.size(), 4u);
-    kill(kids[1], SIGKILL);  // the emulator (started second)
-    EXPECT_NE(wait_exit(hil), 0);
+    const auto hil = start_hil(out);
+    const auto kids = await_children(*hil);
+    ASSERT_EQ(kids.size(), 4u) << hil->log();
+    const pid_t emulator = child_running(kids, "emulate");
+    ASSERT_GT(emulator, 0);
+    kill(emulator, SIGKILL);
+    EXPECT_NE(hil->await_exit(), 0);
     EXPECT_TRUE(all_gone(kids));
     EXPECT_FALSE(fs::exists(out / "summary.json"));  // no half-written result
     fs::remove_all(out);
+    fs::remove(out.string() + ".log");
 }
 
 // Crash recovery in a paced run: the VPP server is killed with SIGKILL mid-run; hil starts
@@ -170,29 +176,28 @@ TEST(HilCli, AChildsCrashStopsEveryChild) {
 TEST(HilCli, AServerKilledMidRunIsStartedAgainFromItsState) {
     const fs::path dir = temp_dir("pg-hil-recovery");
     fs::create_directories(dir);
-    const fs::path out = dir / "out", state = dir / "state.db";
-    const pid_t hil = fork();
-    if (hil == 0) {
-        const std::string scenario = kScenarios + "paper-agc.toml";
-        const std::string log = (dir / "hil.log").string();
-        freopen(log.c_str(), "w", stderr);
-        execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "40", "--out",
-              out.c_str(), "--state", state.c_str(), "--set", "duration_s=900", "--set",
-              "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50",
-              static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    const auto kids = await_children(hil);
-    ASSERT_EQ(kids.size(), 4u);
-    std::this_thread::sleep_for(std::chrono::seconds(6));  // packets granted and running
-    kill(kids[0], SIGKILL);                                // the server, started first
-    int status = 0;
-    for (int i = 0; i < 1200 && waitpid(hil, &status, WNOHANG) != hil; ++i)
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << slurp(dir / "hil.log");
+    const fs::path out = dir / "out", state = dir / "state.db", token = dir / "operator.token";
+    ChildProcess hil({kCli, "hil", kScenarios + "paper-agc.toml", "--speed", "40", "--out",
+                      out.string(), "--state", state.string(), "--operator-token-file",
+                      token.string(), "--set", "duration_s=900", "--set",
+                      "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50"},
+                     dir / "hil.log");
+    const auto server = await_server(hil);
+    ASSERT_TRUE(server) << hil.log();
+    ASSERT_TRUE(hil.await_match("grid process running")) << hil.log();
+    // Mid-run with packets running: a grant is in the state file before the device hears
+    // of it (the reply waits for the write), so the server started again has them to
+    // recover.
+    const std::string op = testing::slurp(token).substr(0, testing::slurp(token).find('\n'));
+    ASSERT_TRUE(testing::eventually([&] {
+        const auto s = api_state(server->port, op);
+        return s.is_object() && s["vpp"]["pem"]["counters"]["packets_active"].get<int>() >= 20;
+    })) << hil.log();
+    kill(server->pid, SIGKILL);
+    ASSERT_EQ(hil.await_exit(600.0), 0) << hil.log();
     const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
     const auto& net = summary["net"];
-    EXPECT_EQ(net["recovery"]["server_restarts"], 1) << slurp(dir / "hil.log");
+    EXPECT_EQ(net["recovery"]["server_restarts"], 1) << hil.log();
     EXPECT_GT(net["recovery"]["recovered_packets"].get<int>(), 0);
     EXPECT_GT(net["recovery"]["downtime_s"].get<double>(), 0.0);
     const auto& p = net["packets"];
@@ -204,13 +209,14 @@ TEST(HilCli, AServerKilledMidRunIsStartedAgainFromItsState) {
 
 TEST(HilCli, CtrlCStopsEveryChild) {
     const fs::path out = temp_dir("pg-hil-sigint");
-    const pid_t hil = start_hil(out);
-    const auto kids = await_children(hil);
-    ASSERT_EQ(kids.size(), 4u);
-    kill(hil, SIGINT);
-    EXPECT_EQ(wait_exit(hil), 130);
+    const auto hil = start_hil(out);
+    const auto kids = await_children(*hil);
+    ASSERT_EQ(kids.size(), 4u) << hil->log();
+    hil->signal(SIGINT);
+    EXPECT_EQ(hil->await_exit(), 130);
     EXPECT_TRUE(all_gone(kids));
     fs::remove_all(out);
+    fs::remove(out.string() + ".log");
 }
 
 }  // namespace
@@ -223,7 +229,6 @@ namespace {
 // the grid process's engine, which applies the command and logs it.
 TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     const fs::path out = temp_dir("pg-hil-operator");
-    const std::uint16_t port = static_cast<std::uint16_t>(20000 + getpid() % 20000);
     // The operator's token, in a file only its owner reads (never on a command line).
     const fs::path token_file = out.string() + ".token";
     {
@@ -231,33 +236,32 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
         t << "op-token-5f3c9a1e7b2d\n";
     }
     fs::permissions(token_file, fs::perms::owner_read | fs::perms::owner_write);
-    const pid_t hil = fork();
-    if (hil == 0) {
-        const std::string scenario = kScenarios + "paper-mpc.toml";
-        execl(kCli.c_str(), kCli.c_str(), "hil", scenario.c_str(), "--speed", "20", "--out",
-              out.c_str(), "-q", "--server-port", std::to_string(port).c_str(),
-              "--operator-token-file", token_file.c_str(), "--set", "duration_s=300", "--set",
-              "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50",
-              static_cast<char*>(nullptr));
-        _exit(127);
-    }
+    ChildProcess hil(
+        {kCli, "hil", kScenarios + "paper-mpc.toml", "--speed", "20", "--out", out.string(),
+         "--operator-token-file", token_file.string(), "--set", "duration_s=300", "--set",
+         "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50"},
+        out.string() + ".log");
+    const auto server = await_server(hil);  // on a port hil picked
+    ASSERT_TRUE(server) << hil.log();
     const std::string step = R"({"command":"load_step","area":"int","delta_mw":-10})";
     HttpRequest post;
-    post.port = port;
+    post.port = server->port;
     post.method = "POST";
     post.target = "/api/control";
     post.body = step;
     post.bearer_token = "op-token-5f3c9a1e7b2d";
     HttpResponse res;
     // Until the grid process is connected the server answers 409 (or is not up yet).
-    for (int i = 0; i < 600 && res.status != 200; ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-        try {
-            res = http_request(post);
-        } catch (const std::exception&) {
-            res.status = 0;
-        }
-    }
+    testing::eventually(
+        [&] {
+            try {
+                res = http_request(post);
+            } catch (const std::exception&) {
+                res.status = 0;
+            }
+            return res.status == 200;
+        },
+        testing::kHangDeadlineS, 100);
     ASSERT_EQ(res.status, 200) << res.body;
     // D3 of docs/security.md: while the run goes on, no process's command line (which every
     // user of the host may read) holds the token.
@@ -274,7 +278,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     res = http_request(bad);
     EXPECT_EQ(res.status, 400);
     EXPECT_NE(res.body.find("ki_per_s"), std::string::npos);
-    ASSERT_EQ(wait_exit(hil), 0);
+    ASSERT_EQ(hil.await_exit(), 0) << hil.log();
     const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
     int applied = 0;
     for (const auto& e : summary["events"])
@@ -284,6 +288,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
     EXPECT_EQ(summary["realtime"]["speed"].get<double>(), 20.0);
     fs::remove_all(out);
     fs::remove(token_file);
+    fs::remove(out.string() + ".log");
 }
 
 }  // namespace

@@ -11,14 +11,15 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-#include <thread>
 
+#include "child_process.hpp"
+#include "closed_port.hpp"
+#include "packetgrid/net/ws_client.hpp"
 #include "test_support.hpp"
 
 namespace packetgrid::net {
@@ -36,8 +37,10 @@ const std::string kMpc = testing::scenario("paper-mpc.toml");
 // MPC solves are inside.
 const std::string kSmall =
     " --set duration_s=300 --set vpp[1].devices[0].count=1500 --set vpp[1].devices[1].count=100";
-// A port nothing listens on (the discard port, closed on the test machines).
-const std::string kNoBroker = "nats://127.0.0.1:9";
+// A broker that is not there: a port held bound and never listening (connections refused).
+std::string no_broker(const testing::ClosedPort& port) {
+    return "nats://" + port.address();
+}
 
 nlohmann::json summary_of(const fs::path& out) {
     return nlohmann::json::parse(slurp(out / "summary.json"));
@@ -120,36 +123,52 @@ pid_t descendant_matching(pid_t root, const std::string& pattern) {
     return 0;
 }
 
-// Runs `hil HIL_ARGS` (paper-mpc, kMedium) and, 2 s after the grid process runs, kills with
-// SIGKILL the one process `pgrep -f PATTERN` names; returns hil's log once it has ended
-// successfully (a failed assertion otherwise).
+// The aggregator's /api/state (the token and port from hil's log); null if unreadable.
+nlohmann::json aggregator_state(std::uint16_t port, const fs::path& token_file) {
+    HttpRequest r;
+    r.port = port;
+    const std::string token = slurp(token_file);
+    r.bearer_token = token.substr(0, token.find('\n'));
+    try {
+        const auto res = http_request(r);
+        if (res.status == 200) return nlohmann::json::parse(res.body, nullptr, false);
+    } catch (const std::exception&) {
+    }
+    return {};
+}
+
+// The step of kMedium's 600 at which a process is killed: a tenth of the run decided, the
+// rest to go (the restart, the rejoin and the steps after it).
+constexpr std::int64_t kKillAtStep = 60;
+
+// Runs `hil HIL_ARGS` (paper-mpc, kMedium) and, once the aggregator has decided kKillAtStep
+// steps, kills with SIGKILL the one process `pgrep -f PATTERN` names; returns hil's log once
+// it has ended successfully (a failed assertion otherwise).
 std::string run_hil_killing(const fs::path& dir,
                             const std::string& hil_args,
                             const std::string& pattern) {
-    const fs::path log = dir / "hil.log";
-    const pid_t hil = fork();
-    if (hil == 0) {
-        const std::string cmd = kCli + " hil " + kMpc + " --lockstep " + hil_args + " --out " +
-                                (dir / "hil").string() + kMedium + " 2>" + log.string();
-        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    bool running = false;
-    for (int i = 0; i < 1200 && !running; ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        running = slurp(log).find("grid process running") != std::string::npos;
-    }
-    EXPECT_TRUE(running) << slurp(log);
-    std::this_thread::sleep_for(std::chrono::seconds(2));
-    const pid_t victim = descendant_matching(hil, pattern);
+    testing::ChildProcess hil({"/bin/sh", "-c",
+                               "exec " + kCli + " hil " + kMpc + " --lockstep " + hil_args +
+                                   " --out " + (dir / "hil").string() + kMedium},
+                              dir / "hil.log");
+    const auto aggregator = hil.await_match(
+        R"(aggregator \(pid \d+\) on https?://[^ ]*:(\d+) .*operator token in (\S+))");
+    EXPECT_TRUE(aggregator) << hil.log();
+    if (!aggregator) return hil.log();
+    const auto port = static_cast<std::uint16_t>(std::stoi((*aggregator)[1]));
+    const fs::path token = (*aggregator)[2];
+    const bool mid_run = testing::eventually([&] {
+        const auto s = aggregator_state(port, token);
+        return s.is_object() && s["vpp"]["pem"]["counters"]["periods"] >= kKillAtStep;
+    });
+    EXPECT_TRUE(mid_run) << hil.log();
+    const pid_t victim = descendant_matching(hil.pid(), pattern);
     EXPECT_GT(victim, 0) << "no process of this hil matches " << pattern;
     if (victim > 0) {
         EXPECT_EQ(kill(victim, SIGKILL), 0);
     }
-    int hil_status = 0;
-    EXPECT_EQ(waitpid(hil, &hil_status, 0), hil);
-    EXPECT_TRUE(WIFEXITED(hil_status) && WEXITSTATUS(hil_status) == 0) << slurp(log);
-    return slurp(log);
+    EXPECT_EQ(hil.await_exit(900.0), 0) << hil.log();
+    return hil.log();
 }
 
 // grants = active + completed + opted out + lost: every packet a shard granted is accounted
@@ -258,18 +277,20 @@ TEST(ScaleOutCli, AnAggregatorKilledMidRunIsStartedAgainAndTakesUpTheShardsStep)
 }
 
 TEST(ScaleOutCli, RefusesBadShardArgumentsNamingWhat) {
+    const testing::ClosedPort closed;
+    const std::string down_broker = no_broker(closed);
     struct Case {
         std::string args, says;
     };
     const Case cases[] = {
-        {" vpp-server " + kMpc + " --lockstep --shard 2/2 --nats " + kNoBroker,
+        {" vpp-server " + kMpc + " --lockstep --shard 2/2 --nats " + down_broker,
          "the shard index must be in [0, 1]"},
-        {" vpp-server " + kMpc + " --lockstep --shard 1 --nats " + kNoBroker, "is not I/N"},
-        {" vpp-server " + kMpc + " --lockstep --shard 0/0 --nats " + kNoBroker,
+        {" vpp-server " + kMpc + " --lockstep --shard 1 --nats " + down_broker, "is not I/N"},
+        {" vpp-server " + kMpc + " --lockstep --shard 0/0 --nats " + down_broker,
          "the shard count must be in [1, 1024]"},
         {" vpp-server " + kMpc + " --lockstep --shard 0/2", "needs --nats"},
-        {" vpp-server " + kMpc + " --shard 0/2 --nats " + kNoBroker, "lockstep only"},
-        {" aggregator " + kMpc + " --shards 0 --nats " + kNoBroker, "--shards 0"},
+        {" vpp-server " + kMpc + " --shard 0/2 --nats " + down_broker, "lockstep only"},
+        {" aggregator " + kMpc + " --shards 0 --nats " + down_broker, "--shards 0"},
         {" hil " + kMpc + " --shards 2 --out /nonexistent/x", "lockstep only"},
         {" hil " + kMpc + " --lockstep --shards 2 --transport mqtt --nats-cluster 3 --out /x",
          "single NATS node"},
@@ -287,21 +308,23 @@ TEST(ScaleOutCli, RefusesBadShardArgumentsNamingWhat) {
 // A broker that is not there: each process says which URL it could not reach and exits 1;
 // hil leaves no output folder behind.
 TEST(ScaleOutCli, ABrokerThatIsDownAtStartIsAClearErrorAndNoOutputs) {
+    const testing::ClosedPort closed;
+    const std::string down_broker = no_broker(closed);
     for (const std::string& args :
-         {" vpp-server " + kMpc + " --lockstep --port 0 --shard 0/2 --nats " + kNoBroker,
-          " aggregator " + kMpc + " --port 0 --shards 2 --nats " + kNoBroker + kSmall}) {
+         {" vpp-server " + kMpc + " --lockstep --port 0 --shard 0/2 --nats " + down_broker,
+          " aggregator " + kMpc + " --port 0 --shards 2 --nats " + down_broker + kSmall}) {
         int status = 0;
         const std::string out = run_capture(kCli + args, &status);
         EXPECT_EQ(status, 1) << args << "\n" << out;
-        EXPECT_NE(out.find(kNoBroker), std::string::npos) << args << "\n" << out;
+        EXPECT_NE(out.find(down_broker), std::string::npos) << args << "\n" << out;
     }
     const fs::path dir = temp_dir("pg-scale-out-nobroker");
     int status = 0;
     const std::string out = run_capture(kCli + " hil " + kMpc + " --lockstep --shards 2 --nats " +
-                                            kNoBroker + " --out " + dir.string() + " -q" + kSmall,
+                                            down_broker + " --out " + dir.string() + " -q" + kSmall,
                                         &status);
     EXPECT_NE(status, 0) << out;
-    EXPECT_NE(out.find(kNoBroker), std::string::npos) << out;
+    EXPECT_NE(out.find(down_broker), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir));
 }
 

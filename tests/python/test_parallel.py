@@ -1,41 +1,63 @@
 """Runs in Python threads go in parallel: the GIL is released while the engine runs.
 
-CTest runs this file on its own (RUN_SERIAL): it compares wall times, so nothing else may
-share the machine's cores with it.
+Checked by what another Python thread does meanwhile, never by wall times: how much two runs
+in two threads gain over one depends on the machine and what else it runs, and is measured by
+bench/python_bench.py --parallel.
 """
 
-import os
 import threading
-import time
-
-import pytest
 
 import packetgrid
 from conftest import SOURCE_DIR
 
-SHORT = {"duration_s": 1800}  # about 2.5 s a run on one thread
+SCENARIO = SOURCE_DIR / "scenarios" / "paper-agc.toml"
+SHORT = {"duration_s": 1800}
 
 
-@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
-def test_two_runs_in_two_threads_take_less_than_1_6_times_one():
-    sc = packetgrid.load_scenario(SOURCE_DIR / "scenarios" / "paper-agc.toml", set=SHORT)
-    packetgrid.run(sc, threads=1)  # warm the caches and the page cache
-    start = time.perf_counter()
+def test_another_thread_runs_python_while_the_engine_runs(capfd):
+    """A run in a worker thread writes its progress on stderr; the main thread reads the
+    first line (the burn-in starting, seconds before the run ends) as it comes and stops the
+    run with its token. Were the GIL held for the run, the main thread could do neither
+    before the run had ended, and the run would finish."""
+    sc = packetgrid.load_scenario(SCENARIO)
+    token = packetgrid.StopToken()
+    outcome = []
+
+    def go():
+        try:
+            packetgrid.run(sc, threads=1, progress=True, stop=token)
+            outcome.append("finished")
+        except KeyboardInterrupt:
+            outcome.append("stopped")
+
+    worker = threading.Thread(target=go)
+    worker.start()
+    seen = ""
+    while "burn-in of vpp" not in seen and worker.is_alive():
+        seen += capfd.readouterr().err
+        worker.join(0.01)  # the poll's period
+    token.set()
+    worker.join()
+    seen += capfd.readouterr().err
+    assert "burn-in of vpp" in seen
+    assert outcome == ["stopped"], seen
+
+
+def test_two_runs_in_two_threads_give_what_one_gives():
+    sc = packetgrid.load_scenario(SCENARIO, set=SHORT)
     one = packetgrid.run(sc, threads=1)
-    single_s = time.perf_counter() - start
     results = [None, None]
 
     def go(i):
         results[i] = packetgrid.run(sc, threads=1)
 
     threads = [threading.Thread(target=go, args=(i,)) for i in range(2)]
-    start = time.perf_counter()
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    pair_s = time.perf_counter() - start
-    # Serialized by a held GIL the pair would take 2x; in parallel about 1x plus the memory
-    # bandwidth the two share. 1.6x is the issue's bar.
-    assert pair_s < 1.6 * single_s, f"two runs {pair_s:.2f} s, one {single_s:.2f} s"
     assert results[0].summary["vpp"] == results[1].summary["vpp"] == one.summary["vpp"]
+    assert results[0].timeseries.keys() == one.timeseries.keys()
+    for name, values in one.timeseries.items():
+        assert (results[0].timeseries[name] == values).all(), name
+        assert (results[1].timeseries[name] == values).all(), name
