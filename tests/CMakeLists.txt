@@ -40,6 +40,8 @@ packetgrid_test(pem_fleet_tests LABEL integration SOURCES pem/cohort_fleet_test.
 packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
     LIBS packetgrid::grid)
+packetgrid_test(grid_cli_tests LABEL integration SOURCES grid/case_synth_cli_test.cpp
+    LIBS packetgrid::grid)
 packetgrid_test(phasor_tests LABEL unit
     SOURCES phasor/psse_input_test.cpp phasor/transient_validation_test.cpp phasor/ac_grid_test.cpp
     LIBS packetgrid::phasor packetgrid::sim)
@@ -65,6 +67,9 @@ target_compile_definitions(paper_demo_tests PRIVATE PACKETGRID_SOURCE_DIR="${PRO
 add_dependencies(paper_demo_tests packetgrid)
 add_test(NAME PaperDemo.AllChecks COMMAND paper_demo_tests)
 set_tests_properties(PaperDemo.AllChecks PROPERTIES LABELS integration)
+# The report module's figures through gnuplot (a subprocess, hence not `unit`).
+packetgrid_test(report_tests LABEL integration SOURCES report/report_test.cpp
+    LIBS packetgrid::report packetgrid::sim)
 packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp LIBS packetgrid::core)
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
