@@ -19,3 +19,7 @@ add_executable(vpp_load vpp_load.cpp)
 target_link_libraries(vpp_load PRIVATE packetgrid::net Boost::headers Threads::Threads CLI11::CLI11 fmt::fmt packetgrid_warnings)
 add_executable(protocol_bench protocol_bench.cpp)
 target_link_libraries(protocol_bench PRIVATE packetgrid::net benchmark::benchmark packetgrid_warnings)
+# The dashboard's live stream rate (a CLI: a server in-process and one viewer's stream).
+add_executable(ui_stream_rate ui_stream_rate.cpp)
+target_link_libraries(ui_stream_rate PRIVATE packetgrid::net nlohmann_json::nlohmann_json fmt::fmt
+                      packetgrid_warnings)

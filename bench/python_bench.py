@@ -5,8 +5,13 @@
    (the CLI's process wall time, start-up and file writing included), alternated.
 2. packetgrid.Fleet.step() on 9,500 water heaters and 500 batteries against fleet_bench's
    BM_FleetVppStep10k (the same fleet, one hour of steps after a 15-minute burn-in).
+3. With --parallel: two runs in two Python threads against one run, and against two CLI
+   processes side by side (what the machine itself allows two runs at once): the GIL is
+   released if the threads' pair costs what the processes' pair costs. Also the time from
+   Ctrl-C (SIGINT) to KeyboardInterrupt in a run.
+   (These were timed tests once; tests/python checks the same by observation only.)
 
-    PYTHONPATH=build/python /usr/bin/python3 bench/python_bench.py [--reps 5]
+    PYTHONPATH=build/python /usr/bin/python3 bench/python_bench.py [--reps 5] [--parallel]
 Results go in docs/benchmarks.md.
 """
 
@@ -14,9 +19,12 @@ import argparse
 import json
 import os
 import pathlib
+import signal
 import statistics
 import subprocess
+import sys
 import tempfile
+import threading
 import time
 
 import packetgrid
@@ -89,12 +97,80 @@ def fleet_overhead(pairs, threads, steps=1800):
           f"fastest against fastest {min(py) / min(cpp):.3f}")
 
 
+def pair_of_threads_s(sc):
+    threads = [threading.Thread(target=packetgrid.run, args=(sc,), kwargs={"threads": 1})
+               for _ in range(2)]
+    start = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return time.perf_counter() - start
+
+
+def pair_of_processes_s(tmp):
+    cmd = [BIN / "packetgrid", "run", ROOT / "scenarios" / "paper-agc.toml", "--set",
+           "duration_s=1800", "--quiet", "--no-figures", "--threads", "1"]
+    start = time.perf_counter()
+    procs = [subprocess.Popen([*cmd, "--out", f"{tmp}/p{i}"]) for i in range(2)]
+    for p in procs:
+        p.wait()
+    return time.perf_counter() - start
+
+
+def parallel_runs(reps):
+    """One run, two in two threads, two CLI processes side by side: paper-agc, 30 minutes."""
+    sc = packetgrid.load_scenario(ROOT / "scenarios" / "paper-agc.toml", set={"duration_s": 1800})
+    packetgrid.run(sc, threads=1)  # warm the caches and the page cache
+    one, threads, procs = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(reps):
+            start = time.perf_counter()
+            packetgrid.run(sc, threads=1)
+            one.append(time.perf_counter() - start)
+            threads.append(pair_of_threads_s(sc))
+            procs.append(pair_of_processes_s(tmp))
+    o, t, p = (statistics.median(x) for x in (one, threads, procs))
+    print(f"paper-agc 30 min, 1 thread, {reps} reps (medians): one run {o:.3f} s; two in two "
+          f"threads {t:.3f} s ({t / o:.2f}x one); two CLI processes {p:.3f} s ({p / o:.2f}x "
+          f"one); threads against processes {t / p:.2f}")
+
+
+def interrupt_latency(reps):
+    """SIGINT once a run's burn-in has started, to the KeyboardInterrupt, in a child."""
+    code = ("import packetgrid, sys, time\n"
+            f"sc = packetgrid.load_scenario({str(ROOT / 'scenarios' / 'paper-agc.toml')!r})\n"
+            "try:\n"
+            "    packetgrid.run(sc, threads=1, progress=True)\n"
+            "except KeyboardInterrupt:\n"
+            "    print(time.monotonic(), flush=True)\n")
+    took = []
+    for _ in range(reps):
+        p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+        for line in p.stderr:
+            if "burn-in of vpp" in line:
+                break
+        sent = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        out, _ = p.communicate()
+        took.append(float(out.strip()) - sent)
+    print(f"Ctrl-C to KeyboardInterrupt in a run, {reps} reps: median "
+          f"{1e3 * statistics.median(took):.0f} ms (max {1e3 * max(took):.0f} ms)")
+
+
 def main():
     a = argparse.ArgumentParser(description=__doc__)
     a.add_argument("--reps", type=int, default=5)
+    a.add_argument("--parallel", action="store_true",
+                   help="only the parallel runs and the Ctrl-C latency")
     args = a.parse_args()
     print(f"packetgrid {packetgrid.__version__}, {os.cpu_count()} cores, "
           f"{time.strftime('%Y-%m-%d %H:%M')}")
+    if args.parallel:
+        parallel_runs(args.reps)
+        interrupt_latency(args.reps)
+        return
     run_overhead(args.reps, threads=2)
     print(f"Fleet.step() on one battery (the call itself): {call_overhead():.2f} us")
     for threads in (1, 2):
