@@ -17,8 +17,9 @@ namespace {
 NatsOptions options_for(int port) {
     NatsOptions o;
     o.url = testing::nats_url(port);
-    o.connect_timeout_s = 1.0;
+    o.connect_timeout_s = testing::kNatsDeadlineS;
     o.reconnect_wait_s = 0.05;
+    o.max_reconnects = -1;  // a server restarted on a busy machine may take a while
     return o;
 }
 
@@ -26,13 +27,13 @@ TEST(NatsConnection, DeliversPublishedMessagesToSubscribersInOrder) {
     testing::NatsServer server;
     NatsConnection a(options_for(server.port())), b(options_for(server.port()));
     b.subscribe("pg.v1.test.>");
-    b.flush(2.0);  // the subscription reaches the server before a publishes
+    b.flush(testing::kNatsDeadlineS);  // the subscription reaches the server before a publishes
     for (int i = 0; i < 100; ++i)
         a.publish("pg.v1.test." + std::to_string(i % 3), std::to_string(i));
-    a.flush(2.0);
+    a.flush(testing::kNatsDeadlineS);
     BrokerMessage m;
     for (int i = 0; i < 100; ++i) {
-        ASSERT_TRUE(b.wait(&m, 2.0)) << i;
+        ASSERT_TRUE(b.wait(&m, testing::kNatsDeadlineS)) << i;
         EXPECT_EQ(m.subject, "pg.v1.test." + std::to_string(i % 3));
         EXPECT_EQ(m.payload, std::to_string(i));  // one publisher: its order is kept
     }
@@ -58,7 +59,7 @@ TEST(NatsConnection, ReconnectsWhenItsServerComesBack) {
     testing::NatsServer server;
     NatsConnection a(options_for(server.port())), b(options_for(server.port()));
     b.subscribe("pg.v1.again");
-    b.flush(2.0);
+    b.flush(testing::kNatsDeadlineS);
     server.stop();
     // The client sees its server go when the socket closes: poll for it.
     EXPECT_TRUE(packetgrid::testing::eventually([&] { return !a.connected(); }));
@@ -84,7 +85,7 @@ TEST(NatsConnection, FailsOverWhenOneNodeOfAThreeNodeClusterDies) {
     NatsOptions on3 = options_for(n3.port());
     NatsConnection publisher(o), subscriber(on3);
     subscriber.subscribe("pg.v1.cluster");
-    subscriber.flush(2.0);
+    subscriber.flush(testing::kNatsDeadlineS);
     // Routes form asynchronously: publish until the first message crosses the cluster.
     BrokerMessage m;
     ASSERT_TRUE(packetgrid::testing::eventually([&] {

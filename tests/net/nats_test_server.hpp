@@ -24,6 +24,10 @@ inline std::string nats_server_binary() {
     return "nats-server";
 }
 
+// What a NATS test waits at most for a flush, a message or a connection: it only bounds a
+// hang (each takes milliseconds), so it is generous enough for a busy machine.
+constexpr double kNatsDeadlineS = 30.0;
+
 inline std::string nats_url(int port) {
     return "nats://127.0.0.1:" + std::to_string(port);
 }

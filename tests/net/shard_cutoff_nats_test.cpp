@@ -25,7 +25,7 @@ NatsOptions options() {
 template <class Parse, class Message>
 void take(NatsConnection& c, Parse parse, Message* out) {
     BrokerMessage m;
-    ASSERT_TRUE(c.wait(&m, 5.0)) << "no message";
+    ASSERT_TRUE(c.wait(&m, testing::kNatsDeadlineS)) << "no message";
     std::string why;
     ASSERT_TRUE(parse(m.payload, out, &why)) << why << ": " << m.payload;
 }
@@ -45,9 +45,9 @@ std::vector<bool> decide_over_nats(const pem::CutoffRule& rule,
     for (int s = 0; s < shards; ++s) {
         shard.push_back(std::make_unique<NatsConnection>(options()));
         shard.back()->subscribe("pg.v1.pem.agg.>");
-        shard.back()->flush(2.0);
+        shard.back()->flush(testing::kNatsDeadlineS);
     }
-    aggregator.flush(2.0);
+    aggregator.flush(testing::kNatsDeadlineS);
     for (int s = 0; s < shards; ++s) {
         ShardReport r;
         r.vpp = "pem";
