@@ -100,11 +100,13 @@ TEST(HilCli, LockstepOverTheAcGridGivesTheInProcessRunsOutputs) {
 
 // A paced hil run of paper-agc in the background, its log beside `out`.
 std::unique_ptr<ChildProcess> start_hil(const fs::path& out) {
-    return std::make_unique<ChildProcess>(
+    auto hil = std::make_unique<ChildProcess>(
         std::vector<std::string>{kCli, "hil", kScenarios + "paper-agc.toml", "--speed", "20",
                                  "--out", out.string(), "--set", "vpp[1].devices[0].count=500",
                                  "--set", "vpp[1].devices[1].count=50"},
         out.string() + ".log");
+    hil->stop_with(SIGTERM);  // hil stops its children on it; SIGKILL would orphan them
+    return hil;
 }
 
 // hil's four children once the last of them, the grid process, runs (hil says so once each
@@ -182,6 +184,7 @@ TEST(HilCli, AServerKilledMidRunIsStartedAgainFromItsState) {
                       token.string(), "--set", "duration_s=900", "--set",
                       "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50"},
                      dir / "hil.log");
+    hil.stop_with(SIGTERM);
     const auto server = await_server(hil);
     ASSERT_TRUE(server) << hil.log();
     ASSERT_TRUE(hil.await_match("grid process running")) << hil.log();
@@ -241,6 +244,7 @@ TEST(HilCli, OperatorCommandsReachTheGridProcess) {
          "--operator-token-file", token_file.string(), "--set", "duration_s=300", "--set",
          "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50"},
         out.string() + ".log");
+    hil.stop_with(SIGTERM);
     const auto server = await_server(hil);  // on a port hil picked
     ASSERT_TRUE(server) << hil.log();
     const std::string step = R"({"command":"load_step","area":"int","delta_mw":-10})";

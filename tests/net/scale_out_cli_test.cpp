@@ -151,6 +151,7 @@ std::string run_hil_killing(const fs::path& dir,
                                "exec " + kCli + " hil " + kMpc + " --lockstep " + hil_args +
                                    " --out " + (dir / "hil").string() + kMedium},
                               dir / "hil.log");
+    hil.stop_with(SIGTERM);  // hil stops its children on it; SIGKILL would orphan them
     const auto aggregator = hil.await_match(
         R"(aggregator \(pid \d+\) on https?://[^ ]*:(\d+) .*operator token in (\S+))");
     EXPECT_TRUE(aggregator) << hil.log();

@@ -35,10 +35,13 @@ ChildProcess::ChildProcess(std::vector<std::string> argv,
 }
 
 ChildProcess::~ChildProcess() {
-    if (running()) {
-        kill(pid_, SIGKILL);
-        waitpid(pid_, nullptr, 0);
+    if (!running()) return;
+    if (stop_signal_ != SIGKILL) {
+        kill(pid_, stop_signal_);
+        if (eventually([&] { return !running(); }, stop_deadline_s_, 50)) return;
     }
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
 }
 
 std::string ChildProcess::log() const {

@@ -2,11 +2,13 @@
 #pragma once
 // A process a test starts (the CLI, nats-server), its stdout and stderr in a log file that
 // the test reads to learn what the process is doing: the port it listens on, the moment it
-// is ready. Killed (SIGKILL) and reaped when the object goes, so a failed assertion never
-// leaves one behind.
+// is ready. Stopped and reaped when the object goes, so a failed assertion never leaves one
+// behind: with SIGKILL (a crash), or first with the signal stop_with() names, for a process
+// that stops children of its own on it (hil).
 
 #include <sys/types.h>
 
+#include <csignal>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -42,6 +44,12 @@ class ChildProcess {
     /// True while the process has not exited (reaps it when it has).
     bool running();
     void signal(int sig) const;
+    /// When the object goes: `sig` first, then SIGKILL if the process has not exited within
+    /// `deadline_s`.
+    void stop_with(int sig, double deadline_s = 30.0) {
+        stop_signal_ = sig;
+        stop_deadline_s_ = deadline_s;
+    }
     /// Its exit status (128 + N if signal N ended it) once it exits; -1 if it is still
     /// running at the deadline, when it is killed.
     int await_exit(double deadline_s = kHangDeadlineS);
@@ -50,6 +58,8 @@ class ChildProcess {
     std::filesystem::path log_;
     pid_t pid_ = -1;
     std::optional<int> status_;
+    int stop_signal_ = SIGKILL;
+    double stop_deadline_s_ = 0.0;
 };
 
 /// The pids of `parent`'s children.
