@@ -4,7 +4,8 @@
 include(GoogleTest)
 
 # Shared helpers: the source tree, the CLI, scratch folders, the shared test cases.
-add_library(packetgrid_test_support STATIC support/test_support.cpp)
+add_library(packetgrid_test_support STATIC support/test_support.cpp support/polling.cpp
+            support/child_process.cpp support/closed_port.cpp)
 target_include_directories(packetgrid_test_support PUBLIC support)
 target_link_libraries(packetgrid_test_support PUBLIC GTest::gtest PRIVATE packetgrid_warnings)
 target_compile_definitions(packetgrid_test_support PRIVATE
@@ -17,7 +18,9 @@ function(packetgrid_test name)
     target_link_libraries(${name} PRIVATE ${T_LIBS} packetgrid_test_support GTest::gtest_main
                                           packetgrid_warnings)
     target_compile_definitions(${name} PRIVATE PACKETGRID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-    gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} DISCOVERY_TIMEOUT 60)
+    # TIMEOUT bounds a hang (CTest's default is days): far above any test's time under the
+    # sanitizers on two busy cores, far below CI's 90 minutes.
+    gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} TIMEOUT 1500 DISCOVERY_TIMEOUT 60)
     if(T_LABEL STREQUAL "integration")
         add_dependencies(${name} packetgrid)
     endif()
@@ -38,6 +41,8 @@ packetgrid_test(pem_fleet_tests LABEL integration SOURCES pem/cohort_fleet_test.
     LIBS packetgrid::pem)
 packetgrid_test(grid_tests LABEL unit
     SOURCES grid/matpower_reader_test.cpp grid/power_flow_test.cpp grid/dynamics_test.cpp
+    LIBS packetgrid::grid)
+packetgrid_test(grid_cli_tests LABEL integration SOURCES grid/case_synth_cli_test.cpp
     LIBS packetgrid::grid)
 packetgrid_test(phasor_tests LABEL unit
     SOURCES phasor/psse_input_test.cpp phasor/transient_validation_test.cpp phasor/ac_grid_test.cpp
@@ -65,6 +70,9 @@ target_compile_definitions(paper_demo_tests PRIVATE PACKETGRID_SOURCE_DIR="${PRO
 add_dependencies(paper_demo_tests packetgrid)
 add_test(NAME PaperDemo.AllChecks COMMAND paper_demo_tests)
 set_tests_properties(PaperDemo.AllChecks PROPERTIES LABELS integration)
+# The report module's figures through gnuplot (a subprocess, hence not `unit`).
+packetgrid_test(report_tests LABEL integration SOURCES report/report_test.cpp
+    LIBS packetgrid::report packetgrid::sim)
 packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp docs/layers_test.cpp
     LIBS packetgrid::core)
 packetgrid_test(net_tests LABEL unit
@@ -94,19 +102,15 @@ set_tests_properties(Install.FindPackageFromTheInstallTree PROPERTIES LABELS int
     TIMEOUT 600)
 
 # The Python front (python/, docs/python.md) with Debian's python3-pytest, against the CLI it
-# must agree with. The parallel-runs test compares wall times, so it runs alone.
+# must agree with. No test in it times anything (what parallel runs gain is measured by
+# bench/python_bench.py), so it shares the machine with the other tests.
 if(PACKETGRID_BUILD_PYTHON)
     set(packetgrid_pytest ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider)
     set(packetgrid_python_env "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
         "PACKETGRID_CLI=$<TARGET_FILE:packetgrid>")
-    add_test(NAME Python.Front
-        COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python
-                --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_parallel.py)
-    add_test(NAME Python.ParallelRuns
-        COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_parallel.py)
-    set_tests_properties(Python.Front Python.ParallelRuns PROPERTIES LABELS integration
+    add_test(NAME Python.Front COMMAND ${packetgrid_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(Python.Front PROPERTIES LABELS integration
         TIMEOUT 900 ENVIRONMENT "${packetgrid_python_env}")
-    set_tests_properties(Python.ParallelRuns PROPERTIES RUN_SERIAL TRUE)
 endif()
 
 # The operator's dashboard in Debian's Chromium, driven by playwright-core from web/ (npm ci):

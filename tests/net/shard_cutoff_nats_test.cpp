@@ -13,18 +13,19 @@
 namespace packetgrid::net {
 namespace {
 
-constexpr int kPort = 24311;
+// The test's server, on a port it picked.
+int g_port = 0;
 
 NatsOptions options() {
     NatsOptions o;
-    o.url = testing::nats_url(kPort);
+    o.url = testing::nats_url(g_port);
     return o;
 }
 
 template <class Parse, class Message>
 void take(NatsConnection& c, Parse parse, Message* out) {
     BrokerMessage m;
-    ASSERT_TRUE(c.wait(&m, 5.0)) << "no message";
+    ASSERT_TRUE(c.wait(&m, testing::kNatsDeadlineS)) << "no message";
     std::string why;
     ASSERT_TRUE(parse(m.payload, out, &why)) << why << ": " << m.payload;
 }
@@ -44,9 +45,9 @@ std::vector<bool> decide_over_nats(const pem::CutoffRule& rule,
     for (int s = 0; s < shards; ++s) {
         shard.push_back(std::make_unique<NatsConnection>(options()));
         shard.back()->subscribe("pg.v1.pem.agg.>");
-        shard.back()->flush(2.0);
+        shard.back()->flush(testing::kNatsDeadlineS);
     }
-    aggregator.flush(2.0);
+    aggregator.flush(testing::kNatsDeadlineS);
     for (int s = 0; s < shards; ++s) {
         ShardReport r;
         r.vpp = "pem";
@@ -103,7 +104,8 @@ std::vector<bool> decide_over_nats(const pem::CutoffRule& rule,
 }
 
 TEST(ShardCutoffOverNats, GrantsWhatOneCoordinatorGrantsForOneTwoAndFourShards) {
-    testing::NatsServer server(kPort);
+    testing::NatsServer server;
+    g_port = server.port();
     std::vector<pem::PacketRequest> requests;
     for (std::uint32_t d = 0; d < 4000; ++d)
         requests.push_back({d * 3 + 1, d % 4 == 0 ? -5.0f : 4.5f});

@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/report/figures.hpp"
 
+#include <pthread.h>
 #include <sys/wait.h>
 
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <sstream>
 #include <type_traits>
 
@@ -22,15 +25,49 @@ std::string quoted(const std::string& s) {
     return out + "'";
 }
 
-bool run_gnuplot(const std::string& script, std::string* error) {
-    std::FILE* p = popen("gnuplot 2>&1", "w");
-    if (p == nullptr) {
-        if (error) *error = "cannot start gnuplot";
-        return false;
+// A gnuplot that exits before reading its whole script (missing, or dying at start) turns
+// the script's write into a write to a closed pipe, and SIGPIPE would kill the caller (the
+// CLI does not ignore it). Blocked in this thread while the script is written, the write
+// fails with EPIPE instead; a signal left pending is taken before the mask is restored, so
+// it is never delivered later (the thread-safe way, signal(7)).
+class SigpipeBlocked {
+  public:
+    SigpipeBlocked() {
+        sigemptyset(&pipe_);
+        sigaddset(&pipe_, SIGPIPE);
+        pthread_sigmask(SIG_BLOCK, &pipe_, &saved_);
     }
-    std::fwrite(script.data(), 1, script.size(), p);
-    const int status = pclose(p);
+    ~SigpipeBlocked() {
+        const timespec now = {0, 0};
+        while (sigtimedwait(&pipe_, nullptr, &now) > 0) {
+        }
+        pthread_sigmask(SIG_SETMASK, &saved_, nullptr);
+    }
+    SigpipeBlocked(const SigpipeBlocked&) = delete;
+    SigpipeBlocked& operator=(const SigpipeBlocked&) = delete;
+
+  private:
+    sigset_t pipe_ = {};
+    sigset_t saved_ = {};
+};
+
+// Runs the script; on any failure the half-drawn (often empty) PNG is removed, so a run's
+// output never holds a figure that failed beside the warning that says so.
+bool run_gnuplot(const std::string& script, const std::filesystem::path& png, std::string* error) {
+    int status = -1;
+    {
+        const SigpipeBlocked blocked;
+        std::FILE* p = popen("gnuplot 2>&1", "w");
+        if (p == nullptr) {
+            if (error) *error = "cannot start gnuplot";
+            return false;
+        }
+        std::fwrite(script.data(), 1, script.size(), p);
+        status = pclose(p);
+    }
     if (status != 0) {
+        std::error_code ignored;
+        std::filesystem::remove(png, ignored);
         if (error)
             *error = "gnuplot failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
         return false;
@@ -65,7 +102,7 @@ bool write_vpp_tracking_figure(const std::filesystem::path& csv,
       << "plot " << quoted(csv.string()) << " using ($1/60):(column('" << c << "soc'))"
       << " with lines lw 2 lc rgb '#2ca02c' title 'SoC (S / capacity)'\n"
       << "unset multiplot\n";
-    return run_gnuplot(s.str(), error);
+    return run_gnuplot(s.str(), png, error);
 }
 
 bool write_tds_figure(const std::filesystem::path& csv,
@@ -109,7 +146,7 @@ bool write_tds_figure(const std::filesystem::path& csv,
       << "set ylabel 'voltage (pu)'\nset xlabel 'time (s)'\n"
       << lines(data, buses, [](int b) { return "column('bus_" + std::to_string(b) + "_vm_pu')"; })
       << "unset multiplot\n";
-    return run_gnuplot(s.str(), error);
+    return run_gnuplot(s.str(), png, error);
 }
 
 bool write_class_power_figure(const std::filesystem::path& csv,
@@ -131,7 +168,7 @@ bool write_class_power_figure(const std::filesystem::path& csv,
           << vpp << "_" << classes[i] << "_p_mw')) with lines lw 1.5 lc rgb '" << kColours[i % 4]
           << "' title " << quoted(classes[i]) << (i + 1 < classes.size() ? ", " : "\n");
     }
-    return run_gnuplot(s.str(), error);
+    return run_gnuplot(s.str(), png, error);
 }
 
 }  // namespace packetgrid::report
@@ -177,7 +214,7 @@ bool write_paper_panels_figure(const std::filesystem::path& csv,
       << "plot " << f << " using ($1/60):" << col("f_coi_hz")
       << " with lines lw 1 lc rgb '#9467bd' title 'centre of inertia'\n"
       << "unset multiplot\n";
-    return run_gnuplot(s.str(), error);
+    return run_gnuplot(s.str(), png, error);
 }
 
 bool write_comparison_figure(const std::vector<ComparedRun>& runs,
@@ -220,7 +257,7 @@ bool write_comparison_figure(const std::vector<ComparedRun>& runs,
     panel("machine '" + p.machine + "': output", "P (MW)", "gen_" + p.machine + "_p_mw", "");
     panel("generators' mean frequency", "frequency (Hz)", "f_coi_hz", "");
     s << "unset multiplot\n";
-    return run_gnuplot(s.str(), error);
+    return run_gnuplot(s.str(), png, error);
 }
 
 }  // namespace packetgrid::report
