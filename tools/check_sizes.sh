@@ -2,7 +2,8 @@
 # The size limits of the code (docs/design.md, "Code"): no function in src/, apps/ or
 # python/bindings/ longer than 120 lines unless a line starting "// size-exception:" sits
 # within the three lines above its first line, and no source file longer than 700 lines
-# unless one of its lines starts "// size-exception:". Function extents come from
+# unless one of its first 20 lines starts "// size-exception:" (a function's marker further
+# down does not excuse its file). Function extents come from
 # universal-ctags (start line to end line, both included; lambdas count with the function
 # that holds them). Prints the longest functions and files, every exception and why, and
 # exits 1 when a limit is broken.
@@ -43,7 +44,7 @@ echo "longest source files (lines):"
 echo "$sources" | xargs wc -l | grep -v ' total$' | sort -rn | awk 'NR <= 5' | sed 's/^/  /'
 while read -r lines file; do
     ((lines > MAX_FILE_LINES)) || continue
-    why=$(grep -m1 '^// size-exception:' "$file" || true)
+    why=$(head -n 20 "$file" | grep -m1 '^// size-exception:' || true)
     if [[ -n "$why" ]]; then
         echo "exception: $file ($lines lines):${why#*size-exception:}"
     else

@@ -11,16 +11,18 @@ import sys
 from pathlib import Path
 
 # The only values that may differ between two runs of one scenario and seed. Of a sharded
-# run's aggregator: its step times, and the broker's traffic and address (a free port), which
-# hold the messages sent again each second while a step waits: late and duplicate ones among
-# them, as many as the wall clock makes.
+# run's aggregator: its step times; what it took in from the broker, which holds the shards'
+# reports sent again each second while a step waits (late and duplicate ones among them, as
+# many as the wall clock makes); and the broker's address (a free port). What it sent (its
+# states and cutoffs, messages_out and bytes_out) is compared.
 WALL_CLOCK = {
     ("wall_s",), ("burn_in_wall_s",), ("mpc", "solve_ms_median"), ("mpc", "solve_ms_max"),
     ("net", "wall_s"), ("net", "request_to_grant_p50_ms"), ("net", "request_to_grant_p99_ms"),
     ("net", "server_decision_p50_ms"), ("net", "server_decision_p99_ms"),
     ("net", "aggregator", "step_completion_p50_ms"), ("net", "aggregator", "step_completion_p99_ms"),
     ("net", "aggregator", "broker_late"), ("net", "aggregator", "broker_duplicates"),
-    ("net", "aggregator", "broker"),
+    ("net", "aggregator", "broker", "messages_in"), ("net", "aggregator", "broker", "bytes_in"),
+    ("net", "aggregator", "broker", "url"),
 }
 
 

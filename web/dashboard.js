@@ -300,9 +300,9 @@ function showVppTable(vpps) {
   const head = t.insertRow();
   cell(head, "");
   for (const n of names) cell(head, n);
-  const value = (x) => typeof x === "number" && !Number.isInteger(x) ? fixed(x, 3) : String(x);
   const rows = fields.hub.map((f) => [f.unit ? `${f.doc} (${f.unit})` : f.doc, f.key,
-                                      (h) => value(h[f.key])]);
+                                      (h) => f.decimals ? fixed(h[f.key], f.decimals)
+                                                        : String(h[f.key])]);
   rows.push(["requests (1/s)", "request_rate", (h, n) => fixed(rates.get(n).requestRate, 1)],
             ["grants (1/s)", "grant_rate", (h, n) => fixed(rates.get(n).grantRate, 1)]);
   for (const [label, key, f] of rows) {

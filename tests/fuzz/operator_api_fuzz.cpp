@@ -54,6 +54,25 @@ std::string_view next_part(std::string_view* rest) {
     return part;
 }
 
+// What any reply of the API must be, whatever the request.
+void check_reply(const net::detail::HttpRequestView& r, const net::detail::HttpReply& reply) {
+    // Only a sign-in sets a session, and never with the token in it.
+    if (!reply.set_cookie.empty())
+        PG_FUZZ_CHECK(
+            r.target == "/api/session" && reply.set_cookie.find("HttpOnly") != std::string::npos,
+            "a session cookie from the sign-in only, HttpOnly");
+    PG_FUZZ_CHECK(reply.status >= 200 && reply.status < 600, "an HTTP status");
+    // JSON, but for the dashboard's files, which only a GET of their own paths gets.
+    if (reply.content_type == "application/json") {
+        PG_FUZZ_CHECK(!nlohmann::json::parse(reply.body, nullptr, false).is_discarded(),
+                      "the reply is JSON");
+    } else {
+        const auto name = net::detail::web_file_name(r.target);
+        PG_FUZZ_CHECK(r.method == "GET" && name && reply.body == net::detail::web_file(*name, {}),
+                      "a file only for its own path");
+    }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -76,22 +95,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FakeServer server;
     // A session to find: the fuzzer's cookie names it only by chance, or as the corpus does.
     server.logins().open(net::Role::kOperator, "op");
-    const net::detail::HttpReply reply = net::detail::handle_api(server, r);
-    // Only a sign-in sets a session, and never with the token in it.
-    if (!reply.set_cookie.empty())
-        PG_FUZZ_CHECK(
-            r.target == "/api/session" && reply.set_cookie.find("HttpOnly") != std::string::npos,
-            "a session cookie from the sign-in only, HttpOnly");
-    PG_FUZZ_CHECK(reply.status >= 200 && reply.status < 600, "an HTTP status");
-    // JSON, but for the dashboard's files, which only a GET of their own paths gets.
-    if (reply.content_type == "application/json") {
-        PG_FUZZ_CHECK(!nlohmann::json::parse(reply.body, nullptr, false).is_discarded(),
-                      "the reply is JSON");
-    } else {
-        const auto name = net::detail::web_file_name(r.target);
-        PG_FUZZ_CHECK(r.method == "GET" && name && reply.body == net::detail::web_file(*name, {}),
-                      "a file only for its own path");
-    }
+    const std::optional<net::detail::HttpReply> answered = net::detail::handle_api(server, r);
+    // Nothing for a route not the API's (the router's 404 then says nothing of the request).
+    if (answered) check_reply(r, *answered);
     std::string vpp, why;
     double p = 0.0;
     if (net::detail::parse_reference_body(r.body, &vpp, &p, &why))

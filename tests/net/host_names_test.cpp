@@ -20,6 +20,7 @@
 #include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/grid_link.hpp"
 #include "packetgrid/net/vpp_server.hpp"
+#include "polling.hpp"
 #include "test_ca.hpp"
 #include "test_support.hpp"
 
@@ -96,7 +97,9 @@ std::string load_generator(const NamedServer& s) {
     EXPECT_TRUE(fs::exists(vpp_load)) << vpp_load << " (bench/) is built with the tests";
     return vpp_load.string() + " --host localhost --port " + std::to_string(s.server->port()) +
            " --tls-ca " + s.ca.cert.string() + " --tokens " + s.tokens.string() +
-           " --mode per-device --connections 2 --rate 0 --seconds 1";
+           // Its connections get a 2 s head start, its clock then runs 3 s: a margin a busy
+           // machine's TLS handshakes of two connections do not use up.
+           " --mode per-device --connections 2 --rate 0 --seconds 3";
 }
 
 GridLinkOptions grid_link_to(const Endpoint& e) {
@@ -146,9 +149,7 @@ TEST(HostNames, TheEmulatorTheGridLinkTheBridgeAndTheLoadGeneratorConnectByName)
     bridge_port = 0;
     std::thread bridge(
         [&] { run_bridge(b, stop, [](std::uint16_t port) { bridge_port = port; }); });
-    for (int i = 0; i < 1000 && bridge_port == 0; ++i)
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));  // polls: bounded by 10 s
-    ASSERT_NE(bridge_port, 0);
+    ASSERT_TRUE(testing::eventually([] { return bridge_port != 0; }));
     Endpoint plain;
     plain.port = bridge_port;  // the grid process speaks plaintext to the bridge beside it
     {

@@ -4,6 +4,7 @@
 // lists: every field, each read back exactly, with the flags the list gives it.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -76,8 +77,16 @@ TEST(ReportFields, TheDashboardsDescriptionListsEveryFieldWithItsFlags) {
     EXPECT_EQ(d["report"].size(), i);
     // A VPP's fields as /api/state shows them, and the hub's counters, are described too.
     std::set<std::string> hub;
-    for (const auto& f : d["hub"]) hub.insert(f["key"].get<std::string>());
+    std::map<std::string, int> decimals;
+    for (const auto& f : d["hub"]) {
+        hub.insert(f["key"].get<std::string>());
+        decimals[f["key"].get<std::string>()] = f["decimals"].get<int>();
+    }
     EXPECT_TRUE(hub.count("p_mw") && hub.count("soc") && hub.count("devices_online"));
+    // Counts as they are, quantities (a power that is exactly 0 too) to three decimals.
+    EXPECT_EQ(decimals["p_mw"], 3);
+    EXPECT_EQ(decimals["soc"], 3);
+    EXPECT_EQ(decimals["devices_online"], 0);
     EXPECT_GT(d["counters"].size(), 10u);
 }
 

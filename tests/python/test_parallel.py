@@ -12,6 +12,10 @@ from conftest import SOURCE_DIR
 
 SCENARIO = SOURCE_DIR / "scenarios" / "paper-agc.toml"
 SHORT = {"duration_s": 1800}
+# Ten times the scenario's 75 minutes: the run the main thread stops lasts tens of seconds
+# unstopped, far longer than a busy machine keeps a thread from running (a pass stops it
+# seconds in, during the burn-in).
+LONG = {"duration_s": 45000}
 
 
 def test_another_thread_runs_python_while_the_engine_runs(capfd):
@@ -19,7 +23,7 @@ def test_another_thread_runs_python_while_the_engine_runs(capfd):
     first line (the burn-in starting, seconds before the run ends) as it comes and stops the
     run with its token. Were the GIL held for the run, the main thread could do neither
     before the run had ended, and the run would finish."""
-    sc = packetgrid.load_scenario(SCENARIO)
+    sc = packetgrid.load_scenario(SCENARIO, set=LONG)
     token = packetgrid.StopToken()
     outcome = []
 

@@ -214,6 +214,9 @@ class Relay : public std::enable_shared_from_this<Relay<Up>> {
     void fail(beast::error_code ec) {
         if (closed_) return;
         closed_ = true;
+        // A connection to the server still being made (a name lookup has no socket to
+        // close) is dropped when it completes, not handshaken and read from.
+        ++generation_;
         if (ec != websocket::error::closed && ec != asio::error::eof &&
             ec != asio::error::operation_aborted)
             ++counters_.failures;

@@ -62,8 +62,11 @@ std::string device_up_topic(const std::string& vpp, int shard, const std::string
 std::string device_down_topic(const std::string& vpp, int shard, const std::string& client) {
     return fmt::format("pg/v1/{}/dev/{}/{}/down", vpp, shard, client);
 }
+std::string device_up_subject(const std::string& vpp, int shard, const std::string& client) {
+    return fmt::format("pg.v1.{}.dev.{}.{}.up", vpp, shard, client);
+}
 std::string device_up_wildcard(const std::string& vpp, int shard) {
-    return fmt::format("pg.v1.{}.dev.{}.*.up", vpp, shard);
+    return device_up_subject(vpp, shard, "*");
 }
 std::string device_down_subject(std::string_view up_subject) {
     std::string down(up_subject.substr(0, up_subject.size() - std::string_view("up").size()));

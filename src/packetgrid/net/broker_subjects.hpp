@@ -28,6 +28,9 @@ std::string shard_wildcard(const std::string& vpp);
 /// a link that batches many (a token: letters, digits, '_', '-').
 std::string device_up_topic(const std::string& vpp, int shard, const std::string& client);
 std::string device_down_topic(const std::string& vpp, int shard, const std::string& client);
+/// The subject the broker's MQTT listener maps `device_up_topic` to (what a NATS client
+/// publishes a link's frames on).
+std::string device_up_subject(const std::string& vpp, int shard, const std::string& client);
 /// What a shard subscribes to for its devices' links: every `up` subject of its own.
 std::string device_up_wildcard(const std::string& vpp, int shard);
 /// The subject a link's replies go to, given the subject its frames came on.

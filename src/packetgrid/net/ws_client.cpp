@@ -113,7 +113,7 @@ void WsClient::connect(const Endpoint& server, const std::string& target, double
                                       });
         },
         im.ws);
-    // Each stage has its own timeout; this one bounds a name lookup that hangs.
+    // Each stage has its own timeout (the connector's); this one is a safety net.
     if (!run_until(im.ioc, done, 3.0 * timeout_s, im.socket()))
         throw core::IoError(fmt::format("{}: connect timed out", im.where));
     if (!outcome) throw core::IoError(fmt::format("{}: {}", im.where, outcome.message()));

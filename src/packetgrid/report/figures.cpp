@@ -54,25 +54,28 @@ class SigpipeBlocked {
 // Runs the script; on any failure the half-drawn (often empty) PNG is removed, so a run's
 // output never holds a figure that failed beside the warning that says so.
 bool run_gnuplot(const std::string& script, const std::filesystem::path& png, std::string* error) {
+    // Started before SIGPIPE is blocked: gnuplot inherits our signal mask, not the block.
+    std::FILE* p = popen("gnuplot 2>&1", "w");
+    if (p == nullptr) {
+        if (error) *error = "cannot start gnuplot";
+        return false;
+    }
+    bool written = false;
     int status = -1;
     {
         const SigpipeBlocked blocked;
-        std::FILE* p = popen("gnuplot 2>&1", "w");
-        if (p == nullptr) {
-            if (error) *error = "cannot start gnuplot";
-            return false;
-        }
-        std::fwrite(script.data(), 1, script.size(), p);
+        written =
+            std::fwrite(script.data(), 1, script.size(), p) == script.size() && std::fflush(p) == 0;
         status = pclose(p);
     }
-    if (status != 0) {
-        std::error_code ignored;
-        std::filesystem::remove(png, ignored);
-        if (error)
-            *error = "gnuplot failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
-        return false;
-    }
-    return true;
+    if (status == 0 && written) return true;
+    std::error_code ignored;
+    std::filesystem::remove(png, ignored);
+    if (error)
+        *error = status != 0
+                     ? "gnuplot failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")"
+                     : std::string("gnuplot stopped reading its script");
+    return false;
 }
 
 }  // namespace

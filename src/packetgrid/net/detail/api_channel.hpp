@@ -40,7 +40,8 @@ class ApiChannel final : public Channel, public OperatorApi {
   public:
     explicit ApiChannel(ApiChannelParts parts) : parts_(std::move(parts)) {}
 
-    /// Every plain HTTP request (an unknown route is a 404 of its own).
+    /// The operator's routes and the dashboard's files; any other request is not this
+    /// channel's.
     std::optional<HttpReply> http(const HttpRequestView& r) override {
         return handle_api(*this, r);
     }

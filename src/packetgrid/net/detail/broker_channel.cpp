@@ -11,18 +11,26 @@ namespace packetgrid::net::detail {
 
 // A device link through the broker as the devices' channel sees it: a session whose frames
 // are published on the link's down subject. Closing it only marks it: the channel forgets
-// the link once the frame being handled is done.
+// the link once the frame being handled is done, or, for a close that comes later (a reply
+// the durable state held), when `closing` runs.
 class BrokerChannel::LinkSession final : public Session {
   public:
-    LinkSession(NatsConnection& broker, std::string down, SessionId id)
-        : broker_(broker), down_(std::move(down)), id_(id) {}
+    LinkSession(NatsConnection& broker,
+                std::string down,
+                SessionId id,
+                std::function<void(SessionId)> closing)
+        : broker_(broker), down_(std::move(down)), id_(id), closing_(std::move(closing)) {}
     SessionId id() const override { return id_; }
     void send_now(std::string frame, bool then_close) override {
         broker_.publish(down_, frame);
-        closed_ |= then_close;
+        if (then_close) close();
     }
-    void close() override { closed_ = true; }
-    void close_too_big(const char*) override { closed_ = true; }
+    void close() override {
+        if (closed_) return;
+        closed_ = true;
+        closing_(id_);
+    }
+    void close_too_big(const char*) override { close(); }
     std::size_t queued_bytes() const override { return 0; }  // the broker client queues
     bool closed() const { return closed_; }
 
@@ -30,6 +38,7 @@ class BrokerChannel::LinkSession final : public Session {
     NatsConnection& broker_;
     std::string down_;
     SessionId id_;
+    std::function<void(SessionId)> closing_;
     bool closed_ = false;
 };
 
@@ -81,8 +90,13 @@ void BrokerChannel::on_device_frame(const BrokerMessage& m) {
     auto it = links_.find(m.subject);
     if (it == links_.end()) {
         Link link;
+        // A close after this frame is handled (the durable state held the reply) forgets
+        // the link then: a stranger's subjects never pile up.
+        auto closing = [this, subject = m.subject](SessionId id) {
+            asio::post(*parts_.ioc, [this, subject, id] { forget(subject, id); });
+        };
         link.session = std::make_shared<LinkSession>(*broker_, device_down_subject(m.subject),
-                                                     parts_.next_session_id());
+                                                     parts_.next_session_id(), closing);
         link.peer = parts_.devices->make_peer();
         link.peer->opened(link.session);
         ++counters_.device_links;
@@ -91,13 +105,18 @@ void BrokerChannel::on_device_frame(const BrokerMessage& m) {
     ++counters_.device_frames;
     Link& link = it->second;
     link.peer->frame(*link.session, m.payload);
-    if (static_cast<const LinkSession&>(*link.session).closed()) {
+    if (static_cast<const LinkSession&>(*link.session).closed())
         // A stranger (or a revoked device): forgotten, as a closed connection is.
-        const SessionId id = link.session->id();
-        const std::unique_ptr<Peer> peer = std::move(link.peer);
-        links_.erase(it);
-        peer->closed(id);
-    }
+        forget(m.subject, link.session->id());
+}
+
+void BrokerChannel::forget(const std::string& subject, SessionId id) {
+    const auto it = links_.find(subject);
+    // Already forgotten, or the subject's link is a newer one.
+    if (it == links_.end() || it->second.session->id() != id) return;
+    const std::unique_ptr<Peer> peer = std::move(it->second.peer);
+    links_.erase(it);
+    peer->closed(id);
 }
 
 void BrokerChannel::on_message(const BrokerMessage& m) {

@@ -42,8 +42,9 @@ struct BrokerChannelParts {
 
 struct BrokerChannelCounters {
     /// Messages for no hub of this server (another VPP's subject, or not one of ours);
-    /// device links seen through the broker, and the frames they carried.
-    std::int64_t unrouted = 0, device_links = 0, device_frames = 0;
+    /// device links seen through the broker, and the frames they carried; the links held
+    /// now (a refused one is forgotten once its reply is out).
+    std::int64_t unrouted = 0, device_links = 0, device_frames = 0, device_links_open = 0;
 };
 
 class BrokerChannel final : public Channel {
@@ -59,7 +60,11 @@ class BrokerChannel final : public Channel {
     /// The hubs' messages for the broker.
     void drain() override;
 
-    const BrokerChannelCounters& counters() const { return counters_; }
+    BrokerChannelCounters counters() const {
+        BrokerChannelCounters c = counters_;
+        c.device_links_open = static_cast<std::int64_t>(links_.size());
+        return c;
+    }
     /// The "broker" section of /api/state.
     void describe(nlohmann::ordered_json& out) const;
 
@@ -71,6 +76,7 @@ class BrokerChannel final : public Channel {
     };
     void on_message(const BrokerMessage& m);
     void on_device_frame(const BrokerMessage& m);
+    void forget(const std::string& subject, SessionId id);
 
     BrokerChannelParts parts_;
     BrokerChannelCounters counters_;

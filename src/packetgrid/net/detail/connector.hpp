@@ -28,7 +28,9 @@ struct ConnectOutcome {
 using ConnectHandler = std::function<void(const ConnectOutcome&)>;
 
 /// Opens `stream` to `server` (whose `tls` must be false): resolves its host, connects to
-/// the first address that answers and turns Nagle off; each stage bounded by `timeout_s`.
+/// the first address that answers and turns Nagle off; each stage bounded by `timeout_s`
+/// (a lookup still running then is abandoned, its answer dropped: its thread ends within the
+/// system resolver's own timeouts, and the stream's io_context waits for it on destruction).
 /// `done` runs on the stream's executor. The stream's own timeout is off afterwards.
 void async_connect(beast::tcp_stream& stream,
                    const Endpoint& server,

@@ -150,7 +150,7 @@ bool same_origin(const OperatorApi& api, const HttpRequestView& r) {
            r.origin.substr(0, scheme.size()) == scheme && r.origin.substr(scheme.size()) == r.host;
 }
 
-HttpReply handle_api(OperatorApi& api, const HttpRequestView& r) {
+std::optional<HttpReply> handle_api(OperatorApi& api, const HttpRequestView& r) {
     try {
         const bool get = r.method == "GET", post = r.method == "POST";
         if (get && r.target == "/healthz") return {200, "{\"ok\":true}\n"};
@@ -172,8 +172,7 @@ HttpReply handle_api(OperatorApi& api, const HttpRequestView& r) {
             if (auto refused = refuse_unless(api, r, Role::kOperator)) return *refused;
             return post_reference(api, r);
         }
-        // The route is not echoed: it is the client's input, and need not even be text.
-        return error(404, "no such route");
+        return std::nullopt;
     } catch (const std::exception&) {
         return error(500, "internal error");
     }

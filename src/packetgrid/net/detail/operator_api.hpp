@@ -46,7 +46,9 @@ class OperatorApi {
     virtual bool serves_tls() const = 0;
 };
 
-HttpReply handle_api(OperatorApi& api, const HttpRequestView& request);
+/// The reply to one of the operator's routes, or nothing for a route that is not one (the
+/// router then offers it to the next channel, and answers 404 if none takes it).
+std::optional<HttpReply> handle_api(OperatorApi& api, const HttpRequestView& request);
 
 /// Who makes a request: the role of its bearer token or, without one, of its session
 /// cookie (renewing the session); `by_session` when it was the cookie.

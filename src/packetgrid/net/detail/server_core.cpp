@@ -93,6 +93,9 @@ ServerCore::ServerCore(const VppServerOptions& o, const std::vector<const pem::C
 
 ServerCore::~ServerCore() {
     if (broker_) broker_->close();
+    // Before any member goes: a session a handler still owns reports to the listener and
+    // its channel's peer as it is destroyed.
+    ioc_.destroy_pending_handlers();
 }
 
 // The channels of the part this server plays: devices unless it is an aggregator, the grid

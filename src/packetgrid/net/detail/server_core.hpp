@@ -24,6 +24,15 @@
 
 namespace packetgrid::net::detail {
 
+/// An io_context whose handlers not yet run (and the sessions and peers they own) can be
+/// destroyed on demand, as its destructor would (Asio's execution_context::shutdown): the
+/// server does so while the listener and the channels those sessions report to still exist.
+class ServerIoContext : public asio::io_context {
+  public:
+    using asio::io_context::io_context;
+    void destroy_pending_handlers() { shutdown(); }
+};
+
 class ServerCore final : public Router {
   public:
     /// Throws core::ConfigError for invalid options, core::IoError for unusable TLS or
@@ -63,7 +72,7 @@ class ServerCore final : public Router {
     void schedule_credential_check();
 
     VppServerOptions options_;
-    asio::io_context ioc_{1};
+    ServerIoContext ioc_{1};
     ServerClock clock_;
     std::optional<ssl::context> tls_;
     std::unique_ptr<CredentialStore> credential_store_;

@@ -62,7 +62,8 @@ nlohmann::ordered_json server_json(const ServerCounterParts& p) {
             {"handler_exceptions", l.handler_exceptions},
             {"state_commits", p.ledger ? p.ledger->commits() : 0},
             {"broker_unrouted", b.unrouted},
-            {"broker_device_links", b.device_links}};
+            {"broker_device_links", b.device_links},
+            {"broker_device_links_open", b.device_links_open}};
 }
 
 }  // namespace packetgrid::net::detail
