@@ -149,7 +149,7 @@ TEST(HostNames, TheEmulatorTheGridLinkTheBridgeAndTheLoadGeneratorConnectByName)
     bridge_port = 0;
     std::thread bridge(
         [&] { run_bridge(b, stop, [](std::uint16_t port) { bridge_port = port; }); });
-    ASSERT_TRUE(testing::eventually([] { return bridge_port != 0; }));
+    ASSERT_TRUE(packetgrid::testing::eventually([] { return bridge_port != 0; }));
     Endpoint plain;
     plain.port = bridge_port;  // the grid process speaks plaintext to the bridge beside it
     {

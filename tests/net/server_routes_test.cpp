@@ -22,6 +22,7 @@ namespace packetgrid::net {
 namespace {
 
 using testing::kTimeout;
+using testing::NatsServer;
 
 VppServerOptions server_options() {
     VppServerOptions o;
@@ -117,7 +118,7 @@ TEST(ServerRoutes, AnAggregatorRefusesDevicesAndAShardTheGridSideAtTheUpgrade) {
 // links held come back to none (before, a link closed that late stayed held for ever).
 TEST(ServerRoutes, BrokerLinksARefusalClosedAreForgottenAfterTheDurableStateHeldIt) {
     NatsServer nats;
-    const auto dir = testing::temp_dir("pg-routes-durable");
+    const auto dir = packetgrid::testing::temp_dir("pg-routes-durable");
     std::filesystem::create_directories(dir);
     VppServerOptions s = server_options();
     s.role = HubRole::kShard;
@@ -145,10 +146,10 @@ TEST(ServerRoutes, BrokerLinksARefusalClosedAreForgottenAfterTheDurableStateHeld
     // Every link hears its refusal.
     int refused = 0;
     BrokerMessage m;
-    while (refused < kLinks && stranger.wait(&m, testing::kHangDeadlineS)) ++refused;
+    while (refused < kLinks && stranger.wait(&m, packetgrid::testing::kHangDeadlineS)) ++refused;
     EXPECT_EQ(refused, kLinks);
     auto server_block = [&] { return nlohmann::json::parse(shard.state_json())["server"]; };
-    EXPECT_TRUE(testing::eventually([&] {
+    EXPECT_TRUE(packetgrid::testing::eventually([&] {
         const auto b = server_block();
         return b["broker_device_links"] == kLinks && b["broker_device_links_open"] == 0;
     })) << server_block().dump();

@@ -59,9 +59,9 @@ void async_connect(beast::tcp_stream& stream,
         [&stream, lookup, timeout_s](beast::error_code ec, tcp::resolver::results_type addresses) {
             if (!lookup->done) return;  // the deadline came first
             lookup->deadline.cancel();
-            ConnectHandler done = std::exchange(lookup->done, {});
-            if (ec) return done({ec, "cannot resolve"});
-            connect_to(stream, addresses, timeout_s, std::move(done));
+            ConnectHandler finish = std::exchange(lookup->done, {});
+            if (ec) return finish({ec, "cannot resolve"});
+            connect_to(stream, addresses, timeout_s, std::move(finish));
         });
 }
 

@@ -153,16 +153,16 @@ bool same_origin(const OperatorApi& api, const HttpRequestView& r) {
 std::optional<HttpReply> handle_api(OperatorApi& api, const HttpRequestView& r) {
     try {
         const bool get = r.method == "GET", post = r.method == "POST";
-        if (get && r.target == "/healthz") return {200, "{\"ok\":true}\n"};
+        if (get && r.target == "/healthz") return HttpReply{200, "{\"ok\":true}\n"};
         // The dashboard's page and assets: public (the page signs in to read anything).
         if (get)
             if (const auto name = web_file_name(r.target))
                 if (auto file = api.web_file(*name))
-                    return {200, std::move(*file), web_content_type(*name)};
+                    return HttpReply{200, std::move(*file), web_content_type(*name)};
         if (r.target == "/api/session") return session_route(api, r);
         if (get && r.target == "/api/state") {
             if (auto refused = refuse_unless(api, r, Role::kViewer)) return *refused;
-            return {200, api.state_json()};
+            return HttpReply{200, api.state_json()};
         }
         if (post && r.target == "/api/control") {
             if (auto refused = refuse_unless(api, r, Role::kOperator)) return *refused;
