@@ -2,7 +2,8 @@
 # The sanitizer and fuzzing pass (docs/security.md, "Fuzzing and sanitizers"): a clang build
 # with AddressSanitizer, UndefinedBehaviorSanitizer (any finding aborts) and libFuzzer
 # coverage; the unit tests under the sanitizers; then each parser's fuzzer for
-# FUZZ_SECONDS (default 60) from its seed corpus in tests/fuzz/corpus, two at a time.
+# FUZZ_SECONDS (default 60) from its seed corpus in tests/fuzz/corpus (and its dictionary,
+# tests/fuzz/<target>.dict, if there is one), two at a time.
 # A finding leaves its input in $BUILD/fuzz-findings and fails the script; add the input to
 # the target's corpus folder once fixed, so every later run replays it.
 set -euo pipefail
@@ -42,7 +43,9 @@ run_fuzzer() {
     local seeds=("tests/fuzz/corpus/$t")
     [[ $t == scenario ]] && seeds+=(scenarios)
     [[ $t == matpower ]] && seeds+=(data/cases)
-    if "$BUILD/bin/${t}_fuzz" -max_total_time="$FUZZ_SECONDS" -rss_limit_mb=2048 \
+    local dict=()
+    [[ -f tests/fuzz/$t.dict ]] && dict=(-dict="tests/fuzz/$t.dict")
+    if "$BUILD/bin/${t}_fuzz" "${dict[@]}" -max_total_time="$FUZZ_SECONDS" -rss_limit_mb=2048 \
         -timeout=10 -print_final_stats=1 -artifact_prefix="$findings/${t}-" \
         "$work/$t" "${seeds[@]}" >"$work/$t.log" 2>&1; then
         local done_line

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <string>
 
 #include "packetgrid/core/errors.hpp"
@@ -46,6 +47,36 @@ pg::net::Role role_named(const std::string& name) {
     return r;
 }
 
+// `devices add --kind K --rating-kw R --capacity-kwh C`: what the devices are enrolled as,
+// which their hellos may not exceed; none if no --kind is given.
+std::optional<pg::net::DeviceEnrollment> enrollment_of(const CredentialArgs& a) {
+    if (a.kind.empty()) {
+        if (a.rating_kw != 0.0 || a.capacity_kwh >= 0.0)
+            throw pg::core::ConfigError("--rating-kw and --capacity-kwh need --kind");
+        return std::nullopt;
+    }
+    pg::net::DeviceEnrollment e;
+    bool known = false;
+    std::string kinds;
+    for (int k = 0; k < pg::net::kDeviceKindCount; ++k) {
+        const auto kind = static_cast<pg::net::DeviceKind>(k);
+        kinds += fmt::format("{}{}", k ? ", " : "", pg::net::to_string(kind));
+        if (a.kind == pg::net::to_string(kind)) e.kind = kind, known = true;
+    }
+    if (!known)
+        throw pg::core::ConfigError(fmt::format("--kind '{}' is not one of {}", a.kind, kinds));
+    // The protocol's own bounds on a hello (docs/protocol.md).
+    if (!(a.rating_kw >= 1e-3 && a.rating_kw <= 1e4))
+        throw pg::core::ConfigError(
+            fmt::format("--rating-kw {} must be in [0.001, 10000] (with --kind)", a.rating_kw));
+    if (!(a.capacity_kwh >= 0.0 && a.capacity_kwh <= 1e5))
+        throw pg::core::ConfigError(
+            fmt::format("--capacity-kwh {} must be in [0, 100000] (with --kind)", a.capacity_kwh));
+    e.rating_kw = a.rating_kw;
+    e.e_cap_j = a.capacity_kwh * 3.6e6;
+    return e;
+}
+
 }  // namespace
 
 void add_credential_commands(CLI::App& app, CredentialArgs& a) {
@@ -62,6 +93,14 @@ void add_credential_commands(CLI::App& app, CredentialArgs& a) {
     }
     for (auto* c : {add, revoke})
         c->add_option("--ids", a.ids, "A device id or a range first-last")->required();
+    add->add_option("--kind", a.kind,
+                    "Enroll the devices as this kind (water_heater, battery, heat_pump, "
+                    "ev_charger): a hello claiming another is refused");
+    add->add_option("--rating-kw", a.rating_kw,
+                    "With --kind: the packet power a hello may claim at most, kW");
+    add->add_option("--capacity-kwh", a.capacity_kwh,
+                    "With --kind: the stored energy at the band ceiling a hello may claim at "
+                    "most, kWh");
     add->add_option("--tokens-out", a.tokens_out,
                     "Write 'id token' lines to this file (0600) instead of the standard output");
 
@@ -88,7 +127,9 @@ int run_credential_command(const CredentialArgs& a) {
     pg::net::CredentialStore store(a.db);
     if (*a.devices_add) {
         const auto [first, last] = id_range(a.ids);
-        const auto tokens = store.add_devices(a.vpp, first, last);
+        const auto enrolled = enrollment_of(a);
+        const auto tokens =
+            store.add_devices(a.vpp, first, last, [&](std::uint32_t) { return enrolled; });
         if (!a.tokens_out.empty()) {
             pg::net::write_token_file(a.tokens_out, tokens);
             fmt::print(stderr, "{} device credentials for '{}' in {} (tokens in {})\n",
@@ -102,7 +143,11 @@ int run_credential_command(const CredentialArgs& a) {
                    a.vpp);
     } else if (*a.devices_list) {
         for (const auto& r : store.list_devices(a.vpp))
-            fmt::print("{} {} {} {}\n", r.vpp, r.id, r.revoked ? "revoked" : "active", r.created);
+            fmt::print("{} {} {} {}{}\n", r.vpp, r.id, r.revoked ? "revoked" : "active", r.created,
+                       r.enrolled
+                           ? fmt::format(" {} {} kW {} kWh", pg::net::to_string(r.enrolled->kind),
+                                         r.enrolled->rating_kw, r.enrolled->e_cap_j / 3.6e6)
+                           : std::string());
     } else if (*a.operators_add) {
         fmt::print("{}\n", store.add_principal(a.name, role_named(a.role)));
     } else if (*a.operators_revoke) {

@@ -24,14 +24,19 @@
 #include <thread>
 
 #include "cli_options.hpp"
+#include "hil_broker.hpp"
 #include "hil_figures.hpp"
 #include "net_commands.hpp"
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/core/thread_pool.hpp"
+#include "packetgrid/hil/broker_config.hpp"
 #include "packetgrid/hil/server_layout.hpp"
 #include "packetgrid/net/bridge.hpp"
 #include "packetgrid/net/credentials.hpp"
+#include "packetgrid/net/emulator.hpp"
 #include "packetgrid/net/loopback_ports.hpp"
 #include "packetgrid/net/ws_client.hpp"
+#include "packetgrid/sim/engine.hpp"
 #include "packetgrid/sim/scenario.hpp"
 #include "supervisor.hpp"
 #include "throwaway_tls.hpp"
@@ -215,6 +220,10 @@ class HilRun {
     void wait_server_ready(double timeout_s);
     void restart_server(const Child& died);
     bool is_nats_node(const Child& c) const { return c.name.starts_with("nats-"); }
+    std::vector<std::string> broker_env(std::size_t user) const;
+    static void append(std::vector<std::string>& v, const std::vector<std::string>& more) {
+        v.insert(v.end(), more.begin(), more.end());
+    }
     // A shard that died, started again (a few times at most: one that cannot start fails
     // the run). Meanwhile the aggregator closes each step without it at the deadline (its
     // last report standing in, its requests denied); back, it takes up the step its
@@ -262,6 +271,8 @@ class HilRun {
     std::string nats_url_;
     int nats_restarts_ = 0, shard_restarts_ = 0;
     std::uint16_t mqtt_port_ = 0;  // the NATS node's MQTT listener (--transport mqtt)
+    std::vector<std::pair<std::uint32_t, std::string>> mqtt_device_tokens_;
+    std::vector<pg::hil::BrokerUser> broker_users_;  // aggregator, shard 0..N-1, devices
     std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
@@ -330,9 +341,16 @@ void HilRun::make_credentials() {
     credential_file_ = dir_ / "credentials.db";
     device_tokens_ = dir_ / "device.tokens";
     pg::net::CredentialStore store(credential_file_);
+    // Each enrolled as what it is, so that a hello claiming more is refused.
+    pg::core::ThreadPool pool(0);
+    const auto enrolled = pg::net::fleet_enrollments(
+        fleet_.vpp, pg::sim::vpp_seed(sc_.seed, pg::hil::fleet_vpp_index(sc_, "")), &pool);
     const auto tokens = store.add_devices(
-        fleet_.name, 0, static_cast<std::uint32_t>(std::max<std::int64_t>(devices_ - 1, 0)));
+        fleet_.name, 0, static_cast<std::uint32_t>(std::max<std::int64_t>(devices_ - 1, 0)),
+        [&](std::uint32_t d) { return std::optional(enrolled.at(d)); });
     pg::net::write_token_file(device_tokens_, tokens);
+    // Over MQTT the broker checks each device's credential too (docs/security.md).
+    if (a_.transport == "mqtt") mqtt_device_tokens_ = tokens;
 }
 
 void HilRun::wait_server_ready(double timeout_s) {
@@ -358,52 +376,41 @@ std::string nats_server_binary() {
         "hil: --shards needs nats-server (Debian package nats-server; tools/install-deps.sh)");
 }
 
-// A NATS server, or a cluster of three on loopback, each node its own process.
+// A NATS server, or a cluster of three on loopback, each node its own process, with a user
+// per process and per MQTT device, each allowed its own subjects only (hil_broker.hpp).
 void HilRun::start_broker() {
+    pg::hil::BrokerUsersSpec spec;
+    for (const auto& h : pg::hil::hub_options(sc_)) spec.vpps.push_back(h.vpp);
+    spec.shards = a_.shards;
+    spec.mqtt_devices = mqtt_device_tokens_;
+    broker_users_ = pg::hil::sharded_vpp_users(spec);
     if (!a_.nats_url.empty()) {
+        // A deployment's broker: its users are the deployment's, from this environment.
         nats_url_ = a_.nats_url;
+        broker_users_.clear();
         return;
     }
-    const std::string bin = nats_server_binary();
-    const int n = a_.nats_cluster;
-    std::vector<std::uint16_t> ports, routes;
-    for (int i = 0; i < n; ++i)
-        ports.push_back(pg::net::free_loopback_port()),
-            routes.push_back(pg::net::free_loopback_port());
-    for (int i = 0; i < n; ++i) {
-        std::vector<std::string> args = {bin, "-a", "127.0.0.1", "-p", std::to_string(ports[i])};
-        if (a_.transport == "mqtt") {
-            // The MQTT listener needs JetStream and a server name: a config file.
-            mqtt_port_ = pg::net::free_loopback_port();
-            const fs::path conf = dir_ / "nats.conf";
-            std::ofstream f(conf);
-            f << fmt::format(
-                "server_name: packetgrid_hil\njetstream {{ store_dir: \"{}\" }}\n"
-                "mqtt {{ listen: \"127.0.0.1:{}\" }}\n",
-                (dir_ / "jetstream").string(), mqtt_port_);
-            if (!f) throw pg::core::IoError("hil: cannot write " + conf.string());
-            args.insert(args.end(), {"-c", conf.string()});
-        }
-        if (n > 1) {
-            std::string others;
-            for (int j = 0; j < n; ++j)
-                if (j != i)
-                    others +=
-                        fmt::format("{}nats://127.0.0.1:{}", others.empty() ? "" : ",", routes[j]);
-            args.insert(args.end(),
-                        {"--cluster_name", "packetgrid", "--cluster",
-                         fmt::format("nats://127.0.0.1:{}", routes[i]), "--routes", others});
-        }
-        sup_.start(fmt::format("nats-{}", i), args);
-        nats_url_ += fmt::format("{}nats://127.0.0.1:{}", i ? "," : "", ports[i]);
-    }
-    for (int i = 0; i < n; ++i)
+    const LocalBroker b = plan_local_broker(
+        dir_, nats_server_binary(), {a_.nats_cluster, a_.transport == "mqtt", broker_users_});
+    for (std::size_t i = 0; i < b.node_commands.size(); ++i)
+        sup_.start(fmt::format("nats-{}", i), b.node_commands[i]);
+    nats_url_ = b.url;
+    mqtt_port_ = b.mqtt_port;
+    for (const std::uint16_t port : b.client_ports)
         wait_ready(sup_, g_stop, "the NATS server", 30.0, [&] {
-            return pg::net::loopback_port_accepts(ports[i]) &&
+            return pg::net::loopback_port_accepts(port) &&
                    (mqtt_port_ == 0 || pg::net::loopback_port_accepts(mqtt_port_));
         });
-    say(fmt::format("nats-server: {} node(s) at {}{}", n, nats_url_,
-                    mqtt_port_ ? fmt::format(", MQTT on 127.0.0.1:{}", mqtt_port_) : ""));
+    say(fmt::format("nats-server: {} node(s) at {}{}, {} users", b.client_ports.size(), nats_url_,
+                    mqtt_port_ ? fmt::format(", MQTT on 127.0.0.1:{}", mqtt_port_) : "",
+                    broker_users_.size()));
+}
+
+// The broker identity of the aggregator (0) or shard i (1 + i); none with a deployment's
+// broker, whose processes take theirs from hil's environment.
+std::vector<std::string> HilRun::broker_env(std::size_t user) const {
+    return user < broker_users_.size() ? broker_identity_env(broker_users_[user])
+                                       : std::vector<std::string>{};
 }
 
 void HilRun::start_server() {
@@ -419,10 +426,11 @@ void HilRun::start_server() {
     else
         args.insert(args.end(), {"--speed", fmt::format("{}", a_.speed)});
     if (!a_.state.empty()) args.insert(args.end(), {"--state", a_.state});
-    server_child_ = &sup_.start(sharded ? "aggregator" : "vpp-server", with_sets(args),
-                                {env_entry(pg::net::Role::kOperator, operator_token_),
-                                 env_entry(pg::net::Role::kViewer, viewer_token_),
-                                 env_entry(pg::net::Role::kGrid, grid_token_)});
+    std::vector<std::string> env = {env_entry(pg::net::Role::kOperator, operator_token_),
+                                    env_entry(pg::net::Role::kViewer, viewer_token_),
+                                    env_entry(pg::net::Role::kGrid, grid_token_)};
+    if (sharded) append(env, broker_env(0));
+    server_child_ = &sup_.start(sharded ? "aggregator" : "vpp-server", with_sets(args), env);
     say(fmt::format("{} (pid {}) on {} ({}); operator token in {}",
                     sharded ? "aggregator" : "vpp-server", server_child_->pid, server_.url("http"),
                     a_.lockstep ? "lockstep" : fmt::format("speed {}", a_.speed),
@@ -446,8 +454,9 @@ void HilRun::start_shards() {
         const auto flags = server_flags();
         args.insert(args.end(), flags.begin(), flags.end());
         if (mqtt_port_) args.push_back("--mqtt-devices");
-        const Child& c = sup_.start(fmt::format("shard-{}", i), with_sets(args),
-                                    {env_entry(pg::net::Role::kOperator, operator_token_)});
+        std::vector<std::string> env = {env_entry(pg::net::Role::kOperator, operator_token_)};
+        append(env, broker_env(1 + i));
+        const Child& c = sup_.start(fmt::format("shard-{}", i), with_sets(args), env);
         say(fmt::format("shard {}/{} (pid {}) on {}", i, shards_.size(), c.pid,
                         shards_[i].url("http")));
     }
@@ -479,8 +488,16 @@ void HilRun::restart_server(const Child& died) {
 
 void HilRun::start_emulator() {
     std::vector<std::string> args = {self_, "emulate", a_.scenario};
-    if (shards_.empty()) args.insert(args.end(), {"--server", server_.url("ws")});
-    for (const auto& e : shards_) args.insert(args.end(), {"--server", e.url("ws")});
+    if (mqtt_port_ != 0)
+        // Finding of a hostile probe: the emulator was given the shards' WebSockets only, so
+        // `--transport mqtt` never carried a device over MQTT.
+        args.insert(args.end(),
+                    {"--transport", "mqtt", "--mqtt", fmt::format("127.0.0.1:{}", mqtt_port_),
+                     "--shards", std::to_string(shards_.size())});
+    else if (shards_.empty())
+        args.insert(args.end(), {"--server", server_.url("ws")});
+    else
+        for (const auto& e : shards_) args.insert(args.end(), {"--server", e.url("ws")});
     args.insert(args.end(), {"--tokens", device_tokens_.string(), "--vpp", fleet_.name,
                              "--connections", std::to_string(a_.connections), "-q"});
     if (tls_) args.insert(args.end(), {"--tls-ca", tls_->ca_cert.string()});
@@ -579,6 +596,12 @@ void HilRun::add_network_figures() {
         net["shard_restarts"] = shard_restarts_;
         net["aggregator_restarts"] = server_restarts_;
         net["transport"] = a_.transport;
+        // The device links the shards served through the broker: what shows that devices
+        // spoke MQTT (0 over WebSockets).
+        std::int64_t links = 0;
+        for (const auto& j : shard_states)
+            if (j.is_object()) links += j["server"]["broker_device_links"].get<std::int64_t>();
+        net["device_links_over_broker"] = links;
         net["aggregator"] = {{"requests_decided", k["requests_decided"]},
                              {"grants", k["grants"]},
                              {"cutoff_queries", k["cutoff_queries"]},

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <thread>
 
@@ -92,9 +93,12 @@ void add_server_options(CLI::App* s, NetArgs& a) {
                   "Serve the dashboard's own files (GET /) from this folder instead of the ones "
                   "built in (developing the page; docs/dashboard.md)")
         ->check(CLI::ExistingDirectory);
-    s->add_option(
-        "--nats", a.nats_url,
-        "Sharded VPP: the NATS server(s), nats://host:port[,nats://...] (docs/scale-out.md)");
+    s->add_option("--nats", a.nats_url,
+                  "Sharded VPP: the NATS server(s), nats://host:port[,nats://...], tls:// off "
+                  "loopback; the broker user and password from PACKETGRID_NATS_USER and "
+                  "PACKETGRID_NATS_PASSWORD (docs/scale-out.md)");
+    s->add_option("--nats-ca", a.nats_ca, "With tls:// --nats: the CA of the broker's certificate")
+        ->check(CLI::ExistingFile);
 }
 
 }  // namespace
@@ -156,6 +160,11 @@ void add_net_commands(CLI::App& app, NetArgs& a) {
 
 namespace {
 
+std::string env_or_empty(const char* name) {
+    const char* v = std::getenv(name);
+    return v != nullptr ? v : "";
+}
+
 // `--shard I/N`: the shard index and count, or a ConfigError naming what is wrong.
 std::pair<int, int> parse_shard(const std::string& text) {
     int index = -1, count = 0;
@@ -198,6 +207,9 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
             throw pg::core::ConfigError(
                 fmt::format("{}: --state is not for a sharded VPP (lockstep)", name));
         o.nats.url = a.nats_url;
+        o.nats.tls_ca_file = a.nats_ca;
+        o.nats.user = env_or_empty("PACKETGRID_NATS_USER");
+        o.nats.password = env_or_empty("PACKETGRID_NATS_PASSWORD");
     }
     std::unique_ptr<WarmCoordinators> warm;
     if (!a.scenario.empty()) {

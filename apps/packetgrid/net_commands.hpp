@@ -19,7 +19,7 @@ struct NetArgs {
     bool allow_plaintext = false, open_devices = false;
     double max_device_rate = 100.0, report_deadline_s = 10.0;
     // scale-out: a shard "I/N" of vpp-server, the aggregator's shard count, the broker
-    std::string shard, nats_url;
+    std::string shard, nats_url, nats_ca;
     std::string web_root;  // the dashboard from a folder (development)
     int shards = 0;
     bool mqtt_devices = false;

@@ -37,7 +37,8 @@ Supervisor::~Supervisor() {
 
 namespace {
 
-// The inherited environment without hil's own secrets, plus the child's.
+// The inherited environment without hil's own secrets and without what the child is given
+// (getenv takes the first of two entries of one name), plus the child's.
 std::vector<std::string> child_environment(const std::vector<std::string>& extra) {
     std::vector<std::string> env;
     for (char** e = environ; *e != nullptr; ++e) {
@@ -45,6 +46,9 @@ std::vector<std::string> child_environment(const std::vector<std::string>& extra
         bool secret = false;
         for (const auto& [role, name] : pg::net::kTokenVariables)
             secret = secret || entry.rfind(std::string(name) + "=", 0) == 0;
+        for (const std::string& x : extra)
+            if (const auto eq = x.find('='); eq != std::string::npos)
+                secret = secret || entry.rfind(x.substr(0, eq + 1), 0) == 0;
         if (!secret) env.push_back(entry);
     }
     env.insert(env.end(), extra.begin(), extra.end());

@@ -217,6 +217,44 @@ TEST(OnlineHub, AHelloCannotChangeWhatADeviceRegistered) {
     EXPECT_EQ(last<Welcome>(r).device, 5u);
 }
 
+// A hostile probe's finding: enrolled ids that had not connected yet said hello as 10,000 kW
+// batteries and the VPP counted them. A device enrolled with its kind, rating and capacity
+// may claim those or less, on its first hello and after a restart that forgot it alike.
+TEST(OnlineHub, AHelloClaimingMoreThanTheEnrollmentIsRefused) {
+    Credentials c = testing::test_credentials();
+    c.add_device("pem", 7, SecretHash::of(testing::device_token(7)), false,
+                 DeviceEnrollment{DeviceKind::kWaterHeater, 4.5, 0.0});
+    c.add_device("pem", 8, SecretHash::of(testing::device_token(8)), false,
+                 DeviceEnrollment{DeviceKind::kBattery, 5.0, 13.5 * 3.6e6});
+    HubOptions o = options();
+    o.credentials = std::make_shared<const Credentials>(c);
+    OnlineHub hub(o);
+    Replies r;
+    Hello huge = battery(7);
+    huge.rating_kw = 10000.0;
+    hub.handle(1, huge, 0.0, r);
+    EXPECT_EQ(last_error(r), ErrorCode::kImplausibleRegistration);
+    Hello hotter = tank(7);
+    hotter.rating_kw = 4.6;
+    hub.handle(1, hotter, 0.0, r);
+    EXPECT_EQ(last_error(r), ErrorCode::kImplausibleRegistration);
+    Hello bigger = battery(8);
+    bigger.e_cap_j = 14.0 * 3.6e6;
+    hub.handle(1, bigger, 0.0, r);
+    EXPECT_EQ(last_error(r), ErrorCode::kImplausibleRegistration);
+    EXPECT_EQ(hub.counters().errors_by_code[static_cast<int>(ErrorCode::kImplausibleRegistration)],
+              3);
+    hub.handle(1, tank(7), 0.0, r);
+    EXPECT_EQ(last<Welcome>(r).device, 7u);
+    Hello within = battery(8);
+    within.e_cap_j = 13.5 * 3.6e6;
+    hub.handle(1, within, 0.0, r);
+    EXPECT_EQ(last<Welcome>(r).device, 8u);
+    // A device enrolled without a description still registers whatever it is, once.
+    hub.handle(1, battery(9), 0.0, r);
+    EXPECT_EQ(last<Welcome>(r).device, 9u);
+}
+
 // D2, D11: a report is bounded by the device's registration; a refused one changes nothing.
 TEST(OnlineHub, ReportsOutsideTheRegistrationAreRefused) {
     OnlineHub hub(options());

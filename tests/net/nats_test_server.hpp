@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -41,7 +42,19 @@ class NatsServer {
         : cluster_(cluster), routes_(std::move(routes)) {
         start();
     }
-    ~NatsServer() { stop(); }
+    /// A single node with a configuration file holding `config` (users, permissions); the
+    /// port still the system's pick.
+    static std::unique_ptr<NatsServer> with_config(const std::string& config) {
+        auto s = std::unique_ptr<NatsServer>(new NatsServer(Deferred{}));
+        s->config_file_ = log_path().replace_extension(".conf");
+        std::ofstream(s->config_file_) << config;
+        s->start();
+        return s;
+    }
+    ~NatsServer() {
+        stop();
+        if (!config_file_.empty()) std::filesystem::remove(config_file_);
+    }
     NatsServer(const NatsServer&) = delete;
     NatsServer& operator=(const NatsServer&) = delete;
 
@@ -54,6 +67,7 @@ class NatsServer {
     void start() {
         std::vector<std::string> args = {nats_server_binary(), "-a", "127.0.0.1", "-p",
                                          port_ ? std::to_string(port_) : "-1"};
+        if (!config_file_.empty()) args.insert(args.end(), {"-c", config_file_.string()});
         if (cluster_) {
             args.insert(args.end(), {"--cluster_name", "pg", "--cluster",
                                      nats_url(cluster_port_ ? cluster_port_ : -1)});
@@ -78,8 +92,14 @@ class NatsServer {
         cluster_port_ = std::stoi((*route)[1]);
     }
     void stop() { process_.reset(); }
+    /// The groups of the first match of `pattern` in the server's log (ChildProcess).
+    std::optional<std::vector<std::string>> await_log(const std::string& pattern) {
+        return process_ ? process_->await_match(pattern) : std::nullopt;
+    }
 
   private:
+    struct Deferred {};
+    explicit NatsServer(Deferred) : cluster_(false) {}
     static std::filesystem::path log_path() {
         static std::atomic<int> count{0};
         return std::filesystem::temp_directory_path() /
@@ -88,6 +108,7 @@ class NatsServer {
 
     bool cluster_;
     std::vector<int> routes_;
+    std::filesystem::path config_file_;
     int port_ = 0, cluster_port_ = 0;
     std::unique_ptr<packetgrid::testing::ChildProcess> process_;
 };

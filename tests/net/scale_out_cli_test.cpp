@@ -14,11 +14,15 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 
 #include "child_process.hpp"
 #include "closed_port.hpp"
+#include "packetgrid/net/broker_subjects.hpp"
+#include "packetgrid/net/nats_connection.hpp"
+#include "packetgrid/net/shard_protocol.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "test_support.hpp"
 
@@ -70,6 +74,12 @@ TEST(ScaleOutCli, LockstepThroughOneTwoAndFourShardsOverWsAndMqttGivesTheInProce
         const auto net = summary_of(out)["net"];
         EXPECT_EQ(net["shards"], l.shards);
         EXPECT_EQ(net["transport"], l.transport);
+        // Over MQTT every device link goes through the broker (a hostile probe found hil's
+        // emulator on WebSockets whatever --transport said); over WebSockets none does.
+        if (l.transport == "mqtt")
+            EXPECT_GT(net["device_links_over_broker"].get<std::int64_t>(), 0) << name;
+        else
+            EXPECT_EQ(net["device_links_over_broker"], 0) << name;
         EXPECT_EQ(net["requests"], run["vpp"]["pem"]["requests"]);
         EXPECT_EQ(net["aggregator"]["requests_decided"], run["vpp"]["pem"]["requests"]);
         EXPECT_EQ(net["aggregator"]["grants"], net["grants"]);  // the shards granted its count
@@ -94,6 +104,53 @@ TEST(ScaleOutCli, LockstepWithAnMqttClientPerDeviceGivesTheSameOutputs) {
               0);
     EXPECT_TRUE(slurp(dir / "run" / "timeseries.csv") == slurp(dir / "hil" / "timeseries.csv"));
     EXPECT_EQ(summary_of(dir / "hil")["net"]["connections"], 0);
+    fs::remove_all(dir);
+}
+
+// Finding 1 of a hostile probe: with the broker open to anyone on the host, a process that
+// published next-step reports of 500 MW per shard made the grid see 1,000 MW from a fleet of
+// 110 devices, and the run exited 0. Now a stranger cannot connect, and even a shard's own
+// identity (read here from hil's private folder, as root can) cannot speak for another shard:
+// the run's outputs are the clean run's, and nothing forged reached the aggregator.
+TEST(ScaleOutCli, AForgerOnTheHostIsRefusedByTheBrokerAndChangesNothing) {
+    const fs::path dir = temp_dir("pg-scale-out-forger");
+    fs::create_directories(dir);
+    ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kSmall),
+              0);
+    testing::ChildProcess hil({"/bin/sh", "-c",
+                               "exec " + kCli + " hil " + kMpc + " --lockstep --shards 2 --out " +
+                                   (dir / "hil").string() + kSmall},
+                              dir / "hil.log");
+    hil.stop_with(SIGTERM);
+    const auto broker = hil.await_match(R"(nats-server: 1 node\(s\) at (nats://[0-9.:]+))");
+    const auto aggregator =
+        hil.await_match(R"(aggregator \(pid \d+\) on .*operator token in (\S+))");
+    ASSERT_TRUE(broker && aggregator) << hil.log();
+    NatsOptions stranger;
+    stranger.url = (*broker)[1];
+    EXPECT_THROW(NatsConnection{stranger}, BrokerError);
+    const std::string conf = slurp(fs::path((*aggregator)[1]).parent_path() / "nats-0.conf");
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(conf, m, std::regex(R"re(user: "shard-1", password: "(\w+)")re")));
+    NatsOptions shard1 = stranger;
+    shard1.user = "shard-1";
+    shard1.password = m[1];
+    NatsConnection forger(shard1);
+    for (std::int64_t step = 0; step < 120; ++step) {
+        ShardReport r;
+        r.vpp = "pem";
+        r.shard = 0;
+        r.shards = 2;
+        r.step = step;
+        r.sums.p_w.units = 500'000'000'000'000;  // 500 MW in uW
+        r.devices = 1;
+        forger.publish(shard_report_subject("pem", 0), encode(r));
+    }
+    forger.flush(60.0);
+    ASSERT_EQ(hil.await_exit(900.0), 0) << hil.log();
+    EXPECT_TRUE(slurp(dir / "run" / "timeseries.csv") == slurp(dir / "hil" / "timeseries.csv"));
+    const auto net = summary_of(dir / "hil")["net"];
+    EXPECT_EQ(net["aggregator"]["broker_refused"], 0);
     fs::remove_all(dir);
 }
 
@@ -191,9 +248,9 @@ TEST(ScaleOutCli, ANatsNodeOfThreeKilledMidRunChangesNothing) {
     fs::create_directories(dir);
     ASSERT_EQ(shell(kCli + " run " + kMpc + " --out " + (dir / "run").string() + " -q" + kMedium),
               0);
-    // hil's nodes only (the NATS tests' own servers name their cluster otherwise).
+    // hil's nodes only: their configuration files are in hil's private folder.
     const std::string log = run_hil_killing(dir, "--shards 2 --nats-cluster 3",
-                                            "nats-server.*--cluster_name packetgrid");
+                                            "nats-server -c .*/packetgrid-hil-.*/nats-1.conf");
     EXPECT_NE(log.find("the clients fail over"), std::string::npos) << log;
     const auto net = summary_of(dir / "hil")["net"];
     EXPECT_EQ(net["nats_restarts"], 1);

@@ -101,5 +101,39 @@ TEST(ShardProtocol, RefusesMalformedMessagesNamingWhat) {
     EXPECT_NE(why.find("request"), std::string::npos) << why;
 }
 
+// A hostile probe's finding: two 'totals' entries of INT64_MAX overflowed the sum as it was
+// read (UBSan aborted the aggregator). Counts are bounded by the report's devices and power
+// by 2^52 uW, so no sum over 1,024 shards can overflow either.
+TEST(ShardProtocol, RefusesTotalsThatCouldOverflowAnySum) {
+    ShardReport ok;
+    ok.vpp = "pem";
+    ok.devices = 10;
+    const std::string j = encode(ok);
+    ShardReport r;
+    std::string why;
+    auto with_totals = [&](const std::string& totals) {
+        std::string t = j;
+        t.replace(t.find("\"totals\":[]"), 11, "\"totals\":" + totals);
+        return t;
+    };
+    EXPECT_FALSE(parse_shard_report(
+        with_totals("[[0,0,9223372036854775807,1],[0,0,9223372036854775807,1]]"), &r, &why));
+    EXPECT_NE(why.find("totals"), std::string::npos) << why;
+    // More requests than the shard has devices, even in separate entries.
+    EXPECT_FALSE(parse_shard_report(with_totals("[[0,0,6,1],[1,3,5,1]]"), &r, &why));
+    EXPECT_NE(why.find("11 requests"), std::string::npos) << why;
+    EXPECT_FALSE(parse_shard_report(with_totals("[[0,0,1,4503599627370497]]"), &r, &why));
+    EXPECT_TRUE(parse_shard_report(with_totals("[[0,0,6,1],[1,3,4,1]]"), &r, &why)) << why;
+    std::string many = j;
+    many.replace(many.find("\"devices\":10"), 12, "\"devices\":9223372036854775807");
+    EXPECT_FALSE(parse_shard_report(many, &r, &why));
+    EXPECT_NE(why.find("'devices'"), std::string::npos) << why;
+    BucketEntries e;
+    EXPECT_FALSE(parse_bucket_entries(
+        R"({"type":"bucket_entries","vpp":"pem","shard":0,"step":1,"charge":true,"bucket":3,"requests":[[1,2,-9223372036854775808]]})",
+        &e, &why));
+    EXPECT_NE(why.find("request"), std::string::npos) << why;
+}
+
 }  // namespace
 }  // namespace packetgrid::net

@@ -66,6 +66,23 @@ TEST(ShardReports, RefuseAnotherShardCountOrAShardOutsideIt) {
     EXPECT_FALSE(reports.complete(1));
 }
 
+// A hostile probe's finding: reports for distinct future steps were all held (60,000 of them
+// took the aggregator to 2.7 GB). Only the open step and the next are.
+TEST(ShardReports, RefuseAReportPastTheOpenStepAndTheNext) {
+    ShardReports reports(2);
+    EXPECT_EQ(reports.add(report(0, 2, 5, 1)), ShardReports::Outcome::kAccepted);  // opens 5
+    EXPECT_EQ(reports.add(report(1, 2, 6, 1)), ShardReports::Outcome::kAccepted);
+    for (std::int64_t step = 7; step < 10'007; ++step)
+        ASSERT_EQ(reports.add(report(0, 2, step, 1)), ShardReports::Outcome::kAhead) << step;
+    EXPECT_EQ(reports.counters().ahead, 10'000);
+    EXPECT_EQ(reports.received(7), 0);
+    // Closing the open step moves the window by one: 7 is now the next.
+    reports.close(5);
+    EXPECT_EQ(reports.add(report(0, 2, 7, 1)), ShardReports::Outcome::kAccepted);
+    EXPECT_EQ(reports.add(report(0, 2, 8, 1)), ShardReports::Outcome::kAhead);
+    EXPECT_EQ(reports.add(report(0, 2, 4, 1)), ShardReports::Outcome::kLate);
+}
+
 TEST(BucketRound, TakesEachShardsRequestsOnce) {
     BucketRound round(2, 9);
     BucketEntries a{"pem", 0, 9, {{1, 1, 10}, {2, 2, 20}}}, b{"pem", 1, 9, {{3, 3, 30}}};

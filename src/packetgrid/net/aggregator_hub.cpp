@@ -75,6 +75,9 @@ bool counted(HubCounters& k, ShardReports::Outcome o, std::string* why) {
         case ShardReports::Outcome::kRefused:
             *why = "a shard index or count that is not this VPP's, or a step not asked for";
             return false;
+        case ShardReports::Outcome::kAhead:
+            *why = "a report for a step past the open one and the next";
+            return false;
     }
     return false;
 }

@@ -79,6 +79,46 @@ std::string shard_online_subject(const std::string& vpp, int shard) {
     return fmt::format("pg.v1.{}.shard.{}.online", vpp, shard);
 }
 
+BrokerPermissions shard_permissions(const std::vector<std::string>& vpps, int shard) {
+    BrokerPermissions p;
+    for (const std::string& v : vpps) {
+        p.publish.push_back(fmt::format("pg.v1.{}.shard.{}.>", v, shard));
+        p.publish.push_back(device_down_subject(device_up_wildcard(v, shard)));
+        p.subscribe.push_back(query_subject(v));
+        p.subscribe.push_back(cutoff_subject(v));
+        p.subscribe.push_back(device_up_wildcard(v, shard));
+    }
+    return p;
+}
+
+BrokerPermissions aggregator_permissions(const std::vector<std::string>& vpps) {
+    BrokerPermissions p;
+    for (const std::string& v : vpps) {
+        p.publish.push_back(query_subject(v));
+        p.publish.push_back(cutoff_subject(v));
+        p.subscribe.push_back(shard_wildcard(v));
+    }
+    return p;
+}
+
+std::string device_link_client(std::uint32_t device) {
+    return fmt::format("d{}", device);
+}
+std::string carried_link_client(std::uint32_t first_device) {
+    return fmt::format("l{}", first_device);
+}
+
+BrokerPermissions device_permissions(const std::string& vpp, int shard, std::uint32_t device) {
+    BrokerPermissions p;
+    for (const std::string& client : {device_link_client(device), carried_link_client(device)}) {
+        const std::string up = device_up_subject(vpp, shard, client);
+        p.publish.push_back(up);
+        p.subscribe.push_back(device_down_subject(up));
+    }
+    p.subscribe.push_back(shard_online_subject(vpp, shard));
+    return p;
+}
+
 BrokerSubject parse_broker_subject(std::string_view subject) {
     using Kind = BrokerSubject::Kind;
     BrokerSubject out;

@@ -11,8 +11,10 @@
 // NATS's MQTT listener maps a topic's '/' to '.', so the MQTT topic `pg/v1/pem/dev/0/l7/up`
 // is the subject `pg.v1.pem.dev.0.l7.up`.
 
+#include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace packetgrid::net {
 
@@ -39,6 +41,26 @@ std::string device_down_subject(std::string_view up_subject);
 /// subscriptions are in place: a link that hears it knows the shard forgot it.
 std::string shard_online_topic(const std::string& vpp, int shard);
 std::string shard_online_subject(const std::string& vpp, int shard);
+
+/// What one identity on the broker may do: the subjects (NATS wildcards allowed) it may
+/// publish on and subscribe to. The broker enforces them, so that a subject names who sent
+/// a message: only shard i can publish `shard.<i>.*`, only the aggregator `agg.*`, only a
+/// device its own link's `up` (docs/security.md, "The broker").
+struct BrokerPermissions {
+    std::vector<std::string> publish, subscribe;
+};
+/// Shard `shard` of each of `vpps`: its reports and entries, its devices' replies; the
+/// aggregator's queries and cutoffs, its devices' frames.
+BrokerPermissions shard_permissions(const std::vector<std::string>& vpps, int shard);
+/// The aggregator of each of `vpps`: its queries and cutoffs; every shard's messages.
+BrokerPermissions aggregator_permissions(const std::vector<std::string>& vpps);
+/// A device enrolled in shard `shard` of `vpp`, over MQTT: the two links named after it
+/// (`d<device>`, a link of its own, and `l<device>`, a link it carries for others whose
+/// hellos hold their own tokens) and its shard's online topic. Nothing of another device.
+BrokerPermissions device_permissions(const std::string& vpp, int shard, std::uint32_t device);
+/// The link names a device may use (what device_permissions allows).
+std::string device_link_client(std::uint32_t device);
+std::string carried_link_client(std::uint32_t first_device);
 
 /// A subject read back: what it is, and the VPP, shard and client it names.
 struct BrokerSubject {

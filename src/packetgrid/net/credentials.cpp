@@ -59,6 +59,20 @@ std::array<std::uint8_t, N> to_array(const std::vector<std::uint8_t>& v) {
     return a;
 }
 
+// Columns kind, rating_kw, e_cap_j from `first` on: the enrollment the file records, if any.
+// One that is not valid (a kind the protocol lacks, a bound not finite and positive) admits
+// no hello at all rather than any: a damaged record must not lift the bound.
+std::optional<DeviceEnrollment> enrollment_at(const detail::SqliteStatement& s, int first) {
+    if (s.is_null(first)) return std::nullopt;
+    const std::int64_t kind = s.integer(first);
+    DeviceEnrollment e{DeviceKind::kWaterHeater, s.real(first + 1), s.real(first + 2)};
+    if (kind < 0 || kind >= kDeviceKindCount || !(e.rating_kw > 0.0 && e.rating_kw <= 1e4) ||
+        !(e.e_cap_j >= 0.0 && e.e_cap_j <= 1e15))
+        return DeviceEnrollment{DeviceKind::kWaterHeater, 0.0, 0.0};
+    e.kind = static_cast<DeviceKind>(kind);
+    return e;
+}
+
 }  // namespace
 
 std::string random_token() {
@@ -81,11 +95,17 @@ bool SecretHash::matches(const std::string& secret) const {
     return CRYPTO_memcmp(candidate.data(), hash.data(), hash.size()) == 0;
 }
 
+bool DeviceEnrollment::admits(const Hello& h) const {
+    constexpr double kSlack = 1.0 + 1e-9;
+    return h.kind == kind && h.rating_kw <= rating_kw * kSlack && h.e_cap_j <= e_cap_j * kSlack;
+}
+
 void Credentials::add_device(const std::string& vpp,
                              std::uint32_t id,
                              const SecretHash& h,
-                             bool revoked) {
-    devices_[vpp][id] = DeviceEntry{h, revoked};
+                             bool revoked,
+                             std::optional<DeviceEnrollment> enrolled) {
+    devices_[vpp][id] = DeviceEntry{h, revoked, enrolled};
 }
 
 void Credentials::add_principal(const std::string& name,
@@ -129,6 +149,14 @@ bool Credentials::device_revoked(const std::string& vpp, std::uint32_t id) const
     return d != v->second.end() && d->second.revoked;
 }
 
+std::optional<DeviceEnrollment> Credentials::enrollment(const std::string& vpp,
+                                                        std::uint32_t id) const {
+    const auto v = devices_.find(vpp);
+    if (v == devices_.end()) return std::nullopt;
+    const auto d = v->second.find(id);
+    return d != v->second.end() ? d->second.enrolled : std::nullopt;
+}
+
 std::optional<Role> Credentials::role_of(const std::string& token) const {
     if (token.empty()) return std::nullopt;
     // Every principal is tried (there are few), so the time does not tell which matched.
@@ -160,27 +188,45 @@ CredentialStore::CredentialStore(const std::filesystem::path& file) {
         "CREATE TABLE IF NOT EXISTS principals (name TEXT PRIMARY KEY, role TEXT NOT NULL, "
         "salt BLOB NOT NULL, hash BLOB NOT NULL, revoked INTEGER NOT NULL DEFAULT 0, "
         "created TEXT NOT NULL);");
+    // A file from before enrollment recorded devices: the columns added, empty (NULL).
+    auto has =
+        impl_->db.prepare("SELECT COUNT(*) FROM pragma_table_info('devices') WHERE name = 'kind'");
+    if (has.step() && has.integer(0) == 0)
+        impl_->db.exec(
+            "ALTER TABLE devices ADD COLUMN kind INTEGER;"
+            "ALTER TABLE devices ADD COLUMN rating_kw REAL;"
+            "ALTER TABLE devices ADD COLUMN e_cap_j REAL;");
 }
 
 CredentialStore::~CredentialStore() = default;
 
 std::vector<std::pair<std::uint32_t, std::string>> CredentialStore::add_devices(
-    const std::string& vpp, std::uint32_t first, std::uint32_t last) {
+    const std::string& vpp,
+    std::uint32_t first,
+    std::uint32_t last,
+    const std::function<std::optional<DeviceEnrollment>(std::uint32_t)>& enrolled) {
     std::vector<std::pair<std::uint32_t, std::string>> tokens;
     detail::SqliteTransaction tx(impl_->db);
     auto put = impl_->db.prepare(
-        "INSERT OR REPLACE INTO devices (vpp, id, salt, hash, revoked, created) "
-        "VALUES (?, ?, ?, ?, 0, ?)");
+        "INSERT OR REPLACE INTO devices (vpp, id, salt, hash, revoked, created, kind, rating_kw, "
+        "e_cap_j) VALUES (?, ?, ?, ?, 0, ?, ?, ?, ?)");
     const std::string now = utc_now();
     for (std::uint64_t id = first; id <= last; ++id) {
         std::string token = random_token();
         const SecretHash h = SecretHash::of(token);
+        const auto e = enrolled ? enrolled(static_cast<std::uint32_t>(id)) : std::nullopt;
         put.bind(1, vpp)
             .bind(2, static_cast<std::int64_t>(id))
             .bind(3, std::span<const std::uint8_t>(h.salt))
             .bind(4, std::span<const std::uint8_t>(h.hash))
-            .bind(5, now)
-            .run();
+            .bind(5, now);
+        if (e)
+            put.bind(6, static_cast<std::int64_t>(e->kind))
+                .bind(7, e->rating_kw)
+                .bind(8, e->e_cap_j);
+        else
+            put.bind_null(6).bind_null(7).bind_null(8);
+        put.run();
         tokens.emplace_back(static_cast<std::uint32_t>(id), std::move(token));
     }
     tx.commit();
@@ -198,12 +244,13 @@ std::int64_t CredentialStore::revoke_devices(const std::string& vpp,
 
 std::vector<DeviceCredentialRow> CredentialStore::list_devices(const std::string& vpp) const {
     auto s = impl_->db.prepare(
-        "SELECT vpp, id, revoked, created FROM devices WHERE ? = '' OR vpp = ? ORDER BY vpp, id");
+        "SELECT vpp, id, revoked, created, kind, rating_kw, e_cap_j FROM devices "
+        "WHERE ? = '' OR vpp = ? ORDER BY vpp, id");
     s.bind(1, vpp).bind(2, vpp);
     std::vector<DeviceCredentialRow> rows;
     while (s.step())
-        rows.push_back(
-            {s.text(0), static_cast<std::uint32_t>(s.integer(1)), s.integer(2) != 0, s.text(3)});
+        rows.push_back({s.text(0), static_cast<std::uint32_t>(s.integer(1)), s.integer(2) != 0,
+                        enrollment_at(s, 4), s.text(3)});
     return rows;
 }
 
@@ -241,10 +288,12 @@ std::vector<PrincipalRow> CredentialStore::list_principals() const {
 
 Credentials CredentialStore::load() const {
     Credentials c;
-    auto d = impl_->db.prepare("SELECT vpp, id, salt, hash, revoked FROM devices");
+    auto d = impl_->db.prepare(
+        "SELECT vpp, id, salt, hash, revoked, kind, rating_kw, e_cap_j FROM devices");
     while (d.step()) {
         SecretHash h{to_array<16>(d.blob(2)), to_array<32>(d.blob(3))};
-        c.add_device(d.text(0), static_cast<std::uint32_t>(d.integer(1)), h, d.integer(4) != 0);
+        c.add_device(d.text(0), static_cast<std::uint32_t>(d.integer(1)), h, d.integer(4) != 0,
+                     enrollment_at(d, 5));
     }
     auto p = impl_->db.prepare("SELECT name, role, salt, hash, revoked FROM principals");
     while (p.step()) {

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include "packetgrid/core/fields.hpp"
+#include "packetgrid/net/protocol.hpp"
 
 namespace packetgrid::net {
 
@@ -34,6 +36,18 @@ inline const char* to_string(Role r) {
 
 /// 128 bits from the operating system (getrandom), as 32 hexadecimal characters.
 std::string random_token();
+
+/// What a device was enrolled as: its hello may claim its kind and at most its rating and
+/// capacity (a hostile probe's finding: enrolled ids that had not yet connected said hello
+/// as 10,000 kW batteries, and the VPP counted 100 MW). A device enrolled without one may
+/// claim what the protocol allows, once: its first hello fixes it.
+struct DeviceEnrollment {
+    DeviceKind kind = DeviceKind::kWaterHeater;
+    double rating_kw = 0.0;  ///< packet power, at most
+    double e_cap_j = 0.0;    ///< stored energy at the band ceiling, at most
+    /// Whether a hello's claim is within this (a relative 1e-9 for the decimal round trip).
+    bool admits(const Hello& h) const;
+};
 
 /// A secret kept as a salted SHA-256 hash.
 struct SecretHash {
@@ -50,7 +64,11 @@ class Credentials {
   public:
     enum class DeviceCheck { kOk, kUnknown, kWrongToken, kRevoked };
 
-    void add_device(const std::string& vpp, std::uint32_t id, const SecretHash& h, bool revoked);
+    void add_device(const std::string& vpp,
+                    std::uint32_t id,
+                    const SecretHash& h,
+                    bool revoked,
+                    std::optional<DeviceEnrollment> enrolled = std::nullopt);
     void add_principal(const std::string& name, Role role, const SecretHash& h, bool revoked);
     /// A principal from a token given at start-up (options or the environment).
     void add_principal_token(const std::string& name, Role role, const std::string& token);
@@ -61,6 +79,8 @@ class Credentials {
                              std::uint32_t id,
                              const std::string& token) const;
     bool device_revoked(const std::string& vpp, std::uint32_t id) const;
+    /// What the device was enrolled as, if its enrollment says.
+    std::optional<DeviceEnrollment> enrollment(const std::string& vpp, std::uint32_t id) const;
     /// The role of the (unrevoked) principal holding `token`, if any.
     std::optional<Role> role_of(const std::string& token) const;
     bool has_principal_with(Role role) const;
@@ -73,6 +93,7 @@ class Credentials {
     struct DeviceEntry {
         SecretHash hash;
         bool revoked = false;
+        std::optional<DeviceEnrollment> enrolled;
     };
     struct Principal {
         std::string name;
@@ -89,6 +110,7 @@ struct DeviceCredentialRow {
     std::string vpp;
     std::uint32_t id = 0;
     bool revoked = false;
+    std::optional<DeviceEnrollment> enrolled;
     std::string created;  ///< UTC, ISO 8601
 };
 struct PrincipalRow {
@@ -108,10 +130,13 @@ class CredentialStore {
     CredentialStore& operator=(const CredentialStore&) = delete;
 
     /// New credentials for devices first..last of `vpp` (replacing any: rotation), in one
-    /// transaction; returns (id, token) pairs, the only time the tokens exist.
-    std::vector<std::pair<std::uint32_t, std::string>> add_devices(const std::string& vpp,
-                                                                   std::uint32_t first,
-                                                                   std::uint32_t last);
+    /// transaction; returns (id, token) pairs, the only time the tokens exist. `enrolled`
+    /// (if given) says what each device is.
+    std::vector<std::pair<std::uint32_t, std::string>> add_devices(
+        const std::string& vpp,
+        std::uint32_t first,
+        std::uint32_t last,
+        const std::function<std::optional<DeviceEnrollment>(std::uint32_t)>& enrolled = {});
     /// Marks devices first..last revoked; returns how many there were.
     std::int64_t revoke_devices(const std::string& vpp, std::uint32_t first, std::uint32_t last);
     std::vector<DeviceCredentialRow> list_devices(const std::string& vpp) const;

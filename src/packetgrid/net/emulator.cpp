@@ -11,6 +11,7 @@
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/options.hpp"
 #include "packetgrid/core/speed.hpp"
+#include "packetgrid/net/broker_subjects.hpp"
 #include "packetgrid/net/device_transport.hpp"
 #include "packetgrid/net/protocol.hpp"
 #include "packetgrid/net/shard_protocol.hpp"
@@ -164,15 +165,25 @@ class Emulator {
         s.transport->close();
         s.transport.reset();
     }
+    // The link's topic is named after its first device: one of its own for a device alone,
+    // unique among links since the links partition the devices. The broker knows the link by
+    // that device's credential (its id and token), which allows that device's topics only.
+    std::unique_ptr<DeviceTransport> connect_mqtt(const Link& s) const {
+        const std::uint32_t first = s.devices.front();
+        MqttOptions o = o_.mqtt;
+        if (const auto token = o_.tokens.find(first); token != o_.tokens.end()) {
+            o.username = std::to_string(first);
+            o.password = token->second;
+        }
+        return connect_device_mqtt(
+            o, o_.vpp, static_cast<int>(s.server),
+            per_device_ ? device_link_client(first) : carried_link_client(first));
+    }
     void connect(Link& s, bool first) {
         try {
             close_transport(s);
             if (o_.transport == EmulatorOptions::Transport::kMqtt)
-                // The link's topic is named after its first device: one of its own for a
-                // device alone, unique among links since the links partition the devices.
-                s.transport = connect_device_mqtt(
-                    o_.mqtt, o_.vpp, static_cast<int>(s.server),
-                    fmt::format("{}{}", per_device_ ? "d" : "l", s.devices.front()));
+                s.transport = connect_mqtt(s);
             else
                 s.transport = connect_device_websocket(o_.shard_servers[s.server], o_.timeout_s);
             std::vector<DeviceMessage> hellos;
@@ -549,6 +560,19 @@ class Emulator {
 };
 
 }  // namespace
+
+std::vector<DeviceEnrollment> fleet_enrollments(const pem::FleetVppOptions& vpp,
+                                                std::uint64_t seed,
+                                                core::ThreadPool* pool) {
+    const pem::Fleet fleet(vpp.fleet, seed, pool);
+    std::vector<DeviceEnrollment> out;
+    out.reserve(static_cast<std::size_t>(fleet.size()));
+    for (std::int64_t d = 0; d < fleet.size(); ++d) {
+        const pem::DeviceReading r = fleet.device(d);
+        out.push_back({device_kind(r.device_class), r.rating_kw, fleet.e_capacity_j(d)});
+    }
+    return out;
+}
 
 EmulatorReport run_emulator(const pem::FleetVppOptions& fleet,
                             std::uint64_t seed,

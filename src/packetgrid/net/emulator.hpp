@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/endpoint.hpp"
 #include "packetgrid/net/mqtt_client.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
@@ -72,6 +73,12 @@ struct EmulatorReport {
     std::vector<double> request_to_reply_ms;  ///< one sample per frame that carried requests
     double wall_s = 0.0;
 };
+
+/// What each device of fleet VPP `fleet` (with its `seed`) says in its hello: its kind,
+/// rating and capacity, what a deployment enrolls it as (`hil` does, docs/security.md).
+std::vector<DeviceEnrollment> fleet_enrollments(const pem::FleetVppOptions& fleet,
+                                                std::uint64_t seed,
+                                                core::ThreadPool* pool);
 
 /// Makes the devices of fleet VPP `fleet` with its `seed` (what the in-process VPP's are),
 /// burns them in (a coordinator of the VPP's rule standing in for the VPP before t = 0, as

@@ -27,6 +27,7 @@ struct MqttClient::Impl {
     bool connected = false, lost = false;
     int connect_rc = -1;
     int acked_mid = -1;
+    bool acked_refused = false;  // SUBACK 0x80: the broker refused the subscription
     std::deque<std::pair<std::string, std::string>> inbox;  // topic, payload
 
     [[noreturn]] void fail(const std::string& what) const {
@@ -52,10 +53,11 @@ struct MqttClient::Impl {
         im->lost = true;
         im->changed.notify_all();
     }
-    static void on_subscribe(mosquitto*, void* self, int mid, int, const int*) {
+    static void on_subscribe(mosquitto*, void* self, int mid, int n, const int* granted) {
         auto* im = static_cast<Impl*>(self);
         std::lock_guard lock(im->mutex);
         im->acked_mid = mid;
+        im->acked_refused = n < 1 || granted[0] == 0x80;
         im->changed.notify_all();
     }
     static void on_message(mosquitto*, void* self, const mosquitto_message* msg) {
@@ -74,6 +76,10 @@ MqttClient::MqttClient(const MqttOptions& options) : impl_(std::make_unique<Impl
     im.options = options;
     im.m = mosquitto_new(options.client_id.c_str(), /*clean_session=*/true, &im);
     if (im.m == nullptr) im.fail("cannot make an MQTT client");
+    if (!options.username.empty() &&
+        mosquitto_username_pw_set(im.m, options.username.c_str(), options.password.c_str()) !=
+            MOSQ_ERR_SUCCESS)
+        im.fail("cannot set the MQTT credential");
     mosquitto_connect_callback_set(im.m, &Impl::on_connect);
     mosquitto_disconnect_callback_set(im.m, &Impl::on_disconnect);
     mosquitto_subscribe_callback_set(im.m, &Impl::on_subscribe);
@@ -111,6 +117,7 @@ void MqttClient::subscribe(const std::string& topic) {
         im.fail(fmt::format("cannot subscribe to {} ({})", topic, mosquitto_strerror(rc)));
     if (!im.wait([&] { return im.acked_mid == mid || im.lost; }) || im.lost)
         im.fail(fmt::format("no acknowledgement of the subscription to {}", topic));
+    if (im.acked_refused) im.fail(fmt::format("the broker refused the subscription to {}", topic));
 }
 
 void MqttClient::publish(const std::string& topic, std::string_view payload) {

@@ -23,6 +23,9 @@ struct MqttOptions {
     std::string client_id = "packetgrid";
     /// How long the connection and a subscription may take, s.
     double timeout_s = 5.0;
+    /// The credential the broker checks at CONNECT (empty: none). A device's own: its id and
+    /// its token (docs/security.md, "The broker").
+    std::string username, password;
 };
 
 /// "mqtt://host:port", as errors name the broker.
@@ -38,7 +41,8 @@ class MqttClient {
     MqttClient& operator=(const MqttClient&) = delete;
 
     /// Subscribes (QoS 0) and waits for the broker's acknowledgement, so that nothing
-    /// published to the topic afterwards is missed. Throws core::IoError.
+    /// published to the topic afterwards is missed. Throws core::IoError, also when the
+    /// broker refuses the subscription (a topic the credential does not allow).
     void subscribe(const std::string& topic);
     /// Publishes at QoS 0 (at most once, in order per client). Throws core::IoError once
     /// the connection is lost.

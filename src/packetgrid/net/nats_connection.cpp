@@ -4,8 +4,10 @@
 #include <fmt/format.h>
 #include <nats/nats.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <mutex>
 #include <vector>
@@ -38,7 +40,30 @@ std::vector<std::string> split_urls(const std::string& urls) {
     return out;
 }
 
+// The host of "scheme://[user[:password]@]host[:port]" ("[::1]" without its brackets).
+std::string url_host(const std::string& url) {
+    std::size_t start = url.find("://");
+    start = start == std::string::npos ? 0 : start + 3;
+    const std::size_t at = url.find('@', start);
+    if (at != std::string::npos) start = at + 1;
+    if (start < url.size() && url[start] == '[') {
+        const std::size_t close = url.find(']', start);
+        return url.substr(start + 1, close == std::string::npos ? close : close - start - 1);
+    }
+    return url.substr(start, url.find_first_of(":/", start) - start);
+}
+
+bool is_loopback_host(const std::string& host) {
+    return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
 }  // namespace
+
+bool is_safe_broker_url(const std::string& urls) {
+    for (const std::string& u : split_urls(urls))
+        if (u.rfind("tls://", 0) != 0 && !is_loopback_host(url_host(u))) return false;
+    return true;
+}
 
 struct NatsConnection::Impl {
     NatsOptions options;
@@ -48,6 +73,7 @@ struct NatsConnection::Impl {
     std::mutex mutex;
     std::condition_variable ready;
     std::deque<BrokerMessage> queue;
+    std::atomic<std::uint64_t> errors{0};
 
     // On libnats's delivery thread: copy and queue (the message is ours to destroy).
     static void on_message(natsConnection*, natsSubscription*, natsMsg* msg, void* closure) {
@@ -61,6 +87,17 @@ struct NatsConnection::Impl {
             im->queue.push_back(std::move(m));
         }
         im->ready.notify_one();
+    }
+
+    static void on_error(natsConnection* nc, natsSubscription*, natsStatus s, void* closure) {
+        auto* im = static_cast<Impl*>(closure);
+        const char* text = nullptr;
+        if (natsConnection_GetLastError(nc, &text) == NATS_OK || text == nullptr)
+            text = natsStatus_GetText(s);
+        // The first, then one in a hundred: a misconfigured permission repeats every step.
+        if (im->errors.fetch_add(1) % 100 == 0)
+            std::fprintf(stderr, "NATS at %s: %s (%llu such errors)\n", im->options.url.c_str(),
+                         text, static_cast<unsigned long long>(im->errors.load()));
     }
 
     void check(natsStatus s, const char* what) const {
@@ -94,6 +131,20 @@ NatsConnection::NatsConnection(const NatsOptions& options) : impl_(std::make_uni
              "reconnect wait");
     // The servers in the order given: the first is the one a test or an operator expects.
     im.check(natsOptions_SetNoRandomize(im.opts, true), "server order");
+    if (!options.user.empty())
+        im.check(natsOptions_SetUserInfo(im.opts, options.user.c_str(), options.password.c_str()),
+                 "credential");
+    if (options.url.rfind("tls://", 0) == 0) {
+        im.check(natsOptions_SetSecure(im.opts, true), "TLS");
+        im.check(natsOptions_SetExpectedHostname(im.opts, url_host(urls.front()).c_str()),
+                 "TLS host name");
+        if (!options.tls_ca_file.empty())
+            im.check(natsOptions_LoadCATrustedCertificates(im.opts, options.tls_ca_file.c_str()),
+                     "TLS CA file");
+    }
+    // A publish or subscription the broker's permissions refuse comes back asynchronously;
+    // it is a deployment error (or a forger with a stolen identity), so it is said.
+    im.check(natsOptions_SetErrorHandler(im.opts, &Impl::on_error, impl_.get()), "error handler");
     const natsStatus s = natsConnection_Connect(&im.conn, im.opts);
     if (s != NATS_OK) {
         im.conn = nullptr;

@@ -22,6 +22,10 @@ class BrokerError : public core::Error {
     explicit BrokerError(const std::string& what) : core::Error(what) {}
 };
 
+/// Whether every server of a URL list is on loopback (127.0.0.0/8, ::1, localhost) or is
+/// reached over tls://.
+bool is_safe_broker_url(const std::string& urls);
+
 struct NatsOptions {
     /// One server ("nats://127.0.0.1:4222") or a cluster's servers separated by commas; the
     /// client fails over between them.
@@ -34,15 +38,28 @@ struct NatsOptions {
     /// rounds, s. The defaults ride out a restarted node for about 30 s.
     int max_reconnects = 120;
     double reconnect_wait_s = 0.25;
+    /// The identity the broker knows this process by, and its password (empty: none). The
+    /// broker's permissions for that user are what make a subject name its sender
+    /// (broker_subjects.hpp); the password never goes on a command line
+    /// (PACKETGRID_NATS_USER, PACKETGRID_NATS_PASSWORD).
+    std::string user, password;
+    /// With tls:// URLs: the CA certificate (PEM) the broker's certificate must chain to; its
+    /// name is checked against the URL's host. Empty: the system's CAs.
+    std::string tls_ca_file;
 
     template <class V>
     void visit(V& v) {
         v("url", url, {"", "NATS server URL(s), comma-separated"});
+        v("user", user, {"", "the broker user"});
+        v("tls_ca_file", tls_ca_file, {"", "CA of the broker's certificate (tls://)"});
         v("connect_timeout_s", connect_timeout_s, {"s", "first connection timeout"});
         v("max_reconnects", max_reconnects, {"", "reconnect attempts per server (-1: forever)"});
         v("reconnect_wait_s", reconnect_wait_s, {"s", "pause between reconnect rounds"});
         v.rule("url", url, url.rfind("nats://", 0) == 0 || url.rfind("tls://", 0) == 0,
                "starts with nats:// or tls://");
+        v.rule("url", url, is_safe_broker_url(url),
+               "is on loopback or tls:// (a password would cross the network in the clear)");
+        v.rule("user", user, !user.empty() || password.empty(), "is given with a password");
         PG_RULE(v, connect_timeout_s, connect_timeout_s > 0.0 && connect_timeout_s <= 600.0);
         PG_RULE(v, max_reconnects, max_reconnects >= -1);
         PG_RULE(v, reconnect_wait_s, reconnect_wait_s >= 0.0 && reconnect_wait_s <= 60.0);

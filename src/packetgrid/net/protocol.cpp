@@ -44,6 +44,8 @@ const char* to_string(ErrorCode code) {
             return "implausible_report";
         case ErrorCode::kWrongShard:
             return "wrong_shard";
+        case ErrorCode::kImplausibleRegistration:
+            return "implausible_registration";
     }
     return "?";
 }

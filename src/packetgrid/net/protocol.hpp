@@ -37,8 +37,9 @@ enum class ErrorCode {
     kRevoked,             ///< the device's credential was revoked (the connection is closed)
     kImplausible,         ///< a report outside what the device registered (kind, rating, capacity)
     kWrongShard,          ///< hello at a shard that does not serve the device (scale-out)
+    kImplausibleRegistration,  ///< a hello claiming more than the device's enrollment
 };
-inline constexpr int kErrorCodeCount = static_cast<int>(ErrorCode::kWrongShard) + 1;
+inline constexpr int kErrorCodeCount = static_cast<int>(ErrorCode::kImplausibleRegistration) + 1;
 const char* to_string(ErrorCode code);
 
 /// What a device is; only a battery may discharge. The values are stored (the server's

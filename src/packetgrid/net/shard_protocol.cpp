@@ -15,6 +15,13 @@ using nlohmann::json;
 constexpr std::int64_t kMaxShards = 1024;
 constexpr std::int64_t kInt64Max = std::numeric_limits<std::int64_t>::max();
 constexpr std::int64_t kInt64Min = std::numeric_limits<std::int64_t>::min();
+// Bounds that keep every sum the aggregator forms over up to kMaxShards shards inside an
+// int64 (a hostile probe overflowed the totals with two entries of INT64_MAX): a shard holds
+// at most 2^32 devices (the protocol's device ids), its requests at most 2^52 uW (4.5 GW)
+// in all, one request at most 2^40 uW (1.1 GW). 1024 shards then sum to below 2^63.
+constexpr std::int64_t kMaxShardDevices = std::int64_t{1} << 32;
+constexpr std::int64_t kMaxShardPowerUw = std::int64_t{1} << 52;
+constexpr std::int64_t kMaxRequestPowerUw = std::int64_t{1} << 40;
 
 // The step sums' fields by name, for both directions of the wire.
 template <class F>
@@ -163,7 +170,7 @@ bool parse_shard_report(std::string_view text, ShardReport* out, std::string* wh
     r.integer(r.root(), "shard", 0, m.shards - 1, &m.shard);
     r.integer(r.root(), "step", 0, kInt64Max, &m.step);
     r.integer(r.root(), "e_cap_j", 0, kInt64Max, &m.e_cap.units);
-    r.integer(r.root(), "devices", 0, kInt64Max, &m.devices);
+    r.integer(r.root(), "devices", 0, kMaxShardDevices, &m.devices);
     r.integer(r.root(), "missing", 0, m.devices, &m.missing);
     if (r.ok() && (!r.has("sums") || !r.at("sums").is_object())) r.fail("'sums' not an object");
     if (r.ok())
@@ -172,6 +179,7 @@ bool parse_shard_report(std::string_view text, ShardReport* out, std::string* wh
         });
     if (r.ok() && (!r.has("totals") || !r.at("totals").is_array())) r.fail("'totals' not an array");
     if (!r.ok()) return false;
+    std::int64_t requests = 0, power_uw = 0;
     for (const json& e : r.at("totals")) {
         if (!e.is_array() || e.size() != 4 ||
             !std::all_of(e.begin(), e.end(), [](const json& x) { return x.is_number_integer(); }))
@@ -179,13 +187,20 @@ bool parse_shard_report(std::string_view text, ShardReport* out, std::string* wh
         const auto dir = e[0].get<std::int64_t>(), bucket = e[1].get<std::int64_t>();
         const auto count = e[2].get<std::int64_t>(), power = e[3].get<std::int64_t>();
         if (dir < 0 || dir > 1 || bucket < 0 || bucket >= pem::kPriorityBuckets || count <= 0 ||
-            power < 0)
+            count > kMaxShardDevices || power < 0 || power > kMaxShardPowerUw)
             return r.fail(fmt::format("'totals' entry [{}, {}, {}, {}] out of range", dir, bucket,
                                       count, power)),
                    false;
         const auto i = static_cast<std::size_t>(dir * pem::kPriorityBuckets + bucket);
+        // Each term is below 2^53, so the sums cannot overflow before they are checked.
         m.totals.count[i] += count;
         m.totals.power_uw[i] += power;
+        requests += count;
+        power_uw += power;
+        if (requests > m.devices || power_uw > kMaxShardPowerUw)
+            return r.fail(fmt::format("'totals' add up to {} requests of {} uW from {} devices",
+                                      requests, power_uw, m.devices)),
+                   false;
     }
     *out = std::move(m);
     return true;
@@ -218,14 +233,19 @@ bool parse_bucket_entries(std::string_view text, BucketEntries* out, std::string
         r.fail("'requests' not an array");
     if (!r.ok()) return false;
     m.charge = r.at("charge").get<bool>();
+    std::int64_t power_uw = 0;
     for (const json& e : r.at("requests")) {
         if (!e.is_array() || e.size() != 3 || !e[0].is_number_unsigned() ||
             !e[1].is_number_unsigned() || !e[2].is_number_integer() ||
             e[1].get<std::uint64_t>() > std::numeric_limits<std::uint32_t>::max() ||
-            e[2].get<std::int64_t>() == 0)
-            return r.fail("a request is not [key, device, power_uw] (power non-zero)"), false;
-        m.requests.push_back(
-            {e[0].get<std::uint64_t>(), e[1].get<std::uint32_t>(), e[2].get<std::int64_t>()});
+            e[2].get<std::int64_t>() == 0 || e[2].get<std::int64_t>() < -kMaxRequestPowerUw ||
+            e[2].get<std::int64_t>() > kMaxRequestPowerUw)
+            return r.fail("a request is not [key, device, power_uw] (0 < |power| <= 2^40)"), false;
+        const auto power = e[2].get<std::int64_t>();
+        power_uw += power < 0 ? -power : power;
+        if (power_uw > kMaxShardPowerUw)
+            return r.fail("the requests add up to more than 2^52 uW"), false;
+        m.requests.push_back({e[0].get<std::uint64_t>(), e[1].get<std::uint32_t>(), power});
     }
     *out = std::move(m);
     return true;

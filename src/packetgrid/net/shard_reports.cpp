@@ -12,9 +12,17 @@ ShardReports::Outcome ShardReports::add(const ShardReport& r) {
         ++counters_.refused;
         return Outcome::kRefused;
     }
-    if (r.step <= closed_through_) {
+    if (first_open_ < 0) first_open_ = r.step;
+    if (r.step < first_open_) {
         ++counters_.late;
         return Outcome::kLate;
+    }
+    // Finding of a hostile probe: reports for distinct future steps grew these maps without
+    // bound (2.7 GB from 60,000 messages). A shard reports a step only once the one before
+    // it is decided, but for the first two, which come together.
+    if (r.step > first_open_ + 1) {
+        ++counters_.ahead;
+        return Outcome::kAhead;
     }
     auto& seen = seen_[r.step];
     seen.resize(static_cast<std::size_t>(shards_), false);
@@ -57,7 +65,7 @@ CombinedStep ShardReports::close(std::int64_t step) {
     for (int s = 0; s < shards_; ++s)
         if (!seen[static_cast<std::size_t>(s)]) c.absent.push_back(s);
     // Everything up to this step is closed: drop what is still open of it and before.
-    closed_through_ = std::max(closed_through_, step);
+    first_open_ = std::max(first_open_, step + 1);
     open_.erase(open_.begin(), open_.upper_bound(step));
     seen_.erase(seen_.begin(), seen_.upper_bound(step));
     return c;

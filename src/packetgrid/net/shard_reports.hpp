@@ -5,7 +5,9 @@
 // cutoff's second round once each has sent its bucket's requests. NATS delivers each
 // publisher's messages in order but interleaves publishers and may deliver twice after a
 // reconnect, so messages are keyed by (step, shard): a second copy is a duplicate, a message
-// for a step already closed is late; both are counted and dropped, never added twice.
+// for a step already closed is late; both are counted and dropped, never added twice. Only the
+// open step and the next are held: a report further ahead is refused, so that what the
+// aggregator holds is bounded by two steps of N reports whatever a publisher sends.
 
 #include <cstdint>
 #include <map>
@@ -29,15 +31,16 @@ struct CombinedStep {
 };
 
 struct ShardMessageCounters {
-    std::int64_t accepted = 0, duplicates = 0, late = 0, refused = 0;
+    std::int64_t accepted = 0, duplicates = 0, late = 0, refused = 0, ahead = 0;
 };
 
 class ShardReports {
   public:
     explicit ShardReports(int shards);
 
-    enum class Outcome { kAccepted, kDuplicate, kLate, kRefused };
-    /// Adds a report (kRefused: another shard count or a shard outside [0, N)).
+    enum class Outcome { kAccepted, kDuplicate, kLate, kRefused, kAhead };
+    /// Adds a report (kRefused: another shard count or a shard outside [0, N); kAhead: a step
+    /// past the open one and the next). The first report accepted opens its step.
     Outcome add(const ShardReport& report);
     /// Whether every shard has reported `step`; how many have.
     bool complete(std::int64_t step) const;
@@ -49,7 +52,7 @@ class ShardReports {
 
   private:
     int shards_;
-    std::int64_t closed_through_ = -1;  // steps <= this are closed
+    std::int64_t first_open_ = -1;  // the open step: those before are closed (-1: none yet)
     std::map<std::int64_t, std::vector<ShardReport>> open_;
     std::map<std::int64_t, std::vector<bool>> seen_;
     ShardMessageCounters counters_;

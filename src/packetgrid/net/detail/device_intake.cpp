@@ -43,6 +43,20 @@ bool DeviceIntake::check_registration(ConnectionId c,
                                       const Device& d,
                                       const Hello& h,
                                       Replies& out) {
+    // Within what its enrollment says it is, whether it registered before or not.
+    const auto enrolled =
+        reg_.credentials ? reg_.credentials->enrollment(reg_.options.vpp, h.device) : std::nullopt;
+    if (enrolled && !enrolled->admits(h)) {
+        reg_.refuse(c,
+                    {ErrorCode::kImplausibleRegistration,
+                     fmt::format("device {} is enrolled as {} of at most {} kW and {} J; its "
+                                 "hello claims more",
+                                 h.device, to_string(enrolled->kind), enrolled->rating_kw,
+                                 enrolled->e_cap_j),
+                     h.device},
+                    out);
+        return false;
+    }
     // A device's kind, rating and capacity are fixed by its first hello: its reports are
     // checked against them.
     if (!d.registered || (d.kind == h.kind && d.rating_kw == h.rating_kw &&

@@ -68,6 +68,10 @@ SqliteStatement& SqliteStatement::bind(int i, double v) {
     sqlite3_bind_double(stmt_, i, v);
     return *this;
 }
+SqliteStatement& SqliteStatement::bind_null(int i) {
+    sqlite3_bind_null(stmt_, i);
+    return *this;
+}
 SqliteStatement& SqliteStatement::bind(int i, const std::string& v) {
     sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
     return *this;
@@ -96,6 +100,9 @@ std::int64_t SqliteStatement::integer(int c) const {
 }
 double SqliteStatement::real(int c) const {
     return sqlite3_column_double(stmt_, c);
+}
+bool SqliteStatement::is_null(int c) const {
+    return sqlite3_column_type(stmt_, c) == SQLITE_NULL;
 }
 std::string SqliteStatement::text(int c) const {
     const auto* p = sqlite3_column_text(stmt_, c);

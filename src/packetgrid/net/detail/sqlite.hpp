@@ -51,12 +51,14 @@ class SqliteStatement {
     SqliteStatement& bind(int i, double v);
     SqliteStatement& bind(int i, const std::string& v);
     SqliteStatement& bind(int i, std::span<const std::uint8_t> blob);
+    SqliteStatement& bind_null(int i);
     /// One step: true while a row is there; resets the statement when done.
     bool step();
     /// Runs to the end and resets (for statements without rows).
     void run();
     std::int64_t integer(int column) const;
     double real(int column) const;
+    bool is_null(int column) const;
     std::string text(int column) const;
     std::vector<std::uint8_t> blob(int column) const;
 
