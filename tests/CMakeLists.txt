@@ -86,7 +86,7 @@ packetgrid_test(net_integration_tests LABEL integration
             net/emulate_cli_test.cpp
             net/hil_cli_test.cpp net/nats_connection_test.cpp net/shard_cutoff_nats_test.cpp
             net/scale_out_cli_test.cpp net/dashboard_test.cpp net/host_names_test.cpp
-            net/server_routes_test.cpp net/broker_auth_test.cpp
+            net/server_routes_test.cpp net/broker_auth_test.cpp net/enrollment_cli_test.cpp
     LIBS packetgrid::net packetgrid::sim packetgrid::hil nlohmann_json::nlohmann_json)
 
 # The install tree: `cmake --install` into a scratch prefix, then a tiny project outside the

@@ -102,8 +102,8 @@ TEST(ShardProtocol, RefusesMalformedMessagesNamingWhat) {
 }
 
 // A hostile probe's finding: two 'totals' entries of INT64_MAX overflowed the sum as it was
-// read (UBSan aborted the aggregator). Counts are bounded by the report's devices and power
-// by 2^52 uW, so no sum over 1,024 shards can overflow either.
+// read (UBSan aborted the aggregator). A shard's counts are bounded by 2^32 and its power by
+// 2^52 uW, so no sum over 1,024 shards can overflow either.
 TEST(ShardProtocol, RefusesTotalsThatCouldOverflowAnySum) {
     ShardReport ok;
     ok.vpp = "pem";
@@ -119,11 +119,11 @@ TEST(ShardProtocol, RefusesTotalsThatCouldOverflowAnySum) {
     EXPECT_FALSE(parse_shard_report(
         with_totals("[[0,0,9223372036854775807,1],[0,0,9223372036854775807,1]]"), &r, &why));
     EXPECT_NE(why.find("totals"), std::string::npos) << why;
-    // More requests than the shard has devices, even in separate entries.
-    EXPECT_FALSE(parse_shard_report(with_totals("[[0,0,6,1],[1,3,5,1]]"), &r, &why));
-    EXPECT_NE(why.find("11 requests"), std::string::npos) << why;
+    // More requests than a shard can have devices (2^32), even in separate entries.
+    EXPECT_FALSE(parse_shard_report(with_totals("[[0,0,4294967296,1],[1,3,1,1]]"), &r, &why));
+    EXPECT_NE(why.find("4294967297 requests"), std::string::npos) << why;
     EXPECT_FALSE(parse_shard_report(with_totals("[[0,0,1,4503599627370497]]"), &r, &why));
-    EXPECT_TRUE(parse_shard_report(with_totals("[[0,0,6,1],[1,3,4,1]]"), &r, &why)) << why;
+    EXPECT_TRUE(parse_shard_report(with_totals("[[0,0,6,1],[1,3,5,1]]"), &r, &why)) << why;
     std::string many = j;
     many.replace(many.find("\"devices\":10"), 12, "\"devices\":9223372036854775807");
     EXPECT_FALSE(parse_shard_report(many, &r, &why));

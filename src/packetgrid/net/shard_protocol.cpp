@@ -18,7 +18,8 @@ constexpr std::int64_t kInt64Min = std::numeric_limits<std::int64_t>::min();
 // Bounds that keep every sum the aggregator forms over up to kMaxShards shards inside an
 // int64 (a hostile probe overflowed the totals with two entries of INT64_MAX): a shard holds
 // at most 2^32 devices (the protocol's device ids), its requests at most 2^52 uW (4.5 GW)
-// in all, one request at most 2^40 uW (1.1 GW). 1024 shards then sum to below 2^63.
+// in all, one request at most 2^40 uW (1.1 GW), as many requests as devices. 1024 shards then
+// sum to below 2^63.
 constexpr std::int64_t kMaxShardDevices = std::int64_t{1} << 32;
 constexpr std::int64_t kMaxShardPowerUw = std::int64_t{1} << 52;
 constexpr std::int64_t kMaxRequestPowerUw = std::int64_t{1} << 40;
@@ -197,9 +198,12 @@ bool parse_shard_report(std::string_view text, ShardReport* out, std::string* wh
         m.totals.power_uw[i] += power;
         requests += count;
         power_uw += power;
-        if (requests > m.devices || power_uw > kMaxShardPowerUw)
-            return r.fail(fmt::format("'totals' add up to {} requests of {} uW from {} devices",
-                                      requests, power_uw, m.devices)),
+        // Not bounded by `devices` (those online at the step's close): a device that left
+        // after its request still has it counted.
+        if (requests > kMaxShardDevices || power_uw > kMaxShardPowerUw)
+            return r.fail(fmt::format("'totals' add up to {} requests of {} uW, more than a "
+                                      "shard can hold (2^32, 2^52)",
+                                      requests, power_uw)),
                    false;
     }
     *out = std::move(m);
