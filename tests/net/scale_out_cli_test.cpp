@@ -131,7 +131,8 @@ TEST(ScaleOutCli, AForgerOnTheHostIsRefusedByTheBrokerAndChangesNothing) {
     EXPECT_THROW(NatsConnection{stranger}, BrokerError);
     const std::string conf = slurp(fs::path((*aggregator)[1]).parent_path() / "nats-0.conf");
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(conf, m, std::regex(R"re(user: "shard-1", password: "(\w+)")re")));
+    ASSERT_TRUE(
+        std::regex_search(conf, m, std::regex(R"re(user: "shard-1", password: "(\w+)")re")));
     NatsOptions shard1 = stranger;
     shard1.user = "shard-1";
     shard1.password = m[1];
