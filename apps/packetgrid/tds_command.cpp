@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
@@ -53,9 +54,18 @@ struct FlagFields {
             fail(fmt::format("{} = '{}' is not a number", name, parts[k]));
         return v;
     }
+    // A bus number as an int: checked whole and in range before the conversion, which for
+    // 1e300 or 101.5 would be undefined or would silently pick another bus (the probe's
+    // UBSan finding 19).
+    int bus_number(std::size_t k, const char* name) const {
+        const double b = number(k, name);
+        if (b != std::floor(b) || b < 1.0 || b > std::numeric_limits<int>::max())
+            fail(fmt::format("{} = '{}' must be a whole bus number from 1 to {}", name, parts[k],
+                             std::numeric_limits<int>::max()));
+        return static_cast<int>(b);
+    }
     int bus_row(const pg::grid::Case& c, std::size_t k) const {
-        const double b = number(k, "BUS");
-        const int row = b == std::floor(b) ? c.bus_index(static_cast<int>(b)) : -1;
+        const int row = c.bus_index(bus_number(k, "BUS"));
         if (row < 0) fail(fmt::format("bus {} is not in the case", parts[k]));
         return row;
     }
@@ -71,8 +81,7 @@ std::vector<Event> parse_events(const TdsArgs& a, const pg::grid::Case& c) {
     std::vector<Event> events;
     for (const std::string& t : a.trip_branch) {
         const FlagFields f("--trip-branch", t, 4);
-        const int from = static_cast<int>(f.number(1, "FROM")),
-                  to = static_cast<int>(f.number(2, "TO"));
+        const int from = f.bus_number(1, "FROM"), to = f.bus_number(2, "TO");
         const std::string ckt = trim_id(f.parts[3]);
         Event e;
         e.kind = Event::Kind::kTripBranch;
@@ -108,7 +117,7 @@ std::vector<Event> parse_events(const TdsArgs& a, const pg::grid::Case& c) {
     }
     for (const std::string& t : a.trip_gen) {
         const FlagFields f("--trip-gen", t, 3);
-        const int bus = static_cast<int>(f.number(1, "BUS"));
+        const int bus = f.bus_number(1, "BUS");
         const std::string id = trim_id(f.parts[2]);
         Event e;
         e.kind = Event::Kind::kTripGenerator;

@@ -90,3 +90,32 @@ TEST(TdsCli, BadInputExitsNonZeroAndWritesNothing) {
     }
     fs::remove_all(out);
 }
+
+// Finding 19 of the hostile probe: a bus number of an event flag was converted to int
+// unchecked (undefined for 1e300, UBSan), and 101.5 silently read as bus 101. Each is now a
+// refusal naming the flag and the field.
+TEST(TdsCli, AnEventFlagsBusNumberMustBeAWholeNumberInRange) {
+    PG_REQUIRE_SHARED_CASES(cases);
+    const fs::path out = pg::testing::temp_dir("tds_bus_numbers");
+    const std::string three = (cases / "dynamics/psse_tgov1/ThreeBusMulti.raw").string() + " " +
+                              (cases / "dynamics/psse_tgov1/ThreeBus_TGOV1.dyr").string();
+    const std::pair<std::string, std::string> bad[] = {
+        {"--trip-branch 1,1e300,102,1", "--trip-branch 1,1e300,102,1: FROM = '1e300' must be"},
+        {"--trip-branch 1,101,-1e300,1", "TO = '-1e300' must be a whole bus number"},
+        {"--trip-branch 1,101.5,102,1", "FROM = '101.5' must be a whole bus number"},
+        {"--trip-gen 1,1e10,1", "--trip-gen 1,1e10,1: BUS = '1e10' must be a whole bus number"},
+        {"--fault-bus 1,1.1,1e300,0,0.01", "BUS = '1e300' must be a whole bus number"},
+        {"--load-step 1,-3e9,10", "--load-step 1,-3e9,10: BUS = '-3e9' must be"},
+        {"--load-step 1,0,10", "BUS = '0' must be a whole bus number"},
+    };
+    for (const auto& [flag, message] : bad) {
+        SCOPED_TRACE(flag);
+        int status = -1;
+        const std::string log = run_capture(
+            cli() + " tds " + three + " " + flag + " --tf 2 -q --out " + out.string(), &status);
+        EXPECT_EQ(status, 2) << log;
+        EXPECT_NE(log.find(message), std::string::npos) << log;
+        EXPECT_FALSE(fs::exists(out / "timeseries.csv"));
+    }
+    fs::remove_all(out);
+}
