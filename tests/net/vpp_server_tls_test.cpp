@@ -98,6 +98,31 @@ TEST(VppServerTls, PlaintextToTheTlsPortFails) {
     EXPECT_TRUE(std::holds_alternative<Welcome>(device.ask({testing::battery_hello(2)}).front()));
 }
 
+// `openssl s_client` speaking TLS 1.2 with one suite only, to the server's port: its exit
+// status and what it printed.
+std::pair<int, std::string> tls12_handshake(const TlsServer& s, const std::string& cipher) {
+    int status = -1;
+    // `timeout` bounds a hang only: a handshake to the loopback takes milliseconds.
+    const std::string log = packetgrid::testing::run_capture(
+        "timeout 120 openssl s_client -connect 127.0.0.1:" + std::to_string(s.server->port()) +
+            " -tls1_2 -cipher " + cipher + " -CAfile " + s.ca.cert.string() + " </dev/null",
+        &status);
+    return {status, log};
+}
+
+// The hostile probe found TLS 1.2 still offering the CBC suites with SHA-1 MACs: a client
+// that offers only such a suite is now refused, while an AEAD suite with ECDHE gets through.
+TEST(VppServerTls, ATls12ClientOfferingOnlyACbcSha1SuiteIsRefused) {
+    TlsServer s;
+    const auto [cbc_status, cbc_log] = tls12_handshake(s, "ECDHE-ECDSA-AES128-SHA");
+    EXPECT_NE(cbc_status, 0) << cbc_log;
+    EXPECT_EQ(cbc_log.find("Cipher is ECDHE-ECDSA-AES128-SHA"), std::string::npos) << cbc_log;
+    const auto [gcm_status, gcm_log] = tls12_handshake(s, "ECDHE-ECDSA-AES128-GCM-SHA256");
+    EXPECT_EQ(gcm_status, 0) << gcm_log;
+    EXPECT_NE(gcm_log.find("Cipher is ECDHE-ECDSA-AES128-GCM-SHA256"), std::string::npos)
+        << gcm_log;
+}
+
 TEST(VppServerTls, RefusesAKeyThatIsNotThereOrOnlyHalfAPair) {
     VppServerOptions o;
     o.port = 0;

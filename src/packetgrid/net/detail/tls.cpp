@@ -10,10 +10,21 @@
 namespace packetgrid::net::detail {
 
 namespace {
+// TLS 1.2's suites restricted to forward secrecy (ECDHE) and AEAD ciphers (AES-GCM,
+// ChaCha20-Poly1305): OpenSSL's default list still offers the CBC suites with SHA-1 MACs
+// (the hostile probe's finding), whose padding has broken before (Lucky 13) and whose
+// static-RSA variants give no forward secrecy. TLS 1.3's suites are all AEAD already.
+constexpr const char* kTls12Ciphers =
+    "ECDHE-ECDSA-AES128-GCM-SHA256:ECDHE-RSA-AES128-GCM-SHA256:"
+    "ECDHE-ECDSA-AES256-GCM-SHA384:ECDHE-RSA-AES256-GCM-SHA384:"
+    "ECDHE-ECDSA-CHACHA20-POLY1305:ECDHE-RSA-CHACHA20-POLY1305";
+
 void harden(ssl::context& ctx) {
     ctx.set_options(ssl::context::default_workarounds | ssl::context::no_sslv2 |
                     ssl::context::no_sslv3 | ssl::context::no_tlsv1 | ssl::context::no_tlsv1_1 |
                     ssl::context::single_dh_use);
+    if (SSL_CTX_set_cipher_list(ctx.native_handle(), kTls12Ciphers) != 1)
+        throw core::IoError("TLS: OpenSSL has none of the AEAD suites with forward secrecy");
 }
 }  // namespace
 
