@@ -112,3 +112,15 @@ def test_a_reference_the_case_lacks_is_refused_when_the_run_starts():
         packetgrid.run(sc, threads=1)
     assert e.value.key == "area" and e.value.path == "event[0]"
     assert str(e.value) == cli_error('event[0].area="nowhere"')
+
+
+def test_a_file_over_the_limit_or_not_a_regular_file_is_an_os_error(tmp_path):
+    """The hostile probe's load_scenario("/dev/zero") read without end: a scenario is a
+    regular file of at most 16 MiB, or IoError names it."""
+    big = tmp_path / "big.toml"
+    big.write_text(PAPER_AGC.read_text() + "# " + "x" * (16 << 20) + "\n")  # valid but big
+    with pytest.raises(packetgrid.IoError, match="over its limit of 16 MiB"):
+        packetgrid.load_scenario(big)
+    # Reached only with the limit in place: without it /dev/zero is read until memory ends.
+    with pytest.raises(packetgrid.IoError, match="/dev/zero: the scenario is not a regular file"):
+        packetgrid.load_scenario("/dev/zero")

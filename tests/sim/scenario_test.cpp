@@ -2,6 +2,10 @@
 #include "packetgrid/sim/scenario.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "packetgrid/core/errors.hpp"
 
@@ -110,6 +114,36 @@ TEST(Scenario, RefusesUnknownKeysAndWrongTypes) {
 
 TEST(Scenario, RefusesAMissingFile) {
     EXPECT_THROW(load_scenario("/nonexistent/scenario.toml"), core::IoError);
+}
+
+// The hostile probe's load_scenario("/dev/zero") read without limit. A file over the
+// limit (a valid scenario padded with a comment) and a file that is not a regular one are
+// refused, naming the file, before anything is parsed.
+TEST(Scenario, RefusesAFileOverItsLimitOrNotARegularFile) {
+    const auto file = std::filesystem::temp_directory_path() /
+                      ("pg-scenario-limit-" + std::to_string(::getpid()) + ".toml");
+    {
+        std::ofstream out(file, std::ios::binary);
+        out << kBase << "# " << std::string(kMaxScenarioFileBytes, 'x') << "\n";
+    }
+    try {
+        load_scenario(file);
+        ADD_FAILURE() << "a scenario file over the limit was read";
+    } catch (const core::IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(file.string() + ": the scenario file is over its "
+                                                             "limit of 16 MiB"),
+                  std::string::npos)
+            << e.what();
+    }
+    std::filesystem::remove(file);
+    // Fatal before /dev/zero: a loader without the bound would read it until memory ran out.
+    ASSERT_FALSE(HasFailure());
+    try {
+        load_scenario("/dev/zero");
+        ADD_FAILURE() << "/dev/zero was read as a scenario";
+    } catch (const core::IoError& e) {
+        EXPECT_STREQ(e.what(), "/dev/zero: the scenario is not a regular file");
+    }
 }
 
 TEST(Scenario, AppliesOverridesAsIfWrittenInTheFile) {

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/sim/scenario.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -305,6 +307,30 @@ toml::table parse_text(const std::string& text, const std::string& name) {
     }
 }
 
+// The file's text, read to at most kMaxScenarioFileBytes: a device or a FIFO named as the
+// scenario (the probe's /dev/zero) would otherwise be read without end.
+std::string read_scenario_file(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    std::error_code ec;
+    if (!in) {
+        if (!std::filesystem::exists(file, ec))
+            throw core::IoError(file.string() + ": no such scenario file");
+        throw core::IoError(file.string() + ": cannot read the scenario file");
+    }
+    if (!std::filesystem::is_regular_file(file, ec))
+        throw core::IoError(file.string() + ": the scenario is not a regular file");
+    std::string text;
+    char chunk[1 << 16];
+    while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
+        text.append(chunk, static_cast<std::size_t>(in.gcount()));
+        if (text.size() > kMaxScenarioFileBytes)
+            throw core::IoError(fmt::format("{}: the scenario file is over its limit of {} MiB",
+                                            file.string(), kMaxScenarioFileBytes >> 20));
+    }
+    if (in.bad()) throw core::IoError(file.string() + ": cannot read the scenario file");
+    return text;
+}
+
 }  // namespace
 
 Scenario parse_scenario(const std::string& text,
@@ -316,16 +342,7 @@ Scenario parse_scenario(const std::string& text,
 
 Scenario load_scenario(const std::filesystem::path& file,
                        const std::vector<std::string>& overrides) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) {
-        std::error_code ec;
-        if (!std::filesystem::exists(file, ec))
-            throw core::IoError(file.string() + ": no such scenario file");
-        throw core::IoError(file.string() + ": cannot read the scenario file");
-    }
-    std::ostringstream os;
-    os << in.rdbuf();
-    toml::table root = parse_text(os.str(), file.string());
+    toml::table root = parse_text(read_scenario_file(file), file.string());
     return read_scenario(root, file, overrides);
 }
 

@@ -309,10 +309,15 @@ struct Scenario {
                              std::string rule) const;
 };
 
+/// The largest scenario file load_scenario reads: thousands of times the biggest real one,
+/// and a bound on what a path such as /dev/zero could make it hold in memory.
+inline constexpr std::uintmax_t kMaxScenarioFileBytes = 16u << 20;
+
 /// Loads a scenario strictly: a malformed file, an unknown key, a wrong type or a value that
 /// breaks a rule throws core::ConfigError naming file:line:col, the key and the rule; a
-/// missing or unreadable file throws core::IoError. `overrides` are "key=value" strings
-/// applied before reading, as if written in the file.
+/// missing or unreadable file, one that is not a regular file, or one over
+/// kMaxScenarioFileBytes throws core::IoError. `overrides` are "key=value" strings applied
+/// before reading, as if written in the file.
 Scenario load_scenario(const std::filesystem::path& file,
                        const std::vector<std::string>& overrides = {});
 /// Parses a scenario from text (tests; `name` stands in for the file name in messages).
