@@ -43,7 +43,9 @@
 #include <boost/beast/websocket.hpp>
 // clang-format on
 
+#include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/percentile.hpp"
+#include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/detail/connector.hpp"
 #include "packetgrid/net/protocol.hpp"
 
@@ -278,23 +280,15 @@ class Session : public std::enable_shared_from_this<Session<Ws>> {
     clock_type::time_point start_, end_, next_;
 };
 
-// 'id token' lines (packetgrid devices add --tokens-out); exits naming a bad line.
+// 'id token' lines (packetgrid devices add --tokens-out), read as the emulator reads them (a
+// secret file: this user's, mode 0600); exits naming the file or a bad line.
 std::unordered_map<std::uint32_t, std::string> read_tokens(const std::string& path) {
-    std::unordered_map<std::uint32_t, std::string> out;
-    std::ifstream in(path);
-    std::string line;
-    for (int n = 1; std::getline(in, line); ++n) {
-        if (line.empty()) continue;
-        std::istringstream fields(line);
-        std::int64_t id = -1;
-        std::string token;
-        if (!(fields >> id >> token) || id < 0 || id > UINT32_MAX) {
-            fmt::print(stderr, "{}:{}: expected 'id token'\n", path, n);
-            std::exit(2);
-        }
-        out[static_cast<std::uint32_t>(id)] = token;
+    try {
+        return packetgrid::net::read_token_file(path);
+    } catch (const packetgrid::core::IoError& e) {
+        fmt::print(stderr, "error: {}\n", e.what());
+        std::exit(2);
     }
-    return out;
 }
 
 }  // namespace

@@ -78,7 +78,7 @@ packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp docs/layers_tes
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
             net/shard_protocol_test.cpp net/shard_reports_test.cpp net/sharded_hub_test.cpp
-            net/ui_logins_test.cpp net/report_fields_test.cpp
+            net/ui_logins_test.cpp net/report_fields_test.cpp net/secret_files_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 packetgrid_test(net_integration_tests LABEL integration
     SOURCES net/vpp_server_test.cpp net/vpp_server_tls_test.cpp
@@ -86,7 +86,7 @@ packetgrid_test(net_integration_tests LABEL integration
             net/emulate_cli_test.cpp
             net/hil_cli_test.cpp net/nats_connection_test.cpp net/shard_cutoff_nats_test.cpp
             net/scale_out_cli_test.cpp net/dashboard_test.cpp net/host_names_test.cpp
-            net/server_routes_test.cpp
+            net/server_routes_test.cpp net/credential_files_cli_test.cpp
     LIBS packetgrid::net packetgrid::sim nlohmann_json::nlohmann_json)
 
 # The install tree: `cmake --install` into a scratch prefix, then a tiny project outside the

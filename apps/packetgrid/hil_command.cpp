@@ -21,6 +21,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 #include "cli_options.hpp"
@@ -31,6 +32,7 @@
 #include "packetgrid/net/bridge.hpp"
 #include "packetgrid/net/credentials.hpp"
 #include "packetgrid/net/loopback_ports.hpp"
+#include "packetgrid/net/secret_file.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "packetgrid/sim/scenario.hpp"
 #include "supervisor.hpp"
@@ -67,25 +69,21 @@ nlohmann::json server_get(const pg::net::Endpoint& server,
 }
 
 // `--operator-token-file F`: the token in F, or a new one written to F (0600) when F does
-// not exist yet, so that an operator's tools can read it while the run goes on.
-std::string operator_token_from(const fs::path& file) {
-    if (fs::exists(file)) {
-        std::ifstream in(file);
+// not exist yet, so that an operator's tools can read it while the run goes on. F is read
+// as a secret file (this user's, 0600): a token file another user owns or can read was
+// trusted once, the hostile probe's finding 16.
+std::string operator_token_from(const fs::path& file, const char* flag) {
+    std::error_code ec;
+    if (fs::symlink_status(file, ec).type() != fs::file_type::not_found) {
+        std::istringstream in(pg::net::read_secret_file(file, flag));
         std::string token;
         in >> token;
         if (token.empty())
-            throw pg::core::ConfigError(file.string() + ": --operator-token-file holds no token");
+            throw pg::core::ConfigError(file.string() + ": " + flag + " holds no token");
         return token;
     }
     const std::string token = pg::net::random_token();
-    const int fd = open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
-    if (fd < 0 || write(fd, token.data(), token.size()) != static_cast<ssize_t>(token.size()) ||
-        write(fd, "\n", 1) != 1) {
-        if (fd >= 0) close(fd);
-        throw pg::core::IoError(file.string() + ": cannot write the operator token (" +
-                                std::strerror(errno) + ")");
-    }
-    close(fd);
+    pg::net::write_secret_file(file, token + "\n", flag);
     return token;
 }
 
@@ -298,10 +296,10 @@ HilRun::HilRun(const HilArgs& a)
     devices_ = fleet_.vpp.fleet.device_count();
     operator_token_file_ =
         a.operator_token_file.empty() ? dir_ / "operator.token" : fs::path(a.operator_token_file);
-    operator_token_ = operator_token_from(operator_token_file_);
+    operator_token_ = operator_token_from(operator_token_file_, "--operator-token-file");
     viewer_token_file_ =
         a.viewer_token_file.empty() ? dir_ / "viewer.token" : fs::path(a.viewer_token_file);
-    viewer_token_ = operator_token_from(viewer_token_file_);
+    viewer_token_ = operator_token_from(viewer_token_file_, "--viewer-token-file");
     if (viewer_token_ == operator_token_)
         throw pg::core::ConfigError("hil: the viewer's token file holds the operator's token");
     grid_token_ = pg::net::random_token();

@@ -25,7 +25,7 @@ add_custom_command(OUTPUT ${web_assets}
     DEPENDS ${web_files} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
     COMMENT "Embedding the dashboard (web/)" VERBATIM)
 packetgrid_module(net
-    SOURCES protocol.cpp grid_protocol.cpp credentials.cpp endpoint.cpp loopback_ports.cpp
+    SOURCES protocol.cpp grid_protocol.cpp credentials.cpp secret_file.cpp endpoint.cpp loopback_ports.cpp
             # the hubs: one VPP as a server runs it, without the network
             hub_options.cpp device_hub_base.cpp online_hub.cpp lockstep_hub.cpp shard_hub.cpp
             aggregator_hub.cpp

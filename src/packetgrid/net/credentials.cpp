@@ -9,12 +9,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
-#include <fstream>
+#include <cstring>
 #include <sstream>
 
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/net/detail/sqlite.hpp"
+#include "packetgrid/net/secret_file.hpp"
 
 namespace packetgrid::net {
 
@@ -57,6 +59,21 @@ std::array<std::uint8_t, N> to_array(const std::vector<std::uint8_t>& v) {
     std::array<std::uint8_t, N> a{};
     if (v.size() == N) std::copy(v.begin(), v.end(), a.begin());
     return a;
+}
+
+// The credential file checked as any secret file is when it exists (a file another user
+// owns could hold their principals; one others can read gives away the hashes), or made
+// 0600 before SQLite opens it, so that it is never readable by others, not even for a moment.
+void prepare_credential_file(const std::filesystem::path& file) {
+    const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+    if (fd >= 0) {
+        ::close(fd);
+        return;
+    }
+    if (errno != EEXIST)
+        throw core::IoError(fmt::format("{}: cannot create the credential file ({})", file.string(),
+                                        std::strerror(errno)));
+    check_secret_file(file, "the credential file");
 }
 
 }  // namespace
@@ -150,9 +167,8 @@ struct CredentialStore::Impl {
 };
 
 CredentialStore::CredentialStore(const std::filesystem::path& file) {
-    const bool existed = std::filesystem::exists(file);
+    prepare_credential_file(file);
     impl_ = std::make_unique<Impl>(file);
-    if (!existed) ::chmod(file.c_str(), 0600);
     impl_->db.exec(
         "CREATE TABLE IF NOT EXISTS devices (vpp TEXT NOT NULL, id INTEGER NOT NULL, "
         "salt BLOB NOT NULL, hash BLOB NOT NULL, revoked INTEGER NOT NULL DEFAULT 0, "
@@ -276,20 +292,13 @@ std::string token_from_environment(Role role) {
 
 void write_token_file(const std::filesystem::path& file,
                       const std::vector<std::pair<std::uint32_t, std::string>>& tokens) {
-    // Created 0600 and never through a symbolic link: it holds secrets.
-    const int fd =
-        ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0600);
-    if (fd < 0) throw core::IoError(file.string() + ": cannot create the token file");
     std::string text;
     for (const auto& [id, token] : tokens) text += fmt::format("{} {}\n", id, token);
-    const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
-    ::close(fd);
-    if (!ok) throw core::IoError(file.string() + ": cannot write the token file");
+    write_secret_file(file, text, "the token file");
 }
 
 std::unordered_map<std::uint32_t, std::string> read_token_file(const std::filesystem::path& file) {
-    std::ifstream in(file);
-    if (!in) throw core::IoError(file.string() + ": cannot read the token file");
+    std::istringstream in(read_secret_file(file, "the token file"));
     std::unordered_map<std::uint32_t, std::string> tokens;
     int line_no = 0;
     for (std::string line; std::getline(in, line);) {

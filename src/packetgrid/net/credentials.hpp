@@ -99,7 +99,8 @@ struct PrincipalRow {
 };
 
 /// The credential file: SQLite, managed by `packetgrid devices` and `packetgrid operators`,
-/// read by `vpp-server --db`. Created with mode 0600.
+/// read by `vpp-server --db`. Created with mode 0600; an existing one is refused
+/// (core::IoError) unless check_secret_file passes it (this user's, 0600).
 class CredentialStore {
   public:
     explicit CredentialStore(const std::filesystem::path& file);
@@ -143,7 +144,9 @@ Credentials principals_from_environment();
 std::string token_from_environment(Role role);
 
 /// Device tokens as a file: one "id token" line per device (what `devices add --tokens-out`
-/// writes, mode 0600, and `emulate --tokens` reads). Throws core::IoError naming the line.
+/// writes as a new file of mode 0600, replacing any, and `emulate --tokens` reads as a
+/// secret file: this user's and 0600, secret_file.hpp). Throws core::IoError naming the
+/// file, or the line.
 void write_token_file(const std::filesystem::path& file,
                       const std::vector<std::pair<std::uint32_t, std::string>>& tokens);
 std::unordered_map<std::uint32_t, std::string> read_token_file(const std::filesystem::path& file);
