@@ -35,6 +35,7 @@ __version__ = _core.__version__
 __all__ = [
     "Fleet",
     "IoError",
+    "MAX_SWEEP_RUNS",
     "Report",
     "Result",
     "Scenario",
@@ -370,6 +371,31 @@ def _flatten(prefix, node, out):
         out[prefix] = node
 
 
+# The most runs one sweep() makes. Every combination is loaded and checked before the first
+# run starts, each a scenario in memory, so a product of 10^12 (the hostile probe's) would
+# exhaust memory long before a run; 10,000 runs of seconds each are already hours.
+MAX_SWEEP_RUNS = 10_000
+
+
+def _sweep_choices(keys, values):
+    """Each key's values as a list, none longer than MAX_SWEEP_RUNS (an endless iterator is
+    refused, not read), and the product of their counts within it, before any is combined."""
+    choices = []
+    for k in keys:
+        v = values[k]
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
+            raise TypeError(f"{k}: a list of values to sweep, got {type(v).__name__}")
+        choices.append(list(itertools.islice(v, MAX_SWEEP_RUNS + 1)))
+        if len(choices[-1]) > MAX_SWEEP_RUNS:
+            raise ValueError(f"{k}: more than {MAX_SWEEP_RUNS:,} values to sweep "
+                             f"(packetgrid.MAX_SWEEP_RUNS)")
+    runs = math.prod(len(c) for c in choices)
+    if runs > MAX_SWEEP_RUNS:
+        raise ValueError(f"values: their product is {runs:,} runs, over the limit of "
+                         f"{MAX_SWEEP_RUNS:,} a sweep makes (packetgrid.MAX_SWEEP_RUNS)")
+    return choices
+
+
 def sweep(scenario, values, workers=1, threads=None, progress=False):
     """Runs the cartesian product of ``values`` ({key: [v1, v2, ...]}) over ``scenario``.
 
@@ -378,7 +404,8 @@ def sweep(scenario, values, workers=1, threads=None, progress=False):
     (``vpp.battery.first_saturation_s``, ``wall_s``; the event log left out), ready for
     ``pandas.DataFrame(rows)``. Every combination is loaded and checked before any runs, so
     a bad value raises ScenarioError at once. ``workers`` runs go at a time, in threads, each
-    with ``threads`` engine threads (default: the cores shared among the workers).
+    with ``threads`` engine threads (default: the cores shared among the workers). A product
+    of more than MAX_SWEEP_RUNS (10,000) runs raises ValueError before anything is loaded.
     """
     base = _scenario(scenario)
     workers = _count("workers", workers, 1)
@@ -388,13 +415,7 @@ def sweep(scenario, values, workers=1, threads=None, progress=False):
     if not isinstance(values, dict) or not values:
         raise TypeError("values: a dict {key: [values, ...]} with at least one key")
     keys = list(values)
-    choices = []
-    for k in keys:
-        v = values[k]
-        if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
-            raise TypeError(f"{k}: a list of values to sweep, got {type(v).__name__}")
-        choices.append(list(v))
-    combos = list(itertools.product(*choices))
+    combos = list(itertools.product(*_sweep_choices(keys, values)))
     scenarios = [base.copy().set(dict(zip(keys, combo))) for combo in combos]
     stop = StopToken()
 

@@ -59,3 +59,22 @@ def test_runs_that_start_together_in_a_fresh_interpreter_finish():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == "4"
+
+
+def test_a_product_over_the_limit_is_refused_before_anything_is_built(base):
+    """The hostile probe's sweep of 10^12 runs built the whole product in memory. A product
+    over MAX_SWEEP_RUNS, or one key with more values (an endless iterator among them), is
+    refused before any combination is made or loaded."""
+    import itertools
+
+    # 101 x 100 = 10,100 runs: the first combination's horizon of -1 would be refused by the
+    # loader if the product were built; the limit speaks first.
+    over = {"mpc.horizon_steps": [-1] + list(range(1, 101)), "seed": range(100)}
+    with pytest.raises(ValueError, match=r"product is 10,100 runs, over the limit of 10,000"):
+        packetgrid.sweep(base, over)
+    # A failed check ends the test there: without the limit, the next two would fill memory.
+    with pytest.raises(ValueError, match=r"product is 100,000,000 runs"):
+        packetgrid.sweep(base, {"seed": range(10_000), "mpc.horizon_steps": range(1, 10_001)})
+    with pytest.raises(ValueError, match=r"seed: more than 10,000 values"):
+        packetgrid.sweep(base, {"seed": itertools.count()})
+    assert packetgrid.MAX_SWEEP_RUNS == 10_000
