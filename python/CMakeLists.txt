@@ -6,7 +6,7 @@
 # libraries, built as everywhere else).
 pybind11_add_module(packetgrid_python MODULE NO_EXTRAS
     bindings/module.cpp bindings/errors.cpp bindings/scenario_run.cpp bindings/fleet.cpp
-    bindings/power_flow.cpp)
+    bindings/power_flow.cpp bindings/interruptible.cpp)
 set_target_properties(packetgrid_python PROPERTIES OUTPUT_NAME _core
     LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/packetgrid)
 target_link_libraries(packetgrid_python PRIVATE packetgrid::sim packetgrid::report

@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: MIT
 #include "fleet.hpp"
 
+#include <fmt/format.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <deque>
+#include <mutex>
 #include <optional>
 #include <string>
 
+#include "interruptible.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/core/thread_pool.hpp"
 #include "packetgrid/pem/fleet_vpp.hpp"
@@ -20,9 +24,19 @@ namespace packetgrid::python {
 
 namespace {
 
+// The largest reference a fleet takes, MW either way: the bound the VPP server's operator
+// API holds a reference to (net's parse_reference_body).
+constexpr double kMaxReferenceMw = 1e5;
+
 // One of a scenario's fleet VPPs, stepped by its caller: the same FleetVpp, seed and
 // reference signal the engine builds for it (sim::vpp_seed), so that fed the engine's
 // references it reports what the engine's run records.
+//
+// One object may be used from several Python threads: every use holds its mutex, so steps
+// and the burn-in run one at a time, each in some serial order (two threads stepping it at
+// once corrupted it, the hostile probe's finding 18). The mutex is only ever taken with the
+// GIL released (lock()), so a thread waiting for it never holds up the one inside, which
+// takes the GIL back only to look for signals during the burn-in.
 class SteppableFleet {
   public:
     SteppableFleet(const sim::Scenario& sc, std::size_t index, unsigned threads)
@@ -32,28 +46,53 @@ class SteppableFleet {
           signal_(sc.vpps.at(index).reference, seed_) {}
 
     void burn_in() {
+        const auto held = lock();
         if (burnt_in_) throw core::ConfigError("Fleet.burn_in: the fleet is already burnt in");
-        py::gil_scoped_release no_gil;
-        vpp_.burn_in();
-        burnt_in_ = true;
+        burn_in_held();
     }
     pem::VirtualBatteryReport step(double p_ref_mw) {
-        if (!std::isfinite(p_ref_mw))
-            throw core::ConfigError(
-                core::Refusal::of("p_ref_mw", std::to_string(p_ref_mw), "a finite number of MW"));
-        if (!burnt_in_) burn_in();
+        if (!(std::abs(p_ref_mw) <= kMaxReferenceMw))  // NaN fails it too
+            throw core::ConfigError(core::Refusal::of(
+                "p_ref_mw", fmt::format("{}", p_ref_mw),
+                fmt::format("a finite number of MW within [-{0:g}, {0:g}]", kMaxReferenceMw)));
+        const auto held = lock();
+        if (!burnt_in_) burn_in_held();
         py::gil_scoped_release no_gil;
         const pem::VirtualBatteryReport r = vpp_.step(p_ref_mw);
         ++steps_;
         return r;
     }
     double reference_mw(double t_s) const { return signal_.at(t_s); }
-    double t_s() const { return static_cast<double>(steps_) * vpp_.period_s(); }
-    const pem::FleetVpp& vpp() const { return vpp_; }
+    double t_s() const {
+        const auto held = lock();
+        return static_cast<double>(steps_) * vpp_.period_s();
+    }
+    pem::VirtualBatteryReport report() const {
+        const auto held = lock();
+        return vpp_.report();
+    }
+    double period_s() const { return vpp_.period_s(); }
+    std::int64_t devices() const { return vpp_.devices(); }
     std::uint64_t seed() const { return seed_; }
-    bool burnt_in() const { return burnt_in_; }
+    bool burnt_in() const {
+        const auto held = lock();
+        return burnt_in_;
+    }
 
   private:
+    std::unique_lock<std::mutex> lock() const {
+        py::gil_scoped_release no_gil;
+        return std::unique_lock(mutex_);
+    }
+    // The burn-in off the GIL, stopped by Ctrl-C within an hour of simulated time as a run's
+    // is (it took 21 s unstoppable for a large fleet); one interrupted resumes where it
+    // stopped at the next call.
+    void burn_in_held() {
+        run_interruptibly([this](const std::atomic<bool>& stop) { vpp_.burn_in(&stop); });
+        burnt_in_ = true;
+    }
+
+    mutable std::mutex mutex_;
     std::uint64_t seed_;
     core::ThreadPool pool_;
     pem::FleetVpp vpp_;
@@ -96,11 +135,9 @@ void register_fleet(py::module_& m) {
         .def_property_readonly("t_s", &SteppableFleet::t_s)
         .def_property_readonly("seed", &SteppableFleet::seed)
         .def_property_readonly("burnt_in", &SteppableFleet::burnt_in)
-        .def_property_readonly("report", [](const SteppableFleet& f) { return f.vpp().report(); })
-        .def_property_readonly("period_s",
-                               [](const SteppableFleet& f) { return f.vpp().period_s(); })
-        .def_property_readonly("devices",
-                               [](const SteppableFleet& f) { return f.vpp().devices(); });
+        .def_property_readonly("report", &SteppableFleet::report)
+        .def_property_readonly("period_s", &SteppableFleet::period_s)
+        .def_property_readonly("devices", &SteppableFleet::devices);
 }
 
 }  // namespace packetgrid::python

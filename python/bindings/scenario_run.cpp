@@ -7,14 +7,11 @@
 #include <stdlib.h>
 
 #include <atomic>
-#include <chrono>
-#include <condition_variable>
 #include <fstream>
-#include <mutex>
 #include <optional>
 #include <sstream>
-#include <thread>
 
+#include "interruptible.hpp"
 #include "packetgrid/core/errors.hpp"
 #include "packetgrid/report/run_figures.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
@@ -83,59 +80,24 @@ class StopToken {
     std::atomic<bool> stop_{false};
 };
 
-// Runs the engine on a thread of its own while this one, the caller's, waits without the GIL
-// and looks for a signal every 50 ms: Ctrl-C (KeyboardInterrupt, or whatever the program's
-// SIGINT handler raises) stops the engine at its next step, and the exception goes up once
-// the engine has stopped. PyErr_CheckSignals does nothing on a thread other than the main
-// one, so a run in a worker thread just waits.
+// Runs the engine off the GIL, stopped by Ctrl-C or the token at its next step
+// (run_interruptibly), in a scratch folder removed whatever happens.
 RunFiles run_interruptible(const sim::Scenario& sc,
                            unsigned threads,
                            bool progress,
                            const StopToken* token) {
     ScratchDir scratch;
-    std::atomic<bool> stop{false};
-    std::mutex m;
-    std::condition_variable cv;
-    bool done = false;
-    std::exception_ptr failure;
-    std::optional<py::error_already_set> signal;
-    {
-        py::gil_scoped_release no_gil;
-        std::thread engine([&] {
-            try {
-                sim::OutputDir out(scratch.path());
-                sim::RunOptions options;
-                options.threads = threads;
-                options.progress = progress;
-                options.stop = &stop;
-                sim::run_scenario(sc, out, options);
-                out.commit();
-            } catch (...) {
-                failure = std::current_exception();
-            }
-            std::lock_guard lock(m);
-            done = true;
-            cv.notify_one();
-        });
-        std::unique_lock lock(m);
-        while (!cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) {
-            if (token != nullptr && token->is_set()) stop = true;
-            if (signal) continue;
-            lock.unlock();
-            {
-                py::gil_scoped_acquire gil;
-                if (PyErr_CheckSignals() != 0) {
-                    signal.emplace();
-                    stop = true;
-                }
-            }
-            lock.lock();
-        }
-        lock.unlock();
-        engine.join();
-    }
-    if (signal) throw std::move(*signal);
-    if (failure) std::rethrow_exception(failure);
+    run_interruptibly(
+        [&](const std::atomic<bool>& stop) {
+            sim::OutputDir out(scratch.path());
+            sim::RunOptions options;
+            options.threads = threads;
+            options.progress = progress;
+            options.stop = &stop;
+            sim::run_scenario(sc, out, options);
+            out.commit();
+        },
+        [token] { return token != nullptr && token->is_set(); });
     RunFiles files;
     for (const char* name : kRunFiles) files.text[name] = read_file(scratch.path() / name);
     return files;

@@ -28,6 +28,8 @@ import os
 import re
 import tomllib
 
+import numpy as _np
+
 from . import _core
 from ._core import IoError, Report, ScenarioError, SolverError
 
@@ -519,12 +521,17 @@ class Fleet:
         raise ScenarioError(f"{sc.path}: no VPP {vpp!r}")
 
     def burn_in(self):
-        """Brings the fleet to its state at t = 0 (the scenario's burn_in_h)."""
+        """Brings the fleet to its state at t = 0 (the scenario's burn_in_h). Ctrl-C stops
+        it within an hour of simulated time (KeyboardInterrupt); the next call, or the next
+        step, goes on from there."""
         self._core.burn_in()
 
     def step(self, p_ref_mw):
-        """One device step under reference ``p_ref_mw`` (MW); returns its Report."""
-        try:  # the C++ side converts the number: nothing more on the path of every step
+        """One device step under reference ``p_ref_mw`` (MW, finite, within +-1e5); returns
+        its Report. Steps from several threads run one at a time."""
+        if isinstance(p_ref_mw, (bool, _np.bool_)):  # the C++ side's cast takes them as 0, 1
+            raise TypeError(f"p_ref_mw: a number of MW, got {type(p_ref_mw).__name__}")
+        try:  # the C++ side converts and checks the number: little more on every step's path
             return self._core.step(p_ref_mw)
         except TypeError:
             raise TypeError(f"p_ref_mw: a number of MW, got {type(p_ref_mw).__name__}") from None
@@ -540,6 +547,7 @@ class Fleet:
     t_s = _forward("t_s", "Simulated time since t = 0 (the end of the last step).")
     period_s = _forward("period_s", "The device step, s.")
     devices = _forward("devices", "How many devices the fleet has.")
+    burnt_in = _forward("burnt_in", "Whether the burn-in has run to its end.")
     seed = _forward("seed", "The fleet's own seed (the scenario's and the VPP's index, as the run has it).")
     del _forward
 
