@@ -297,7 +297,8 @@ def load_scenario(path, set=None):
     ``set`` is a dict of values by dotted key (``{"mpc.horizon_s": 1800,
     "vpp[0].devices[0].count": 2000}``). A malformed file, an unknown key, a wrong type or a
     value that breaks a rule raises ScenarioError with the CLI's message (file:line:col, key,
-    rule); a missing file raises IoError (an OSError) naming it.
+    rule); a missing file, one that is not a regular file or one over 16 MiB raises IoError
+    (an OSError) naming it.
     """
     sc = Scenario(path)
     if set:
