@@ -28,6 +28,8 @@ import os
 import re
 import tomllib
 
+import numpy as _np
+
 from . import _core
 from ._core import IoError, Report, ScenarioError, SolverError
 
@@ -35,6 +37,7 @@ __version__ = _core.__version__
 __all__ = [
     "Fleet",
     "IoError",
+    "MAX_SWEEP_RUNS",
     "Report",
     "Result",
     "Scenario",
@@ -294,7 +297,8 @@ def load_scenario(path, set=None):
     ``set`` is a dict of values by dotted key (``{"mpc.horizon_s": 1800,
     "vpp[0].devices[0].count": 2000}``). A malformed file, an unknown key, a wrong type or a
     value that breaks a rule raises ScenarioError with the CLI's message (file:line:col, key,
-    rule); a missing file raises IoError (an OSError) naming it.
+    rule); a missing file, one that is not a regular file or one over 16 MiB raises IoError
+    (an OSError) naming it.
     """
     sc = Scenario(path)
     if set:
@@ -370,6 +374,31 @@ def _flatten(prefix, node, out):
         out[prefix] = node
 
 
+# The most runs one sweep() makes. Every combination is loaded and checked before the first
+# run starts, each a scenario in memory, so a product of 10^12 (the hostile probe's) would
+# exhaust memory long before a run; 10,000 runs of seconds each are already hours.
+MAX_SWEEP_RUNS = 10_000
+
+
+def _sweep_choices(keys, values):
+    """Each key's values as a list, none longer than MAX_SWEEP_RUNS (an endless iterator is
+    refused, not read), and the product of their counts within it, before any is combined."""
+    choices = []
+    for k in keys:
+        v = values[k]
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
+            raise TypeError(f"{k}: a list of values to sweep, got {type(v).__name__}")
+        choices.append(list(itertools.islice(v, MAX_SWEEP_RUNS + 1)))
+        if len(choices[-1]) > MAX_SWEEP_RUNS:
+            raise ValueError(f"{k}: more than {MAX_SWEEP_RUNS:,} values to sweep "
+                             f"(packetgrid.MAX_SWEEP_RUNS)")
+    runs = math.prod(len(c) for c in choices)
+    if runs > MAX_SWEEP_RUNS:
+        raise ValueError(f"values: their product is {runs:,} runs, over the limit of "
+                         f"{MAX_SWEEP_RUNS:,} a sweep makes (packetgrid.MAX_SWEEP_RUNS)")
+    return choices
+
+
 def sweep(scenario, values, workers=1, threads=None, progress=False):
     """Runs the cartesian product of ``values`` ({key: [v1, v2, ...]}) over ``scenario``.
 
@@ -378,7 +407,8 @@ def sweep(scenario, values, workers=1, threads=None, progress=False):
     (``vpp.battery.first_saturation_s``, ``wall_s``; the event log left out), ready for
     ``pandas.DataFrame(rows)``. Every combination is loaded and checked before any runs, so
     a bad value raises ScenarioError at once. ``workers`` runs go at a time, in threads, each
-    with ``threads`` engine threads (default: the cores shared among the workers).
+    with ``threads`` engine threads (default: the cores shared among the workers). A product
+    of more than MAX_SWEEP_RUNS (10,000) runs raises ValueError before anything is loaded.
     """
     base = _scenario(scenario)
     workers = _count("workers", workers, 1)
@@ -388,13 +418,7 @@ def sweep(scenario, values, workers=1, threads=None, progress=False):
     if not isinstance(values, dict) or not values:
         raise TypeError("values: a dict {key: [values, ...]} with at least one key")
     keys = list(values)
-    choices = []
-    for k in keys:
-        v = values[k]
-        if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
-            raise TypeError(f"{k}: a list of values to sweep, got {type(v).__name__}")
-        choices.append(list(v))
-    combos = list(itertools.product(*choices))
+    combos = list(itertools.product(*_sweep_choices(keys, values)))
     scenarios = [base.copy().set(dict(zip(keys, combo))) for combo in combos]
     stop = StopToken()
 
@@ -498,12 +522,17 @@ class Fleet:
         raise ScenarioError(f"{sc.path}: no VPP {vpp!r}")
 
     def burn_in(self):
-        """Brings the fleet to its state at t = 0 (the scenario's burn_in_h)."""
+        """Brings the fleet to its state at t = 0 (the scenario's burn_in_h). Ctrl-C stops
+        it within an hour of simulated time (KeyboardInterrupt); the next call, or the next
+        step, goes on from there."""
         self._core.burn_in()
 
     def step(self, p_ref_mw):
-        """One device step under reference ``p_ref_mw`` (MW); returns its Report."""
-        try:  # the C++ side converts the number: nothing more on the path of every step
+        """One device step under reference ``p_ref_mw`` (MW, finite, within +-1e5); returns
+        its Report. Steps from several threads run one at a time."""
+        if isinstance(p_ref_mw, (bool, _np.bool_)):  # the C++ side's cast takes them as 0, 1
+            raise TypeError(f"p_ref_mw: a number of MW, got {type(p_ref_mw).__name__}")
+        try:  # the C++ side converts and checks the number: little more on every step's path
             return self._core.step(p_ref_mw)
         except TypeError:
             raise TypeError(f"p_ref_mw: a number of MW, got {type(p_ref_mw).__name__}") from None
@@ -519,6 +548,7 @@ class Fleet:
     t_s = _forward("t_s", "Simulated time since t = 0 (the end of the last step).")
     period_s = _forward("period_s", "The device step, s.")
     devices = _forward("devices", "How many devices the fleet has.")
+    burnt_in = _forward("burnt_in", "Whether the burn-in has run to its end.")
     seed = _forward("seed", "The fleet's own seed (the scenario's and the VPP's index, as the run has it).")
     del _forward
 
