@@ -103,8 +103,10 @@ TEST(Protocol, MalformedFramesAreErrorsNamingTheField) {
         only_error(R"({"v":1,"type":"hello","device":4294967296,"kind":"battery","rating_kw":5})")
             .message.find("'device'"),
         std::string::npos);
-    EXPECT_NE(only_error(R"({"v":1,"type":"teleport"})").message.find("teleport"),
+    // The field, never the value sent (errors do not echo input).
+    EXPECT_EQ(only_error(R"({"v":1,"type":"teleport"})").message.find("teleport"),
               std::string::npos);
+    EXPECT_NE(only_error(R"({"v":1,"type":"teleport"})").message.find("'type'"), std::string::npos);
 }
 
 TEST(Protocol, ABadItemInABatchSparesTheOthers) {
@@ -304,6 +306,41 @@ TEST(GridProtocol, StrictVersionAndStepRange) {
         R"({"v":1,"type":"reference","vpp":"pem","step":12,"p_ref_mw":1})", &m, &why))
         << why;
     EXPECT_EQ(m.step, 12);
+}
+
+// An error once echoed 32 bytes of the peer's 'type'; errors never echo input
+// (docs/security.md).
+TEST(Protocol, AnUnknownTypeIsRefusedWithoutEchoingIt) {
+    const std::string marker = "<script>alert(1)</script>abcdefg";  // 32 bytes
+    for (const std::string& text :
+         {R"({"v":1,"type":")" + marker + R"(","device":1})",
+          R"({"v":1,"type":"batch","items":[{"type":")" + marker + R"("}]})"}) {
+        const ProtocolError e = only_error(text);
+        EXPECT_EQ(e.code, ErrorCode::kBadMessage);
+        EXPECT_EQ(e.message.find("script"), std::string::npos) << e.message;
+        EXPECT_NE(e.message.find("'type' must be"), std::string::npos) << e.message;
+    }
+    GridMessage m;
+    std::string why;
+    EXPECT_FALSE(parse_grid_message(R"({"v":1,"type":")" + marker + R"("})", &m, &why));
+    EXPECT_EQ(why.find("script"), std::string::npos) << why;
+}
+
+// A grid_live event is bounded (it joins every dashboard's log); the sample naming the
+// event's place is refused whole.
+TEST(GridProtocol, ALiveSampleWithAnOversizeEventIsRefused) {
+    GridMessage m;
+    std::string why;
+    const std::string fits(kMaxLiveEventBytes - 64, 'x'), over(kMaxLiveEventBytes, 'x');
+    EXPECT_TRUE(parse_grid_message(
+        encode_grid_live(R"({"t_s":1,"events":[{"text":")" + fits + R"("}]})"), &m, &why))
+        << why;
+    EXPECT_FALSE(parse_grid_message(
+        encode_grid_live(R"({"t_s":1,"events":[{"kind":"a"},{"text":")" + over + R"("}]})"), &m,
+        &why));
+    EXPECT_NE(why.find("'sample.events' item 1"), std::string::npos) << why;
+    EXPECT_FALSE(parse_grid_message(encode_grid_live(R"({"t_s":1,"events":{}})"), &m, &why));
+    EXPECT_NE(why.find("'sample.events' must be an array"), std::string::npos) << why;
 }
 
 }  // namespace

@@ -61,6 +61,27 @@ bool versioned(const json& j, std::string* why) {
     return true;
 }
 
+// A grid principal's 520 events of 0.9 MB once filled every dashboard's event log, and the
+// log's hello went over the queued-bytes cap: each event is bounded, or the sample refused.
+bool live_events_fit(const json& sample, std::string* why) {
+    const auto e = sample.find("events");
+    if (e == sample.end()) return true;
+    if (!e->is_array()) {
+        *why = "'sample.events' must be an array";
+        return false;
+    }
+    for (std::size_t i = 0; i < e->size(); ++i) {
+        const std::size_t bytes =
+            (*e)[i].dump(-1, ' ', false, json::error_handler_t::replace).size();
+        if (bytes > kMaxLiveEventBytes) {
+            *why = fmt::format("'sample.events' item {} is {} bytes: an event is at most {}", i,
+                               bytes, kMaxLiveEventBytes);
+            return false;
+        }
+    }
+    return true;
+}
+
 }  // namespace
 
 bool parse_grid_message(std::string_view text, GridMessage* out, std::string* why) {
@@ -87,11 +108,13 @@ bool parse_grid_message(std::string_view text, GridMessage* out, std::string* wh
             *why = "'sample' must be an object with a finite number 't_s'";
             return false;
         }
+        if (!live_events_fit(*s, why)) return false;
         out->sample = s->dump(-1, ' ', false, json::error_handler_t::replace);
         return true;
     }
     if (type != "reference") {
-        *why = "unknown message type '" + type + "'";
+        // Never echoed: an error carries nothing the peer sent (docs/security.md).
+        *why = "unknown message type: 'type' must be grid_hello, reference or grid_live";
         return false;
     }
     out->type = GridMessage::Type::kReference;

@@ -14,6 +14,11 @@
 
 namespace packetgrid::net {
 
+/// A grid_live sample's event (one entry of its "events") at most, bytes as JSON: an engine
+/// event or an operator command's outcome takes a few hundred. Each joins every
+/// dashboard's event log, so a larger one would bloat the hello of every stream.
+inline constexpr std::size_t kMaxLiveEventBytes = 8192;
+
 /// grid -> server.
 struct GridMessage {
     enum class Type { kHello, kReference, kLive };

@@ -297,7 +297,9 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
         s.draw_excursions = static_cast<std::int64_t>(excursions);
         return DeviceMessage{s};
     }
-    err.message = fmt::format("unknown message type '{}'", type);
+    // Never echoed: an error carries nothing the device sent but its device and seq numbers
+    // (docs/security.md).
+    err.message = "unknown message type: 'type' must be hello, request, status or heartbeat";
     return err;
 }
 
