@@ -320,6 +320,42 @@ TEST(LockstepHub, ClosesAStepAtItsDeadline) {
     EXPECT_EQ(hub.counters().steps_incomplete, 1);
 }
 
+// Probe 8: one device's first report at step 10^15 once froze a lockstep VPP (the hub
+// collected that step, which no other device reports). A device reports the open step or
+// the next, never one before its own last: anything else is refused, counted, and the run
+// goes on.
+TEST(LockstepHub, RefusesAReportOutOfTurnAndTheStepsGoOn) {
+    LockstepHub hub(options());
+    Replies r;
+    hub.handle(1, tank(0), 0.0, r);
+    hub.handle(2, tank(1), 0.0, r);
+    auto report = [&](std::uint32_t d, std::uint64_t seq, std::int64_t step) {
+        r.clear();
+        Status s = status(d, seq, DeviceMode::kIdle, 0.0, 0.5);
+        s.step = step;
+        hub.handle(d + 1, s, 0.0, r);
+    };
+    const auto implausible = static_cast<int>(ErrorCode::kImplausible);
+    report(0, 1, 1'000'000'000'000'000);
+    ASSERT_FALSE(r.empty());
+    EXPECT_EQ(last_error(r), ErrorCode::kImplausible);
+    EXPECT_NE(last<ProtocolError>(r).message.find("out of turn"), std::string::npos);
+    EXPECT_EQ(hub.counters().errors_by_code[implausible], 1);
+    report(0, 2, 0);
+    report(1, 3, 0);
+    report(0, 4, 1);
+    report(0, 5, 0);  // back before its own last: would count it twice
+    EXPECT_EQ(last_error(r), ErrorCode::kImplausible);
+    report(1, 6, 3);  // past the next
+    EXPECT_EQ(last_error(r), ErrorCode::kImplausible);
+    EXPECT_EQ(hub.counters().errors_by_code[implausible], 3);
+    report(1, 7, 1);
+    const auto p = hub.take_published();
+    ASSERT_EQ(p.size(), 1u);  // step 0 is the first's baseline; step 1 is whole
+    EXPECT_EQ(p[0].step, 1);
+    EXPECT_EQ(p[0].missing, 0);
+}
+
 // The durable part of a hub: what a restarted server restores. Packets still running keep
 // counting in the power until they end; those that ended while it was down complete; the
 // sequence marks stay, so a replay is refused; grants = active + completed + opted_out + lost.

@@ -42,8 +42,29 @@ void LockstepPolicy::request(
     pending_.push_back({reg.slot(d), seq, mode, t_s, latest_step(d, collecting_) + 1, {}});
 }
 
+// A first report at step 10^15 once froze the VPP (the hub collected that step, which no
+// other device would report), and a device's report of an earlier step after its current
+// one counted it twice: a device reports the open step or the next (the first two come
+// together), never one before its own last.
+bool LockstepPolicy::in_turn(Registry& reg, const Device& d, const Status& s, Replies& out) {
+    const std::int64_t open = started_ ? collecting_ : std::max<std::int64_t>(s.step, 0);
+    const std::int64_t own = d.reported || d.has_ahead ? latest_step(d, collecting_) : 0;
+    if (s.step >= std::max<std::int64_t>(own, 0) && s.step <= open + 1) return true;
+    reg.refuse(d.connection,
+               {ErrorCode::kImplausible,
+                s.step < 0 ? std::string("a lockstep report must carry its 'step'")
+                           : fmt::format("'step' {} is out of turn: the VPP collects step {} (or "
+                                         "the next), and a device's steps never go back (its "
+                                         "last: {})",
+                                         s.step, open, own),
+                d.id, static_cast<std::int64_t>(s.seq)},
+               out);
+    return false;
+}
+
 void LockstepPolicy::status(Registry& reg, Device& d, const Status& s, double t_s, Replies& out) {
-    if (!started_ && s.step >= 0) {
+    if (!in_turn(reg, d, s, out)) return;
+    if (!started_) {
         // The step of the first report is the first to collect: 0 at a run's start, the
         // devices' current step for a shard started again mid-run; the decisions before it
         // were someone else's (a cutoff for them is late).

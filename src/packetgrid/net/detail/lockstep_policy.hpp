@@ -41,9 +41,11 @@ class StepSink {
 
 class LockstepPolicy final : public DevicePolicy {
   public:
-    /// `enrolled`: the devices this hub serves, a shard's (null: every device).
+    /// `enrolled`: the devices this hub serves, a shard's (null: every device). A whole hub
+    /// collects step 0 first (a run's start); a shard the step of its first report, as one
+    /// started again mid-run must.
     LockstepPolicy(StepSink& sink, double report_deadline_s, const ShardPlace* enrolled)
-        : sink_(sink), deadline_(report_deadline_s) {
+        : sink_(sink), started_(enrolled == nullptr), deadline_(report_deadline_s) {
         if (enrolled) enrolled_ = *enrolled;
     }
 
@@ -85,6 +87,8 @@ class LockstepPolicy final : public DevicePolicy {
 
   private:
     void complete_steps(Registry& reg, bool deadline, double t_s, Replies& out);
+    /// Whether `s` names a step the hub may take from `d`; the refusal joins `out` if not.
+    bool in_turn(Registry& reg, const Device& d, const Status& s, Replies& out);
 
     StepSink& sink_;
     std::optional<ShardPlace> enrolled_;
@@ -92,7 +96,7 @@ class LockstepPolicy final : public DevicePolicy {
     std::int64_t collecting_ = 0;  // the step whose reports are awaited
     std::int64_t reported_ = 0;    // online devices that reported it
     std::int64_t decided_ = -1;    // the last step decided
-    bool started_ = false;         // a report has come: collecting_ is the devices' step
+    bool started_ = false;         // collecting_ is the devices' step (a shard: once reported)
     double deadline_ = 10.0;
     double collecting_since_s_ = 0.0;  // the step's first report, or its start
     std::optional<std::pair<std::int64_t, double>> waiting_;  // a reference early for its step
