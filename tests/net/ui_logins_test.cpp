@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 namespace packetgrid::net::detail {
 namespace {
 
@@ -84,6 +86,51 @@ TEST(UiLogins, BeyondItsCapacityTheLeastRecentlyUsedSessionEnds) {
     EXPECT_FALSE(c.use(ids[1]));
     EXPECT_TRUE(c.use(ids[0]));
     EXPECT_TRUE(c.use(ids[3]));
+}
+
+// Probe 13: 1,100 sign-ins of a viewer in half a second once ended the operator's session
+// (a least-recently-used eviction over all 1,024). A principal's sign-ins end its own.
+TEST(UiLogins, AViewersSignInsEndOnlyItsOwnSessions) {
+    Clocked c;
+    const auto role_of = [](const std::string& token) {
+        return token == "op-token" ? std::optional(Role::kOperator) : std::optional(Role::kViewer);
+    };
+    const std::string op = c.logins.open(Role::kOperator, "op-token");
+    std::vector<std::string> viewer;
+    for (int i = 0; i < 1100; ++i) {
+        c.now_s += 0.5 / 1100;
+        viewer.push_back(c.logins.open(Role::kViewer, "view-token"));
+    }
+    EXPECT_EQ(c.logins.use(op, role_of), Role::kOperator);
+    const std::size_t cap = c.logins.options().max_sessions_per_principal;
+    EXPECT_EQ(c.logins.size(), 1 + cap);
+    EXPECT_EQ(c.logins.use(viewer.back(), role_of), Role::kViewer);
+    EXPECT_EQ(c.logins.use(viewer[viewer.size() - cap], role_of), Role::kViewer);
+    EXPECT_EQ(c.logins.use(viewer[viewer.size() - cap - 1], role_of), std::nullopt);
+}
+
+// Full with many principals' sessions, a sign-in ends one of the principal that holds most.
+TEST(UiLogins, FullASignInEndsASessionOfThePrincipalHoldingMost) {
+    UiLogins::Options o;
+    o.max_sessions = 4;
+    o.max_sessions_per_principal = 3;
+    Clocked c(o);
+    const auto anyone = [](const std::string&) { return std::optional(Role::kViewer); };
+    const std::string a = c.logins.open(Role::kViewer, "a");
+    c.now_s += 1.0;
+    const std::string b1 = c.logins.open(Role::kViewer, "b");
+    c.now_s += 1.0;
+    const std::string b2 = c.logins.open(Role::kViewer, "b");
+    c.now_s += 1.0;
+    const std::string b3 = c.logins.open(Role::kViewer, "b");
+    c.now_s += 1.0;
+    const std::string d = c.logins.open(Role::kViewer, "d");
+    EXPECT_EQ(c.logins.size(), 4u);
+    EXPECT_TRUE(c.logins.use(a, anyone));  // a's is the oldest, but b holds most
+    EXPECT_FALSE(c.logins.use(b1, anyone));
+    EXPECT_TRUE(c.logins.use(b2, anyone));
+    EXPECT_TRUE(c.logins.use(b3, anyone));
+    EXPECT_TRUE(c.logins.use(d, anyone));
 }
 
 TEST(UiLogins, TheCookieIsFoundAmongOthersAndItsAttributesKeepItFromScripts) {

@@ -17,15 +17,37 @@ void UiLogins::evict_expired(double now_s) {
     });
 }
 
+void UiLogins::evict_one_of(const std::string& token) {
+    std::string whose = token;
+    if (whose.empty()) {
+        std::unordered_map<std::string_view, std::size_t> held;
+        std::size_t most = 0;
+        for (const auto& [id, e] : sessions_)
+            if (const std::size_t n = ++held[e.token]; n > most) {
+                most = n;
+                whose = e.token;
+            }
+    }
+    auto oldest = sessions_.end();
+    for (auto it = sessions_.begin(); it != sessions_.end(); ++it)
+        if (it->second.token == whose &&
+            (oldest == sessions_.end() || it->second.used_s < oldest->second.used_s))
+            oldest = it;
+    if (oldest != sessions_.end()) sessions_.erase(oldest);
+}
+
+// A global least-recently-used eviction once let 1,100 sign-ins of a viewer end the
+// operator's session: a principal's sign-ins end its own sessions first.
 std::string UiLogins::open(Role role, std::string token) {
     const double now = clock_();
     evict_expired(now);
-    if (sessions_.size() >= options_.max_sessions && !sessions_.empty()) {
-        const auto oldest = std::min_element(
-            sessions_.begin(), sessions_.end(),
-            [](const auto& a, const auto& b) { return a.second.used_s < b.second.used_s; });
-        sessions_.erase(oldest);
-    }
+    const auto own = static_cast<std::size_t>(
+        std::count_if(sessions_.begin(), sessions_.end(),
+                      [&](const auto& kv) { return kv.second.token == token; }));
+    if (own >= options_.max_sessions_per_principal && own > 0)
+        evict_one_of(token);
+    else if (sessions_.size() >= options_.max_sessions && !sessions_.empty())
+        evict_one_of("");
     std::string id = random_token();
     sessions_[id] = {role, std::move(token), now, now};
     return id;

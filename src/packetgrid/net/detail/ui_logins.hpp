@@ -32,9 +32,14 @@ class UiLogins {
         /// A session ends this long after sign-in, used or not: a stolen cookie is of use
         /// for a working day at most.
         double max_age_s = 12 * 3600.0;
-        /// Sessions at most; signing in beyond it ends the one least recently used (only a
-        /// holder of a token can sign in, so this bounds memory, not access).
+        /// Sessions at most; signing in beyond it ends the one least recently used of the
+        /// principal that holds the most (only a holder of a token can sign in, so this
+        /// bounds memory, not access).
         std::size_t max_sessions = 1024;
+        /// Sessions of one principal (one token) at most; its sign-in beyond it ends its own
+        /// least recently used, so a viewer signing in over and over ends none of the
+        /// operator's.
+        std::size_t max_sessions_per_principal = 16;
     };
     /// `clock`: seconds on a monotonic clock (a test passes its own).
     explicit UiLogins(Options options, std::function<double()> clock = steady_seconds);
@@ -63,6 +68,9 @@ class UiLogins {
         double opened_s = 0.0, used_s = 0.0;
     };
     void evict_expired(double now_s);
+    /// Ends the least recently used session of `token`'s principal, or of the principal
+    /// with the most sessions when `token` is empty.
+    void evict_one_of(const std::string& token);
 
     Options options_;
     std::function<double()> clock_;
