@@ -61,6 +61,10 @@ class Peer {
     virtual ~Peer() = default;
     /// The largest message the session reads (a larger one closes it with status 1009).
     virtual std::size_t max_message_bytes() const = 0;
+    /// Whether the peer may only listen (the dashboard's stream): kept open by pings while
+    /// it answers them. Any other peer must complete each message (its hello first) within
+    /// the server's I/O timeout of starting to wait for it, however its bytes trickle in.
+    virtual bool listens_only() const { return false; }
     /// The session is open: `self` is how the channel reaches it from now on.
     virtual void opened(const std::shared_ptr<Session>& self) = 0;
     /// A text frame from the peer.

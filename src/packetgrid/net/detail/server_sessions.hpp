@@ -52,7 +52,8 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
           ws_(std::move(stream)),
           slot_(std::move(slot)),
           id_(id),
-          peer_(std::move(peer)) {}
+          peer_(std::move(peer)),
+          deadline_(ws_.get_executor()) {}
     // `leftover`: bytes the client sent after its upgrade request, already read with it.
     void run(http::request<http::string_body> req,
              std::string leftover,
@@ -60,7 +61,9 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         websocket::stream_base::timeout t{};
         t.handshake_timeout = seconds(listener_.options().io_timeout_s);
         t.idle_timeout = seconds(listener_.options().io_timeout_s);
-        t.keep_alive_pings = false;
+        // A listener is pinged at half the timeout, so a live one (whose pongs count as
+        // data) stays while a dead one still closes at the idle timeout.
+        t.keep_alive_pings = peer_->listens_only();
         ws_.set_option(t);
         if (!subprotocol.empty())
             ws_.set_option(
@@ -124,9 +127,11 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
   private:
     void read() {
         reading_ = true;
+        arm_deadline();
         ws_.async_read(buffer_,
                        [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
                            self->reading_ = false;
+                           self->deadline_.cancel();
                            if (ec) return self->closed(ec);
                            guarded(
                                self->listener_, [&] { self->on_frame(); }, [&] { self->close(); });
@@ -140,6 +145,21 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
         peer_->frame(*this, text);
         listener_.router().after_input();
         if (queued_bytes_ <= listener_.options().max_queued_bytes && !closed_ && !closing_) read();
+    }
+    // Beast's idle timeout restarts at every byte, so a byte every few seconds once held an
+    // unfinished frame (an unauthenticated hello) open for ever: the whole message must
+    // arrive within the I/O timeout of the read that waits for it.
+    void arm_deadline() {
+        if (peer_->listens_only()) return;
+        deadline_.expires_after(seconds(listener_.options().io_timeout_s));
+        // The read's own deadline: one that fired as its read completed is not the next's.
+        deadline_.async_wait(
+            [weak = this->weak_from_this(), read = ++reads_](beast::error_code ec) {
+                const auto self = weak.lock();
+                if (ec || !self || self->closed_ || !self->reading_ || self->reads_ != read) return;
+                ++self->listener_.counters().timeouts;
+                self->close();
+            });
     }
     void write() {
         writing_ = true;
@@ -168,6 +188,7 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
     void closed(beast::error_code ec) {
         if (closed_) return;
         closed_ = true;
+        deadline_.cancel();
         if (ec == websocket::error::message_too_big) ++listener_.counters().oversize_closes;
         if (ec == beast::error::timeout) ++listener_.counters().timeouts;
         listener_.forget(id_);
@@ -185,6 +206,8 @@ class WsSession final : public Session, public std::enable_shared_from_this<WsSe
     ConnectionSlot slot_;
     SessionId id_;
     std::unique_ptr<Peer> peer_;
+    asio::steady_timer deadline_;  // the message being read must be complete by then
+    std::uint64_t reads_ = 0;      // reads started, to tell a stale deadline
     std::string handshake_;
     beast::flat_buffer buffer_;
     std::deque<std::string> queue_;
