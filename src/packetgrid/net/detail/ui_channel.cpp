@@ -9,6 +9,16 @@ namespace packetgrid::net::detail {
 
 using json = nlohmann::ordered_json;
 
+namespace {
+
+constexpr std::string_view kSignedOut =
+    "the session has expired or its token was revoked: sign in again";
+// What a stream gets before it closes for that reason.
+constexpr std::string_view kSignedOutAck =
+    R"({"type":"ack","ok":false,"why":"the session has expired or its token was revoked: sign in again"})";
+
+}  // namespace
+
 // One dashboard stream: who opened it, and its rate.
 class UiChannel::UiPeer final : public Peer {
   public:
@@ -17,9 +27,11 @@ class UiChannel::UiPeer final : public Peer {
     // Up to 16 times the limit is read, and answered with a polite close (frame());
     // beyond that the transport drops the connection.
     std::size_t max_message_bytes() const override { return 16 * kMaxUiMessageBytes; }
+    // A page may only watch: pings keep it open, not its messages.
+    bool listens_only() const override { return true; }
     void opened(const std::shared_ptr<Session>& self) override {
         const std::optional<Role> role = channel_.role(who_);
-        channel_.streams_[self->id()] = self;
+        if (role) channel_.streams_[self->id()] = {self, who_};
         self->send_now(channel_.feed_.hello_frame(role ? to_string(*role) : "none"), !role);
     }
     void frame(Session& self, std::string_view text) override {
@@ -119,7 +131,7 @@ std::string UiChannel::on_frame(const UiPrincipal& who, std::string_view text) {
     if (!j.is_object() || !j.contains("type") || !j["type"].is_string())
         return refuse("a UI message is a JSON object with a string 'type'");
     const std::optional<Role> r = role(who);
-    if (!r) return refuse("the session has expired or its token was revoked: sign in again");
+    if (!r) return refuse(kSignedOut);
     if (*r != Role::kOperator)
         return refuse("signed in as a viewer: you may watch but not control");
     const std::string& type = j["type"].get_ref<const std::string&>();
@@ -145,8 +157,23 @@ std::string UiChannel::on_frame(const UiPrincipal& who, std::string_view text) {
     return reply.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
+// The stream once went on after a sign-out or a revocation (only a control checked the
+// role): each frame is for those who may still watch.
+bool UiChannel::drop_signed_out() {
+    for (auto it = streams_.begin(); it != streams_.end();) {
+        const auto s = it->second.session.lock();
+        if (s && role(it->second.who)) {
+            ++it;
+            continue;
+        }
+        if (s) s->send_now(std::string(kSignedOutAck), true);
+        it = streams_.erase(it);
+    }
+    return !streams_.empty();
+}
+
 void UiChannel::send_frames() {
-    if (streams_.empty()) return feed_.drop_pending();
+    if (!drop_signed_out()) return feed_.drop_pending();
     json view{{"t_s", clock_.now_s()}};
     describe_(view);
     view["server"]["ui_streams"] = streams_.size();
@@ -155,8 +182,8 @@ void UiChannel::send_frames() {
     view["server"]["grid_connected"] = grid_ != nullptr && grid_->connected();
     const std::string frame = feed_.take_frame(std::move(view));
     // Coalesced: a stream still writing earlier frames (a slow browser) skips this one.
-    for (auto& [id, weak] : streams_)
-        if (auto s = weak.lock()) {
+    for (auto& [id, stream] : streams_)
+        if (auto s = stream.session.lock()) {
             if (s->queued_bytes() > 4 * frame.size())
                 ++frames_skipped_;
             else

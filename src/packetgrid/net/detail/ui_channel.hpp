@@ -4,7 +4,8 @@
 // live stream"). A signed-in session (its cookie) or a viewer's or operator's bearer token
 // opens it from the server's own page; every 100 ms each stream gets a frame (ui_feed.hpp);
 // an operator's stream may send the page's controls. A stream's role is checked again at
-// each control, so a stream outlives neither its session nor a revoked token's rights.
+// each control and before each frame, so a stream outlives neither its session (a sign-out,
+// its expiry) nor a revoked token's rights: it is told why and closed.
 
 #include <functional>
 #include <memory>
@@ -55,7 +56,14 @@ class UiChannel final : public Channel {
     /// A message from a stream (a control or a reference); the reply to it.
     std::string on_frame(const UiPrincipal& who, std::string_view text);
     void send_frames();
+    /// Closes the streams whose principal no longer has a role; true if any is left.
+    bool drop_signed_out();
     void schedule();
+
+    struct Stream {
+        std::weak_ptr<Session> session;
+        UiPrincipal who;
+    };
 
     asio::steady_timer timer_;
     OperatorApi& api_;
@@ -64,7 +72,7 @@ class UiChannel final : public Channel {
     double max_messages_per_s_;
     std::function<void(nlohmann::ordered_json&)> describe_;
     const GridChannel* grid_;
-    std::unordered_map<SessionId, std::weak_ptr<Session>> streams_;
+    std::unordered_map<SessionId, Stream> streams_;
     std::int64_t frames_skipped_ = 0;  // a stream still writing the last ones skips a frame
 };
 

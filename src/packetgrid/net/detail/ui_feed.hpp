@@ -22,6 +22,11 @@ class UiFeed {
     static constexpr std::size_t kMaxPendingSamples = 256;
     /// Event log entries kept for a stream that opens later.
     static constexpr std::size_t kMaxEvents = 500;
+    /// The log's bytes at most (the oldest go): a stream's hello carries all of it, and must
+    /// stay far under the bytes a connection may have queued (4 MiB by default).
+    static constexpr std::size_t kMaxEventLogBytes = 1u << 20;
+    /// The pending samples' bytes at most, so that a frame stays under the same cap.
+    static constexpr std::size_t kMaxPendingSampleBytes = 1u << 20;
 
     /// A grid process's live sample (grid_protocol.hpp: a JSON object with t_s); its
     /// "events" join the event log.
@@ -39,12 +44,17 @@ class UiFeed {
     void drop_pending() {
         samples_.clear();
         new_events_.clear();
+        sample_bytes_ = new_event_bytes_ = 0;
     }
 
   private:
-    std::vector<nlohmann::ordered_json> samples_;
-    std::vector<nlohmann::ordered_json> new_events_;
-    std::deque<nlohmann::ordered_json> events_;
+    /// A JSON value with its size as text.
+    struct Sized {
+        nlohmann::ordered_json value;
+        std::size_t bytes = 0;
+    };
+    std::deque<Sized> samples_, new_events_, events_;
+    std::size_t sample_bytes_ = 0, new_event_bytes_ = 0, event_bytes_ = 0;
 };
 
 }  // namespace packetgrid::net::detail
