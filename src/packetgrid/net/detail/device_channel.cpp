@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <optional>
 
 #include "packetgrid/net/grid_protocol.hpp"
 
@@ -18,6 +19,52 @@ bool any_error(const std::vector<ServerMessage>& replies, ErrorCode code) {
         const auto* e = std::get_if<ProtocolError>(&m);
         return e && e->code == code;
     });
+}
+
+// The error of a run of alike items once took 68 bytes for each 3-byte "{}": a run of the
+// same refusal of items that named no device is one error, and a frame's errors take at most
+// twice its bytes (and 1 KiB) in all; past that one more error says how many were left out.
+// The hub's answers that are not errors (grants, denies, welcomes) are never left out.
+void bound_errors(std::vector<ServerMessage>& replies, std::size_t request_bytes) {
+    const std::size_t budget = 2 * request_bytes + 1024;
+    std::vector<ServerMessage> kept;
+    kept.reserve(replies.size());
+    std::size_t bytes = 0, left_out = 0, run = 0;
+    std::optional<ErrorCode> left_out_code;
+    auto end_run = [&] {
+        if (run > 1)
+            std::get<ProtocolError>(kept.back()).message +=
+                fmt::format(" (and the {} items after it)", run - 1);
+        run = 0;
+    };
+    for (auto& m : replies) {
+        auto* e = std::get_if<ProtocolError>(&m);
+        const auto* last = kept.empty() ? nullptr : std::get_if<ProtocolError>(&kept.back());
+        if (e && run > 0 && e->device < 0 && last && last->device < 0 && last->code == e->code &&
+            last->message == e->message) {
+            ++run;
+            continue;
+        }
+        end_run();
+        if (e && bytes + e->message.size() + 96 > budget) {
+            if (!left_out_code) left_out_code = e->code;
+            ++left_out;
+            continue;
+        }
+        if (e) {
+            bytes += e->message.size() + 96;  // its code, device and seq besides the message
+            run = 1;
+        }
+        kept.push_back(std::move(m));
+    }
+    end_run();
+    if (left_out > 0)
+        kept.emplace_back(ProtocolError{
+            *left_out_code,
+            fmt::format("{} more errors in this frame left out: a frame's errors are bounded by "
+                        "its size",
+                        left_out)});
+    replies = std::move(kept);
 }
 
 }  // namespace
@@ -38,7 +85,8 @@ class DeviceChannel::DevicePeer final : public Peer {
         // server no parsing.
         const std::size_t items =
             std::max<std::size_t>(1, std::count(text.begin(), text.end(), '{'));
-        channel_.on_frame(self, text, rate_.admit(items), link_);
+        if (!rate_.admit(items)) return channel_.refuse_rate(self, link_);
+        channel_.on_frame(self, text, rate_, items, link_);
     }
     void closed(SessionId id) override { channel_.closed(id); }
 
@@ -65,8 +113,7 @@ std::unique_ptr<Peer> DeviceChannel::make_peer() {
     return std::make_unique<DevicePeer>(*this, options_.max_messages_per_s);
 }
 
-bool DeviceChannel::handle_items(SessionId c, std::string_view text, LinkState& link) {
-    const ParsedFrame frame = parse_device_frame(text, options_.max_batch_items);
+void DeviceChannel::handle_items(SessionId c, const ParsedFrame& frame, LinkState& link) {
     counters_.items += static_cast<std::int64_t>(frame.items.size());
     if (frame.batch && frame.items.empty())
         hub_of(link).refuse(c, {ErrorCode::kBadMessage, "a batch must carry at least one item"},
@@ -102,7 +149,6 @@ bool DeviceChannel::handle_items(SessionId c, std::string_view text, LinkState& 
             link.authenticated =
                 replies_[i].first == c && std::holds_alternative<Welcome>(replies_[i].second);
     }
-    return frame.batch;
 }
 
 void DeviceChannel::split_replies(SessionId c) {
@@ -116,26 +162,36 @@ void DeviceChannel::split_replies(SessionId c) {
     replies_.clear();
 }
 
-void DeviceChannel::on_frame(const std::shared_ptr<Session>& s,
-                             std::string_view text,
-                             bool admitted,
-                             LinkState& link) {
+void DeviceChannel::refuse_rate(const std::shared_ptr<Session>& s, LinkState& link) {
     replies_.clear();
     const SessionId c = s->id();
-    if (!admitted) {
-        ++counters_.rate_limited_frames;
-        hub_of(link).refuse(c,
-                            {ErrorCode::kRateLimited,
-                             fmt::format("more than {} messages per second on this connection",
-                                         options_.max_messages_per_s)},
-                            replies_);
-        split_replies(c);
-        // Answered at once: a refused frame changes nothing the durable state keeps.
-        s->send_now(encode_frame(mine_, false), false);
-        return;
-    }
-    const bool batch = handle_items(c, text, link);
+    ++counters_.rate_limited_frames;
+    hub_of(link).refuse(
+        c,
+        {ErrorCode::kRateLimited, fmt::format("more than {} messages per second on this connection",
+                                              options_.max_messages_per_s)},
+        replies_);
     split_replies(c);
+    // Answered at once: a refused frame changes nothing the durable state keeps.
+    s->send_now(encode_frame(mine_, false), false);
+}
+
+void DeviceChannel::on_frame(const std::shared_ptr<Session>& s,
+                             std::string_view text,
+                             RateLimiter& rate,
+                             std::size_t charged,
+                             LinkState& link) {
+    const ParsedFrame frame = parse_device_frame(text, options_.max_batch_items);
+    // Items that are not objects ("1", "[]") escaped the count of '{': every item is
+    // charged, parsed or not.
+    if (frame.items.size() > charged && !rate.admit(frame.items.size() - charged))
+        return refuse_rate(s, link);
+    replies_.clear();
+    const SessionId c = s->id();
+    const bool batch = frame.batch;
+    handle_items(c, frame, link);
+    split_replies(c);
+    bound_errors(mine_, text.size());
     bool close = false;
     if (!link.authenticated) {
         // Before a device has said hello with its credential, one error and the connection

@@ -63,13 +63,16 @@ class DeviceChannel final : public Channel {
     DeviceHub& hub_of(const LinkState& link) {
         return *hubs_[static_cast<std::size_t>(std::max(link.hub, 0))].devices;
     }
+    /// A frame whose first `charged` items the link's `rate` has counted.
     void on_frame(const std::shared_ptr<Session>& s,
                   std::string_view text,
-                  bool admitted,
+                  RateLimiter& rate,
+                  std::size_t charged,
                   LinkState& link);
-    /// Hands the frame's items to the link's hub; false when the frame did not parse as a
-    /// batch (its answer is then a single message).
-    bool handle_items(SessionId c, std::string_view text, LinkState& link);
+    /// Answers a frame over the link's rate with one error, at once.
+    void refuse_rate(const std::shared_ptr<Session>& s, LinkState& link);
+    /// Hands the frame's items to the link's hub.
+    void handle_items(SessionId c, const ParsedFrame& frame, LinkState& link);
     /// Moves the answers to `c` out of replies_ (in order) into mine_, the others to others_.
     void split_replies(SessionId c);
     void note_device_errors(const std::vector<ServerMessage>& replies);
