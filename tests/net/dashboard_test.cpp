@@ -10,10 +10,14 @@
 #include <nlohmann/json.hpp>
 
 #include "net_test_support.hpp"
+#include "packetgrid/core/errors.hpp"
+#include "packetgrid/net/credentials.hpp"
+#include "packetgrid/net/detail/ui_feed.hpp"
 #include "packetgrid/net/grid_protocol.hpp"
 #include "packetgrid/net/vpp_server.hpp"
 #include "packetgrid/net/ws_client.hpp"
 #include "packetgrid/sim/operator_command.hpp"
+#include "polling.hpp"
 #include "test_support.hpp"
 
 namespace packetgrid::net {
@@ -317,12 +321,6 @@ TEST(Dashboard, BadUiMessagesAreRefusedWithAReasonAndAnOversizeOneClosesTheStrea
     EXPECT_EQ(v["ok"], false);
     EXPECT_NE(v["why"].get<std::string>().find("viewer"), std::string::npos) << v.dump();
 
-    // A session that ended (signed out elsewhere) no longer steers its open stream.
-    request(port, "DELETE", "/api/session", "", browser(op));
-    const auto stale = ack_of(ui, R"({"type":"reference","id":10,"vpp":"pem","p_ref_mw":2})");
-    EXPECT_EQ(stale["ok"], false);
-    EXPECT_NE(stale["why"].get<std::string>().find("sign in again"), std::string::npos);
-
     // Over 4 KB: the server closes with 1009 (message too big), and goes on serving.
     ui.send(R"({"type":"control","pad":")" + std::string(5000, 'x') + R"("})", kTimeout);
     EXPECT_THROW(
@@ -340,6 +338,138 @@ TEST(Dashboard, BadUiMessagesAreRefusedWithAReasonAndAnOversizeOneClosesTheStrea
         },
         core::IoError);
     EXPECT_EQ(get(port, "/healthz").status, 200);
+
+    // A session that ended (signed out elsewhere) no longer steers its open stream.
+    const std::string again = sign_in(port, "op");
+    WsClient stale_ui;
+    stale_ui.set_handshake_headers(browser(again, ws_origin(port)));
+    stale_ui.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    next_of_type(stale_ui, "ui_hello");
+    request(port, "DELETE", "/api/session", "", browser(again));
+    const auto stale = ack_of(stale_ui, R"({"type":"reference","id":10,"vpp":"pem","p_ref_mw":2})");
+    EXPECT_EQ(stale["ok"], false);
+    EXPECT_NE(stale["why"].get<std::string>().find("sign in again"), std::string::npos);
+}
+
+// Whether `ws` ends (the server closes it) after a message that says to sign in again,
+// within `max_frames` frames (a bound on a hang only: it ends at the next 100 ms tick).
+bool ends_signed_out(WsClient& ws, int max_frames = 1000) {
+    std::string last;
+    try {
+        for (int i = 0; i < max_frames; ++i) {
+            const auto text = ws.receive(kTimeout);
+            if (!text) return false;
+            last = *text;
+        }
+    } catch (const core::IoError&) {
+        return last.find("sign in again") != std::string::npos;
+    }
+    return false;
+}
+
+// Probe 6: a stream went on (50 frames in 5 s) after its sign-out and after its token's
+// revocation in the credential file; only a control checked the role. Each frame checks it.
+TEST(Dashboard, AStreamEndsAtSignOutAndAtItsTokensRevocation) {
+    const fs::path dir = packetgrid::testing::temp_dir("pg-ui-revoke");
+    fs::create_directories(dir);
+    CredentialStore store(dir / "credentials.db");
+    const std::string watcher = store.add_principal("watcher", Role::kViewer);
+    VppServerOptions o = options();
+    o.credential_file = dir / "credentials.db";
+    VppServer server(o);
+    server.start();
+    const std::uint16_t port = server.port();
+
+    const std::string op = sign_in(port, "op");
+    WsClient signed_out;
+    signed_out.set_handshake_headers(browser(op, ws_origin(port)));
+    signed_out.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    next_of_type(signed_out, "ui");
+    EXPECT_EQ(request(port, "DELETE", "/api/session", "", browser(op)).status, 200);
+    EXPECT_TRUE(ends_signed_out(signed_out));
+
+    const std::string session = sign_in(port, watcher);
+    WsClient by_session, by_token;
+    by_session.set_handshake_headers(browser(session, ws_origin(port)));
+    by_session.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    by_token.set_handshake_headers({{"Authorization", "Bearer " + watcher}});
+    by_token.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    next_of_type(by_session, "ui");
+    next_of_type(by_token, "ui");
+    // `operators revoke` while the server runs: it rereads the file within a second.
+    ASSERT_TRUE(store.revoke_principal("watcher"));
+    EXPECT_TRUE(ends_signed_out(by_session));
+    EXPECT_TRUE(ends_signed_out(by_token));
+    EXPECT_EQ(request(port, "GET", "/api/session", "", browser(session)).status, 401);
+    fs::remove_all(dir);
+}
+
+// Probe 12: a read-only stream was dropped at every idle timeout (30 s; pings were off).
+// With a 1 s timeout, a reader that only reads gets 40 frames (four seconds' worth) on one
+// stream; one that never reads (and so never answers a ping) is closed as timed out.
+TEST(Dashboard, AListeningStreamOutlivesTheIdleTimeoutAndADeadOneCloses) {
+    VppServerOptions o = options();
+    o.io_timeout_s = 1.0;
+    VppServer server(o);
+    server.start();
+    const std::uint16_t port = server.port();
+    const auto timeouts = [&] {
+        return nlohmann::json::parse(server.state_json())["server"]["timeouts"].get<int>();
+    };
+    WsClient reader;
+    reader.set_handshake_headers({{"Authorization", "Bearer view"}});
+    reader.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    for (int i = 0; i < 40; ++i) ASSERT_FALSE(next_of_type(reader, "ui").empty()) << i;
+    EXPECT_EQ(timeouts(), 0);
+    WsClient dead;
+    dead.set_handshake_headers({{"Authorization", "Bearer view"}});
+    dead.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    EXPECT_TRUE(packetgrid::testing::eventually([&] { return timeouts() >= 1; }));
+    for (int i = 0; i < 5; ++i) ASSERT_FALSE(next_of_type(reader, "ui").empty()) << i;
+}
+
+// Probe 15: 520 grid_live events of 0.9 MB once filled the event log, and every dashboard's
+// hello went over the queued-bytes cap (the stream was closed before it began). An event
+// over kMaxLiveEventBytes is refused to the grid side; the log keeps at most
+// UiFeed::kMaxEventLogBytes, so a hello fits under a cap of 2 MiB.
+TEST(Dashboard, AnOversizeGridEventIsRefusedAndTheHelloStaysUnderTheCap) {
+    VppServerOptions o = options();
+    o.max_queued_bytes_total = 2u << 20;
+    VppServer server(o);
+    server.start();
+    const std::uint16_t port = server.port();
+    WsClient grid;
+    grid.connect("127.0.0.1", port, "/ws/grid", kTimeout);
+    GridMessage hello;
+    hello.token = "grid";
+    grid.send(encode_grid_message(hello), kTimeout);
+    ASSERT_TRUE(grid.receive(kTimeout));  // the welcome
+    const std::string text(7000, 'x');    // under the limit, 120 to a sample of 840 kB
+    for (int k = 0; k < 6; ++k) {
+        nlohmann::json events = nlohmann::json::array();
+        for (int e = 0; e < 120; ++e)
+            events.push_back({{"t_s", k}, {"kind", "note"}, {"text", text}});
+        grid.send(encode_grid_live(nlohmann::json{{"t_s", k}, {"events", events}}.dump()),
+                  kTimeout);
+    }
+    const nlohmann::json too_big = {{"t_s", 7}, {"kind", "note"}, {"text", std::string(9000, 'y')}};
+    grid.send(encode_grid_live(nlohmann::json{{"t_s", 7}, {"events", {too_big}}}.dump()), kTimeout);
+    GridServerMessage m;
+    std::string why;
+    ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
+    EXPECT_EQ(m.type, GridServerMessage::Type::kError);
+    EXPECT_NE(m.text.find("'sample.events' item 0"), std::string::npos) << m.text;
+    WsClient ui;
+    ui.set_handshake_headers({{"Authorization", "Bearer view"}});
+    ui.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    const auto first = ui.receive(kTimeout);
+    ASSERT_TRUE(first.has_value());
+    const auto j = nlohmann::json::parse(*first);
+    EXPECT_EQ(j["type"], "ui_hello");
+    // The log's bytes and the hello's few fields around them.
+    EXPECT_LE(first->size(), detail::UiFeed::kMaxEventLogBytes + 1024);
+    EXPECT_GT(j["events"].size(), 0u);
+    EXPECT_EQ(first->find(std::string(100, 'y')), std::string::npos);
 }
 
 }  // namespace

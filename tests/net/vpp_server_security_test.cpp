@@ -2,6 +2,7 @@
 // The server against the hostile inputs of a security review, over real sockets: each one
 // that once crashed, froze, steered or bloated the server, as a regression test.
 #include <arpa/inet.h>
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -9,8 +10,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "child_process.hpp"
 #include "net_test_support.hpp"
@@ -48,6 +51,14 @@ class RawSocket {
         setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     }
     ~RawSocket() { close(fd_); }
+    // False once the peer has closed (the send fails).
+    bool send_byte(char c) { return ::send(fd_, &c, 1, MSG_NOSIGNAL) == 1; }
+    // Whether the peer's end has closed, without waiting.
+    bool closed_by_peer() {
+        char c;
+        const ssize_t n = recv(fd_, &c, 1, MSG_DONTWAIT | MSG_PEEK);
+        return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK);
+    }
     void send_all(const std::string& bytes) {
         EXPECT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL),
                   static_cast<ssize_t>(bytes.size()));
@@ -138,6 +149,94 @@ TEST(VppServerSecurity, AFrameSentWithTheUpgradeRequestIsRead) {
     const std::string got = raw.read_until("welcome");
     EXPECT_EQ(got.rfind("HTTP/1.1 101", 0), 0u) << got;
     EXPECT_NE(got.find("welcome"), std::string::npos) << got;
+}
+
+// The opening of a masked client-to-server text frame that announces `payload` bytes
+// (126 or more: the 16-bit length), with its mask.
+std::string masked_frame_head(std::size_t payload) {
+    std::string head = "\x81";
+    head += static_cast<char>(0x80 | 126);
+    head += static_cast<char>(payload >> 8);
+    head += static_cast<char>(payload & 0xff);
+    head += std::string("\x11\x22\x33\x44", 4);
+    return head;
+}
+
+const std::string kDeviceUpgrade =
+    "GET /ws/device HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+    "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+    "Sec-WebSocket-Version: 13\r\n\r\n";
+
+std::int64_t server_counter(const VppServer& server, const std::string& name) {
+    return nlohmann::json::parse(server.state_json())["server"][name].get<std::int64_t>();
+}
+
+// Probe 11: a stranger trickling a byte every 10 s into an unfinished hello once held its
+// connection past 75 s (Beast's idle timeout restarts at every byte). The hello must be
+// whole within the I/O timeout, here 1 s, however its bytes come: a byte every 100 ms (ten
+// per timeout, so an idle timeout alone never fires) into a frame of 300 bytes, which would
+// take 30 s to complete, is cut off long before.
+TEST(VppServerSecurity, AHelloTrickledByteByByteIsCutOffAtTheTimeout) {
+    auto o = server_options();
+    o.io_timeout_s = 1.0;
+    VppServer server(o);
+    server.start();
+    RawSocket raw(server.port());
+    raw.send_all(kDeviceUpgrade + masked_frame_head(300));
+    EXPECT_EQ(raw.read_until("\r\n\r\n").rfind("HTTP/1.1 101", 0), 0u);
+    bool cut_off = false;
+    for (int sent = 0; sent < 299 && !cut_off; ++sent) {
+        // The attack's own pace, not a wait for the server: each byte goes 100 ms after the
+        // last, as the probe's went 10 s apart against a 30 s timeout.
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        cut_off = !raw.send_byte('x') || raw.closed_by_peer();
+    }
+    EXPECT_TRUE(cut_off) << "the unfinished hello was still open after 299 bytes";
+    EXPECT_GE(server_counter(server, "timeouts"), 1);
+    EXPECT_TRUE(served(server.port(), 6));
+}
+
+// Probe 14: after hello, a frame of 20,000 "{}" items once drew 22.7 times its bytes in
+// errors (one per item), and items that are not objects were not charged to the link's
+// rate. A run of alike errors is one error, a frame's errors are bounded by its size, and
+// every item counts against the rate.
+TEST(VppServerSecurity, AFrameOfBadItemsAfterHelloDrawsRepliesBoundedByItsSize) {
+    auto o = server_options();
+    o.max_messages_per_s = 10000.0;
+    VppServer server(o);
+    server.start();
+    DeviceClient dev(server.port());
+    ASSERT_TRUE(std::holds_alternative<Welcome>(dev.ask({testing::battery_hello(7)}).front()));
+    const auto batch_of = [](const std::string& item, int n) {
+        std::string frame = R"({"v":1,"type":"batch","items":[)";
+        for (int i = 0; i < n; ++i) frame += (i ? "," : "") + item;
+        return frame + "]}";
+    };
+    const std::string empties = batch_of("{}", 5000);
+    dev.ws.send(empties, kTimeout);
+    const auto reply = dev.ws.receive(kTimeout);
+    ASSERT_TRUE(reply.has_value());
+    // The bound the server keeps: twice the frame's bytes and 1 KiB of errors, and one more
+    // error that says how many were left out.
+    EXPECT_LE(reply->size(), 2 * empties.size() + 2048) << reply->substr(0, 300);
+    std::vector<ServerMessage> m;
+    std::string why;
+    ASSERT_TRUE(parse_server_frame(*reply, m, &why)) << why;
+    EXPECT_EQ(m.size(), 1u) << "one error for the run";
+    // Items with a device number are not alike: bounded by bytes instead.
+    std::string numbered = R"({"v":1,"type":"batch","items":[)";
+    for (int i = 0; i < 3000; ++i)
+        numbered += (i ? "," : "") + fmt::format(R"({{"device":{}}})", i);
+    numbered += "]}";
+    dev.ws.send(numbered, kTimeout);
+    const auto bounded = dev.ws.receive(kTimeout);
+    ASSERT_TRUE(bounded.has_value());
+    EXPECT_LE(bounded->size(), 2 * numbered.size() + 2048);
+    EXPECT_NE(bounded->find("left out"), std::string::npos);
+    // 20,000 items with no '{' among them are 20,000 messages, over the 10,000 a second.
+    const auto r = dev.ask_raw(batch_of("1", 20000));
+    EXPECT_EQ(error_of(r), ErrorCode::kRateLimited);
+    EXPECT_TRUE(served(server.port(), 8));
 }
 
 // D13: fail closed. With no operator or grid credential configured, nobody controls.
