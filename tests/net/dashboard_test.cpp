@@ -434,7 +434,7 @@ TEST(Dashboard, AListeningStreamOutlivesTheIdleTimeoutAndADeadOneCloses) {
 // UiFeed::kMaxEventLogBytes, so a hello fits under a cap of 2 MiB.
 TEST(Dashboard, AnOversizeGridEventIsRefusedAndTheHelloStaysUnderTheCap) {
     VppServerOptions o = options();
-    o.max_queued_bytes_total = 2u << 20;
+    o.max_queued_bytes = o.max_queued_bytes_total = 2u << 20;
     VppServer server(o);
     server.start();
     const std::uint16_t port = server.port();
@@ -452,13 +452,11 @@ TEST(Dashboard, AnOversizeGridEventIsRefusedAndTheHelloStaysUnderTheCap) {
         grid.send(encode_grid_live(nlohmann::json{{"t_s", k}, {"events", events}}.dump()),
                   kTimeout);
     }
-    const nlohmann::json too_big = {{"t_s", 7}, {"kind", "note"}, {"text", std::string(9000, 'y')}};
-    grid.send(encode_grid_live(nlohmann::json{{"t_s", 7}, {"events", {too_big}}}.dump()), kTimeout);
+    // An error's answer to a message after them: the samples have been taken.
     GridServerMessage m;
     std::string why;
+    grid.send(R"({"v":1,"type":"reference"})", kTimeout);
     ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
-    EXPECT_EQ(m.type, GridServerMessage::Type::kError);
-    EXPECT_NE(m.text.find("'sample.events' item 0"), std::string::npos) << m.text;
     WsClient ui;
     ui.set_handshake_headers({{"Authorization", "Bearer view"}});
     ui.connect("127.0.0.1", port, "/ws/ui", kTimeout);
@@ -469,7 +467,17 @@ TEST(Dashboard, AnOversizeGridEventIsRefusedAndTheHelloStaysUnderTheCap) {
     // The log's bytes and the hello's few fields around them.
     EXPECT_LE(first->size(), detail::UiFeed::kMaxEventLogBytes + 1024);
     EXPECT_GT(j["events"].size(), 0u);
-    EXPECT_EQ(first->find(std::string(100, 'y')), std::string::npos);
+    const nlohmann::json too_big = {{"t_s", 7}, {"kind", "note"}, {"text", std::string(9000, 'y')}};
+    grid.send(encode_grid_live(nlohmann::json{{"t_s", 7}, {"events", {too_big}}}.dump()), kTimeout);
+    ASSERT_TRUE(parse_grid_server_message(*grid.receive(kTimeout), &m, &why)) << why;
+    EXPECT_EQ(m.type, GridServerMessage::Type::kError);
+    EXPECT_NE(m.text.find("'sample.events' item 0"), std::string::npos) << m.text;
+    WsClient later;
+    later.set_handshake_headers({{"Authorization", "Bearer view"}});
+    later.connect("127.0.0.1", port, "/ws/ui", kTimeout);
+    const auto later_hello = later.receive(kTimeout);
+    ASSERT_TRUE(later_hello.has_value());
+    EXPECT_EQ(later_hello->find(std::string(100, 'y')), std::string::npos);
 }
 
 }  // namespace

@@ -167,7 +167,7 @@ const std::string kDeviceUpgrade =
     "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
     "Sec-WebSocket-Version: 13\r\n\r\n";
 
-std::int64_t server_counter(const VppServer& server, const std::string& name) {
+std::int64_t server_counter(VppServer& server, const std::string& name) {
     return nlohmann::json::parse(server.state_json())["server"][name].get<std::int64_t>();
 }
 
