@@ -209,7 +209,10 @@ TEST(VppServerSecurity, AFrameOfBadItemsAfterHelloDrawsRepliesBoundedByItsSize) 
     ASSERT_TRUE(std::holds_alternative<Welcome>(dev.ask({testing::battery_hello(7)}).front()));
     const auto batch_of = [](const std::string& item, int n) {
         std::string frame = R"({"v":1,"type":"batch","items":[)";
-        for (int i = 0; i < n; ++i) frame += (i ? "," : "") + item;
+        for (int i = 0; i < n; ++i) {
+            if (i > 0) frame += ',';
+            frame += item;
+        }
         return frame + "]}";
     };
     const std::string empties = batch_of("{}", 5000);
@@ -225,8 +228,10 @@ TEST(VppServerSecurity, AFrameOfBadItemsAfterHelloDrawsRepliesBoundedByItsSize) 
     EXPECT_EQ(m.size(), 1u) << "one error for the run";
     // Items with a device number are not alike: bounded by bytes instead.
     std::string numbered = R"({"v":1,"type":"batch","items":[)";
-    for (int i = 0; i < 3000; ++i)
-        numbered += (i ? "," : "") + fmt::format(R"({{"device":{}}})", i);
+    for (int i = 0; i < 3000; ++i) {
+        if (i > 0) numbered += ',';
+        numbered += fmt::format(R"({{"device":{}}})", i);
+    }
     numbered += "]}";
     dev.ws.send(numbered, kTimeout);
     const auto bounded = dev.ws.receive(kTimeout);
