@@ -78,11 +78,12 @@ packetgrid_test(docs_tests LABEL unit SOURCES docs/docs_test.cpp docs/layers_tes
 packetgrid_test(net_tests LABEL unit
     SOURCES net/protocol_test.cpp net/device_hub_test.cpp net/grid_link_test.cpp
             net/shard_protocol_test.cpp net/shard_reports_test.cpp net/sharded_hub_test.cpp
-            net/ui_logins_test.cpp net/report_fields_test.cpp
+            net/ui_logins_test.cpp net/report_fields_test.cpp net/state_store_test.cpp
     LIBS packetgrid::net nlohmann_json::nlohmann_json)
 packetgrid_test(net_integration_tests LABEL integration
     SOURCES net/vpp_server_test.cpp net/vpp_server_tls_test.cpp
             net/vpp_server_security_test.cpp net/vpp_server_state_test.cpp
+            net/vpp_server_state_faults_test.cpp
             net/emulate_cli_test.cpp
             net/hil_cli_test.cpp net/nats_connection_test.cpp net/shard_cutoff_nats_test.cpp
             net/scale_out_cli_test.cpp net/dashboard_test.cpp net/host_names_test.cpp

@@ -335,9 +335,10 @@ void HilRun::make_credentials() {
     pg::net::write_token_file(device_tokens_, tokens);
 }
 
+// Ready, not only alive: serving, and its state writable.
 void HilRun::wait_server_ready(double timeout_s) {
     wait_ready(sup_, g_stop, "the VPP server", timeout_s,
-               [&] { return !server_get(server_, "/healthz", "").is_null(); });
+               [&] { return !server_get(server_, "/readyz", "").is_null(); });
 }
 
 // Every server's flags: its credentials, TLS, and no rate limit to speak of (hil's devices
@@ -469,6 +470,9 @@ std::int64_t HilRun::devices_online() const {
 // The server (from its --state file) or the aggregator (which holds no state: it takes up
 // the step the shards hold undecided, docs/scale-out.md) started again.
 void HilRun::restart_server(const Child& died) {
+    // A server started without its file starts afresh: its devices' grants and marks gone.
+    if (!a_.state.empty() && !fs::exists(a_.state))
+        fail(describe(died) + " and its state file " + a_.state + " is gone", died);
     ++server_restarts_;
     say(fmt::format("{}; started again{} (restart {})", describe(died),
                     a_.state.empty() ? "" : " from " + a_.state, server_restarts_));
@@ -534,7 +538,10 @@ int HilRun::run_grid() {
             return 130;
         }
         Child* c = sup_.poll();
-        if (c == server_child_ && (!a_.state.empty() || !shards_.empty()))
+        // The aggregator holds no state: started again whatever ended it. A server with
+        // --state is started again after a crash; one that exited on its own (its state
+        // cannot be written) would meet the same again: the run stops with its reason.
+        if (c && c == server_child_ && (!shards_.empty() || (!a_.state.empty() && crashed(*c))))
             restart_server(*c);
         else if (c && is_nats_node(*c) && a_.nats_cluster > 1)
             restart_nats_node(*c);

@@ -239,14 +239,18 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
             ? fmt::format("shard {}/{} over {}; devices: /ws/device", shard, shards, a.nats_url)
             : std::string("devices: /ws/device"));
     const auto start = std::chrono::steady_clock::now();
-    while (!g_stop) {
+    while (!g_stop && server.failure().empty()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         if (a.duration_s > 0.0 &&
             std::chrono::steady_clock::now() - start > std::chrono::duration<double>(a.duration_s))
             break;
     }
     fmt::print("{}", server.state_json());
-    server.stop();
+    server.stop();  // writes the state one last time, which may fail too
+    // A server that stopped itself exits non-zero (1, an I/O failure), so that a supervisor
+    // (hil, systemd) sees the failure instead of a server that lives on without serving.
+    if (const std::string why = server.failure(); !why.empty())
+        throw pg::core::IoError(fmt::format("{}: {}", name, why));
     return 0;
 }
 

@@ -141,6 +141,10 @@ std::string describe(const Child& c) {
     return c.name + " stopped";
 }
 
+bool crashed(const Child& c) {
+    return !c.running && WIFSIGNALED(c.status);
+}
+
 void run_tool(Supervisor& sup, const std::string& name, const std::vector<std::string>& args) {
     Child& c = sup.start(name, args);
     sup.wait_for(c, 60.0);

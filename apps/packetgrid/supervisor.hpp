@@ -60,6 +60,12 @@ class Supervisor {
 /// "emulate exited with status 1", "vpp-server was killed by signal 9".
 std::string describe(const Child& c);
 
+/// Whether an exited child was killed by a signal (a crash, SIGKILL, the OOM killer), which
+/// starting it again may mend, rather than exiting on its own: a server exits on its own, non-
+/// zero, for what a restart would meet again (a state it cannot write, a state file another
+/// server holds), and says why in its log.
+bool crashed(const Child& c);
+
 /// Runs a tool (openssl) to its end under `sup`; throws core::IoError with its log if it
 /// fails.
 void run_tool(Supervisor& sup, const std::string& name, const std::vector<std::string>& args);

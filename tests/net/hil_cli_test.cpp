@@ -210,6 +210,31 @@ TEST(HilCli, AServerKilledMidRunIsStartedAgainFromItsState) {
     fs::remove_all(dir);
 }
 
+// A server that exits on its own because its state cannot be kept (here its file deleted
+// mid-run; a full or read-only disk alike) would meet the same at every restart: hil stops
+// the run with the server's reason instead, non-zero, and writes no outputs.
+TEST(HilCli, AServerThatCannotKeepItsStateStopsTheRunWithTheReason) {
+    const fs::path dir = temp_dir("pg-hil-state-gone");
+    fs::create_directories(dir);
+    const fs::path out = dir / "out", state = dir / "state.db";
+    ChildProcess hil({kCli, "hil", kScenarios + "paper-agc.toml", "--speed", "40", "--out",
+                      out.string(), "--state", state.string(), "--set", "duration_s=900", "--set",
+                      "vpp[1].devices[0].count=500", "--set", "vpp[1].devices[1].count=50"},
+                     dir / "hil.log");
+    hil.stop_with(SIGTERM);
+    ASSERT_TRUE(hil.await_match("grid process running")) << hil.log();
+    const auto kids = testing::children_of(hil.pid());
+    fs::remove(state);
+    EXPECT_EQ(hil.await_exit(600.0), 1) << hil.log();
+    const std::string log = hil.log();
+    EXPECT_NE(log.find("vpp-server exited with status 1 during the run"), std::string::npos) << log;
+    EXPECT_NE(log.find("the state file was deleted"), std::string::npos) << log;
+    EXPECT_EQ(log.find("started again"), std::string::npos) << log;
+    EXPECT_TRUE(all_gone(kids));
+    EXPECT_FALSE(fs::exists(out / "summary.json"));
+    fs::remove_all(dir);
+}
+
 TEST(HilCli, CtrlCStopsEveryChild) {
     const fs::path out = temp_dir("pg-hil-sigint");
     const auto hil = start_hil(out);

@@ -36,6 +36,7 @@ packetgrid_module(net
             detail/device_channel.cpp detail/grid_channel.cpp detail/api_channel.cpp
             detail/ui_channel.cpp detail/broker_channel.cpp detail/server_status.cpp
             detail/durable_ledger.cpp detail/operator_api.cpp detail/state_store.cpp
+            detail/state_lock.cpp
             detail/sqlite.cpp detail/ui_feed.cpp detail/ui_logins.cpp detail/web_assets.cpp
             detail/flat_json.cpp detail/field_description.cpp ${web_assets}
             # clients and transports

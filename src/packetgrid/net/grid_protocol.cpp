@@ -109,7 +109,7 @@ bool parse_grid_message(std::string_view text, GridMessage* out, std::string* wh
         return false;
     }
     if (p == j.end() || !p->is_number() || !std::isfinite(p->get<double>()) ||
-        std::abs(p->get<double>()) > 1e5) {
+        std::abs(p->get<double>()) > kMaxReferenceMw) {
         *why = "'p_ref_mw' must be a number in [-1e5, 1e5]";
         return false;
     }

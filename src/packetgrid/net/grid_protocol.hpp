@@ -14,6 +14,10 @@
 
 namespace packetgrid::net {
 
+/// The largest |reference| a VPP takes, MW: from the grid side, from the operator's API, and
+/// from the durable state on load.
+inline constexpr double kMaxReferenceMw = 1e5;
+
 /// grid -> server.
 struct GridMessage {
     enum class Type { kHello, kReference, kLive };

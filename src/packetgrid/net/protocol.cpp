@@ -205,8 +205,8 @@ struct Reader {
     }
 };
 
-constexpr std::uint64_t kMaxDevice = 0xFFFFFFFFull;
-constexpr std::uint64_t kMaxSeq = (1ull << 53);  // exact in a JSON double everywhere
+constexpr std::uint64_t kMaxDevice = kMaxDeviceId;
+constexpr std::uint64_t kMaxSeq = kMaxSequence;
 
 ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
     ProtocolError err;
@@ -240,8 +240,8 @@ ParsedItem parse_item(const detail::Fields& fields, bool in_batch) {
                        std::pair{"heat_pump", DeviceKind::kHeatPump},
                        std::pair{"ev_charger", DeviceKind::kEvCharger}},
                       &h.kind) ||
-            !r.number("rating_kw", 1e-3, 1e4, &h.rating_kw) ||
-            !r.number("e_cap_j", 0.0, 1e10, &h.e_cap_j, false) ||
+            !r.number("rating_kw", kMinRatingKw, kMaxRatingKw, &h.rating_kw) ||
+            !r.number("e_cap_j", 0.0, kMaxEnergyCapJ, &h.e_cap_j, false) ||
             !r.text("vpp", 64, &h.vpp, false) || !r.text("token", 256, &h.token, false))
             return err;
         return DeviceMessage{h};

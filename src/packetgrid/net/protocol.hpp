@@ -52,6 +52,14 @@ const char* to_string(DeviceKind kind);
 const char* to_string(PacketMode mode);
 const char* to_string(DeviceMode mode);
 
+// The bounds of what a device may register and number, in one place: the parser refuses a
+// message beyond them, and the durable state refuses a stored value beyond them on load (a
+// damaged or foreign state file must not restore what no device could have sent).
+inline constexpr std::uint64_t kMaxDeviceId = 0xFFFFFFFFull;
+inline constexpr std::uint64_t kMaxSequence = 1ull << 53;  // exact in a JSON double everywhere
+inline constexpr double kMinRatingKw = 1e-3, kMaxRatingKw = 1e4;  ///< a hello's `rating_kw`
+inline constexpr double kMaxEnergyCapJ = 1e10;                    ///< a hello's `e_cap_j`
+
 // ---- device -> server ----
 
 struct Hello {

@@ -77,6 +77,10 @@ std::uint16_t VppServer::port() const {
     return impl_->bound_port;
 }
 
+std::string VppServer::failure() const {
+    return impl_->core.failure();
+}
+
 namespace {
 template <typename F>
 auto on_network_thread(asio::io_context& ioc, bool running, F f) -> decltype(f()) {

@@ -118,6 +118,12 @@ class VppServer {
     void stop();
     /// The bound port (after start()).
     std::uint16_t port() const;
+    /// Why the server stopped itself, once it has: its state could not be written, or its
+    /// state file was deleted or replaced under it (docs/security.md, "Durable state"), or a
+    /// shard or an aggregator lost its broker. Empty while it serves. A process that runs the
+    /// server exits non-zero then, so that whoever supervises it sees a failure (safe from any
+    /// thread).
+    std::string failure() const;
 
     /// The JSON of GET /api/state, taken on the network thread (safe from any thread).
     std::string state_json();

@@ -31,6 +31,8 @@ struct ApiChannelParts {
     std::function<std::optional<Role>(std::string_view token)> roles;
     /// GET /api/state's JSON.
     std::function<std::string()> state_json;
+    /// GET /readyz: empty when ready, why not otherwise.
+    std::function<std::string()> not_ready;
     std::function<bool(const std::string& command, std::string* why)> check_command;
     std::filesystem::path web_root;
     bool tls = false;
@@ -48,6 +50,9 @@ class ApiChannel final : public Channel, public OperatorApi {
 
     std::optional<Role> role_of(std::string_view token) override { return parts_.roles(token); }
     std::string state_json() override { return parts_.state_json(); }
+    std::string not_ready_because() override {
+        return parts_.not_ready ? parts_.not_ready() : std::string();
+    }
     ReferenceOutcome set_reference(const std::string& vpp, double p_ref_mw) override;
     bool check_command(const std::string& command, std::string* why) override;
     std::size_t forward_control(const std::string& command) override;

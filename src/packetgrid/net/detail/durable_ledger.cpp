@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/net/detail/durable_ledger.hpp"
 
+#include <fmt/format.h>
+
 #include <chrono>
 
 #include "packetgrid/core/errors.hpp"
@@ -35,6 +37,12 @@ void DurableLedger::restore(const TimeBase& base) {
     if (restored_) downtime_s_ = base.t0_wall_s - saved.saved_at_wall_s;
 }
 
+std::string DurableLedger::not_writable() const {
+    if (!store_) return {};
+    if (!failed_.empty()) return "a write of the state failed";
+    return store_->cannot_write();
+}
+
 void DurableLedger::deliver(const std::shared_ptr<Session>& s,
                             std::string frame,
                             bool durable,
@@ -56,6 +64,7 @@ void DurableLedger::deliver(const std::shared_ptr<Session>& s,
 
 void DurableLedger::flush(bool full) {
     flush_posted_ = false;
+    if (!failed_.empty()) return;  // stopping: what is held waits for a write that never came
     const double now_wall_s = wall_now_s();
     full = full || now_wall_s - full_write_wall_s_ >= 1.0;
     bool ledger = false;
@@ -64,12 +73,18 @@ void DurableLedger::flush(bool full) {
         std::vector<std::pair<std::string, DurableHub>> changes;
         for (auto& v : vpps_) changes.emplace_back(v.name, v.hub->take_changes(full));
         try {
+            // A file deleted or replaced under the server takes every later write with it: the
+            // next start would restore an older state, or none (grants and marks lost).
+            if (std::string why = store_->moved_away(); !why.empty())
+                throw core::IoError(
+                    fmt::format("{}: the state file {}", store_->file().string(), why));
             store_->write(changes, base_, now_wall_s);
             ++commits_;
             if (full) full_write_wall_s_ = now_wall_s;
         } catch (const core::Error& e) {
             // A server that cannot keep its ledger stops before granting more.
-            return fail_(std::string("the state cannot be written: ") + e.what());
+            failed_ = std::string("the state cannot be written: ") + e.what();
+            return fail_(failed_);
         }
     }
     std::vector<Held> held;

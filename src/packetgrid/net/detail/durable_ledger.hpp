@@ -28,7 +28,9 @@ struct DurableVpp {
 
 class DurableLedger {
   public:
-    /// `file` empty: no durable state. `fail` stops the server (a state it cannot write).
+    /// `file` empty: no durable state. `fail` stops the server (a state it cannot write, or
+    /// a file deleted or replaced under it): the replies held for the failed write never
+    /// leave. Throws core::IoError if the file cannot be locked, is empty or cannot be written.
     DurableLedger(asio::io_context& ioc,
                   const std::filesystem::path& file,
                   std::vector<DurableVpp> vpps,
@@ -50,6 +52,10 @@ class DurableLedger {
     void flush(bool full = false);
 
     bool restored() const { return restored_; }
+    /// Empty while there is no state, or it is writable as far as can be seen without
+    /// writing (StateFileLock::cannot_write) and no write has failed; otherwise why not, in
+    /// words without the file's path (GET /readyz answers anyone).
+    std::string not_writable() const;
     /// Wall-clock seconds between the last write of the restored state and this start.
     double downtime_s() const { return downtime_s_; }
     std::int64_t commits() const { return commits_; }
@@ -68,6 +74,7 @@ class DurableLedger {
     std::vector<Held> held_;
     bool flush_posted_ = false;
     double full_write_wall_s_ = 0.0;  // wall time of the last write with sequence marks
+    std::string failed_;              // why the last write failed, if it did
     bool restored_ = false;
     double downtime_s_ = 0.0;
     std::int64_t commits_ = 0;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "packetgrid/net/detail/web_assets.hpp"
+#include "packetgrid/net/grid_protocol.hpp"
 
 namespace packetgrid::net::detail {
 
@@ -123,7 +124,7 @@ bool parse_reference_body(std::string_view body,
     }
     const auto p = j.find("p_ref_mw");
     if (p == j.end() || !p->is_number() || !std::isfinite(p->get<double>()) ||
-        std::abs(p->get<double>()) > 1e5) {
+        std::abs(p->get<double>()) > kMaxReferenceMw) {
         *why = "'p_ref_mw' must be a number in [-1e5, 1e5]";
         return false;
     }
@@ -154,6 +155,14 @@ std::optional<HttpReply> handle_api(OperatorApi& api, const HttpRequestView& r) 
     try {
         const bool get = r.method == "GET", post = r.method == "POST";
         if (get && r.target == "/healthz") return HttpReply{200, "{\"ok\":true}\n"};
+        // Public like /healthz (a load balancer or supervisor probes it without a token): the
+        // reason names a state, never a secret.
+        if (get && r.target == "/readyz") {
+            const std::string why = api.not_ready_because();
+            if (why.empty()) return HttpReply{200, "{\"ready\":true}\n"};
+            return HttpReply{503,
+                             fmt::format("{{\"ready\":false,\"why\":{}}}\n", json_string(why))};
+        }
         // The dashboard's page and assets: public (the page signs in to read anything).
         if (get)
             if (const auto name = web_file_name(r.target))

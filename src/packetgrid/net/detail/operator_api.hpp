@@ -31,6 +31,9 @@ class OperatorApi {
     /// The role of the principal whose token this is (nullopt: none).
     virtual std::optional<Role> role_of(std::string_view token) = 0;
     virtual std::string state_json() = 0;
+    /// GET /readyz: empty while the server is ready to serve (its state writable), otherwise
+    /// why not. /healthz, liveness, stays true meanwhile.
+    virtual std::string not_ready_because() { return {}; }
     virtual ReferenceOutcome set_reference(const std::string& vpp, double p_ref_mw) = 0;
     /// Checks an operator command; false with `why` to refuse it.
     virtual bool check_command(const std::string& command, std::string* why) = 0;

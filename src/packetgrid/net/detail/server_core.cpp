@@ -123,6 +123,7 @@ void ServerCore::make_channels() {
     api.grid = grid_.get();
     api.roles = roles;
     api.state_json = [this] { return state_json(); };
+    api.not_ready = [this] { return not_ready_because(); };
     api.check_command = options_.check_command;
     api.web_root = options_.web_root;
     api.tls = tls_.has_value();
@@ -156,10 +157,25 @@ std::optional<Role> ServerCore::role_of(std::string_view token) const {
     return credentials_->role_of(std::string(token));
 }
 
+// The process is to exit non-zero (VppServer::failure): a server that stops serving but
+// lives on looks alive to its supervisor, which then never starts it again.
 void ServerCore::fail(const std::string& why) {
+    if (failed_) return;
     failure_ = why;
+    failed_ = true;
     std::fprintf(stderr, "vpp-server: %s; stopping\n", why.c_str());
     ioc_.stop();
+}
+
+std::string ServerCore::failure() const {
+    return failed_ ? failure_ : std::string();
+}
+
+std::string ServerCore::not_ready_because() {
+    // Short and without the file's path: /readyz answers anyone; the log has the details.
+    if (failed_) return "stopping: its state cannot be written";
+    if (stopping_) return "stopping";
+    return ledger_.not_writable();
 }
 
 void ServerCore::open() {
@@ -188,6 +204,7 @@ void ServerCore::run() {
 void ServerCore::stop() {
     if (broker_) broker_->close();
     asio::post(ioc_, [this] {
+        stopping_ = true;
         for (auto& t : period_timers_) t->cancel();
         tick_timer_.cancel();
         credential_timer_.cancel();

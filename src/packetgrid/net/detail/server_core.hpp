@@ -5,6 +5,7 @@
 // routes connections to the channels, the server's clock and timers, its credentials and its
 // durable state. Everything here runs on one network thread but open() and stop().
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -53,6 +54,13 @@ class ServerCore final : public Router {
     asio::io_context& ioc() { return ioc_; }
 
     std::string state_json();
+    /// Empty while the server is ready (GET /readyz): serving, and its state, if it has one,
+    /// writable; otherwise why not.
+    std::string not_ready_because();
+    /// Why the server stopped itself (a state it cannot write, a broker lost), once it has;
+    /// empty before.
+    /// Safe from any thread.
+    std::string failure() const;
     bool set_reference(const std::string& vpp, double p_ref_mw);
 
     // Router
@@ -91,7 +99,11 @@ class ServerCore final : public Router {
     asio::steady_timer tick_timer_{ioc_}, credential_timer_{ioc_};
     std::vector<std::unique_ptr<asio::steady_timer>> period_timers_;
     SessionId next_session_id_ = 1;
-    std::string failure_;  // why the server stopped itself (a state it cannot write)
+    // Why the server stopped itself (a state it cannot write): written once, on the network
+    // thread, before `failed_` is set; read after it from any thread.
+    std::string failure_;
+    std::atomic<bool> failed_{false};
+    bool stopping_ = false;
 };
 
 }  // namespace packetgrid::net::detail

@@ -91,6 +91,9 @@ void SqliteStatement::run() {
     }
 }
 
+int SqliteStatement::type(int c) const {
+    return sqlite3_column_type(stmt_, c);
+}
 std::int64_t SqliteStatement::integer(int c) const {
     return sqlite3_column_int64(stmt_, c);
 }

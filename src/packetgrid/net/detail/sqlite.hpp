@@ -55,6 +55,9 @@ class SqliteStatement {
     bool step();
     /// Runs to the end and resets (for statements without rows).
     void run();
+    /// SQLITE_INTEGER, SQLITE_FLOAT, SQLITE_TEXT, SQLITE_BLOB or SQLITE_NULL: what the row
+    /// holds, whatever the column was declared as (SQLite keeps what it is given).
+    int type(int column) const;
     std::int64_t integer(int column) const;
     double real(int column) const;
     std::string text(int column) const;
