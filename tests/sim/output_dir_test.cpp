@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 
 #include "packetgrid/core/errors.hpp"
 #include "test_support.hpp"
@@ -39,6 +40,38 @@ TEST(OutputDir, AFolderThatWasThereAndItsFilesStay) {
     }
     EXPECT_EQ(testing::slurp(root / "x.txt"), "first");
     EXPECT_FALSE(fs::exists(root / ".x.txt.tmp"));
+    fs::remove_all(root);
+}
+
+// Finding 20: what a run killed with SIGKILL staged is the next run's to remove; a run still
+// writing into the folder holds it, so its staged files are never taken for strays.
+TEST(OutputDir, TheNextRunRemovesAKilledRunsStagedFilesAndNoOneElses) {
+    const fs::path root = testing::temp_dir("pg-outdir-strays");
+    fs::create_directories(root);
+    for (const char* name :
+         {".timeseries.csv.tmp", ".summary.json.tmp", ".scenario.resolved.toml.tmp",
+          ".paper_panels.png.tmp", ".notes.tmp", "timeseries.csv.tmp"})
+        std::ofstream(root / name) << "left";
+    {
+        OutputDir out(root);
+        for (const char* gone : {".timeseries.csv.tmp", ".summary.json.tmp",
+                                 ".scenario.resolved.toml.tmp", ".paper_panels.png.tmp"})
+            EXPECT_FALSE(fs::exists(root / gone)) << gone;
+        EXPECT_TRUE(fs::exists(root / ".notes.tmp"));          // not a name a run stages
+        EXPECT_TRUE(fs::exists(root / "timeseries.csv.tmp"));  // nor this
+        out.write_text("x.csv", "staged");
+        try {
+            OutputDir second(root);
+            ADD_FAILURE() << "two runs write into one folder";
+        } catch (const core::IoError& e) {
+            EXPECT_NE(std::string(e.what()).find("another run is writing"), std::string::npos)
+                << e.what();
+        }
+        EXPECT_TRUE(fs::exists(root / ".x.csv.tmp"));  // the refused run removed nothing
+        out.commit();
+    }
+    EXPECT_EQ(testing::slurp(root / "x.csv"), "staged");
+    OutputDir again(root);  // released with its run
     fs::remove_all(root);
 }
 

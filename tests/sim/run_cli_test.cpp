@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "child_process.hpp"
 #include "packetgrid/core/version.hpp"
 #include "packetgrid/sim/csv_reader.hpp"
 #include "test_support.hpp"
@@ -112,6 +113,34 @@ TEST(RunCli, FleetMixedKeepsEveryClassInItsBandAndDeliversEveryEv) {
             sum += ts.at(std::string("vpp_mixed_") + c + "_p_mw")[k];
         EXPECT_NEAR(sum, total[k], 5e-6) << k;
     }
+}
+
+// Finding 20 of the hostile probe: a run killed with SIGKILL renames nothing into place and
+// removes nothing; the next run into its folder removes what it staged (and no one else's
+// files), so a killed run leaves no stray file once the folder is used again.
+TEST(RunCli, TheNextRunRemovesTheStagedFilesOfAKilledRun) {
+    const fs::path out = scratch("killed");
+    const std::string scenario = (kSource / "scenarios/fleet-tracking.toml").string();
+    fs::create_directories(out);
+    {
+        // A day of simulated time: far longer than the wait for its first staged file.
+        packetgrid::testing::ChildProcess killed(
+            {packetgrid::testing::cli(), "run", scenario, "--out", out.string(), "--set",
+             "duration_s=86400", "-q"},
+            out.parent_path() / "killed.log");
+        ASSERT_TRUE(packetgrid::testing::eventually([&] {
+            return fs::exists(out / ".timeseries.csv.tmp");
+        })) << killed.log();
+    }                                                      // SIGKILL
+    ASSERT_TRUE(fs::exists(out / ".timeseries.csv.tmp"));  // what the probe found
+    std::ofstream(out / ".notes.tmp") << "not a run's";
+    ASSERT_EQ(run("run " + scenario + " --out " + out.string() + kShort), 0);
+    std::vector<std::string> tmp;
+    for (const auto& e : fs::directory_iterator(out))
+        if (e.path().filename().string().ends_with(".tmp"))
+            tmp.push_back(e.path().filename().string());
+    EXPECT_EQ(tmp, std::vector<std::string>{".notes.tmp"});
+    EXPECT_TRUE(fs::exists(out / "timeseries.csv"));
 }
 
 TEST(RunCli, BadInputFailsWithoutWritingResults) {

@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "packetgrid/sim/output_dir.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
@@ -11,6 +14,42 @@
 namespace packetgrid::sim {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// ".NAME.tmp" as stage() names it, for the kinds of file a run stages (tables, JSON, the
+// resolved scenario, figures) and the folder's write probe: what a killed run leaves.
+bool is_stray_staged_file(const std::string& name) {
+    if (name.size() <= 5 || name.front() != '.' || !name.ends_with(".tmp")) return false;
+    const std::string staged = name.substr(1, name.size() - 5);
+    for (const char* ext : {".csv", ".json", ".toml", ".png"})
+        if (staged.ends_with(ext)) return true;
+    return staged == "write-test";
+}
+
+// The folder held by this run: two runs into one folder would rename each other's files into
+// place half-written, and a staged file of a run still going is not a stray.
+int take_folder(const fs::path& dir) {
+    const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd < 0) throw core::IoError(dir.string() + ": cannot open the output folder");
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        ::close(fd);
+        throw core::IoError(dir.string() +
+                            ": another run is writing into this output folder (one at a time)");
+    }
+    return fd;
+}
+
+// A run killed with SIGKILL (or a power cut) renames nothing into place and removes nothing:
+// its staged files are the next run's to remove.
+void remove_stray_staged_files(const fs::path& dir) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+        if (e.is_regular_file(ec) && is_stray_staged_file(e.path().filename().string()))
+            fs::remove(e.path(), ec);
+}
+
+}  // namespace
 
 OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
     std::error_code ec;
@@ -24,20 +63,27 @@ OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
     if (ec || !fs::is_directory(dir_))
         throw core::IoError(dir_.string() + ": cannot create the output folder (" + ec.message() +
                             ")");
+    lock_fd_ = take_folder(dir_);
     const fs::path probe = dir_ / ".write-test.tmp";
     {
         std::ofstream out(probe);
-        if (!out) throw core::IoError(dir_.string() + ": the output folder is not writable");
+        if (!out) {
+            ::close(lock_fd_);
+            throw core::IoError(dir_.string() + ": the output folder is not writable");
+        }
     }
     fs::remove(probe, ec);
+    remove_stray_staged_files(dir_);
 }
 
 OutputDir::~OutputDir() {
-    if (committed_) return;
-    std::error_code ec;
-    for (const auto& name : staged_) fs::remove(dir_ / ("." + name + ".tmp"), ec);
-    // fs::remove leaves a folder that is not empty (someone else's files) in place.
-    for (const auto& p : created_) fs::remove(p, ec);
+    if (!committed_) {
+        std::error_code ec;
+        for (const auto& name : staged_) fs::remove(dir_ / ("." + name + ".tmp"), ec);
+        // fs::remove leaves a folder that is not empty (someone else's files) in place.
+        for (const auto& p : created_) fs::remove(p, ec);
+    }
+    if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
 fs::path OutputDir::stage(const std::string& name) {
