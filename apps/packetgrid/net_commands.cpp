@@ -246,7 +246,8 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
             break;
     }
     fmt::print("{}", server.state_json());
-    server.stop();  // writes the state one last time, which may fail too
+    std::fflush(stdout);  // before the reason of a failure, so that a log's tail ends with it
+    server.stop();        // writes the state one last time, which may fail too
     // A server that stopped itself exits non-zero (1, an I/O failure), so that a supervisor
     // (hil, systemd) sees the failure instead of a server that lives on without serving.
     if (const std::string why = server.failure(); !why.empty())
