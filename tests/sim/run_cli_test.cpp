@@ -116,9 +116,9 @@ TEST(RunCli, FleetMixedKeepsEveryClassInItsBandAndDeliversEveryEv) {
 }
 
 // Finding 20 of the hostile probe: a run killed with SIGKILL renames nothing into place and
-// removes nothing; the next run into its folder removes what it staged (and no one else's
-// files), so a killed run leaves no stray file once the folder is used again.
-TEST(RunCli, TheNextRunRemovesTheStagedFilesOfAKilledRun) {
+// removes nothing; the next command to write into its folder (here a power flow, which stages
+// other files than a run) removes what it staged, and no one else's files.
+TEST(RunCli, TheNextCommandIntoAKilledRunsFolderRemovesItsStagedFiles) {
     const fs::path out = scratch("killed");
     const std::string scenario = (kSource / "scenarios/fleet-tracking.toml").string();
     fs::create_directories(out);
@@ -134,13 +134,14 @@ TEST(RunCli, TheNextRunRemovesTheStagedFilesOfAKilledRun) {
     }                                                      // SIGKILL
     ASSERT_TRUE(fs::exists(out / ".timeseries.csv.tmp"));  // what the probe found
     std::ofstream(out / ".notes.tmp") << "not a run's";
-    ASSERT_EQ(run("run " + scenario + " --out " + out.string() + kShort), 0);
+    ASSERT_EQ(run("pf " + (kSource / "data/cases/synth161.m").string() + " --out " + out.string()),
+              0);
     std::vector<std::string> tmp;
     for (const auto& e : fs::directory_iterator(out))
         if (e.path().filename().string().ends_with(".tmp"))
             tmp.push_back(e.path().filename().string());
     EXPECT_EQ(tmp, std::vector<std::string>{".notes.tmp"});
-    EXPECT_TRUE(fs::exists(out / "timeseries.csv"));
+    EXPECT_TRUE(fs::exists(out / "bus.csv"));
 }
 
 TEST(RunCli, BadInputFailsWithoutWritingResults) {
