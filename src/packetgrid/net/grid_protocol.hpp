@@ -19,6 +19,10 @@ namespace packetgrid::net {
 /// dashboard's event log, so a larger one would bloat the hello of every stream.
 inline constexpr std::size_t kMaxLiveEventBytes = 8192;
 
+/// The largest |reference| a VPP takes, MW: from the grid side, from the operator's API, and
+/// from the durable state on load.
+inline constexpr double kMaxReferenceMw = 1e5;
+
 /// grid -> server.
 struct GridMessage {
     enum class Type { kHello, kReference, kLive };
