@@ -66,12 +66,13 @@ std::optional<pg::net::DeviceEnrollment> enrollment_of(const CredentialArgs& a) 
     if (!known)
         throw pg::core::ConfigError(fmt::format("--kind '{}' is not one of {}", a.kind, kinds));
     // The protocol's own bounds on a hello (docs/protocol.md).
-    if (!(a.rating_kw >= 1e-3 && a.rating_kw <= 1e4))
+    if (!(a.rating_kw >= pg::net::kMinRatingKw && a.rating_kw <= pg::net::kMaxRatingKw))
         throw pg::core::ConfigError(
             fmt::format("--rating-kw {} must be in [0.001, 10000] (with --kind)", a.rating_kw));
-    if (!(a.capacity_kwh >= 0.0 && a.capacity_kwh <= 1e5))
+    if (!(a.capacity_kwh >= 0.0 && a.capacity_kwh * 3.6e6 <= pg::net::kMaxEnergyCapJ))
         throw pg::core::ConfigError(
-            fmt::format("--capacity-kwh {} must be in [0, 100000] (with --kind)", a.capacity_kwh));
+            fmt::format("--capacity-kwh {} must be in [0, {}] (with --kind)", a.capacity_kwh,
+                        pg::net::kMaxEnergyCapJ / 3.6e6));
     e.rating_kw = a.rating_kw;
     e.e_cap_j = a.capacity_kwh * 3.6e6;
     return e;

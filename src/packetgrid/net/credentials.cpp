@@ -68,8 +68,9 @@ std::optional<DeviceEnrollment> enrollment_at(const detail::SqliteStatement& s, 
     if (s.is_null(first)) return std::nullopt;
     const std::int64_t kind = s.integer(first);
     DeviceEnrollment e{DeviceKind::kWaterHeater, s.real(first + 1), s.real(first + 2)};
-    if (kind < 0 || kind >= kDeviceKindCount || !(e.rating_kw > 0.0 && e.rating_kw <= 1e4) ||
-        !(e.e_cap_j >= 0.0 && e.e_cap_j <= 1e15))
+    if (kind < 0 || kind >= kDeviceKindCount ||
+        !(e.rating_kw >= kMinRatingKw && e.rating_kw <= kMaxRatingKw) ||
+        !(e.e_cap_j >= 0.0 && e.e_cap_j <= kMaxEnergyCapJ))
         return DeviceEnrollment{DeviceKind::kWaterHeater, 0.0, 0.0};
     e.kind = static_cast<DeviceKind>(kind);
     return e;
