@@ -257,9 +257,13 @@ int serve(const NetArgs& a, pg::net::HubRole role, int shard, int shards) {
             std::chrono::steady_clock::now() - start > std::chrono::duration<double>(a.duration_s))
             break;
     }
+    // A failure stopped the network thread's loop: the server is stopped (the thread joined)
+    // before its state is read, which a stopped loop would never answer.
+    const bool failed = !server.failure().empty();
+    if (failed) server.stop();
     fmt::print("{}", server.state_json());
     std::fflush(stdout);  // before the reason of a failure, so that a log's tail ends with it
-    server.stop();        // writes the state one last time, which may fail too
+    if (!failed) server.stop();  // writes the state one last time, which may fail too
     // A server that stopped itself exits non-zero (1, an I/O failure), so that a supervisor
     // (hil, systemd) sees the failure instead of a server that lives on without serving.
     if (const std::string why = server.failure(); !why.empty())

@@ -163,6 +163,10 @@ TEST(BrokerTls, APlaintextBrokerOffLoopbackIsRefusedAndTheCertificateNamesTheHos
     EXPECT_THROW(NatsConnection{far}, core::ConfigError);
     far.url = "nats://127.0.0.1:4222,nats://192.0.2.7:4222";  // one server of a list is enough
     EXPECT_FALSE(far.is_valid());
+    far.url = "nats://127.example.com:4222";  // a name, not the loopback address
+    EXPECT_FALSE(far.is_valid());
+    far.url = "tls://192.0.2.7:4222,nats://127.0.0.1:4222";  // libnats takes TLS for all or none
+    EXPECT_FALSE(far.is_valid());
     far.url = "tls://192.0.2.7:4222";
     EXPECT_TRUE(far.is_valid());
 

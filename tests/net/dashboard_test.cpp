@@ -405,11 +405,14 @@ TEST(Dashboard, AStreamEndsAtSignOutAndAtItsTokensRevocation) {
 }
 
 // Probe 12: a read-only stream was dropped at every idle timeout (30 s; pings were off).
-// With a 1 s timeout, a reader that only reads gets 40 frames (four seconds' worth) on one
-// stream; one that never reads (and so never answers a ping) is closed as timed out.
+// With a 3 s timeout, a reader that only reads gets 60 frames (six seconds' worth, two
+// timeouts) on one stream; one that never reads (and so never answers a ping) is closed as
+// timed out. The reader answers a ping while it reads, so the timeout must leave room for a
+// stall of the test process on a busy machine: the server pings at half the timeout and
+// waits the other half, 1.5 s, for the pong.
 TEST(Dashboard, AListeningStreamOutlivesTheIdleTimeoutAndADeadOneCloses) {
     VppServerOptions o = options();
-    o.io_timeout_s = 1.0;
+    o.io_timeout_s = 3.0;
     VppServer server(o);
     server.start();
     const std::uint16_t port = server.port();
@@ -419,7 +422,7 @@ TEST(Dashboard, AListeningStreamOutlivesTheIdleTimeoutAndADeadOneCloses) {
     WsClient reader;
     reader.set_handshake_headers({{"Authorization", "Bearer view"}});
     reader.connect("127.0.0.1", port, "/ws/ui", kTimeout);
-    for (int i = 0; i < 40; ++i) ASSERT_FALSE(next_of_type(reader, "ui").empty()) << i;
+    for (int i = 0; i < 60; ++i) ASSERT_FALSE(next_of_type(reader, "ui").empty()) << i;
     EXPECT_EQ(timeouts(), 0);
     WsClient dead;
     dead.set_handshake_headers({{"Authorization", "Bearer view"}});

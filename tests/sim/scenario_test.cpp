@@ -2,6 +2,7 @@
 #include "packetgrid/sim/scenario.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -144,6 +145,12 @@ TEST(Scenario, RefusesAFileOverItsLimitOrNotARegularFile) {
     } catch (const core::IoError& e) {
         EXPECT_STREQ(e.what(), "/dev/zero: the scenario is not a regular file");
     }
+    // A FIFO with no writer: opening it to read would block for ever, so it is refused first.
+    const auto fifo =
+        std::filesystem::temp_directory_path() / ("pg-scenario-fifo-" + std::to_string(::getpid()));
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    EXPECT_THROW(load_scenario(fifo), core::IoError);
+    std::filesystem::remove(fifo);
 }
 
 TEST(Scenario, AppliesOverridesAsIfWrittenInTheFile) {

@@ -114,6 +114,8 @@ bool AggregatorHub::broker_message(
         ok = im.report(subject, m, t_s, why);
     else if (subject.kind == BrokerSubject::Kind::kShardEntries)
         ok = im.entries(subject, m, t_s, why);
+    else if (subject.kind == BrokerSubject::Kind::kShardOnline)
+        return true;  // for the shard's MQTT devices (its subjects are the aggregator's to read)
     else
         *why = "a subject the aggregator does not take";
     if (!ok) ++im.hub.counters.broker_refused;

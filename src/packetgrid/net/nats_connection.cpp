@@ -53,15 +53,27 @@ std::string url_host(const std::string& url) {
     return url.substr(start, url.find_first_of(":/", start) - start);
 }
 
+// localhost, ::1, or a numeric IPv4 address in 127.0.0.0/8 (not a name that merely starts
+// with "127.").
 bool is_loopback_host(const std::string& host) {
-    return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+    if (host == "localhost" || host == "::1") return true;
+    {
+        unsigned a = 0, b = 0, c = 0, d = 0;
+        char extra = 0;
+        if (std::sscanf(host.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &extra) != 4) return false;
+        return a == 127 && b < 256 && c < 256 && d < 256;
+    }
 }
 
 }  // namespace
 
 bool is_safe_broker_url(const std::string& urls) {
-    for (const std::string& u : split_urls(urls))
-        if (u.rfind("tls://", 0) != 0 && !is_loopback_host(url_host(u))) return false;
+    // One scheme for the whole list: libnats takes TLS for every server or for none.
+    const std::vector<std::string> list = split_urls(urls);
+    const bool tls = !list.empty() && list.front().rfind("tls://", 0) == 0;
+    for (const std::string& u : list)
+        if ((u.rfind("tls://", 0) == 0) != tls || (!tls && !is_loopback_host(url_host(u))))
+            return false;
     return true;
 }
 

@@ -22,8 +22,9 @@ class BrokerError : public core::Error {
     explicit BrokerError(const std::string& what) : core::Error(what) {}
 };
 
-/// Whether every server of a URL list is on loopback (127.0.0.0/8, ::1, localhost) or is
-/// reached over tls://.
+/// Whether a URL list is all tls://, or all nats:// on loopback (127.0.0.0/8, ::1,
+/// localhost). With tls:// the certificate must name the first URL's host, so a list over
+/// TLS is of one host name (a cluster's certificate carrying it).
 bool is_safe_broker_url(const std::string& urls);
 
 struct NatsOptions {
@@ -58,7 +59,8 @@ struct NatsOptions {
         v.rule("url", url, url.rfind("nats://", 0) == 0 || url.rfind("tls://", 0) == 0,
                "starts with nats:// or tls://");
         v.rule("url", url, is_safe_broker_url(url),
-               "is on loopback or tls:// (a password would cross the network in the clear)");
+               "is all tls://, or all nats:// on loopback (a password would cross the network in "
+               "the clear)");
         v.rule("user", user, !user.empty() || password.empty(), "is given with a password");
         PG_RULE(v, connect_timeout_s, connect_timeout_s > 0.0 && connect_timeout_s <= 600.0);
         PG_RULE(v, max_reconnects, max_reconnects >= -1);

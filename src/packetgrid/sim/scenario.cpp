@@ -310,15 +310,14 @@ toml::table parse_text(const std::string& text, const std::string& name) {
 // The file's text, read to at most kMaxScenarioFileBytes: a device or a FIFO named as the
 // scenario (the probe's /dev/zero) would otherwise be read without end.
 std::string read_scenario_file(const std::filesystem::path& file) {
-    std::ifstream in(file, std::ios::binary);
+    // Checked before it is opened: opening a FIFO for reading blocks until a writer comes.
     std::error_code ec;
-    if (!in) {
-        if (!std::filesystem::exists(file, ec))
-            throw core::IoError(file.string() + ": no such scenario file");
-        throw core::IoError(file.string() + ": cannot read the scenario file");
-    }
+    if (!std::filesystem::exists(file, ec))
+        throw core::IoError(file.string() + ": no such scenario file");
     if (!std::filesystem::is_regular_file(file, ec))
         throw core::IoError(file.string() + ": the scenario is not a regular file");
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw core::IoError(file.string() + ": cannot read the scenario file");
     std::string text;
     char chunk[1 << 16];
     while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
