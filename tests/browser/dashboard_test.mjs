@@ -204,11 +204,15 @@ test("a stale session steers nothing and the page says to sign in again", async 
   const {context, page} = await openPage();
   await signIn(page, operatorFile);
   await until("a live frame", async () => (await page.textContent("#status")) === "live");
-  // Signed out behind the page's back (another tab): the open stream no longer steers.
+  // Signed out behind the page's back (another tab): the open stream no longer steers. The
+  // server closes such a stream within a tick of its frames, so the command is either refused
+  // on the stream or finds the page already signed out; either way the page says to sign in
+  // again.
   await page.evaluate(async () => { await fetch("/api/session", {method: "DELETE"}); });
-  await page.click("#to-mpc");
-  await until("the refusal", async () =>
-    (await page.textContent("#ack")).includes("the session has expired"));
+  await page.click("#to-mpc", {timeout: 5000}).catch(() => {});
+  await until("the page saying to sign in again", async () =>
+    (await page.textContent("#ack")).includes("the session has expired") ||
+    (await page.textContent("#signin-error")).includes("sign in again"));
   await context.close();
 });
 
