@@ -127,6 +127,15 @@ std::string ws_origin(std::uint16_t port) {
     return "http://127.0.0.1:" + std::to_string(port);
 }
 
+// The grid link, said hello to with its credential; true once its welcome came.
+bool connect_grid(WsClient& grid, std::uint16_t port) {
+    grid.connect("127.0.0.1", port, "/ws/grid", kTimeout);
+    GridMessage hello;
+    hello.token = "grid";
+    grid.send(encode_grid_message(hello), kTimeout);
+    return grid.receive(kTimeout).has_value();
+}
+
 std::string sign_in(std::uint16_t port, const std::string& token) {
     const HttpResponse r =
         request(port, "POST", "/api/session", nlohmann::json{{"token", token}}.dump(),
@@ -236,11 +245,7 @@ TEST(Dashboard, TheStreamCarriesTheGridsSamplesAndEventsBatchedAndStartsWithTheL
     server.start();
     const std::uint16_t port = server.port();
     WsClient grid;
-    grid.connect("127.0.0.1", port, "/ws/grid", kTimeout);
-    GridMessage hello;
-    hello.token = "grid";
-    grid.send(encode_grid_message(hello), kTimeout);
-    ASSERT_TRUE(grid.receive(kTimeout));  // the welcome
+    ASSERT_TRUE(connect_grid(grid, port));
     const std::string id = sign_in(port, "view");
     WsClient ui;
     ui.set_handshake_headers(browser(id, ws_origin(port)));
@@ -442,12 +447,8 @@ TEST(Dashboard, AnOversizeGridEventIsRefusedAndTheHelloStaysUnderTheCap) {
     server.start();
     const std::uint16_t port = server.port();
     WsClient grid;
-    grid.connect("127.0.0.1", port, "/ws/grid", kTimeout);
-    GridMessage hello;
-    hello.token = "grid";
-    grid.send(encode_grid_message(hello), kTimeout);
-    ASSERT_TRUE(grid.receive(kTimeout));  // the welcome
-    const std::string text(7000, 'x');    // under the limit, 120 to a sample of 840 kB
+    ASSERT_TRUE(connect_grid(grid, port));
+    const std::string text(7000, 'x');  // under the limit, 120 to a sample of 840 kB
     for (int k = 0; k < 6; ++k) {
         nlohmann::json events = nlohmann::json::array();
         for (int e = 0; e < 120; ++e)

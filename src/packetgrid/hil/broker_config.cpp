@@ -13,18 +13,22 @@ namespace packetgrid::hil {
 
 namespace {
 
-// What the configuration holds unquoted-safe: subject characters and NATS wildcards only.
-bool is_plain(const std::string& s, bool subject) {
-    return !s.empty() && std::all_of(s.begin(), s.end(), [&](char c) {
-        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-               c == '_' || c == '-' || (subject && (c == '.' || c == '*' || c == '>'));
-    });
+// What the configuration holds unquoted-safe: subject tokens, and NATS wildcards between
+// the dots of a subject.
+bool is_subject_pattern(const std::string& s) {
+    for (std::size_t start = 0;;) {
+        const std::size_t dot = std::min(s.find('.', start), s.size());
+        const std::string_view t = std::string_view(s).substr(start, dot - start);
+        if (t != "*" && t != ">" && !net::is_subject_token(t)) return false;
+        if (dot == s.size()) return true;
+        start = dot + 1;
+    }
 }
 
 std::string quoted_list(const std::vector<std::string>& subjects) {
     std::string out;
     for (const std::string& s : subjects) {
-        if (!is_plain(s, true))
+        if (!is_subject_pattern(s))
             throw core::ConfigError(fmt::format("broker permissions: '{}' is not a subject", s));
         out += fmt::format("{}\"{}\"", out.empty() ? "" : ", ", s);
     }
@@ -49,7 +53,7 @@ std::vector<BrokerUser> sharded_vpp_users(const BrokerUsersSpec& spec) {
 std::string nats_authorization(const std::vector<BrokerUser>& users) {
     std::string out = "authorization {\n  users = [\n";
     for (const BrokerUser& u : users) {
-        if (!is_plain(u.name, false) || !is_plain(u.password, false))
+        if (!net::is_subject_token(u.name) || !net::is_subject_token(u.password))
             throw core::ConfigError(fmt::format(
                 "broker user '{}': a name and password of letters, digits, '_' and '-' only",
                 u.name));

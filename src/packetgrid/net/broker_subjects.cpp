@@ -13,13 +13,6 @@ namespace {
 
 constexpr int kMaxShards = 1024;
 
-bool is_token(std::string_view s) {
-    return !s.empty() && s.size() <= 64 && std::all_of(s.begin(), s.end(), [](char c) {
-        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-               c == '_' || c == '-';
-    });
-}
-
 // A shard index as written by fmt ("0", "17"): no sign, no leading zero, below kMaxShards.
 int shard_index(std::string_view s) {
     int v = -1;
@@ -119,11 +112,18 @@ BrokerPermissions device_permissions(const std::string& vpp, int shard, std::uin
     return p;
 }
 
+bool is_subject_token(std::string_view s) {
+    return !s.empty() && s.size() <= 64 && std::all_of(s.begin(), s.end(), [](char c) {
+        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+               c == '_' || c == '-';
+    });
+}
+
 BrokerSubject parse_broker_subject(std::string_view subject) {
     using Kind = BrokerSubject::Kind;
     BrokerSubject out;
     const std::vector<std::string_view> t = tokens(subject);
-    if (t.size() < 5 || t[0] != "pg" || t[1] != "v1" || !is_token(t[2])) return out;
+    if (t.size() < 5 || t[0] != "pg" || t[1] != "v1" || !is_subject_token(t[2])) return out;
     const std::string_view what = t[3];
     Kind kind = Kind::kOther;
     int shard = -1;
@@ -136,7 +136,7 @@ BrokerSubject parse_broker_subject(std::string_view subject) {
                : t[5] == "entries" ? Kind::kShardEntries
                : t[5] == "online"  ? Kind::kShardOnline
                                    : Kind::kOther;
-    } else if (what == "dev" && t.size() == 7 && is_token(t[5])) {
+    } else if (what == "dev" && t.size() == 7 && is_subject_token(t[5])) {
         shard = shard_index(t[4]);
         client = t[5];
         kind = t[6] == "up" ? Kind::kDeviceUp : t[6] == "down" ? Kind::kDeviceDown : Kind::kOther;

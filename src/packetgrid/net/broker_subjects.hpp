@@ -62,6 +62,10 @@ BrokerPermissions device_permissions(const std::string& vpp, int shard, std::uin
 std::string device_link_client(std::uint32_t device);
 std::string carried_link_client(std::uint32_t first_device);
 
+/// One token of a subject, as ours are made: 1-64 letters, digits, '_' or '-' (no dot,
+/// wildcard or space).
+bool is_subject_token(std::string_view s);
+
 /// A subject read back: what it is, and the VPP, shard and client it names.
 struct BrokerSubject {
     enum class Kind {

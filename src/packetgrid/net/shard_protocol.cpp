@@ -7,6 +7,8 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "packetgrid/net/broker_subjects.hpp"
+
 namespace packetgrid::net {
 
 namespace {
@@ -47,14 +49,6 @@ void for_each_sum(pem::StepSums& s, F f) {
     f("draw_excursions", s.draw_excursions);
 }
 
-// A subject token: no dots, wildcards or spaces.
-bool is_token(const std::string& s) {
-    return !s.empty() && s.size() <= 64 && std::all_of(s.begin(), s.end(), [](char c) {
-        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-               c == '_' || c == '-';
-    });
-}
-
 // Reading one message: the first problem is kept, later reads are no-ops.
 class Reader {
   public:
@@ -86,7 +80,7 @@ class Reader {
     void vpp(std::string* out) {
         if (!ok_) return;
         if (!j_.contains("vpp") || !j_["vpp"].is_string() ||
-            !is_token(j_["vpp"].get<std::string>()))
+            !is_subject_token(j_["vpp"].get<std::string>()))
             return fail("'vpp' missing or not a name of letters, digits, '_' and '-'");
         *out = j_["vpp"].get<std::string>();
     }
